@@ -1,0 +1,327 @@
+# ---
+# jupyter:
+#   jupytext:
+#     formats: ipynb,py:percent
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Dynamics families: one task, many physics
+#
+# **You will learn**
+#
+# - what *dynamics generalization* asks of a model-based agent;
+# - the six environment families of the paper, and how `ria_core.envs` builds them;
+# - how the same actions lead to different trajectories under different physical parameters;
+# - why the test settings are *out of distribution*: extrapolation, not interpolation.
+#
+# **You need** basic reinforcement learning (states, actions, rewards, episodes), a little
+# mechanics (mass, length, damping) and the gymnasium `reset` / `step` interface.
+
+# %%
+import matplotlib.pyplot as plt
+import numpy as np
+
+from ria_core.config import current_scale
+from ria_core.envs import families, get_family, make
+
+SCALE = current_scale()
+# Fewer MuJoCo steps in the smoke test; the pictures keep their meaning.
+CHEETAH_STEPS = 40 if SCALE == "smoke" else 100
+print("scale:", SCALE)
+
+# %% [markdown]
+# ## What "dynamics generalization" means
+#
+# A model-based agent learns a model $f(s_t, a_t) \approx s_{t+1}$ of its environment and plans
+# with it. In the real world the dynamics are rarely fixed: a robot carries loads of different
+# mass, its joints wear and gain friction, a motor breaks. We write the transition as
+# $p(s_{t+1} \mid s_t, a_t; Z)$ where $Z$ (`params` in the code) are physical factors, such as
+# a mass and a length, that stay fixed during an episode but change between episodes.
+#
+# The agent **never observes $Z$**. During training it meets many values of $Z$ (the *train
+# settings*); at test time it must act well under values it has never seen (the *test
+# settings*). A model that ignores $Z$ can only predict the average behaviour; RIA instead
+# infers a context vector $\hat z$ from the last few transitions of the current episode, and
+# learns without any label of $Z$ which episodes share the same dynamics.
+#
+# The paper evaluates this on six *families*. Each is a standard environment whose physical
+# parameters are changed at every reset:
+
+# %%
+for name, spec in families().items():
+    print(
+        f"{name:20s} Z = {', '.join(spec.param_names):16s}"
+        f" train {len(spec.settings('train')):3d}  test {len(spec.settings('test')):2d}"
+        f"  obs {spec.obs_dim:2d}  act {spec.act_dim:2d}  T = {spec.episode_length:4d}"
+        f"  | {spec.description}"
+    )
+
+# %% [markdown]
+# ## One environment, a new setting every episode
+#
+# `make(name, split, seed)` returns a gymnasium environment. Each `reset` draws one setting
+# uniformly from the split's list, with the environment's own seeded generator. The setting
+# and its index (`env_id`) come back in `info`; they are there for evaluation and analysis
+# only: RIA itself never reads them.
+
+# %%
+env = make("pendulum", split="train", seed=0)
+for _ in range(4):
+    obs, info = env.reset()
+    print(f"env_id {info['env_id']:3d}  params {info['params']}  obs {np.round(obs, 3)}")
+
+# %% [markdown]
+# The pendulum is gymnasium's `Pendulum-v1` with its mass $m$ and length $l$ changed. It starts
+# hanging down ($\theta \approx \pi$; $\theta = 0$ is upright), observes
+# $[\cos\theta, \sin\theta, \dot\theta]$ and is rewarded for swinging up and balancing:
+# $r = -(\theta^2 + 0.1\,\dot\theta^2 + 0.001\,u^2)$. Its equation of motion (a uniform rod) is
+#
+# $$\ddot\theta = \frac{3g}{2l}\sin\theta + \frac{3}{m l^2}\,u .$$
+#
+# So the length sets how fast the pendulum swings by itself, and $m l^2$ sets how strongly a
+# torque $u$ accelerates it.
+
+# %% [markdown]
+# ## The same actions under different physics
+#
+# We replay one action sequence under several settings. `reset(seed=..., options={"params":
+# ...})` pins a setting for one episode; the same seed gives the same start state, so any
+# difference between the curves is due to the physics alone.
+
+
+# %%
+def rollout(env, actions, seed, params):
+    """Observations ``[T+1, ds]`` of ``actions [T, da]`` from a seeded reset in ``params``."""
+    obs, _ = env.reset(seed=seed, options={"params": params})
+    return np.array([obs] + [env.step(act)[0] for act in actions])
+
+
+pendulum = make("pendulum")
+dt = 0.05
+steps = 120
+seconds = np.arange(steps + 1) * dt
+free = np.zeros((steps, 1), np.float32)
+push = np.zeros((steps, 1), np.float32)
+push[:15] = 2.0  # a full-torque push, then let go
+
+fig, axes = plt.subplots(1, 2, figsize=(11, 3.6), sharey=True)
+for length in (0.5, 1.0, 1.5):
+    obs = rollout(pendulum, free, seed=1, params={"mass": 1.0, "length": length})
+    angle = np.unwrap(np.arctan2(obs[:, 1], obs[:, 0])) - np.pi
+    axes[0].plot(seconds, angle, label=f"l = {length}")
+for mass in (0.5, 1.0, 1.5):
+    obs = rollout(pendulum, push, seed=1, params={"mass": mass, "length": 1.0})
+    angle = np.unwrap(np.arctan2(obs[:, 1], obs[:, 0])) - np.pi
+    axes[1].plot(seconds, angle, label=f"m = {mass}")
+axes[0].set(title="no torque, m = 1: length sets the period", xlabel="time (s)")
+axes[0].set_ylabel("angle from the bottom (rad)")
+axes[1].set(title="same push, l = 1: mass sets the response", xlabel="time (s)")
+for ax in axes:
+    ax.legend()
+fig.tight_layout()
+plt.show()
+
+# %% [markdown]
+# The MuJoCo families behave the same way, in more dimensions. Below, one random action
+# sequence drives HalfCheetah with all its body masses scaled; the forward velocity
+# (`qvel[0]`, which is also observation index 8) drifts apart within a second.
+
+# %%
+cheetah = make("halfcheetah")
+actions = np.random.default_rng(0).uniform(-1, 1, (CHEETAH_STEPS, 6)).astype(np.float32)
+cheetah_time = np.arange(CHEETAH_STEPS + 1) * 0.05
+fig, ax = plt.subplots(figsize=(6.5, 3.4))
+for mass in (0.5, 1.0, 1.5):
+    obs = rollout(cheetah, actions, seed=0, params={"mass": mass, "damping": 1.0})
+    ax.plot(cheetah_time, obs[:, 8], label=f"mass x {mass}")
+ax.set(xlabel="time (s)", ylabel="forward velocity (m/s)", title="HalfCheetah, same actions")
+ax.legend()
+fig.tight_layout()
+plt.show()
+
+# %% [markdown]
+# A single model trained on all these curves at once, without knowing which setting produced
+# which, would blur them together. That is the problem RIA addresses.
+#
+# ## Train and test settings
+#
+# Each family has a train list and a test list. For the pendulum the train settings are the
+# grid $m, l \in \{0.75, 0.80, \dots, 1.25\}$ (121 settings). The test settings come in four
+# groups that pair extreme values: light with long, heavy with short.
+
+# %%
+spec = get_family("pendulum")
+train, test = spec.settings("train"), spec.settings("test")
+
+fig, axes = plt.subplots(1, 2, figsize=(11, 4.4))
+for ax, name, (x_key, y_key) in [
+    (axes[0], "pendulum", ("mass", "length")),
+    (axes[1], "halfcheetah", ("mass", "damping")),
+]:
+    fam = get_family(name)
+    tr, te = fam.settings("train"), fam.settings("test")
+    ax.scatter([s[x_key] for s in tr], [s[y_key] for s in tr], s=12, c="k", label="train")
+    for g, group in enumerate(fam.test_groups):
+        ax.scatter(
+            [te[i][x_key] for i in group],
+            [te[i][y_key] for i in group],
+            s=45,
+            marker="x",
+            label=f"test group {g}",
+        )
+    ax.set(xlabel=x_key, ylabel=y_key, title=name, xlim=(0, 2), ylim=(0, 2))
+    ax.set_aspect("equal")
+axes[0].legend(loc="upper right", fontsize=8)
+fig.tight_layout()
+plt.show()
+
+# %% [markdown]
+# :::{note}
+# The paper's table lists only the test *values* of each parameter (e.g. pendulum masses
+# $\{0.2, 0.4, 0.5, 0.7, 1.3, 1.5, 1.6, 1.8\}$ and the same lengths), which could be read as
+# all 64 combinations. The authors' code pairs them into the four groups drawn above, and
+# `ria_core` follows the code. The paper's lists are kept in `ria_core.envs.settings.TEST_SETS_PAPER`.
+# :::
+#
+# ## Why the test settings are out of distribution
+#
+# Every test value lies outside the range of the train values, so a model must
+# *extrapolate*. The pairing makes it worse than it looks: what the dynamics feel is not $m$
+# and $l$ separately but the combinations in the equation of motion. Take the torque gain
+# $b = 3 / (m l^2)$, the angular acceleration per unit of torque. We measure it from the
+# environment itself: one step with $u = 1$ minus one step with $u = 0$, from the same state,
+# changes $\dot\theta$ by $b\,\Delta t$.
+
+
+# %%
+def measured_gain(params, seed=0):
+    """Torque gain b (rad/s^2 per unit torque), measured from one environment step."""
+    one = rollout(pendulum, np.ones((1, 1), np.float32), seed, params)
+    zero = rollout(pendulum, np.zeros((1, 1), np.float32), seed, params)
+    return (one[1, 2] - zero[1, 2]) / dt
+
+
+train_gain = [measured_gain(s) for s in train]
+test_gain = [measured_gain(s) for s in test]
+print(f"train: b in [{min(train_gain):.2f}, {max(train_gain):.2f}]")
+print(f"test:  b in [{min(test_gain):.2f}, {max(test_gain):.2f}]")
+
+fig, ax = plt.subplots(figsize=(7, 2.4))
+ax.scatter(train_gain, np.zeros(len(train)), s=12, c="k", label="train")
+ax.scatter(test_gain, np.ones(len(test)), s=30, marker="x", c="C3", label="test")
+ax.set_xscale("log")
+ax.set(yticks=[0, 1], yticklabels=["train", "test"], xlabel="torque gain 3/(m l^2), log scale")
+fig.tight_layout()
+plt.show()
+
+# %% [markdown]
+# The train gains span a factor of about 5; the test gains reach from about 3 times *below* the
+# smallest train gain to about 6 times *above* the largest. A heavy, short pendulum (test group
+# 3) reacts to torque like nothing seen in training, and a light, long one swings slowly *and*
+# responds strongly. A dynamics model has to infer such a context from a handful of
+# transitions, and the planner has to trust it.
+#
+# ### Exercise 1: how far out are the test masses?
+#
+# Using `get_family("pendulum").settings(...)`, count the pendulum **test** settings whose mass
+# is smaller than every **train** mass. Store the count in `answer_1`.
+
+# %%
+answer_1 = None  # your code here
+
+# %% tags=["hide-cell"]
+# Solution
+smallest_train_mass = min(s["mass"] for s in spec.settings("train"))
+answer_1 = sum(s["mass"] < smallest_train_mass for s in spec.settings("test"))
+
+# %%
+assert answer_1 is not None, "fill in answer_1 above"
+assert answer_1 == 8, f"{answer_1} is not right: look at the masses of test groups 0 and 1"
+print("Exercise 1: correct")
+
+# %% [markdown]
+# ### Exercise 2: the length in the free swing
+#
+# Without torque and for small angles, the pendulum's angular frequency is
+# $\omega = \sqrt{3g / (2l)}$ with $g = 10$. Measure the free-swing period $T$ (in seconds) of
+# the pendulum with $m = 1$, $l = 1.8$ (a test length), starting with `rollout(pendulum, free,
+# seed=1, params=...)` as in the figure above. Hint: the angle from the bottom changes sign
+# twice per period. Store it in `answer_2`.
+
+# %%
+answer_2 = None  # your code here
+
+# %% tags=["hide-cell"]
+# Solution
+obs = rollout(pendulum, free, seed=1, params={"mass": 1.0, "length": 1.8})
+angle = np.unwrap(np.arctan2(obs[:, 1], obs[:, 0])) - np.pi
+sign_changes = np.flatnonzero(np.sign(angle[1:]) != np.sign(angle[:-1]))
+answer_2 = 2 * np.mean(np.diff(sign_changes)) * dt
+
+# %%
+assert answer_2 is not None, "fill in answer_2 above"
+expected = 2 * np.pi / np.sqrt(3 * 10 / (2 * 1.8))
+assert abs(answer_2 - expected) < 0.1, f"T = {answer_2:.2f} s, expected about {expected:.2f} s"
+print(f"Exercise 2: correct, T = {answer_2:.2f} s (small-angle theory {expected:.2f} s)")
+
+# %% [markdown]
+# ### Exercise 3: find the broken joint by experiment
+#
+# In *Cripple HalfCheetah*, one of the six joints (0 `bthigh`, 1 `bshin`, 2 `bfoot`,
+# 3 `fthigh`, 4 `fshin`, 5 `ffoot`) ignores its action. The environment below hides which one.
+# Find it by interaction only (no peeking at `info`): from the same seeded reset, compare the
+# observations after a step that moves one joint with a step that moves none. Store the joint
+# index in `answer_3`. This is, in miniature, what a context encoder must do: infer the hidden
+# $Z$ from how the system reacts.
+
+# %%
+mystery = make("cripple_halfcheetah", split="test", seed=7)
+_, hidden_info = mystery.reset()  # the answer is in hidden_info: do not look
+
+
+def observe_after(joint, seed=3):
+    """Observation after one step that moves only ``joint`` (None: no joint) in the hidden
+    setting."""
+    act = np.zeros(6, np.float32)
+    if joint is not None:
+        act[joint] = 1.0
+    mystery.reset(seed=seed, options={"params": hidden_info["params"]})
+    return mystery.step(act)[0]
+
+
+answer_3 = None  # your code here
+
+# %% tags=["hide-cell"]
+# Solution
+baseline = observe_after(None)
+effect = [np.abs(observe_after(j) - baseline).max() for j in range(6)]
+answer_3 = int(np.argmin(effect))
+print("largest change of the observation per joint:", np.round(effect, 4))
+
+# %%
+assert answer_3 is not None, "fill in answer_3 above"
+assert answer_3 == hidden_info["params"]["crippled_joint"], f"joint {answer_3} still works"
+print(f"Exercise 3: correct, joint {answer_3} is crippled")
+
+# %% [markdown]
+# ## Summary
+#
+# - Dynamics generalization: the transition depends on hidden factors $Z$ that change between
+#   episodes; train on some values of $Z$, act well on other, unseen values.
+# - `ria_core.envs.make(name, split, seed)` builds one of six families (`pendulum`,
+#   `halfcheetah`, `cripple_halfcheetah`, `ant`, `slim_humanoid`, `hopper`); every reset draws
+#   a setting from the split; `info["params"]` and `info["env_id"]` say which, for evaluation.
+# - Each family's `reward_fn(obs, act, next_obs)` is the environment's own reward as a batched
+#   torch function, which the planner uses.
+# - The test settings lie outside the train range, and pair extremes (light with long, heavy
+#   with short), so the effective dynamics, e.g. the pendulum's torque gain, fall far outside
+#   anything seen in training.
+# - The hidden $Z$ can be inferred from how the system responds to actions, which is what the
+#   context encoder of the next chapters learns to do without labels.

@@ -1,0 +1,31 @@
+"""Array-level analysis of the learned contexts ẑ: clustering scores, ground-truth probes, plots.
+
+Everything here takes plain numpy arrays (``Z`` ``[N, dz]``, ``labels`` / ``env_ids`` /
+``traj_ids`` ``[N]``, ``params`` ``[N, p]``), so it works on contexts from any method.
+"""
+
+from .clustering import METRICS, cluster_scores, clustering_table, kmeans_labels
+from .plots import (
+    embed_2d,
+    plot_embedding,
+    plot_pair_scores,
+    plot_scores_bar,
+    plot_similarity_boxes,
+)
+from .probes import distance_rank_correlation, pair_auroc, probe_r2, variance_decomposition
+
+__all__ = [
+    "METRICS",
+    "cluster_scores",
+    "clustering_table",
+    "distance_rank_correlation",
+    "embed_2d",
+    "kmeans_labels",
+    "pair_auroc",
+    "plot_embedding",
+    "plot_pair_scores",
+    "plot_scores_bar",
+    "plot_similarity_boxes",
+    "probe_r2",
+    "variance_decomposition",
+]

@@ -1,0 +1,155 @@
+"""K-means clustering scores of the learned contexts ẑ, as in the paper's appendix tables.
+
+The paper (Appendix "Quantitative Clustering Performance Comparison") runs K-means on ẑ, predicts
+each ẑ's environment id and scores the prediction against the true id with scikit-learn's
+clustering metrics, following scikit-learn's "demo of K-means" example. That example sets
+``k`` to the number of true classes, which is what :func:`cluster_scores` does.
+
+Standardisation: the paper does not say whether ẑ was standardised. The default here is the raw
+ẑ, because the relational head and the prediction head both see the raw ẑ, so its raw geometry
+is what the method shapes. ``standardize=True`` rescales every dimension to unit variance first,
+which matters when a few dimensions with a large spread but no environment information would
+otherwise dominate K-means' Euclidean distances.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+from sklearn.cluster import KMeans
+from sklearn.metrics import (
+    adjusted_mutual_info_score,
+    adjusted_rand_score,
+    completeness_score,
+    homogeneity_score,
+    v_measure_score,
+)
+from sklearn.preprocessing import StandardScaler
+
+METRICS: tuple[str, ...] = ("homogeneity", "completeness", "v_measure", "ari", "ami")
+"""The five scores, in the column order of the paper's tables (homo, compl, v-meas, ARI, AMI)."""
+
+_SCORERS = {
+    "homogeneity": homogeneity_score,
+    "completeness": completeness_score,
+    "v_measure": v_measure_score,
+    "ari": adjusted_rand_score,
+    "ami": adjusted_mutual_info_score,
+}
+
+
+def kmeans_labels(
+    Z: np.ndarray, k: int, seed: int = 0, n_init: int = 10, standardize: bool = False
+) -> np.ndarray:
+    """Cluster ẑ with K-means.
+
+    Args:
+        Z: ``[N, dz]`` contexts.
+        k: number of clusters.
+        seed: K-means' ``random_state``.
+        n_init: K-means restarts (set explicitly: scikit-learn's default changed across versions).
+        standardize: rescale each dimension of ``Z`` to zero mean and unit variance first.
+
+    Returns:
+        ``[N]`` cluster index of every row.
+    """
+    Z = _as_2d(Z)
+    if standardize:
+        Z = StandardScaler().fit_transform(Z)
+    km = KMeans(n_clusters=k, n_init=n_init, random_state=seed)
+    return km.fit_predict(Z)
+
+
+def cluster_scores(
+    Z: np.ndarray,
+    labels: np.ndarray,
+    seed: int = 0,
+    n_init: int = 10,
+    standardize: bool = False,
+) -> dict[str, float]:
+    """Score a K-means clustering of ẑ against the true environment labels.
+
+    ``k`` is the number of distinct labels. All five scores come from ``sklearn.metrics`` with
+    the true labels first; homogeneity, completeness and v-measure lie in [0, 1], ARI and AMI are
+    about 0 for a clustering unrelated to the labels and 1 for a perfect one.
+
+    Args:
+        Z: ``[N, dz]`` contexts (one row per history window / transition segment).
+        labels: ``[N]`` true environment id of every row (any hashable dtype).
+        seed: K-means' ``random_state``; the scores are deterministic given it.
+        n_init: K-means restarts.
+        standardize: see the module docstring; default ``False`` (raw ẑ).
+
+    Returns:
+        ``{"homogeneity", "completeness", "v_measure", "ari", "ami"}`` as floats.
+    """
+    Z = _as_2d(Z)
+    labels = np.asarray(labels)
+    if labels.shape != (len(Z),):
+        raise ValueError(f"labels must have shape ({len(Z)},), got {labels.shape}")
+    k = len(np.unique(labels))
+    if k < 2:
+        raise ValueError("cluster_scores needs at least two distinct labels")
+    pred = kmeans_labels(Z, k, seed=seed, n_init=n_init, standardize=standardize)
+    return {name: float(_SCORERS[name](labels, pred)) for name in METRICS}
+
+
+def clustering_table(
+    scores_by_method: Mapping[str, Mapping[str, float]],
+    paper: Mapping[str, Sequence[float] | Mapping[str, float]] | None = None,
+    digits: int | None = 3,
+) -> pd.DataFrame:
+    """Lay scores out as the paper's table: rows = methods, columns = the five metrics.
+
+    Args:
+        scores_by_method: ``{method: cluster_scores(...)}``.
+        paper: the paper's numbers for the same family, e.g.
+            ``tables["results_paper"]["clustering"]["pendulum"]``: ``{method: [five numbers in
+            METRICS order]}`` or ``{method: {metric: value}}``; keys starting with ``_`` are
+            skipped. Methods only in ``paper`` get a row with NaN for ours.
+        digits: round to this many decimals (``None``: no rounding).
+
+    Returns:
+        Without ``paper``: columns = ``METRICS``. With ``paper``: two-level columns
+        ``(metric, "ours" | "paper")`` so each of our numbers sits beside the paper's.
+        (The paper's homogeneity column holds only 0 or 1, which cannot be right for its other
+        values; read it with care.)
+    """
+    ours = pd.DataFrame(
+        {m: [float(s.get(k, np.nan)) for k in METRICS] for m, s in scores_by_method.items()},
+        index=list(METRICS),
+    ).T
+    if paper is None:
+        table = ours.reindex(columns=list(METRICS))
+    else:
+        paper_rows = {}
+        for method, values in paper.items():
+            if method.startswith("_"):
+                continue
+            if isinstance(values, Mapping):
+                paper_rows[method] = [float(values.get(k, np.nan)) for k in METRICS]
+            else:
+                if len(values) != len(METRICS):
+                    raise ValueError(f"paper[{method!r}] must hold {len(METRICS)} numbers")
+                paper_rows[method] = [float(v) for v in values]
+        theirs = pd.DataFrame(paper_rows, index=list(METRICS)).T
+        methods = list(ours.index) + [m for m in theirs.index if m not in ours.index]
+        table = pd.concat(
+            {"ours": ours.reindex(methods), "paper": theirs.reindex(methods)}, axis=1
+        ).swaplevel(axis=1)
+        table = table.reindex(
+            columns=pd.MultiIndex.from_product([list(METRICS), ["ours", "paper"]])
+        )
+    table.index.name = "method"
+    return table.round(digits) if digits is not None else table
+
+
+def _as_2d(Z: np.ndarray) -> np.ndarray:
+    Z = np.asarray(Z, dtype=float)
+    if Z.ndim == 1:
+        Z = Z[:, None]
+    if Z.ndim != 2:
+        raise ValueError(f"Z must be [N, dz], got shape {Z.shape}")
+    return Z

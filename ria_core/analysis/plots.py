@@ -1,0 +1,360 @@
+"""Figures of the learned contexts ẑ: embeddings, similarity boxes, pair-score distributions.
+
+Every function draws on ``ax`` when given (else on a new figure) and returns the matplotlib
+``Figure``; none calls ``plt.show``, so notebooks display the returned figure and scripts save it.
+Close figures you no longer need (``plt.close(fig)``): pyplot keeps every open figure alive.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Literal
+
+import matplotlib.pyplot as plt
+import numpy as np
+import seaborn as sns
+from matplotlib.axes import Axes
+from matplotlib.colors import BoundaryNorm, ListedColormap
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from sklearn.decomposition import PCA
+from sklearn.manifold import TSNE
+
+from .clustering import METRICS
+from .probes import pair_auroc
+
+MAX_LEGEND_LABELS = 12
+"""Up to this many environments get a legend entry each; more get a colorbar instead."""
+
+
+def embed_2d(
+    Z: np.ndarray, method: Literal["pca", "tsne"] = "pca", seed: int = 0
+) -> tuple[np.ndarray, tuple[str, str]]:
+    """Project ẑ to 2-D with PCA or t-SNE.
+
+    t-SNE's perplexity is ``min(30, (N - 1) / 3)`` (scikit-learn requires it below ``N``; a third
+    of ``N`` keeps small sets from collapsing into one blob). t-SNE starts from the PCA layout, so
+    it is deterministic given ``seed``. Up to ``N = 500`` it uses the exact gradient, which is
+    faster there than the Barnes-Hut approximation (whose set-up dominates on small sets).
+
+    Args:
+        Z: ``[N, dz]`` contexts; ``dz == 1`` is padded with a zero column.
+        method: ``"pca"`` or ``"tsne"``.
+        seed: ``random_state`` of the projection.
+
+    Returns:
+        ``[N, 2]`` coordinates and the two axis labels.
+    """
+    Z = np.asarray(Z, dtype=float)
+    if Z.ndim == 1:
+        Z = Z[:, None]
+    if Z.shape[1] < 2:
+        Z = np.hstack([Z, np.zeros((len(Z), 2 - Z.shape[1]))])
+    if method == "pca":
+        pca = PCA(n_components=2, random_state=seed)
+        Y = pca.fit_transform(Z)
+        ev = pca.explained_variance_ratio_
+        return Y, (f"PC 1 ({ev[0]:.0%})", f"PC 2 ({ev[1]:.0%})")
+    if method == "tsne":
+        perplexity = float(min(30.0, max(1.0, (len(Z) - 1) / 3)))
+        tsne = TSNE(
+            n_components=2,
+            perplexity=perplexity,
+            init="pca",
+            learning_rate="auto",
+            method="exact" if len(Z) <= 500 else "barnes_hut",
+            random_state=seed,
+        )
+        return tsne.fit_transform(Z), ("t-SNE 1", "t-SNE 2")
+    raise ValueError(f"method must be 'pca' or 'tsne', got {method!r}")
+
+
+def plot_embedding(
+    Z: np.ndarray,
+    labels: np.ndarray,
+    method: Literal["pca", "tsne"] = "pca",
+    is_test: np.ndarray | None = None,
+    label_names: Mapping | None = None,
+    seed: int = 0,
+    ax: Axes | None = None,
+    title: str | None = None,
+) -> Figure:
+    """Scatter a 2-D PCA / t-SNE of ẑ, coloured by environment, test settings marked apart.
+
+    Train rows are drawn as dots and test rows as crosses (as in the paper's figures, where some
+    settings are test environments). At most ``MAX_LEGEND_LABELS`` environments get a legend
+    entry each; with more, colours follow the sorted label order and a colorbar names them.
+    The scatter is two collections at most (train, test), holding ``N`` points together.
+
+    Args:
+        Z: ``[N, dz]`` contexts.
+        labels: ``[N]`` environment of every row (sorted order fixes the colours).
+        method: ``"pca"`` or ``"tsne"`` (see :func:`embed_2d`).
+        is_test: ``[N]`` boolean, ``True`` for rows from test settings; ``None``: all train.
+        label_names: ``{label: display name}``, e.g. ``{3: "mass=0.9"}``; default ``str(label)``.
+        seed: ``random_state`` of the projection.
+        ax: axes to draw on; default a new figure.
+        title: axes title; default the method's name.
+
+    Returns:
+        The figure holding ``ax``.
+    """
+    labels = np.asarray(labels)
+    n = len(labels)
+    is_test = np.zeros(n, bool) if is_test is None else np.asarray(is_test, dtype=bool)
+    if is_test.shape != (n,) or len(Z) != n:
+        raise ValueError("Z, labels and is_test must have the same length")
+    Y, (xlabel, ylabel) = embed_2d(Z, method=method, seed=seed)
+    uniq, code = np.unique(labels, return_inverse=True)
+    code = code.ravel()
+    names = [str(label_names.get(u, u)) if label_names else str(u) for u in uniq]
+
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(6.5, 5), layout="constrained")
+    fig = ax.figure
+    few = len(uniq) <= MAX_LEGEND_LABELS
+    if few:
+        # tab20 would pair light/dark shades of one hue; husl keeps 11-12 hues apart.
+        palette = sns.color_palette("tab10" if len(uniq) <= 10 else "husl", len(uniq))
+        cmap = ListedColormap(palette)
+    else:
+        cmap = plt.get_cmap("viridis", len(uniq))
+    norm = BoundaryNorm(np.arange(len(uniq) + 1) - 0.5, len(uniq))
+
+    sc = None
+    for test, marker, size in ((False, "o", 14), (True, "x", 26)):
+        m = is_test == test
+        if not m.any():
+            continue
+        sc = ax.scatter(
+            Y[m, 0],
+            Y[m, 1],
+            c=code[m],
+            cmap=cmap,
+            norm=norm,
+            marker=marker,
+            s=size,
+            alpha=0.8,
+            linewidths=0 if marker == "o" else 1.0,
+        )
+
+    if few:
+        handles = [
+            Line2D([], [], ls="", marker="o", color=cmap(i), label=name)
+            for i, name in enumerate(names)
+        ]
+        if is_test.any():
+            handles += [
+                Line2D([], [], ls="", marker="o", color="0.4", label="train setting"),
+                Line2D([], [], ls="", marker="x", color="0.4", label="test setting"),
+            ]
+        ax.legend(
+            handles=handles,
+            loc="upper left",
+            bbox_to_anchor=(1.01, 1.0),
+            fontsize="small",
+            frameon=False,
+        )
+    elif sc is not None:
+        cbar = fig.colorbar(sc, ax=ax, label="environment")
+        ticks = np.unique(np.linspace(0, len(uniq) - 1, min(len(uniq), 8)).round().astype(int))
+        cbar.set_ticks(ticks, labels=[names[i] for i in ticks])
+        if is_test.any():
+            ax.legend(
+                handles=[
+                    Line2D([], [], ls="", marker="o", color="0.4", label="train setting"),
+                    Line2D([], [], ls="", marker="x", color="0.4", label="test setting"),
+                ],
+                fontsize="small",
+            )
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title if title is not None else {"pca": "PCA of ẑ", "tsne": "t-SNE of ẑ"}[method])
+    return fig
+
+
+def plot_similarity_boxes(
+    w: np.ndarray,
+    labels: np.ndarray,
+    anchor_label,
+    label_names: Mapping | None = None,
+    ax: Axes | None = None,
+    title: str | None = None,
+) -> Figure:
+    """Box plot of the similarity between one anchor ẑ and ẑ from every setting (paper appendix).
+
+    As the paper's figure describes it, the box spans the middle 50 % of the similarities and
+    the whiskers reach the min and max; the solid line is the median and the dashed line the
+    mean (the paper calls its middle line the average). One box per setting, in sorted label
+    order; the anchor's setting is drawn in red.
+
+    Args:
+        w: ``[N]`` similarity between the anchor and each other ẑ, e.g. ``exp(-d / beta)``
+            (leave out the anchor itself: its similarity to itself is trivially the maximum).
+        labels: ``[N]`` setting of each of those ẑ.
+        anchor_label: the anchor's setting (must occur in ``labels``).
+        label_names: ``{label: display name}``; default ``str(label)``.
+        ax: axes to draw on; default a new figure.
+        title: axes title.
+
+    Returns:
+        The figure; ``ax.patches`` holds one box per setting.
+    """
+    w = np.asarray(w, dtype=float)
+    labels = np.asarray(labels)
+    if w.shape != labels.shape or w.ndim != 1:
+        raise ValueError("w and labels must both be [N]")
+    uniq = np.unique(labels)
+    if anchor_label not in set(uniq.tolist()):
+        raise ValueError(f"anchor_label {anchor_label!r} does not occur in labels")
+    groups = [w[labels == u] for u in uniq]
+    names = [str(label_names.get(u, u)) if label_names else str(u) for u in uniq]
+
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(max(4.0, 0.45 * len(uniq) + 1.5), 4), layout="constrained")
+    fig = ax.figure
+    bp = ax.boxplot(
+        groups,
+        patch_artist=True,
+        whis=(0, 100),
+        showmeans=True,
+        meanline=True,
+        showfliers=False,
+        widths=0.6,
+    )
+    for u, box in zip(uniq, bp["boxes"], strict=True):
+        is_anchor = u == anchor_label
+        box.set_facecolor("tab:red" if is_anchor else "tab:blue")
+        box.set_alpha(0.85 if is_anchor else 0.45)
+    for line in bp["medians"]:
+        line.set_color("black")
+    for line in bp["means"]:
+        line.set_color("black")
+        line.set_linestyle("--")
+    ax.set_xticks(np.arange(1, len(uniq) + 1), names, rotation=45, ha="right")
+    anchor_name = names[list(uniq).index(anchor_label)]
+    ax.set_xlabel(f"setting (anchor: {anchor_name}, red)")
+    ax.set_ylabel("similarity w to the anchor")
+    if np.all((w >= 0) & (w <= 1)):
+        ax.set_ylim(-0.02, 1.02)
+    if title is not None:
+        ax.set_title(title)
+    return fig
+
+
+def plot_pair_scores(
+    scores: np.ndarray,
+    same_env: np.ndarray,
+    kind: Literal["hist", "violin"] = "hist",
+    bins: int = 30,
+    score_name: str = "score",
+    max_pairs: int = 20_000,
+    seed: int = 0,
+    ax: Axes | None = None,
+    title: str | None = None,
+) -> Figure:
+    """Distributions of a pairwise score for same- vs different-environment pairs.
+
+    All off-diagonal entries are used (a relational head need not be symmetric). The title
+    reports the AUROC of the score for telling the two kinds of pairs apart (see
+    :func:`~ria_core.analysis.probes.pair_auroc`).
+
+    Args:
+        scores: ``[N, N]`` pairwise score, e.g. the relational head's sigmoid or ``w``.
+        same_env: ``[N, N]`` boolean, ``True`` where rows ``i`` and ``j`` share an environment
+            (``labels[:, None] == labels[None, :]``).
+        kind: ``"hist"`` (two density histograms on shared bins: ``2 * bins`` bars) or
+            ``"violin"`` (two violins).
+        bins: number of histogram bins.
+        score_name: axis label of the score.
+        max_pairs: violins only: each kind of pair is subsampled (with ``seed``) to at most this
+            many, since the kernel density estimate is slow on millions of pairs.
+        seed: subsampling seed.
+        ax: axes to draw on; default a new figure.
+        title: title prefix; the AUROC is appended.
+
+    Returns:
+        The figure.
+    """
+    scores = np.asarray(scores, dtype=float)
+    same_env = np.asarray(same_env, dtype=bool)
+    n = len(scores)
+    if scores.shape != (n, n) or same_env.shape != (n, n):
+        raise ValueError("scores and same_env must both be [N, N]")
+    off = ~np.eye(n, dtype=bool)
+    same = scores[off & same_env]
+    diff = scores[off & ~same_env]
+    auc = pair_auroc(scores, same_env)
+
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(5.5, 4), layout="constrained")
+    fig = ax.figure
+    colours = {"same": "tab:red", "diff": "tab:blue"}
+    parts = [("same", "same environment", same), ("diff", "different environments", diff)]
+    if kind == "hist":
+        edges = np.histogram_bin_edges(scores[off], bins=bins)
+        for key, name, v in parts:
+            if len(v):
+                ax.hist(
+                    v,
+                    bins=edges,
+                    density=True,
+                    alpha=0.5,
+                    color=colours[key],
+                    label=f"{name} (n={len(v)}, mean={v.mean():.3f})",
+                )
+        ax.set_xlabel(score_name)
+        ax.set_ylabel("density")
+        ax.legend(fontsize="small")
+    elif kind == "violin":
+        rng = np.random.default_rng(seed)
+        kept = [
+            (k, nm, rng.choice(v, max_pairs, replace=False) if len(v) > max_pairs else v)
+            for k, nm, v in parts
+            if len(v) > 1
+        ]
+        vp = ax.violinplot([v for _, _, v in kept], showmeans=True, showextrema=True)
+        for body, (key, _, _) in zip(vp["bodies"], kept, strict=True):
+            body.set_facecolor(colours[key])
+            body.set_alpha(0.5)
+        ax.set_xticks(np.arange(1, len(kept) + 1), [nm for _, nm, _ in kept])
+        ax.set_ylabel(score_name)
+    else:
+        raise ValueError(f"kind must be 'hist' or 'violin', got {kind!r}")
+    head = f"{title} - " if title else ""
+    ax.set_title(f"{head}AUROC same vs different = {auc:.3f}")
+    return fig
+
+
+def plot_scores_bar(
+    scores_by_method: Mapping[str, Mapping[str, float]],
+    ax: Axes | None = None,
+    title: str | None = None,
+) -> Figure:
+    """Grouped bars of the five clustering scores, one colour per method.
+
+    Args:
+        scores_by_method: ``{method: cluster_scores(...)}``.
+        ax: axes to draw on; default a new figure.
+        title: axes title.
+
+    Returns:
+        The figure (``len(METRICS) * n_methods`` bars).
+    """
+    methods = list(scores_by_method)
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(6.5, 3.8), layout="constrained")
+    fig = ax.figure
+    x = np.arange(len(METRICS))
+    width = 0.8 / max(1, len(methods))
+    palette = sns.color_palette("tab10", len(methods))
+    for i, m in enumerate(methods):
+        vals = [float(scores_by_method[m].get(k, np.nan)) for k in METRICS]
+        ax.bar(x + (i - (len(methods) - 1) / 2) * width, vals, width, label=m, color=palette[i])
+    ax.set_xticks(x, ["homo", "compl", "v-meas", "ARI", "AMI"])
+    ax.set_ylabel("score")
+    ax.axhline(0, color="0.3", lw=0.8)
+    ax.legend(fontsize="small")
+    if title is not None:
+        ax.set_title(title)
+    return fig

@@ -1,0 +1,292 @@
+"""All knobs of a run in one dataclass, and the one place that decides problem size.
+
+The problem size is set by the ``RIA_SCALE`` environment variable, read only by
+:func:`current_scale`: ``smoke`` (CI, seconds), ``book`` (the built book, minutes) or ``paper``
+(the paper's protocol, hours). Notebooks and scripts ask for their configuration with
+``Config.for_scale()`` and never hard-code sizes, so one variable rescales everything.
+
+Example::
+
+    cfg = Config.for_scale("book", env="pendulum", method="no_intervention", seed=1)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ria_core.planning.cem import CEMConfig
+from ria_core.planning.mpc import PlannerConfig
+
+SCALES = ("smoke", "book", "paper")
+"""Allowed problem sizes: ``smoke`` for CI (seconds), ``book`` for the built book (minutes),
+``paper`` for the paper's protocol (hours)."""
+
+
+def current_scale() -> str:
+    """Return the scale named by the ``RIA_SCALE`` environment variable (default ``book``)."""
+    scale = os.environ.get("RIA_SCALE", "book").strip().lower()
+    if scale not in SCALES:
+        raise ValueError(f"RIA_SCALE={scale!r} is not a known scale; allowed: {', '.join(SCALES)}")
+    return scale
+
+
+def cache_dir() -> Path:
+    """Folder where trained runs are cached between notebooks (``RIA_CACHE_DIR``)."""
+    default = Path.home() / ".cache" / "ria_core"
+    return Path(os.environ.get("RIA_CACHE_DIR", default)).expanduser()
+
+
+@dataclass
+class ModelConfig:
+    """Sizes of the three learned functions: encoder g, dynamics f, relational head h."""
+
+    history_len: int = 10
+    """k: number of past transitions the context encoder sees (paper: 10)."""
+    history_features: str = "obs_act_delta"
+    """What each history row holds: ``obs_act_delta`` = [s, a, s' - s] (the paper's tau holds
+    (s, a) pairs), or ``delta_act`` = [s' - s, a] (the authors' released code)."""
+    z_dim: int = 10
+    """Dimension of the context vector z_hat (paper: 10)."""
+    encoder_hidden: tuple[int, ...] = (256, 128, 64)
+    """Hidden widths of the encoder MLP (reference code: 256-128-64, ReLU)."""
+    ensemble_size: int = 5
+    """Members of the probabilistic ensemble f (reference code: 5)."""
+    hidden_dim: int = 200
+    """Width of each hidden layer of f (paper: 200)."""
+    n_hidden: int = 4
+    """Number of hidden layers of f (paper: 4)."""
+    z_injection: str = "late"
+    """Where z enters f: ``late`` (last hidden layer, released RIA code), ``input`` (CaDM) or
+    ``none`` (no context, PETS). Methods may override it."""
+    head: str = "concat"
+    """Relational head: ``concat`` (the paper's linear layer on [z_i; z_j]) or ``symmetric``."""
+
+
+@dataclass
+class Config:
+    """Everything that defines one run of Algorithm 1 (collect, then train), and its evaluation."""
+
+    env: str = "pendulum"
+    """Dynamics family, a name from ``ria_core.envs.families()``."""
+    method: str = "ria"
+    """Method, a name from ``ria_core.methods.METHODS`` (ria, no_intervention, true_label, ...)."""
+    scale: str = "book"
+    """The scale preset this config was built from (informational once built)."""
+    seed: int = 0
+    """Seed of everything random: parameter draws, network init, batches, planning."""
+
+    iterations: int = 20
+    """Outer iterations of Algorithm 1 (paper: 20)."""
+    episodes_per_iteration: int = 10
+    """Episodes collected per iteration, each in a freshly drawn training setting (paper: 10)."""
+    collect: str = "mpc"
+    """Collection policy after iteration 0: ``mpc`` (plan with the model, Algorithm 1) or
+    ``random`` (uniform actions every iteration; cheaper, for model-only studies)."""
+    epochs_per_iteration: int = 50
+    """Training epochs over all data so far, after each collection (reference code: 50)."""
+    max_steps_per_epoch: int | None = None
+    """Cap on gradient steps per epoch (None: one pass over the data). Keeps small scales cheap."""
+    batch_size: int = 128
+    """Samples per gradient step (paper: 128)."""
+    segments_per_trajectory: int = 8
+    """Samples drawn from each trajectory in a batch, so every sample has same-trajectory
+    positives (batch_size must be a multiple of it)."""
+    lr: float = 1e-3
+    """Adam learning rate (paper: 0.001)."""
+    beta: float = 0.6
+    """Sensitivity of the similarity w = exp(-d / beta) (paper: 0.6)."""
+    relation_weight: float = 1.0
+    """Weight of the (intervention) relation loss."""
+    dist_weight: float = 1.0
+    """Weight of the dist loss (ACDE between same-trajectory contexts)."""
+    acde_states: int | None = None
+    """States averaged over in the ACDE (None: the whole batch; fewer is an unbiased estimate)."""
+    grad_clip: float | None = None
+    """Clip the gradient norm to this value (None: no clipping)."""
+    model: ModelConfig = field(default_factory=ModelConfig)
+    """Network sizes."""
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    """MPC/CEM settings, for collection and for evaluation."""
+
+    eval_episodes_per_setting: int = 10
+    """Zero-shot evaluation: episodes per test setting (reference code: 10)."""
+    eval_settings: int | None = None
+    """Evaluate on only this many test settings, spread over the groups (None: all)."""
+    eval_transitions: int = 2000
+    """Held-out transitions per split for the one-step prediction error."""
+    open_loop_horizon: int = 20
+    """Length h of the open-loop error curve."""
+    device: str = "cpu"
+    """``cpu``, ``cuda`` or ``auto`` (a GPU when present)."""
+    threads: int | None = None
+    """torch intra-op threads (None: torch's default)."""
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def for_scale(cls, scale: str | None = None, **overrides: Any) -> Config:
+        """Build the preset of ``scale`` (default: ``RIA_SCALE``), then apply ``overrides``.
+
+        Overrides use the field names of :class:`Config`; nested fields are given as dicts,
+        e.g. ``model={"hidden_dim": 64}`` or ``planner={"horizon": 10}``.
+        """
+        scale = current_scale() if scale is None else scale
+        if scale not in SCALES:
+            raise ValueError(f"unknown scale {scale!r}; allowed: {', '.join(SCALES)}")
+        cfg = _PRESETS[scale]()
+        cfg.scale = scale
+        return cfg.replace(**overrides)
+
+    def replace(self, **overrides: Any) -> Config:
+        """Return a copy with ``overrides`` applied (nested dataclasses accept dicts)."""
+        names = {f.name for f in dataclasses.fields(self)}
+        unknown = sorted(set(overrides) - names)
+        if unknown:
+            raise ValueError(f"unknown Config field(s) {unknown}; allowed: {sorted(names)}")
+        new = {}
+        for key, value in overrides.items():
+            current = getattr(self, key)
+            if dataclasses.is_dataclass(current) and isinstance(value, dict):
+                value = _replace_nested(current, value)
+            new[key] = value
+        out = dataclasses.replace(self, **new)
+        out.validate()
+        return out
+
+    def validate(self) -> None:
+        """Raise ValueError naming the first bad value and what is allowed."""
+        from ria_core.envs import families
+        from ria_core.methods import METHODS
+
+        if self.env not in families():
+            raise ValueError(f"unknown env {self.env!r}; allowed: {', '.join(sorted(families()))}")
+        if self.method not in METHODS:
+            raise ValueError(f"unknown method {self.method!r}; allowed: {', '.join(METHODS)}")
+        if self.collect not in ("mpc", "random"):
+            raise ValueError(f"collect must be 'mpc' or 'random', got {self.collect!r}")
+        if self.batch_size % self.segments_per_trajectory:
+            raise ValueError(
+                f"batch_size={self.batch_size} must be a multiple of "
+                f"segments_per_trajectory={self.segments_per_trajectory}"
+            )
+        for name in ("iterations", "episodes_per_iteration", "epochs_per_iteration", "batch_size"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.beta <= 0:
+            raise ValueError(f"beta must be > 0, got {self.beta}")
+        if self.model.history_features not in ("obs_act_delta", "delta_act"):
+            raise ValueError(
+                f"model.history_features must be 'obs_act_delta' or 'delta_act', "
+                f"got {self.model.history_features!r}"
+            )
+        if self.device not in ("cpu", "cuda", "auto"):
+            raise ValueError(f"device must be 'cpu', 'cuda' or 'auto', got {self.device!r}")
+
+    # ------------------------------------------------------------------ serialisation
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Config:
+        d = dict(d)
+        model = ModelConfig(**{**d.pop("model", {})})
+        model.encoder_hidden = tuple(model.encoder_hidden)
+        planner_d = dict(d.pop("planner", {}))
+        cem = CEMConfig(**planner_d.pop("cem", {}))
+        planner = PlannerConfig(cem=cem, **planner_d)
+        cfg = cls(model=model, planner=planner, **d)
+        cfg.validate()
+        return cfg
+
+    def digest(self) -> str:
+        """A short hash of the whole configuration (used to name cached runs)."""
+        text = json.dumps(self.to_dict(), sort_keys=True, default=str)
+        return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
+def _replace_nested(obj: Any, values: dict[str, Any]) -> Any:
+    names = {f.name for f in dataclasses.fields(obj)}
+    unknown = sorted(set(values) - names)
+    if unknown:
+        raise ValueError(
+            f"unknown {type(obj).__name__} field(s) {unknown}; allowed: {sorted(names)}"
+        )
+    new = {}
+    for key, value in values.items():
+        current = getattr(obj, key)
+        if dataclasses.is_dataclass(current) and isinstance(value, dict):
+            value = _replace_nested(current, value)
+        new[key] = value
+    return dataclasses.replace(obj, **new)
+
+
+def _smoke() -> Config:
+    # Seconds per run: tiny networks, two iterations, a short planner. Checks plumbing, not science.
+    return Config(
+        iterations=2,
+        episodes_per_iteration=4,
+        epochs_per_iteration=2,
+        max_steps_per_epoch=10,
+        batch_size=32,
+        segments_per_trajectory=8,
+        model=ModelConfig(encoder_hidden=(32, 32), ensemble_size=2, hidden_dim=32),
+        planner=PlannerConfig(
+            horizon=5,
+            particles=2,
+            cem=CEMConfig(population=16, elites=4, iterations=2),
+        ),
+        eval_episodes_per_setting=1,
+        eval_settings=2,
+        eval_transitions=200,
+        open_loop_horizon=5,
+    )
+
+
+def _book() -> Config:
+    # Minutes per run on a 2-core laptop: the paper's networks, fewer iterations and epochs,
+    # a lighter planner. Chosen so that `make book` stays under 20 minutes.
+    return Config(
+        iterations=4,
+        episodes_per_iteration=10,
+        collect="random",
+        epochs_per_iteration=5,
+        max_steps_per_epoch=100,
+        batch_size=128,
+        segments_per_trajectory=8,
+        model=ModelConfig(),
+        planner=PlannerConfig(
+            horizon=15,
+            particles=5,
+            cem=CEMConfig(population=64, elites=8, iterations=3),
+        ),
+        eval_episodes_per_setting=1,
+        eval_settings=None,
+        eval_transitions=2000,
+        open_loop_horizon=20,
+    )
+
+
+def _paper() -> Config:
+    # The paper's protocol (tables.json: hyperparameters_paper and _reference_code).
+    return Config(
+        iterations=20,
+        episodes_per_iteration=10,
+        collect="mpc",
+        epochs_per_iteration=50,
+        batch_size=128,
+        model=ModelConfig(),
+        planner=PlannerConfig(
+            horizon=30,
+            particles=20,
+            cem=CEMConfig(population=200, elites=50, iterations=5, alpha=0.1),
+        ),
+        eval_episodes_per_setting=10,
+    )
+
+
+_PRESETS = {"smoke": _smoke, "book": _book, "paper": _paper}

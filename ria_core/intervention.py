@@ -1,0 +1,133 @@
+"""The intervention of Sec. 3.4: causal-effect distances between contexts and their similarity.
+
+For a batch of S states (with actions) and B contexts, the average controlled direct effect
+(ACDE, eq. 5) of switching the context from z_j to z_k is, with f's predicted mean mu,
+
+    d[j, k] = mean_i mean_dims |mu(s_i, a_i, z_j) - mu(s_i, a_i, z_k)|,
+
+an L1 distance in the model's (normalised) output space. It is symmetric with a zero diagonal.
+Minimised over same-trajectory pairs it is the dist loss; mapped through
+:func:`similarity_weights` it gives the soft targets w of eq. 6.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import torch
+from torch import Tensor
+
+MeanFn = Callable[[Tensor, Tensor, Tensor], Tensor]
+"""``mean_fn(obs [N, ds], act [N, da], z [N, dz]) -> mean [N, d]``, row by row."""
+
+
+def pairwise_l1(mu: Tensor) -> Tensor:
+    """ACDE distances from precomputed means.
+
+    Args:
+        mu: ``[..., S, B, d]``, the mean for state i (dim -3) under context j (dim -2); e.g.
+            ``GaussianEnsemble.pairwise_mean`` output, whose leading dim is the member.
+
+    Returns:
+        ``[..., B, B]``, ``out[..., j, k] = mean_i mean_d |mu[..., i, j] - mu[..., i, k]|``.
+
+    Memory: ``torch.cdist(p=1)`` per state builds ``[..., S, B, B]`` and never the
+    ``[..., S, B, B, d]`` difference tensor of the naive broadcast (a factor d less; d = 17 for
+    HalfCheetah). Its backward is exact (``sign`` of the differences, 0 at ties, as ``abs``).
+    """
+    if mu.dim() < 3:
+        raise ValueError(f"mu must have shape [..., S, B, d], got {tuple(mu.shape)}")
+    if not mu.is_floating_point():
+        raise TypeError(f"mu must be a floating-point tensor, got {mu.dtype}")
+    dist = torch.cdist(mu, mu, p=1.0).mean(dim=-3) / mu.shape[-1]
+    # The mean over states can round (j, k) and (k, j) differently (vectorised reduction lanes);
+    # averaging with the transpose makes the result exactly symmetric at no cost in accuracy.
+    return 0.5 * (dist + dist.mT)
+
+
+def acde(
+    mean_fn: MeanFn,
+    obs: Tensor,
+    act: Tensor,
+    z: Tensor,
+    n_states: int | None = None,
+    generator: torch.Generator | None = None,
+) -> Tensor:
+    """The ACDE matrix (eq. 5) between all pairs of a batch of contexts.
+
+    ``mean_fn`` is called ONCE, on all S x B (state, context) rows (row ``i * B + j`` holds
+    state i and context j); no Python loop over pairs. Gradients flow to ``z`` and to
+    whatever ``mean_fn`` depends on (the dist loss needs both).
+
+    Args:
+        mean_fn: ``(obs [N, ds], act [N, da], z [N, dz]) -> mean [N, d]``.
+        obs: ``[S, ds]`` states s_i, drawn from the data (the paper uses the mini-batch).
+        act: ``[S, da]`` actions a_i.
+        z: ``[B, dz]`` contexts.
+        n_states: if given, average over a random subset of this many of the S states, drawn
+            without replacement: an unbiased estimate of the full average at n_states / S of
+            the cost.
+        generator: random generator for that subset (for reproducibility).
+
+    Returns:
+        d: ``[B, B]``, symmetric, zero diagonal.
+    """
+    if obs.dim() != 2 or act.dim() != 2 or z.dim() != 2:
+        raise ValueError(
+            "need obs [S, ds], act [S, da], z [B, dz], got "
+            f"obs {tuple(obs.shape)}, act {tuple(act.shape)}, z {tuple(z.shape)}"
+        )
+    if obs.shape[0] != act.shape[0]:
+        raise ValueError(
+            f"obs and act need the same S, got obs {tuple(obs.shape)}, act {tuple(act.shape)}"
+        )
+    n_total = obs.shape[0]
+    if n_states is not None:
+        if not 1 <= n_states <= n_total:
+            raise ValueError(f"n_states must be in [1, S={n_total}], got {n_states}")
+        if n_states < n_total:
+            device = generator.device if generator is not None else obs.device
+            idx = torch.randperm(n_total, generator=generator, device=device)[:n_states]
+            idx = idx.to(obs.device)
+            obs, act = obs[idx], act[idx]
+    n_obs, n_ctx = obs.shape[0], z.shape[0]
+    obs_rows = obs.unsqueeze(1).expand(-1, n_ctx, -1).reshape(n_obs * n_ctx, -1)
+    act_rows = act.unsqueeze(1).expand(-1, n_ctx, -1).reshape(n_obs * n_ctx, -1)
+    z_rows = z.unsqueeze(0).expand(n_obs, -1, -1).reshape(n_obs * n_ctx, -1)
+    mean = mean_fn(obs_rows, act_rows, z_rows)
+    if mean.dim() != 2 or mean.shape[0] != n_obs * n_ctx:
+        raise ValueError(
+            f"mean_fn must return [N={n_obs * n_ctx}, d] for N input rows, got {tuple(mean.shape)}"
+        )
+    return pairwise_l1(mean.reshape(n_obs, n_ctx, -1))
+
+
+def similarity_weights(d: Tensor, beta: float = 0.6) -> Tensor:
+    """Map ACDE distances to similarities ``w = exp(-d_norm / beta)``, with no gradient.
+
+    ``d_norm = d / (std(d) + 1e-6)``, the std taken over all B x B entries (population std,
+    correction 0), so that one beta suits tasks whose state sizes and scales differ (the paper
+    says "normalize d with batch variance"; dividing by the std is what makes d_norm scale-free).
+    The result is detached: the paper treats w as a constant target.
+
+    Args:
+        d: ``[B, B]`` distances (``[..., B, B]`` works too: std per trailing B x B matrix).
+        beta: temperature, > 0 (0.6 in the paper); smaller beta, sharper similarities.
+
+    Returns:
+        w: ``[B, B]`` in (0, 1], 1 where d is 0 (mathematically; an extreme outlier distance
+        can underflow to exactly 0 in floating point).
+    """
+    try:
+        beta_value = float(beta)
+    except (TypeError, ValueError):
+        beta_value = math.nan
+    if not (math.isfinite(beta_value) and beta_value > 0):
+        raise ValueError(f"beta must be a finite number > 0, got {beta!r}")
+    if d.dim() < 2 or d.shape[-1] != d.shape[-2]:
+        raise ValueError(f"d must have shape [B, B], got {tuple(d.shape)}")
+    with torch.no_grad():
+        d = d.detach()
+        std = d.std(dim=(-2, -1), keepdim=True, correction=0)
+        return torch.exp(-(d / (std + 1e-6)) / beta_value)

@@ -1,0 +1,97 @@
+"""Methods are configurations of one trainer, not copies of it.
+
+Each :class:`MethodSpec` says which parts of the model exist and which loss terms are on. The
+trainer (``ria_core.training``) reads only these flags, so RIA, its ablations and the baselines
+share the data pipeline, the networks, the optimiser and the planner.
+
+======================  =========  ==============  ==========================  ===========
+method                  context    z injection     relation loss               dist loss
+======================  =========  ==============  ==========================  ===========
+``ria``                 yes        late            eq. 6, trajectory + ACDE w  trajectory
+``no_intervention``     yes        late            eq. 2, trajectory labels    off
+``true_label``          yes        late            eq. 2, TRUE environment ids environment
+``pets``                no         none            off                         off
+``cadm``                yes        input           off (+ backward model)      off
+======================  =========  ==============  ==========================  ===========
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class MethodSpec:
+    """Which model parts and loss terms a method uses."""
+
+    name: str
+    """The method's name, as given to ``--method``."""
+    description: str
+    """One line for tables and ``--help``."""
+    uses_context: bool
+    """Whether the context encoder g exists and z enters f."""
+    z_injection: str | None
+    """Where z enters f (``late``/``input``/``none``); None: take ``ModelConfig.z_injection``."""
+    relation: str
+    """Relation loss: ``none``, ``trajectory`` (eq. 2), ``intervention`` (eq. 6) or
+    ``true_label`` (eq. 2 with the true environment ids: the paper's oracle)."""
+    dist: str
+    """Dist loss pairs: ``none``, ``trajectory`` (same trajectory) or ``true_label``."""
+    backward_weight: float = 0.0
+    """Weight of a backward model b(s', a, z) -> s - s' trained beside f (CaDM: 0.5)."""
+
+
+METHODS: dict[str, MethodSpec] = {
+    m.name: m
+    for m in [
+        MethodSpec(
+            "ria",
+            "RIA: prediction + intervention relation loss (eq. 6) + dist loss",
+            uses_context=True,
+            z_injection=None,
+            relation="intervention",
+            dist="trajectory",
+        ),
+        MethodSpec(
+            "no_intervention",
+            "RIA without the intervention: relation loss on trajectory labels only (eq. 2)",
+            uses_context=True,
+            z_injection=None,
+            relation="trajectory",
+            dist="none",
+        ),
+        MethodSpec(
+            "true_label",
+            "Oracle: relation + dist loss with the true environment ids",
+            uses_context=True,
+            z_injection=None,
+            relation="true_label",
+            dist="true_label",
+        ),
+        MethodSpec(
+            "pets",
+            "PETS: probabilistic ensemble without context",
+            uses_context=False,
+            z_injection="none",
+            relation="none",
+            dist="none",
+        ),
+        MethodSpec(
+            "cadm",
+            "CaDM: context at the input of f, plus a backward model (weight 0.5)",
+            uses_context=True,
+            z_injection="input",
+            relation="none",
+            dist="none",
+            backward_weight=0.5,
+        ),
+    ]
+}
+
+
+def get_method(name: str) -> MethodSpec:
+    """Return the method called ``name`` (ValueError naming the allowed ones otherwise)."""
+    try:
+        return METHODS[name]
+    except KeyError:
+        raise ValueError(f"unknown method {name!r}; allowed: {', '.join(METHODS)}") from None

@@ -1,0 +1,35 @@
+"""Neural building blocks: normaliser, context encoder g, dynamics model f, relational heads h."""
+
+from ria_core.models.encoder import ContextEncoder
+from ria_core.models.ensemble import (
+    PETS_WEIGHT_DECAY,
+    Z_INJECTIONS,
+    EnsembleLinear,
+    GaussianEnsemble,
+    ZInjection,
+    pets_weight_decay,
+)
+from ria_core.models.heads import (
+    HEAD_KINDS,
+    ConcatRelationalHead,
+    HeadKind,
+    SymmetricRelationalHead,
+    make_relational_head,
+)
+from ria_core.models.normalizer import Normalizer
+
+__all__ = [
+    "HEAD_KINDS",
+    "PETS_WEIGHT_DECAY",
+    "Z_INJECTIONS",
+    "ConcatRelationalHead",
+    "ContextEncoder",
+    "EnsembleLinear",
+    "GaussianEnsemble",
+    "HeadKind",
+    "Normalizer",
+    "SymmetricRelationalHead",
+    "ZInjection",
+    "make_relational_head",
+    "pets_weight_decay",
+]

@@ -1,0 +1,326 @@
+"""Algorithm 1 of the paper: iterations of (collect episodes, then train on all data so far).
+
+One trainer serves every method; :class:`ria_core.methods.MethodSpec` switches loss terms on and
+off. Per gradient step (the inner loop of Algorithm 1), for a batch of B samples:
+
+1. contexts ``z = g(tau)`` from each sample's history window;
+2. prediction loss (eq. 1): Gaussian NLL of the ensemble on the normalised state difference;
+3. for ``ria``: the ACDE matrix ``d [B, B]`` (eq. 5) from the model's predicted means under every
+   (state, context) pair, similarity ``w = exp(-d / beta)`` (no gradient), the intervention
+   relation loss (eq. 6) and the dist loss (mean ``d`` over same-trajectory pairs);
+4. one Adam step on the sum.
+
+The run folder (when given) holds ``config.json``, ``losses.csv`` (one row per epoch, written as
+training goes), ``model.pt`` (after every iteration), ``data.npz`` and ``train.json``.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import Tensor
+from tqdm.auto import tqdm
+
+from ria_core.config import Config
+from ria_core.data import Batch, SegmentSampler, TransitionDataset
+from ria_core.envs import get_family, make
+from ria_core.intervention import pairwise_l1, similarity_weights
+from ria_core.losses import dist_loss, gaussian_nll, relation_loss
+from ria_core.methods import MethodSpec, get_method
+from ria_core.model import ContextualDynamics
+from ria_core.planning.mpc import MPCAgent
+from ria_core.rollout import RandomPolicy, collect
+
+LOSS_TERMS = ("total", "nll", "relation", "dist", "backward", "reg")
+"""Columns of ``losses.csv`` besides iteration/epoch (terms a method does not use are 0)."""
+
+
+@dataclass
+class TrainResult:
+    """What :func:`train` returns: the trained model and everything needed to analyse it."""
+
+    model: ContextualDynamics
+    """The trained encoder + dynamics + head, in eval mode."""
+    dataset: TransitionDataset
+    """All training trajectories collected."""
+    config: Config
+    """The configuration that produced this run."""
+    run_dir: Path | None
+    """The run folder (None when training ran without one)."""
+    losses: list[dict[str, float]] = field(default_factory=list)
+    """One row per epoch: iteration, epoch, steps and the mean of each loss term."""
+    iterations: list[dict[str, float]] = field(default_factory=list)
+    """One row per iteration: mean return of the episodes collected, wall times."""
+    wall_time: float = 0.0
+    """Seconds spent in :func:`train`."""
+
+
+def resolve_device(name: str) -> torch.device:
+    """``cpu`` | ``cuda`` | ``auto`` -> a torch device (auto: a GPU when present)."""
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cuda" and not torch.cuda.is_available():
+        raise ValueError("device='cuda' was asked for but no CUDA GPU is available; use 'auto'")
+    return torch.device(name)
+
+
+def build_model(config: Config) -> ContextualDynamics:
+    """The untrained model of ``config.method`` for ``config.env``."""
+    spec = get_family(config.env)
+    return ContextualDynamics(spec.obs_dim, spec.act_dim, config.model, get_method(config.method))
+
+
+def action_bounds(env_name: str) -> tuple[np.ndarray, np.ndarray]:
+    """``(low [da], high [da])`` of a family's action space."""
+    env = make(env_name)
+    try:
+        return env.action_space.low.copy(), env.action_space.high.copy()
+    finally:
+        env.close()
+
+
+def make_agent(model: ContextualDynamics, config: Config, seed: int) -> MPCAgent:
+    """An MPC agent that plans with ``model`` and the family's known reward."""
+    low, high = action_bounds(config.env)
+    return MPCAgent(model, get_family(config.env).reward_fn, low, high, config.planner, seed=seed)
+
+
+# ---------------------------------------------------------------------- the losses of one step
+def compute_losses(
+    model: ContextualDynamics,
+    batch: Batch,
+    method: MethodSpec,
+    config: Config,
+    generator: torch.Generator | None = None,
+) -> dict[str, Tensor]:
+    """All loss terms of one batch, and their weighted sum under ``"total"``."""
+    z = model.encode(batch.history)  # [B, dz] or None
+    mean, log_var = model(batch.obs, batch.act, z)  # [E, B, ds]
+    target = model.target(batch.obs, batch.next_obs).unsqueeze(0).expand_as(mean)
+    terms: dict[str, Tensor] = {"nll": gaussian_nll(mean, log_var, target)}
+    # PETS adds its regulariser to the NLL summed over members; ours is averaged, hence / E.
+    terms["reg"] = model.dynamics.regularization() / model.ensemble_size
+
+    needs_d = method.relation == "intervention" or method.dist != "none"
+    d = None
+    if needs_d:
+        obs, act = batch.obs, batch.act
+        if config.acde_states is not None and config.acde_states < len(obs):
+            pick = torch.randperm(len(obs), generator=generator, device=obs.device)
+            pick = pick[: config.acde_states]
+            obs, act = obs[pick], act[pick]
+        # Per member [E, B, B], then averaged: the distance as the whole ensemble sees it.
+        d = pairwise_l1(model.pairwise_mean(obs, act, z)).mean(dim=0)
+
+    same_traj = batch.same_trajectory()
+    if method.relation != "none":
+        logits = model.head.pairwise_logits(z)
+        if method.relation == "intervention":
+            terms["relation"] = relation_loss(logits, same_traj, similarity_weights(d, config.beta))
+        elif method.relation == "trajectory":
+            terms["relation"] = relation_loss(logits, same_traj)
+        else:  # true_label: the oracle knows which samples share an environment
+            terms["relation"] = relation_loss(logits, batch.same_environment())
+    if method.dist != "none":
+        same = same_traj if method.dist == "trajectory" else batch.same_environment()
+        terms["dist"] = dist_loss(d, same)
+    if model.backward_model is not None:
+        x_back = model._expand(model.model_input(batch.next_obs, batch.act))
+        b_mean, b_log_var = model.backward_model(x_back, model._expand(z))
+        terms["backward"] = gaussian_nll(b_mean, b_log_var, -target)
+
+    weights = {
+        "nll": 1.0,
+        "reg": 1.0,
+        "relation": config.relation_weight,
+        "dist": config.dist_weight,
+        "backward": method.backward_weight,
+    }
+    terms["total"] = sum(weights[k] * v for k, v in terms.items())
+    return terms
+
+
+def _check_finite(terms: dict[str, Tensor], where: str) -> None:
+    for name, value in terms.items():
+        v = float(value.detach())
+        if not math.isfinite(v):
+            raise FloatingPointError(
+                f"{where}: loss term '{name}' is {v}. Try a smaller lr, grad_clip, or check the "
+                "data for non-finite observations."
+            )
+
+
+# ---------------------------------------------------------------------- the run folder
+class _RunWriter:
+    """Writes a run folder as training goes, so a crash loses at most one iteration."""
+
+    def __init__(self, run_dir: Path | None, config: Config) -> None:
+        self.run_dir = run_dir
+        if run_dir is None:
+            return
+        run_dir.mkdir(parents=True, exist_ok=True)
+        (run_dir / "config.json").write_text(json.dumps(config.to_dict(), indent=2))
+        self._csv = open(run_dir / "losses.csv", "w", newline="")  # noqa: SIM115
+        self._writer = csv.DictWriter(
+            self._csv, fieldnames=["iteration", "epoch", "steps", *LOSS_TERMS]
+        )
+        self._writer.writeheader()
+
+    def epoch(self, row: dict[str, float]) -> None:
+        if self.run_dir is not None:
+            self._writer.writerow(row)
+            self._csv.flush()
+
+    def checkpoint(self, model: ContextualDynamics, dataset: TransitionDataset) -> None:
+        if self.run_dir is None:
+            return
+        tmp = self.run_dir / "model.pt.tmp"
+        model.save(tmp)
+        tmp.replace(self.run_dir / "model.pt")
+        tmp = self.run_dir / "data.tmp.npz"
+        dataset.save(tmp)
+        tmp.replace(self.run_dir / "data.npz")
+
+    def finish(self, info: dict[str, Any]) -> None:
+        if self.run_dir is not None:
+            self._csv.close()
+            (self.run_dir / "train.json").write_text(json.dumps(info, indent=2))
+
+
+# ---------------------------------------------------------------------- Algorithm 1
+def train(
+    config: Config,
+    run_dir: str | Path | None = None,
+    progress: bool = True,
+) -> TrainResult:
+    """Run Algorithm 1 for ``config`` and return the trained model with its data.
+
+    Iteration 0 collects with random actions; later iterations with the MPC agent (or random
+    actions again when ``config.collect == "random"``). After each collection the model trains
+    ``config.epochs_per_iteration`` epochs over all data so far, with no re-initialisation.
+    """
+    config.validate()
+    start = time.perf_counter()
+    if config.threads is not None:
+        torch.set_num_threads(config.threads)
+    device = resolve_device(config.device)
+    torch.manual_seed(config.seed)
+    rng = np.random.default_rng(config.seed)
+    generator = torch.Generator(device=device).manual_seed(config.seed)
+    method = get_method(config.method)
+    spec = get_family(config.env)
+    run_dir = None if run_dir is None else Path(run_dir)
+    writer = _RunWriter(run_dir, config)
+
+    model = build_model(config).to(device)
+    dataset = TransitionDataset(history_len=config.model.history_len)
+    params = [p for p in model.parameters() if p.requires_grad]
+    optimizer = torch.optim.Adam(params, lr=config.lr)
+    sampler = SegmentSampler(dataset, config.batch_size, config.segments_per_trajectory, rng)
+    low, high = action_bounds(config.env)
+    result = TrainResult(model=model, dataset=dataset, config=config, run_dir=run_dir)
+
+    bar = tqdm(range(config.iterations), desc=f"{config.method}/{config.env}", disable=not progress)
+    for it in bar:
+        t0 = time.perf_counter()
+        model.eval()
+        if it == 0 or config.collect == "random":
+            policy = RandomPolicy(low, high, seed=config.seed * 1000 + it)
+        else:
+            policy = make_agent(model, config, seed=config.seed * 1000 + it)
+        new = collect(
+            config.env,
+            "train",
+            config.episodes_per_iteration,
+            policy,
+            seed=config.seed * 1000 + it,
+            history_len=config.model.history_len,
+        )
+        dataset.add(new)
+        t_collect = time.perf_counter() - t0
+        model.fit_normalizers(dataset)
+
+        model.train()
+        t1 = time.perf_counter()
+        for epoch in range(config.epochs_per_iteration):
+            sums = dict.fromkeys(LOSS_TERMS, 0.0)
+            steps = 0
+            for index in sampler.epoch(config.max_steps_per_epoch):
+                batch = dataset.batch(index, device=device)
+                terms = compute_losses(model, batch, method, config, generator)
+                _check_finite(terms, f"iteration {it}, epoch {epoch}, step {steps}")
+                optimizer.zero_grad(set_to_none=True)
+                terms["total"].backward()
+                if config.grad_clip is not None:
+                    torch.nn.utils.clip_grad_norm_(params, config.grad_clip)
+                optimizer.step()
+                for k, v in terms.items():
+                    sums[k] += float(v.detach())
+                steps += 1
+            row = {"iteration": it, "epoch": epoch, "steps": steps}
+            row.update({k: sums[k] / steps for k in LOSS_TERMS})
+            result.losses.append(row)
+            writer.epoch(row)
+        model.eval()
+        writer.checkpoint(model, dataset)
+        it_row = {
+            "iteration": it,
+            "episodes": len(new),
+            "transitions": len(dataset),
+            "collect_return": float(np.mean([t.episode_return for t in new])),
+            "collect_seconds": t_collect,
+            "train_seconds": time.perf_counter() - t1,
+        }
+        result.iterations.append(it_row)
+        bar.set_postfix(
+            loss=f"{result.losses[-1]['total']:.3f}", ret=f"{it_row['collect_return']:.0f}"
+        )
+
+    result.wall_time = time.perf_counter() - start
+    writer.finish(
+        {"wall_time": result.wall_time, "iterations": result.iterations, "spec": spec.name}
+    )
+    return result
+
+
+def load_run(run_dir: str | Path) -> TrainResult:
+    """Reload a run folder written by :func:`train` (model, data, config, loss log)."""
+    run_dir = Path(run_dir)
+    missing = [n for n in ("config.json", "model.pt", "data.npz") if not (run_dir / n).exists()]
+    if missing:
+        raise FileNotFoundError(f"{run_dir} is not a complete run folder: missing {missing}")
+    config = Config.from_dict(json.loads((run_dir / "config.json").read_text()))
+    model = ContextualDynamics.load(run_dir / "model.pt")
+    model.eval()
+    if model.method.name != config.method:
+        raise ValueError(
+            f"{run_dir}: model.pt holds a '{model.method.name}' model but config.json says "
+            f"'{config.method}'"
+        )
+    dataset = TransitionDataset.load(run_dir / "data.npz")
+    losses = []
+    if (run_dir / "losses.csv").exists():
+        with open(run_dir / "losses.csv") as fh:
+            losses = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(fh)]
+    info = (
+        json.loads((run_dir / "train.json").read_text())
+        if (run_dir / "train.json").exists()
+        else {}
+    )
+    return TrainResult(
+        model=model,
+        dataset=dataset,
+        config=config,
+        run_dir=run_dir,
+        losses=losses,
+        iterations=info.get("iterations", []),
+        wall_time=info.get("wall_time", 0.0),
+    )

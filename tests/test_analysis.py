@@ -1,0 +1,260 @@
+"""Tests of ria_core.analysis on constructed arrays whose answers are known."""
+
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+import pytest
+from sklearn.datasets import make_blobs
+
+from ria_core.analysis import (
+    METRICS,
+    cluster_scores,
+    clustering_table,
+    distance_rank_correlation,
+    pair_auroc,
+    plot_embedding,
+    plot_pair_scores,
+    plot_scores_bar,
+    plot_similarity_boxes,
+    probe_r2,
+    variance_decomposition,
+)
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(0)
+
+
+def _n_points(ax) -> int:
+    return sum(len(c.get_offsets()) for c in ax.collections)
+
+
+# --- clustering -------------------------------------------------------------------------------
+
+
+def test_cluster_scores_perfect_on_separated_blobs():
+    Z, labels = make_blobs(n_samples=300, centers=6, n_features=4, cluster_std=0.05, random_state=1)
+    scores = cluster_scores(Z, labels, seed=0)
+    assert list(scores) == ["homogeneity", "completeness", "v_measure", "ari", "ami"]
+    assert list(scores) == list(METRICS)
+    for name, value in scores.items():
+        assert isinstance(value, float)
+        assert value == pytest.approx(1.0, abs=1e-9), name
+
+
+def test_cluster_scores_chance_on_random_labels(rng):
+    Z, _ = make_blobs(n_samples=600, centers=5, n_features=3, cluster_std=0.1, random_state=2)
+    labels = rng.integers(0, 5, size=len(Z))
+    scores = cluster_scores(Z, labels, seed=0)
+    assert abs(scores["ari"]) < 0.05
+    assert abs(scores["ami"]) < 0.05
+
+
+def test_cluster_scores_deterministic_and_standardize_option(rng):
+    Z = rng.normal(size=(200, 3))
+    labels = np.repeat(np.arange(4), 50)
+    assert cluster_scores(Z, labels, seed=3) == cluster_scores(Z, labels, seed=3)
+    # A huge uninformative dimension hides the clusters in raw ẑ; standardising recovers them.
+    Z2, lab2 = make_blobs(n_samples=200, centers=4, n_features=6, cluster_std=0.05, random_state=0)
+    Z2 = np.hstack([1e-3 * Z2, rng.normal(size=(200, 1))])
+    raw = cluster_scores(Z2, lab2, seed=0)["ari"]
+    std = cluster_scores(Z2, lab2, seed=0, standardize=True)["ari"]
+    assert std > 0.95 > raw
+    with pytest.raises(ValueError):
+        cluster_scores(Z, np.zeros(200))
+
+
+def test_clustering_table_layout():
+    ours = {
+        "RIA": dict.fromkeys(METRICS, 0.9),
+        "CaDM": dict.fromkeys(METRICS, 0.5),
+    }
+    plain = clustering_table(ours, None)
+    assert isinstance(plain, pd.DataFrame)
+    assert list(plain.index) == ["RIA", "CaDM"]
+    assert list(plain.columns) == list(METRICS)
+
+    paper = {
+        "_note": "skipped",
+        "RIA": [1, 0.932, 0.932, 0.937, 0.931],
+        "TMCL": {
+            "homogeneity": 0,
+            "completeness": 0.298,
+            "v_measure": 0.217,
+            "ari": 0.088,
+            "ami": 0.165,
+        },
+    }
+    both = clustering_table(ours, paper)
+    assert list(both.index) == ["RIA", "CaDM", "TMCL"]
+    assert both.columns.nlevels == 2
+    assert both.loc["RIA", ("ari", "ours")] == 0.9
+    assert both.loc["RIA", ("ari", "paper")] == 0.937
+    assert np.isnan(both.loc["CaDM", ("ari", "paper")])
+    assert np.isnan(both.loc["TMCL", ("ami", "ours")])
+    assert both.loc["TMCL", ("ami", "paper")] == 0.165
+
+
+# --- probes -----------------------------------------------------------------------------------
+
+
+def _settings(rng, n_env=12, per_env=40):
+    """Two log-uniform parameters per environment, ``per_env`` rows each."""
+    env_params = np.exp(rng.uniform(np.log(0.2), np.log(1.8), size=(n_env, 2)))
+    env_ids = np.repeat(np.arange(n_env), per_env)
+    return env_params[env_ids], env_ids
+
+
+def test_probe_recovers_linear_map(rng):
+    params, env_ids = _settings(rng)
+    A = rng.normal(size=(2, 5))
+    Z = np.log(params) @ A + 1e-3 * rng.normal(size=(len(params), 5))
+    r2 = probe_r2(Z, params, ["mass", "length"], groups=env_ids, seed=0)
+    assert set(r2) == {"mass", "length"}
+    assert min(r2.values()) > 0.95
+
+
+def test_probe_noise_gives_no_r2(rng):
+    params, env_ids = _settings(rng)
+    Z = rng.normal(size=(len(params), 8))
+    r2 = probe_r2(Z, params, ["mass", "length"], groups=env_ids, seed=0)
+    assert max(r2.values()) < 0.1
+
+
+def test_probe_groups_prevent_trajectory_leak(rng):
+    n_traj, per_traj = 30, 10
+    traj_ids = np.repeat(np.arange(n_traj), per_traj)
+    params = np.exp(rng.normal(size=n_traj))[traj_ids]
+    # ẑ identifies the trajectory but carries nothing about the parameter beyond memorisation.
+    Z = np.eye(n_traj)[traj_ids] + 1e-3 * rng.normal(size=(len(traj_ids), n_traj))
+    leaky = probe_r2(Z, params, ["mass"], groups=None, seed=0)["mass"]
+    grouped = probe_r2(Z, params, ["mass"], groups=traj_ids, seed=0)["mass"]
+    assert leaky > 0.8
+    assert grouped < 0.2
+
+
+def test_probe_constant_parameter_is_nan(rng):
+    params, env_ids = _settings(rng)
+    params[:, 1] = 1.0
+    r2 = probe_r2(np.log(params[:, :1]), params, ["mass", "length"], groups=env_ids)
+    assert r2["mass"] > 0.95
+    assert np.isnan(r2["length"])
+
+
+def test_distance_rank_correlation(rng):
+    params, _ = _settings(rng, n_env=8, per_env=5)
+    logp = np.log(params)
+    dp = np.linalg.norm(logp[:, None] - logp[None], axis=-1)
+    assert distance_rank_correlation(np.sqrt(dp) + 3 * dp**2, params) == pytest.approx(1.0)
+    d_rand = rng.uniform(size=dp.shape)
+    assert abs(distance_rank_correlation(d_rand, params)) < 0.1
+    # The lower triangle is ignored.
+    d_upper = np.triu(dp, 1) + np.tril(d_rand, -1)
+    assert distance_rank_correlation(d_upper, params) == pytest.approx(1.0)
+
+
+def test_variance_decomposition(rng):
+    n_env, n_traj, per_traj = 5, 4, 6
+    env_ids = np.repeat(np.arange(n_env), n_traj * per_traj)
+    # Trajectory ids restart in every environment: the pair (env, traj) is the trajectory.
+    traj_ids = np.tile(np.repeat(np.arange(n_traj), per_traj), n_env)
+    n = len(env_ids)
+
+    Z = rng.normal(size=(n, 3))
+    shares = variance_decomposition(Z, env_ids, traj_ids)
+    assert set(shares) == {"env", "traj", "residual"}
+    assert sum(shares.values()) == pytest.approx(1.0)
+
+    Z_env = rng.normal(size=(n_env, 3))[env_ids]
+    assert variance_decomposition(Z_env, env_ids, traj_ids)["env"] == pytest.approx(1.0)
+
+    traj_key = env_ids * n_traj + traj_ids
+    Z_traj = rng.normal(size=(n_env * n_traj, 3))[traj_key]
+    Z_traj -= np.stack([Z_traj[env_ids == e].mean(0) for e in range(n_env)])[env_ids]
+    assert variance_decomposition(Z_traj, env_ids, traj_ids)["traj"] == pytest.approx(1.0)
+
+    Z_res = rng.normal(size=(n, 3))
+    for t in np.unique(traj_key):
+        Z_res[traj_key == t] -= Z_res[traj_key == t].mean(0)
+    assert variance_decomposition(Z_res, env_ids, traj_ids)["residual"] == pytest.approx(1.0)
+
+
+def test_pair_auroc():
+    labels = np.repeat(np.arange(3), 4)
+    same = labels[:, None] == labels[None]
+    assert pair_auroc(same.astype(float), same) == pytest.approx(1.0)
+    assert pair_auroc(np.ones_like(same, float), same) == pytest.approx(0.5)
+
+
+# --- plots ------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("method", ["pca", "tsne"])
+def test_plot_embedding_counts_points(rng, method):
+    Z, labels = make_blobs(n_samples=60, centers=4, n_features=5, random_state=0)
+    is_test = labels == 3
+    fig = plot_embedding(Z, labels, method=method, is_test=is_test, label_names={0: "m=0.5"})
+    try:
+        ax = fig.axes[0]
+        assert _n_points(ax) == 60
+        assert len(ax.collections) == 2  # train dots, test crosses
+        texts = [t.get_text() for t in ax.get_legend().get_texts()]
+        assert "m=0.5" in texts and "test setting" in texts
+    finally:
+        plt.close(fig)
+
+
+def test_plot_embedding_many_labels_uses_colorbar(rng):
+    labels = np.repeat(np.arange(20), 5)
+    Z = rng.normal(size=(100, 3)) + labels[:, None]
+    fig, ax = plt.subplots()
+    try:
+        out = plot_embedding(Z, labels, ax=ax, title="x")
+        assert out is fig
+        assert _n_points(ax) == 100
+        assert len(fig.axes) == 2  # the axes and its colorbar
+    finally:
+        plt.close(fig)
+
+
+def test_plot_similarity_boxes(rng):
+    labels = np.repeat([0.5, 0.75, 1.0, 1.25], 50)
+    w = np.clip(rng.normal(0.3 + 0.5 * (labels == 1.0), 0.1), 0, 1)
+    fig = plot_similarity_boxes(w, labels, anchor_label=1.0, title="pendulum")
+    try:
+        ax = fig.axes[0]
+        assert len(ax.patches) == 4
+        anchor_face = ax.patches[2].get_facecolor()
+        assert anchor_face != ax.patches[0].get_facecolor()
+        with pytest.raises(ValueError):
+            plot_similarity_boxes(w, labels, anchor_label=9.0)
+    finally:
+        plt.close("all")
+
+
+@pytest.mark.parametrize("kind", ["hist", "violin"])
+def test_plot_pair_scores(rng, kind):
+    labels = np.repeat(np.arange(4), 10)
+    same = labels[:, None] == labels[None]
+    scores = np.clip(0.2 + 0.6 * same + 0.1 * rng.normal(size=same.shape), 0, 1)
+    fig = plot_pair_scores(scores, same, kind=kind, bins=20)
+    try:
+        ax = fig.axes[0]
+        if kind == "hist":
+            assert len(ax.patches) == 2 * 20
+        else:
+            assert len(ax.get_xticks()) == 2
+        assert "AUROC" in ax.get_title()
+    finally:
+        plt.close(fig)
+
+
+def test_plot_scores_bar():
+    fig = plot_scores_bar({"RIA": dict.fromkeys(METRICS, 0.9), "CaDM": dict.fromkeys(METRICS, 0.4)})
+    try:
+        assert len(fig.axes[0].patches) == 2 * len(METRICS)
+    finally:
+        plt.close(fig)
