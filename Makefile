@@ -10,7 +10,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 # Trained models shared between the notebooks of one build live here (keyed by config + code).
 export RIA_CACHE_DIR ?= $(CURDIR)/.ria_cache
-export MPLBACKEND := Agg
+
 export PYDEVD_DISABLE_FILE_VALIDATION := 1
 NBMAKE_TIMEOUT ?= 900
 BOOK_FLAGS := -W -n --keep-going
@@ -39,7 +39,7 @@ lint: $(STAMP)
 	$(BIN)/ruff format --check .
 
 unit: $(STAMP)
-	RIA_SCALE=smoke $(BIN)/pytest tests -q
+	RIA_SCALE=smoke MPLBACKEND=Agg $(BIN)/pytest tests -q
 
 pairs: $(STAMP)
 	$(BIN)/python -m ria_core.notebook_pairs notebooks

@@ -1,10 +1,14 @@
 # ---
 # jupyter:
 #   jupytext:
+#     cell_metadata_filter: tags,-all
 #     formats: ipynb,py:percent
+#     notebook_metadata_filter: kernelspec,jupytext
 #     text_representation:
 #       extension: .py
 #       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.7
 #   kernelspec:
 #     display_name: Python 3
 #     language: python
@@ -25,6 +29,7 @@
 # mechanics (mass, length, damping) and the gymnasium `reset` / `step` interface.
 
 # %%
+# %matplotlib inline
 import matplotlib.pyplot as plt
 import numpy as np
 
@@ -103,6 +108,12 @@ def rollout(env, actions, seed, params):
     return np.array([obs] + [env.step(act)[0] for act in actions])
 
 
+def angle_from_bottom(obs):
+    """Pendulum angle ``[T]`` measured from the hanging position, continuous over time."""
+    # theta - pi has sine -sin(theta) and cosine -cos(theta); unwrap removes 2 pi jumps.
+    return np.unwrap(np.arctan2(-obs[:, 1], -obs[:, 0]))
+
+
 pendulum = make("pendulum")
 dt = 0.05
 steps = 120
@@ -111,17 +122,18 @@ free = np.zeros((steps, 1), np.float32)
 push = np.zeros((steps, 1), np.float32)
 push[:15] = 2.0  # a full-torque push, then let go
 
-fig, axes = plt.subplots(1, 2, figsize=(11, 3.6), sharey=True)
+fig, axes = plt.subplots(1, 2, figsize=(11, 3.6))
 for length in (0.5, 1.0, 1.5):
     obs = rollout(pendulum, free, seed=1, params={"mass": 1.0, "length": length})
-    angle = np.unwrap(np.arctan2(obs[:, 1], obs[:, 0])) - np.pi
+    angle = angle_from_bottom(obs)
     axes[0].plot(seconds, angle, label=f"l = {length}")
 for mass in (0.5, 1.0, 1.5):
     obs = rollout(pendulum, push, seed=1, params={"mass": mass, "length": 1.0})
-    angle = np.unwrap(np.arctan2(obs[:, 1], obs[:, 0])) - np.pi
+    angle = angle_from_bottom(obs)
     axes[1].plot(seconds, angle, label=f"m = {mass}")
 axes[0].set(title="no torque, m = 1: length sets the period", xlabel="time (s)")
-axes[0].set_ylabel("angle from the bottom (rad)")
+for ax in axes:
+    ax.set_ylabel("angle from the bottom (rad)")
 axes[1].set(title="same push, l = 1: mass sets the response", xlabel="time (s)")
 for ax in axes:
     ax.legend()
@@ -129,20 +141,25 @@ fig.tight_layout()
 plt.show()
 
 # %% [markdown]
-# The MuJoCo families behave the same way, in more dimensions. Below, one random action
-# sequence drives HalfCheetah with all its body masses scaled; the forward velocity
-# (`qvel[0]`, which is also observation index 8) drifts apart within a second.
+# The MuJoCo families behave the same way, in more dimensions. Below, one open-loop gait (the
+# back leg's joints follow $\sin(2\pi \cdot 1.5\,t)$, the front leg's the opposite phase)
+# drives HalfCheetah with all its body masses scaled. Its forward velocity (`qvel[0]`, which
+# is observation index 8) and the distance it covers soon differ.
 
 # %%
 cheetah = make("halfcheetah")
-actions = np.random.default_rng(0).uniform(-1, 1, (CHEETAH_STEPS, 6)).astype(np.float32)
-cheetah_time = np.arange(CHEETAH_STEPS + 1) * 0.05
-fig, ax = plt.subplots(figsize=(6.5, 3.4))
+cheetah_time = np.arange(CHEETAH_STEPS) * 0.05
+wave = np.sin(2 * np.pi * 1.5 * cheetah_time)[:, None]
+gait = np.concatenate([np.repeat(wave, 3, 1), np.repeat(-wave, 3, 1)], 1).astype(np.float32)
+fig, axes = plt.subplots(1, 2, figsize=(11, 3.4))
 for mass in (0.5, 1.0, 1.5):
-    obs = rollout(cheetah, actions, seed=0, params={"mass": mass, "damping": 1.0})
-    ax.plot(cheetah_time, obs[:, 8], label=f"mass x {mass}")
-ax.set(xlabel="time (s)", ylabel="forward velocity (m/s)", title="HalfCheetah, same actions")
-ax.legend()
+    obs = rollout(cheetah, gait, seed=0, params={"mass": mass, "damping": 1.0})
+    velocity = obs[1:, 8]
+    axes[0].plot(cheetah_time, velocity, label=f"mass x {mass}")
+    axes[1].plot(cheetah_time, np.cumsum(velocity) * 0.05, label=f"mass x {mass}")
+axes[0].set(xlabel="time (s)", ylabel="forward velocity (m/s)", title="HalfCheetah, same gait")
+axes[1].set(xlabel="time (s)", ylabel="distance (m)", title="distance covered")
+axes[1].legend()
 fig.tight_layout()
 plt.show()
 
@@ -187,17 +204,18 @@ plt.show()
 # The paper's table lists only the test *values* of each parameter (e.g. pendulum masses
 # $\{0.2, 0.4, 0.5, 0.7, 1.3, 1.5, 1.6, 1.8\}$ and the same lengths), which could be read as
 # all 64 combinations. The authors' code pairs them into the four groups drawn above, and
-# `ria_core` follows the code. The paper's lists are kept in `ria_core.envs.settings.TEST_SETS_PAPER`.
+# `ria_core` follows the code. The paper's lists are kept in
+# `ria_core.envs.settings.TEST_SETS_PAPER`.
 # :::
 #
 # ## Why the test settings are out of distribution
 #
-# Every test value lies outside the range of the train values, so a model must
-# *extrapolate*. The pairing makes it worse than it looks: what the dynamics feel is not $m$
-# and $l$ separately but the combinations in the equation of motion. Take the torque gain
-# $b = 3 / (m l^2)$, the angular acceleration per unit of torque. We measure it from the
-# environment itself: one step with $u = 1$ minus one step with $u = 0$, from the same state,
-# changes $\dot\theta$ by $b\,\Delta t$.
+# Every test value of $m$ and $l$ lies outside the range of the train values, so a model must
+# *extrapolate*. But what the dynamics feel is not $m$ and $l$ separately: it is the two
+# coefficients of the equation of motion, the free-swing frequency $\omega = \sqrt{3g/(2l)}$
+# and the torque gain $b = 3/(m l^2)$ (angular acceleration per unit of torque). We measure
+# $b$ from the environment itself: one step with $u = 1$ minus one step with $u = 0$, from the
+# same state, changes $\dot\theta$ by $b\,\Delta t$.
 
 
 # %%
@@ -208,25 +226,36 @@ def measured_gain(params, seed=0):
     return (one[1, 2] - zero[1, 2]) / dt
 
 
-train_gain = [measured_gain(s) for s in train]
-test_gain = [measured_gain(s) for s in test]
-print(f"train: b in [{min(train_gain):.2f}, {max(train_gain):.2f}]")
-print(f"test:  b in [{min(test_gain):.2f}, {max(test_gain):.2f}]")
+def frequency(params, g=10.0):
+    """Small-angle free-swing frequency sqrt(3 g / (2 l)) (rad/s) of gym's rod pendulum."""
+    return np.sqrt(3 * g / (2 * params["length"]))
 
-fig, ax = plt.subplots(figsize=(7, 2.4))
-ax.scatter(train_gain, np.zeros(len(train)), s=12, c="k", label="train")
-ax.scatter(test_gain, np.ones(len(test)), s=30, marker="x", c="C3", label="test")
-ax.set_xscale("log")
-ax.set(yticks=[0, 1], yticklabels=["train", "test"], xlabel="torque gain 3/(m l^2), log scale")
+
+train_gain = [measured_gain(s) for s in train]
+print(f"train: b in [{min(train_gain):.2f}, {max(train_gain):.2f}]")
+fig, ax = plt.subplots(figsize=(6.5, 4.2))
+ax.scatter([frequency(s) for s in train], train_gain, s=12, c="k", label="train")
+for g, group in enumerate(spec.test_groups):
+    gains = [measured_gain(test[i]) for i in group]
+    print(f"test group {g}: b in [{min(gains):.2f}, {max(gains):.2f}]")
+    ax.scatter([frequency(test[i]) for i in group], gains, s=45, marker="x", label=f"test {g}")
+ax.set(xscale="log", yscale="log", xlabel="free-swing frequency (rad/s), log scale")
+ax.minorticks_off()
+ax.set_xticks([3, 4, 5, 6, 8], labels=["3", "4", "5", "6", "8"])
+ax.set_yticks([2, 5, 10, 20, 40], labels=["2", "5", "10", "20", "40"])
+ax.set(ylabel="torque gain 3/(m l^2), log scale")
+ax.set_title("pendulum settings, as the dynamics see them")
+ax.legend(fontsize=8)
 fig.tight_layout()
 plt.show()
 
 # %% [markdown]
-# The train gains span a factor of about 5; the test gains reach from about 3 times *below* the
-# smallest train gain to about 6 times *above* the largest. A heavy, short pendulum (test group
-# 3) reacts to torque like nothing seen in training, and a light, long one swings slowly *and*
-# responds strongly. A dynamics model has to infer such a context from a handful of
-# transitions, and the planner has to trust it.
+# Out of distribution does not mean "new in every respect". In test groups 0 and 1 (light and
+# long) the small mass and the long arm cancel: their torque gain lies *inside* the train
+# range, but they swing more slowly than any train pendulum. Groups 2 and 3 (heavy and short)
+# swing faster than anything seen in training, and group 3 also reacts to torque up to 6.6 times
+# more strongly. A model that has simply memorised the train settings is wrong on all of them;
+# one that has learned how a context $\hat z$ shapes the dynamics has a chance.
 #
 # ### Exercise 1: how far out are the test masses?
 #
@@ -251,9 +280,9 @@ print("Exercise 1: correct")
 #
 # Without torque and for small angles, the pendulum's angular frequency is
 # $\omega = \sqrt{3g / (2l)}$ with $g = 10$. Measure the free-swing period $T$ (in seconds) of
-# the pendulum with $m = 1$, $l = 1.8$ (a test length), starting with `rollout(pendulum, free,
-# seed=1, params=...)` as in the figure above. Hint: the angle from the bottom changes sign
-# twice per period. Store it in `answer_2`.
+# the pendulum with $m = 1$, $l = 1.8$ (a test length), with `rollout(pendulum, free, seed=1,
+# params=...)` and `angle_from_bottom` as in the figure above. Hint: the angle from the bottom
+# changes sign twice per period. Store it in `answer_2`.
 
 # %%
 answer_2 = None  # your code here
@@ -261,7 +290,7 @@ answer_2 = None  # your code here
 # %% tags=["hide-cell"]
 # Solution
 obs = rollout(pendulum, free, seed=1, params={"mass": 1.0, "length": 1.8})
-angle = np.unwrap(np.arctan2(obs[:, 1], obs[:, 0])) - np.pi
+angle = angle_from_bottom(obs)
 sign_changes = np.flatnonzero(np.sign(angle[1:]) != np.sign(angle[:-1]))
 answer_2 = 2 * np.mean(np.diff(sign_changes)) * dt
 

@@ -26,7 +26,9 @@ All variables are scalars, so every array below has shape ``[n]``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -34,12 +36,16 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, FancyArrowPatch
 
+if TYPE_CHECKING:
+    from torch import Tensor
+
 __all__ = [
     "TransitionSCM",
     "cde_by_conditioning",
     "cde_by_intervention",
     "cde_closed_form",
     "draw_causal_graph",
+    "total_effect_closed_form",
 ]
 
 _NODES = ("Z", "U", "S", "A", "S_next")
@@ -145,8 +151,32 @@ class TransitionSCM:
         )
         return {"Z": z, "U": u, "S": s, "A": a, "S_next": s_next}
 
+    def mean_next_state(
+        self, s: float | np.ndarray, a: float | np.ndarray, z: float | np.ndarray
+    ) -> np.ndarray:
+        """The mechanism's mean ``E[S_{t+1} | do(S=s, A=a, Z=z)]`` (``U`` and noise average to 0):
+        the true dynamics model ``f(s, a, z)``. Broadcasts; returns the broadcast shape."""
+        s, a, z = (np.asarray(v, dtype=float) for v in (s, a, z))
+        return self.next_s * s + self.next_a * a + self.next_z * z + self.next_sz * s * z
+
+    def as_mean_fn(self) -> Callable[[Tensor, Tensor, Tensor], Tensor]:
+        """:meth:`mean_next_state` as the torch ``mean_fn(obs [N, 1], act [N, 1], z [N, 1]) ->
+        [N, 1]`` that :func:`ria_core.intervention.acde` expects, so eq. 5 can be computed on the
+        true mechanism."""
+        import torch
+
+        def mean_fn(obs: Tensor, act: Tensor, z: Tensor) -> Tensor:
+            out = self.mean_next_state(
+                obs[:, 0].detach().cpu().numpy(),
+                act[:, 0].detach().cpu().numpy(),
+                z[:, 0].detach().cpu().numpy(),
+            )
+            return torch.as_tensor(out, dtype=obs.dtype, device=obs.device).unsqueeze(1)
+
+        return mean_fn
+
     def next_state_std_under_do(self) -> float:
-        """Standard deviation of ``S_{t+1}`` under ``do(S, A, Z)``: what remains is ``U`` + noise."""
+        """Std of ``S_{t+1}`` under ``do(S, A, Z)``: only ``U`` (if confounded) and noise remain."""
         u_var = self.next_u**2 if self.confounded else 0.0
         return float(np.sqrt(u_var + self.next_noise**2))
 
@@ -192,8 +222,8 @@ def cde_by_conditioning(
     a: float,
     z_j: float,
     z_k: float,
-    n: int,
-    rng: np.random.Generator,
+    n: int | None = None,
+    rng: np.random.Generator | None = None,
     method: str = "regression",
     k_neighbors: int = 400,
     data: dict[str, np.ndarray] | None = None,
@@ -210,19 +240,24 @@ def cde_by_conditioning(
         method: ``"regression"`` -- ordinary least squares of ``S'`` on ``(1, S, A, Z, S*Z)``.
             For this SCM that model class contains the true conditional mean, so the estimate is
             unbiased for eq. 4 (for a general non-linear SCM it would not be).
-            ``"knn"`` -- the mean of ``S'`` over the ``k_neighbors`` observational samples
-            nearest to each query point (after standardising each variable): no model at all,
-            but a smoothing bias that shrinks as ``n`` grows and ``k_neighbors / n`` falls.
+            ``"knn"`` -- a local linear fit of ``S'`` on ``(S, A, Z)`` over the ``k_neighbors``
+            observational samples nearest to each query point (after standardising each
+            variable), read off at the query: no global model, more noise, and a smoothing bias
+            from curvature that shrinks as ``n`` grows and ``k_neighbors / n`` falls.
         k_neighbors: neighbourhood size for ``"knn"``.
+        n, rng: how many observational transitions to sample, and from which generator.
         data: pre-sampled observational transitions (``[n]`` arrays from
-            :meth:`TransitionSCM.sample`); if given, ``n`` and ``rng`` are ignored.
+            :meth:`TransitionSCM.sample`), e.g. to reuse one data set for many query points;
+            if given, ``n`` and ``rng`` are ignored.
 
     Returns:
         The estimate, or ``(estimate, standard_error)`` with ``return_se`` (OLS standard error
-        for ``"regression"``; ``sqrt(var_j / k + var_k / k)`` of the neighbour means for
-        ``"knn"``, which ignores the smoothing bias).
+        for ``"regression"``; the local fits' intercept standard errors for ``"knn"``, which
+        ignore the smoothing bias).
     """
     if data is None:
+        if n is None or rng is None:
+            raise ValueError("need n and rng to sample observational data (or pass data=)")
         data = scm.sample(n, rng)
     S, A, Z, Y = data["S"], data["A"], data["Z"], data["S_next"]
     if method == "regression":
@@ -242,14 +277,21 @@ def cde_by_conditioning(
         return est, float(np.sqrt(c @ cov @ c))
     if method == "knn":
         cols = np.stack([S, A, Z], axis=1)
-        mean, std = cols.mean(axis=0), cols.std(axis=0)
-        scaled = (cols - mean) / std
+        std = cols.std(axis=0)
         stats = []
         for z in (z_j, z_k):
-            q = (np.array([s, a, z]) - mean) / std
-            dist2 = ((scaled - q) ** 2).sum(axis=1)
+            query = np.array([s, a, z])
+            dist2 = (((cols - query) / std) ** 2).sum(axis=1)
             nearest = np.argpartition(dist2, k_neighbors)[:k_neighbors]
-            stats.append((Y[nearest].mean(), Y[nearest].var(ddof=1) / k_neighbors))
+            # A local *linear* fit rather than a plain neighbour mean: the neighbours are not
+            # centred on the query where the data density slopes, and the linear terms absorb
+            # that first-order bias. The intercept at the query is the estimate.
+            local = np.column_stack([np.ones(k_neighbors), cols[nearest] - query])
+            coef, *_ = np.linalg.lstsq(local, Y[nearest], rcond=None)
+            resid = Y[nearest] - local @ coef
+            sigma2 = resid @ resid / (k_neighbors - local.shape[1])
+            var0 = sigma2 * np.linalg.pinv(local.T @ local)[0, 0]
+            stats.append((coef[0], var0))
         est = float(stats[0][0] - stats[1][0])
         if not return_se:
             return est
@@ -290,6 +332,23 @@ def cde_closed_form(
         raise ValueError(f"unknown kind {kind!r}; use 'interventional' or 'observational'")
     effect = effect + 0.0 * np.asarray(a, dtype=float)  # broadcast to a's shape as documented
     return float(effect) if effect.ndim == 0 else effect
+
+
+def total_effect_closed_form(scm: TransitionSCM, z_j: float, z_k: float) -> float:
+    """Exact total effect ``E[S'|do(Z=z_j)] - E[S'|do(Z=z_k)]``: all paths, mediators free.
+
+    Under ``do(Z=z)``: ``E[S] = state_z z``, ``E[A] = (policy_s state_z + policy_z) z`` and
+    ``E[S Z] = state_z z^2`` (``U`` has mean 0 and is independent of ``Z``), so the total effect
+    is ``(next_z + next_s state_z + next_a (policy_s state_z + policy_z)) (z_j - z_k) +
+    next_sz state_z (z_j^2 - z_k^2)``. Compare it with the direct effect
+    :func:`cde_closed_form`: the difference is what the mediators ``S_t`` and ``A_t`` add.
+    """
+    linear = (
+        scm.next_z
+        + scm.next_s * scm.state_z
+        + scm.next_a * (scm.policy_s * scm.state_z + scm.policy_z)
+    )
+    return float(linear * (z_j - z_k) + scm.next_sz * scm.state_z * (z_j**2 - z_k**2))
 
 
 # --------------------------------------------------------------------------------------------

@@ -107,6 +107,9 @@ class Config:
     """Weight of the dist loss (ACDE between same-trajectory contexts)."""
     acde_states: int | None = None
     """States averaged over in the ACDE (None: the whole batch; fewer is an unbiased estimate)."""
+    acde_members: int | None = None
+    """Ensemble members the ACDE is averaged over, drawn afresh each step (None: all E). With
+    late injection this divides the intervention's cost by E / acde_members."""
     grad_clip: float | None = None
     """Clip the gradient norm to this value (None: no clipping)."""
     model: ModelConfig = field(default_factory=ModelConfig)
@@ -258,6 +261,10 @@ def _book() -> Config:
         max_steps_per_epoch=100,
         batch_size=128,
         segments_per_trajectory=8,
+        # The intervention from 32 states and one random member per step: an unbiased estimate
+        # of the full ACDE at about a twentieth of its cost (chapter 3 measures the error).
+        acde_states=32,
+        acde_members=1,
         model=ModelConfig(),
         planner=PlannerConfig(
             horizon=15,

@@ -26,6 +26,7 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 __all__ = [
+    "DEFAULT_LR",
     "HEADS",
     "ClassifierMIResult",
     "classifier_mi",
@@ -47,6 +48,9 @@ HEADS: tuple[str, ...] = ("mlp", "quadratic", "concat", "symmetric")
 * ``"symmetric"`` -- :class:`ria_core.models.heads.SymmetricRelationalHead`,
   ``b - s ||P x - P y||^2``; needs ``dx == dy``.
 """
+
+DEFAULT_LR: dict[str, float] = {"mlp": 5e-3, "quadratic": 0.1, "concat": 3e-2, "symmetric": 0.1}
+"""Adam learning rate per head when ``lr`` is ``None`` (tuned on correlated Gaussians)."""
 
 
 def gaussian_mi(rho: float, dim: int = 1) -> float:
@@ -96,8 +100,10 @@ class ClassifierMIResult:
     """The appendix's estimate ``E_joint[log r + logit]`` on held-out joint pairs."""
     mi_dv: float
     """Donsker-Varadhan value of the same critic, ``E_joint[f] - log E_prod[exp f]`` with
-    ``f = log r + logit``: a lower bound on the true MI for any classifier, and equal to ``mi``
-    when the classifier's density ratio is self-normalised (``ratio_mean == 1``)."""
+    ``f = log r + logit``, on held-out pairs. With exact expectations it is a lower bound on the
+    MI for any critic (this sample version is noisy, and biased upwards by the ``log`` of a
+    sample mean); it equals ``mi`` when the density ratio is self-normalised
+    (``ratio_mean == 1``)."""
     ratio_mean: float
     """``E_prod[exp f]`` on held-out product pairs: 1 for the true density ratio. Far from 1, the
     classifier is miscalibrated and ``mi`` is unreliable."""
@@ -160,11 +166,12 @@ def classifier_mi_details(
     y: np.ndarray | Tensor,
     n_neg_ratio: int = 1,
     epochs: int = 300,
-    hidden: int = 64,
+    hidden: int = 32,
     seed: int = 0,
     head: str = "mlp",
-    lr: float = 3e-3,
+    lr: float | None = None,
     heldout_frac: float = 0.3,
+    num_threads: int | None = 1,
 ) -> ClassifierMIResult:
     """Estimate ``I(X; Y)`` with the probabilistic classifier of Tsai et al. (2020).
 
@@ -199,8 +206,12 @@ def classifier_mi_details(
         seed: seeds the split, the permutations and the head's initialisation (global torch and
             numpy random states are left untouched).
         head: one of :data:`HEADS`.
-        lr: Adam learning rate.
+        lr: Adam learning rate; ``None`` picks the head's default from :data:`DEFAULT_LR` (the
+            zero-initialised quadratic head needs large steps to reach logit slopes ~10).
         heldout_frac: share of the pairs kept for the estimate.
+        num_threads: torch intra-op threads while fitting (restored afterwards); 1 by default
+            because for a model this small, thread start-up costs more than it saves and
+            oversubscribed CPUs slow it down several-fold. ``None`` leaves torch's setting.
 
     Returns:
         A :class:`ClassifierMIResult`.
@@ -218,6 +229,28 @@ def classifier_mi_details(
     if not 2 <= n_held <= n - 2:
         raise ValueError(f"heldout_frac={heldout_frac} leaves no training or no held-out pairs")
 
+    prev_threads = torch.get_num_threads()
+    if num_threads is not None:
+        torch.set_num_threads(num_threads)
+    try:
+        return _fit(xt, yt, n_neg_ratio, epochs, hidden, seed, head, lr, n_held)
+    finally:
+        torch.set_num_threads(prev_threads)
+
+
+def _fit(
+    xt: Tensor,
+    yt: Tensor,
+    n_neg_ratio: int,
+    epochs: int,
+    hidden: int,
+    seed: int,
+    head: str,
+    lr: float | None,
+    n_held: int,
+) -> ClassifierMIResult:
+    """The body of :func:`classifier_mi_details` (``xt [n, dx]``, ``yt [n, dy]``)."""
+    n = xt.shape[0]
     gen = torch.Generator().manual_seed(seed)
     order = torch.randperm(n, generator=gen)
     held, train = order[:n_held], order[n_held:]
@@ -231,7 +264,7 @@ def classifier_mi_details(
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(seed)
         model = _make_head(head, xt.shape[1], yt.shape[1], hidden)
-    opt = torch.optim.Adam(model.parameters(), lr=lr)
+    opt = torch.optim.Adam(model.parameters(), lr=DEFAULT_LR[head] if lr is None else lr)
     labels = torch.cat([torch.ones(n_tr), torch.zeros(n_neg_ratio * n_tr)])
     x_batch = x_tr.repeat(1 + n_neg_ratio, 1)
     loss = torch.tensor(float("nan"))
@@ -277,11 +310,12 @@ def classifier_mi(
     y: np.ndarray | Tensor,
     n_neg_ratio: int = 1,
     epochs: int = 300,
-    hidden: int = 64,
+    hidden: int = 32,
     seed: int = 0,
     head: str = "mlp",
-    lr: float = 3e-3,
+    lr: float | None = None,
     heldout_frac: float = 0.3,
+    num_threads: int | None = 1,
 ) -> float:
     """The MI estimate (nats) of :func:`classifier_mi_details`; same arguments."""
     return classifier_mi_details(
@@ -294,4 +328,5 @@ def classifier_mi(
         head=head,
         lr=lr,
         heldout_frac=heldout_frac,
+        num_threads=num_threads,
     ).mi

@@ -136,10 +136,17 @@ class ContextualDynamics(nn.Module):
         (normalised state-difference space)."""
         return self.dynamics(self._expand(self.model_input(obs, act)), self._expand(z))
 
-    def pairwise_mean(self, obs: Tensor, act: Tensor, z: Tensor) -> Tensor:
-        """Mean for every (state i, context j): ``obs [S, ds], z [B, dz] -> [E, S, B, ds]``."""
+    def pairwise_mean(
+        self, obs: Tensor, act: Tensor, z: Tensor, members: Tensor | None = None
+    ) -> Tensor:
+        """Mean for every (state i, context j): ``obs [S, ds], z [B, dz] -> [E, S, B, ds]``
+        (``[M, S, B, ds]`` for the ``M`` member indices in ``members``)."""
+        x = self.model_input(obs, act)
+        if members is None:
+            return self.dynamics.pairwise_mean(self._expand(x), self._expand(z))
+        n = len(members)
         return self.dynamics.pairwise_mean(
-            self._expand(self.model_input(obs, act)), self._expand(z)
+            x.unsqueeze(0).expand(n, -1, -1), z.unsqueeze(0).expand(n, -1, -1), members
         )
 
     def mean_fn(self, obs: Tensor, act: Tensor, z: Tensor) -> Tensor:

@@ -115,6 +115,7 @@ def collect(
     env_ids: list[int] | None = None,
     progress: bool = False,
     batch_size: int | None = None,
+    max_steps: int | None = None,
 ) -> list[Trajectory]:
     """Collect full-length episodes, running the environments of a batch in lockstep.
 
@@ -135,6 +136,8 @@ def collect(
         progress: show a tqdm bar over environment steps (of the batch).
         batch_size: environments run in lockstep at a time (None: all ``n_episodes``); the policy
             is reset before each batch. Results do not depend on it for a deterministic policy.
+        max_steps: cut episodes to this many steps (None: the family's ``episode_length``); only
+            for quick checks and benchmarks, since shortened episodes are not the protocol.
 
     Returns:
         ``n_episodes`` trajectories, in episode order, with ``float32`` obs/act/next_obs and
@@ -149,8 +152,11 @@ def collect(
     batch_size = n_episodes if batch_size is None else batch_size
     if batch_size < 1:
         raise ValueError(f"batch_size must be >= 1, got {batch_size}")
-    spec = get_family(family)
-    n_steps = spec.episode_length
+    n_steps = get_family(family).episode_length
+    if max_steps is not None:
+        if max_steps < 1:
+            raise ValueError(f"max_steps must be >= 1, got {max_steps}")
+        n_steps = min(n_steps, max_steps)
     trajs: list[Trajectory] = []
     with tqdm(
         total=n_episodes * n_steps, disable=not progress, desc=f"collect {family}/{split}"

@@ -117,8 +117,12 @@ def compute_losses(
             pick = torch.randperm(len(obs), generator=generator, device=obs.device)
             pick = pick[: config.acde_states]
             obs, act = obs[pick], act[pick]
-        # Per member [E, B, B], then averaged: the distance as the whole ensemble sees it.
-        d = pairwise_l1(model.pairwise_mean(obs, act, z)).mean(dim=0)
+        members = None
+        if config.acde_members is not None and config.acde_members < model.ensemble_size:
+            members = torch.randperm(model.ensemble_size, generator=generator, device=obs.device)
+            members = members[: config.acde_members]
+        # Per member [E, B, B], then averaged: the distance as the ensemble sees it.
+        d = pairwise_l1(model.pairwise_mean(obs, act, z, members)).mean(dim=0)
 
     same_traj = batch.same_trajectory()
     if method.relation != "none":

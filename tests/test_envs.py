@@ -212,17 +212,18 @@ def test_pendulum_reward_clips_the_torque() -> None:
 # ---- physics: parameters change the dynamics as they should --------------------------------
 
 
-def _pendulum_period(length: float) -> float:
+def _pendulum_period(length: float, seed: int) -> float:
     """Free-swing period (s) from zero crossings of the angle about the bottom."""
-    env = E.make("pendulum", params={"mass": 1.0, "length": length}, seed=0)
-    obs, _ = rollout(env, np.zeros((200, 1), np.float32), seed=0)
-    angle = np.unwrap(np.arctan2(obs[:, 1], obs[:, 0])) - np.pi
+    env = E.make("pendulum", params={"mass": 1.0, "length": length})
+    obs, _ = rollout(env, np.zeros((200, 1), np.float32), seed=seed)
+    angle = np.arctan2(-obs[:, 1], -obs[:, 0])  # theta - pi, in (-pi, pi]: small swings
     crossings = np.flatnonzero(np.sign(angle[1:]) != np.sign(angle[:-1]))
     return 2 * float(np.mean(np.diff(crossings))) * 0.05
 
 
-def test_longer_pendulum_swings_slower() -> None:
-    periods = [_pendulum_period(length) for length in (0.5, 1.0, 1.8)]
+@pytest.mark.parametrize("seed", range(4))
+def test_longer_pendulum_swings_slower(seed: int) -> None:
+    periods = [_pendulum_period(length, seed) for length in (0.5, 1.0, 1.8)]
     assert periods[0] < periods[1] < periods[2]
     # Gym's pendulum is a rod: small-angle period 2 pi sqrt(2 l / (3 g)), g = 10.
     for length, period in zip((0.5, 1.0, 1.8), periods, strict=True):
@@ -354,6 +355,13 @@ def test_reset_seed_reseeds_the_parameter_draws() -> None:
     draws = [env.reset(seed=9)[1]["env_id"]] + [env.reset()[1]["env_id"] for _ in range(5)]
     fresh = E.make("pendulum", seed=9)
     assert draws == [fresh.reset()[1]["env_id"] for _ in range(6)]
+
+
+def test_the_generator_is_default_rng_of_the_seed() -> None:
+    env = E.make("hopper", seed=np.int64(12))
+    assert env.np_random_seed == 12  # reading it must not reseed
+    expected = np.random.default_rng(12)
+    assert env.np_random.integers(1000, size=5).tolist() == expected.integers(1000, size=5).tolist()
 
 
 def test_draws_cover_the_split_uniformly() -> None:

@@ -41,27 +41,61 @@ def test_cem_finds_batched_quadratic_optima():
     assert (sol - opt).abs().max() < 0.05
 
 
-def test_cem_respects_bounds_and_lands_on_them():
+@pytest.mark.parametrize("sampling", ["pets", "clip"])
+def test_cem_respects_bounds_and_lands_on_them(sampling):
     gen = torch.Generator().manual_seed(1)
-    lower = torch.tensor([-2.0, 0.0, -1.0])
-    upper = torch.tensor([2.0, 1.0, 3.0])
-    # Problem 0 wants to leave the box upwards in every coordinate, problem 1 downwards.
-    opt = torch.stack([upper + 5.0, lower - 5.0])
+    lower, upper = torch.tensor([-1.0]), torch.tensor([2.0])
+    # Optima above, below, inside, and inside next to the upper bound.
+    opt = torch.tensor([[5.0], [-5.0], [0.5], [1.9]])
     seen = []
 
     def objective(cand: torch.Tensor) -> torch.Tensor:
         seen.append(cand.clone())
         return _quadratic(opt)(cand)
 
-    cem = CEMOptimizer(CEMConfig(population=100, elites=10, iterations=20), lower, upper, gen)
-    # From the middle: PETS-style sampling cannot move a mean that starts exactly on a bound.
-    sol = cem.optimize(objective, cem.middle.expand(2, 3))
+    cfg = CEMConfig(population=200, elites=20, iterations=10, sampling=sampling)
+    cem = CEMOptimizer(cfg, lower, upper, gen)
+    sol = cem.optimize(objective, cem.middle.expand(4, 1))
     cand = torch.cat(seen, dim=1)
     assert (cand >= lower).all() and (cand <= upper).all()
     assert (sol >= lower).all() and (sol <= upper).all()
-    width = upper - lower
-    assert ((sol[0] - upper).abs() < 0.01 * width).all()
-    assert ((sol[1] - lower).abs() < 0.01 * width).all()
+    # CEM's variance shrinks as it converges, so it stops a little short of a bound optimum
+    # (worst of 50 seeds: 1.5 % of the width with these settings).
+    err = (sol - opt.clamp(lower, upper)).abs() / (upper - lower)
+    assert err.max() < 0.03
+
+
+def test_cem_bounds_hold_in_several_dims():
+    lower = torch.tensor([[-2.0, 0.0], [-1.0, 0.5]])
+    upper = torch.tensor([[2.0, 1.0], [3.0, 0.6]])
+    opt = torch.stack([upper + 5.0, lower - 5.0, (lower + upper) / 2])
+    for sampling in ("pets", "clip"):
+        seen: list[torch.Tensor] = []
+
+        def objective(cand: torch.Tensor, seen: list[torch.Tensor] = seen) -> torch.Tensor:
+            seen.append(cand.clone())
+            return _quadratic(opt)(cand)
+
+        cem = CEMOptimizer(
+            CEMConfig(sampling=sampling), lower, upper, torch.Generator().manual_seed(0)
+        )
+        sol = cem.optimize(objective, torch.zeros(3, 2, 2))  # partly outside: clipped
+        cand = torch.cat(seen, dim=1)
+        assert (cand >= lower).all() and (cand <= upper).all()
+        assert (sol >= lower).all() and (sol <= upper).all()
+
+
+def test_cem_mean_on_a_bound_moves_only_with_clip_sampling():
+    lower, upper = torch.tensor([0.0]), torch.tensor([1.0])
+    objective = _quadratic(torch.tensor([[1.0]]))
+    start = torch.tensor([[0.0]])  # on the lower bound, optimum on the upper one
+    sols = {}
+    for sampling in ("pets", "clip"):
+        cfg = CEMConfig(population=100, elites=10, iterations=10, sampling=sampling)
+        cem = CEMOptimizer(cfg, lower, upper, torch.Generator().manual_seed(0))
+        sols[sampling] = cem.optimize(objective, start).item()
+    assert sols["pets"] == 0.0  # PETS-style: zero variance on the bound (documented)
+    assert sols["clip"] > 0.25  # moved off the bound (σ0 = 0.25, so one refit gets ~0.3)
 
 
 def test_cem_is_deterministic_under_a_generator_seed():
@@ -82,7 +116,7 @@ def test_cem_ignores_nan_scores():
     lower, upper = -torch.ones(1), torch.ones(1)
 
     def objective(cand: torch.Tensor) -> torch.Tensor:
-        score = -(cand[..., 0] - 0.5) ** 2
+        score = -((cand[..., 0] - 0.5) ** 2)
         return torch.where(cand[..., 0] < 0, torch.nan, score)
 
     gen = torch.Generator().manual_seed(0)
@@ -101,6 +135,7 @@ def test_cem_ignores_nan_scores():
         ({"alpha": 1.0}, "alpha must be in \\[0, 1\\), got 1.0"),
         ({"init_var": 0.0}, "init_var must be > 0, got 0.0"),
         ({"min_var": -1.0}, "min_var"),
+        ({"sampling": "uniform"}, "sampling must be 'pets' or 'clip', got 'uniform'"),
     ],
 )
 def test_cem_config_rejects_bad_values(kwargs, message):
@@ -167,12 +202,17 @@ def _expected_returns(s0, z, cand, scales, mean):
     return out
 
 
+@pytest.mark.parametrize("sample", [False, True])
 @pytest.mark.parametrize("propagation", ["ts_inf", "mean"])
-def test_mpc_returns_follow_particles_members_and_z(propagation):
+def test_mpc_returns_follow_particles_members_and_z(propagation, sample):
     model = _ScaledModel(ensemble_size=3)
     assert isinstance(model, PlanningModel)
     cfg = PlannerConfig(
-        horizon=4, cem=CEMConfig(population=5, elites=2), particles=6, propagation=propagation
+        horizon=4,
+        cem=CEMConfig(population=5, elites=2),
+        particles=6,
+        propagation=propagation,
+        sample=sample,
     )
     agent = MPCAgent(model, _reward_next, np.array([-1.0]), np.array([1.0]), cfg, seed=0)
     gen = torch.Generator().manual_seed(0)
@@ -186,21 +226,30 @@ def test_mpc_returns_follow_particles_members_and_z(propagation):
         obs[:, 0].numpy(), z[:, 0].numpy(), cand.numpy(), [1.0, 2.0, 3.0], propagation == "mean"
     )
     np.testing.assert_allclose(got.numpy(), want, rtol=1e-5)
-    # One model call per horizon step covers every environment, candidate and particle.
-    rows = n * 5 * (6 // 3 if propagation == "ts_inf" else 6)
+    # One model call per horizon step covers every environment, candidate and particle; without
+    # sampling, the coinciding particles of a member are computed once.
+    per_member = (6 // 3 if propagation == "ts_inf" else 6) if sample else 1
+    rows = n * 5 * per_member
     assert model.calls == [(3, rows, 1)] * 4
 
 
 def test_mpc_ts_inf_needs_particles_multiple_of_ensemble():
     with pytest.raises(ValueError, match="particles=7 must be a multiple"):
-        MPCAgent(_ScaledModel(5), _reward_next, np.array([-1.0]), np.array([1.0]),
-                 PlannerConfig(particles=7))  # fmt: skip
+        MPCAgent(
+            _ScaledModel(5),
+            _reward_next,
+            np.array([-1.0]),
+            np.array([1.0]),
+            PlannerConfig(particles=7),
+        )
 
 
 def test_mpc_warm_start_shifts_the_plan():
     model = TruePendulumModel(ensemble_size=2)
     spec = get_family("pendulum")
-    cfg = PlannerConfig(horizon=5, cem=CEMConfig(population=20, elites=5, iterations=2), particles=2)
+    cfg = PlannerConfig(
+        horizon=5, cem=CEMConfig(population=20, elites=5, iterations=2), particles=2
+    )
     agent = MPCAgent(model, spec.reward_fn, np.array([-2.0]), np.array([2.0]), cfg, seed=0)
     agent.reset(3)
     assert torch.equal(agent.plan, torch.zeros(3, 5, 1))
@@ -256,9 +305,7 @@ def test_true_pendulum_matches_family_env_per_setting():
     for _ in range(50):
         act = rng.uniform(-2, 2, size=(3, 1)).astype(np.float32)
         next_obs = np.stack([env.step(a)[0] for env, a in zip(envs, act, strict=True)])
-        pred = model.predict_next_obs(
-            torch.tensor(obs)[None], torch.tensor(act)[None], z[None]
-        )
+        pred = model.predict_next_obs(torch.tensor(obs)[None], torch.tensor(act)[None], z[None])
         np.testing.assert_allclose(pred[0].numpy(), next_obs, atol=1e-4)
         obs = next_obs
 
@@ -267,19 +314,21 @@ def test_true_pendulum_matches_family_env_per_setting():
 def test_mpc_with_true_model_swings_the_pendulum_up(seed):
     """Swing-up of the standard pendulum (m = l = 1) from hanging down, 200 steps.
 
-    Measured on this env (5 seeds): doing nothing scores -1,730 to -1,890 and uniform random
-    torques -1,540 to -1,850. This small planner (horizon 20, 100 candidates, 3 iterations)
-    scores about -405 to -435; horizon 30 reaches about -245. A return above -600 and an angle
-    within 0.3 rad of upright over the last 50 steps mean it swung up and balanced; the margin
-    to -600 absorbs seed-to-seed variation.
+    Measured on this env (seeds 0-4): doing nothing scores -1,730 to -1,890 and uniform random
+    torques -1,540 to -1,850. This small planner (horizon 20, 100 candidates, 20 elites,
+    3 iterations) scores -404 to -433 on seeds 0-3 (with ``sampling="clip"``: -254 to -391);
+    the paper's settings reach -237 to -370. A return above -600 and an angle within 0.3 rad of
+    upright over the last 50 steps mean it swung up and balanced (a swing-up that fails scores
+    below -1,000); the margin to -600 absorbs seed-to-seed variation. About 1 s per seed.
     """
     spec = get_family("pendulum")
     env_id = spec.settings("train").index({"mass": 1.0, "length": 1.0})
     cfg = PlannerConfig(
         horizon=20, cem=CEMConfig(population=100, elites=20, iterations=3), particles=1
     )
-    agent = MPCAgent(TruePendulumModel(), spec.reward_fn, np.array([-2.0]), np.array([2.0]), cfg,
-                     seed=seed)  # fmt: skip
+    agent = MPCAgent(
+        TruePendulumModel(), spec.reward_fn, np.array([-2.0]), np.array([2.0]), cfg, seed=seed
+    )
     (traj,) = collect("pendulum", "train", 1, agent, seed=seed, env_ids=[env_id])
     theta = np.arctan2(traj.obs[:, 1], traj.obs[:, 0])
     assert abs(abs(theta[0]) - np.pi) < np.pi / 8  # started hanging down

@@ -5,6 +5,7 @@ Everything here takes plain numpy arrays (``Z`` ``[N, dz]``, ``labels`` / ``env_
 """
 
 from .clustering import METRICS, cluster_scores, clustering_table, kmeans_labels
+from .contexts import Contexts, analysis_settings, collect_contexts
 from .plots import (
     embed_2d,
     plot_embedding,
@@ -15,6 +16,9 @@ from .plots import (
 from .probes import distance_rank_correlation, pair_auroc, probe_r2, variance_decomposition
 
 __all__ = [
+    "Contexts",
+    "analysis_settings",
+    "collect_contexts",
     "METRICS",
     "cluster_scores",
     "clustering_table",

@@ -2,16 +2,25 @@
 
 from __future__ import annotations
 
+import operator
 from collections.abc import Mapping
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.utils import seeding
 
-from ria_core.envs.spec import FamilySpec, _check_split, get_family
+from ria_core.envs.spec import FamilySpec, check_split, get_family
 
 RESET_OPTIONS: tuple[str, ...] = ("env_id", "params")
 """Keys ``FamilyEnv.reset(options=...)`` understands."""
+
+
+def _generator(seed: int | None) -> tuple[np.random.Generator, int]:
+    """``np.random.default_rng(seed)`` (the same stream), plus the seed gymnasium records."""
+    # gymnasium's helper builds Generator(PCG64(SeedSequence(seed))), exactly default_rng(seed),
+    # and returns the seed, so ``env.np_random_seed`` is right and never reseeds behind our back.
+    return seeding.np_random(None if seed is None else operator.index(seed))
 
 
 class FamilyEnv(gym.Env):
@@ -40,10 +49,10 @@ class FamilyEnv(gym.Env):
         params: Mapping[str, float] | None = None,
     ) -> None:
         self.family = family
-        self.split = _check_split(split)
+        self.split = check_split(split)
         self._settings = family.settings(split)
         self._pinned = None if params is None else family.validate(params)
-        self._np_random = np.random.default_rng(seed)
+        self._np_random, self._np_random_seed = _generator(seed)
         self._params = self._pinned if self._pinned is not None else dict(self._settings[0])
         self._env_id = self._id_of(self._params)
         self._env = family.env_factory(dict(self._params))
@@ -81,7 +90,7 @@ class FamilyEnv(gym.Env):
         Returns ``obs [ds]`` and ``info`` with ``"params"`` and ``"env_id"``.
         """
         if seed is not None:
-            self._np_random = np.random.default_rng(seed)
+            self._np_random, self._np_random_seed = _generator(seed)
         options = dict(options or {})
         unknown = sorted(set(options) - set(RESET_OPTIONS))
         if unknown:

@@ -24,13 +24,14 @@ ParamSetter = Callable[[gym.Env, dict[str, float]], None]
 """Changes, in place, the parameters of an env built by the factory (before its next reset)."""
 
 
-def _check_split(split: str) -> str:
+def check_split(split: str) -> str:
+    """Return ``split`` if it is one of ``SPLITS``; ``ValueError`` naming the allowed ones."""
     if split not in SPLITS:
         raise ValueError(f"unknown split {split!r}; allowed: {', '.join(map(repr, SPLITS))}")
     return split
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # eq=False: hashable by identity (fields hold lists)
 class FamilySpec:
     """One dynamics family: an environment whose physical parameters vary between episodes."""
 
@@ -104,7 +105,7 @@ class FamilySpec:
 
     def settings(self, split: str) -> list[dict[str, float]]:
         """Fresh copies of the split's settings (``split`` is ``"train"`` or ``"test"``)."""
-        chosen = self.train_settings if _check_split(split) == "train" else self.test_settings
+        chosen = self.train_settings if check_split(split) == "train" else self.test_settings
         return [dict(s) for s in chosen]
 
     def validate(self, params: Mapping[str, Any]) -> dict[str, float]:

@@ -69,16 +69,20 @@ class EnsembleLinear(nn.Module):
         nn.init.trunc_normal_(self.weight, std=std, a=-2.0 * std, b=2.0 * std)
         nn.init.zeros_(self.bias)
 
-    def forward(self, x: Tensor) -> Tensor:
-        """``[E, ..., in_dim] -> [E, ..., out_dim]``, member e applied to ``x[e]``."""
-        if x.dim() < 2 or x.shape[0] != self.ensemble_size or x.shape[-1] != self.in_dim:
-            raise ValueError(
-                f"x must have shape [{self.ensemble_size}, ..., {self.in_dim}], "
-                f"got {tuple(x.shape)}"
-            )
+    def forward(self, x: Tensor, members: Tensor | None = None) -> Tensor:
+        """``[E, ..., in_dim] -> [E, ..., out_dim]``, member e applied to ``x[e]``.
+
+        With ``members`` (``[M]`` member indices) only those members run: ``x`` is then
+        ``[M, ..., in_dim]`` and row block m goes through member ``members[m]``.
+        """
+        n = self.ensemble_size if members is None else len(members)
+        if x.dim() < 2 or x.shape[0] != n or x.shape[-1] != self.in_dim:
+            raise ValueError(f"x must have shape [{n}, ..., {self.in_dim}], got {tuple(x.shape)}")
+        weight = self.weight if members is None else self.weight[members]
+        bias = self.bias if members is None else self.bias[members]
         lead = x.shape[1:-1]
-        out = torch.baddbmm(self.bias, x.reshape(self.ensemble_size, -1, self.in_dim), self.weight)
-        return out.reshape(self.ensemble_size, *lead, self.out_dim)
+        out = torch.baddbmm(bias, x.reshape(n, -1, self.in_dim), weight)
+        return out.reshape(n, *lead, self.out_dim)
 
     def extra_repr(self) -> str:
         return f"ensemble_size={self.ensemble_size}, in_dim={self.in_dim}, out_dim={self.out_dim}"
@@ -240,7 +244,7 @@ class GaussianEnsemble(nn.Module):
         mean, raw_log_var = self.output_layer(h).chunk(2, dim=-1)
         return mean, self._bound_log_var(raw_log_var)
 
-    def pairwise_mean(self, x: Tensor, z: Tensor) -> Tensor:
+    def pairwise_mean(self, x: Tensor, z: Tensor, members: Tensor | None = None) -> Tensor:
         """The predicted mean for every (state i, context j) combination.
 
         ``out[e, i, j] == forward(x, z)[0][e, n]`` for a row n holding ``x[e, i]`` and
@@ -258,10 +262,17 @@ class GaussianEnsemble(nn.Module):
         Args:
             x: ``[E, S, in_dim]`` states (with actions).
             z: ``[E, B, z_dim]`` contexts (for ``"none"`` only its shape is used, any last dim).
+            members: optional ``[M]`` member indices (``"late"`` only): evaluate just those
+                members, with x ``[M, S, in_dim]`` and z ``[M, B, z_dim]``; the cost falls by
+                E / M. Used by the trainer to estimate the ACDE from a random member per step.
 
         Returns:
-            ``[E, S, B, out_dim]``.
+            ``[E, S, B, out_dim]`` (``[M, S, B, out_dim]`` with ``members``).
         """
+        if members is not None:
+            if self.z_injection != "late":
+                raise ValueError("pairwise_mean(members=...) needs z_injection='late'")
+            return self._pairwise_mean_late(x, z, members)
         self._check(x, self.in_dim, "x", "S")
         if self.z_injection == "none":
             if z.dim() != 3 or z.shape[0] != self.ensemble_size:
@@ -280,17 +291,26 @@ class GaussianEnsemble(nn.Module):
             mean, _ = self.forward(x_pairs, z_pairs)
             return mean.reshape(n_members, n_states, n_ctx, self.out_dim)
 
+        return self._pairwise_mean_late(x, z, None)
+
+    def _pairwise_mean_late(self, x: Tensor, z: Tensor, members: Tensor | None) -> Tensor:
+        n_members, n_states, _ = x.shape
+        n_ctx = z.shape[1]
         h = x
         for layer in self.hidden_layers[:-1]:
-            h = F.silu(layer(h))
+            h = F.silu(layer(h, members))
         last = self.hidden_layers[-1]
+        weight = last.weight if members is None else last.weight[members]
+        bias = last.bias if members is None else last.bias[members]
+        out_w = self.output_layer.weight if members is None else self.output_layer.weight[members]
+        out_b = self.output_layer.bias if members is None else self.output_layer.bias[members]
         h_dim = h.shape[-1]
         # The last layer's input is [h; z], so its weight splits into the rows for h and for z.
-        pre_h = torch.baddbmm(last.bias, h, last.weight[:, :h_dim])  # [E, S, H]
-        pre_z = torch.bmm(z, last.weight[:, h_dim:])  # [E, B, H]
+        pre_h = torch.baddbmm(bias, h, weight[:, :h_dim])  # [E, S, H]
+        pre_z = torch.bmm(z, weight[:, h_dim:])  # [E, B, H]
         act = F.silu(pre_h.unsqueeze(2) + pre_z.unsqueeze(1))  # [E, S, B, H]
-        w_mean = self.output_layer.weight[..., : self.out_dim]
-        b_mean = self.output_layer.bias[..., : self.out_dim]
+        w_mean = out_w[..., : self.out_dim]
+        b_mean = out_b[..., : self.out_dim]
         mean = torch.baddbmm(b_mean, act.reshape(n_members, -1, self.hidden_dim), w_mean)
         return mean.reshape(n_members, n_states, n_ctx, self.out_dim)
 

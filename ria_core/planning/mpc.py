@@ -69,7 +69,9 @@ class PlannerConfig:
     cem: CEMConfig = field(default_factory=CEMConfig)
     """Optimiser knobs (population = candidates per environment)."""
     particles: int = 20
-    """Model rollouts per candidate; a candidate's score is the mean return over its particles."""
+    """Model rollouts per candidate; a candidate's score is the mean return over its particles.
+    With ``sample=False`` the particles bound to one member are identical, so only one per member
+    is computed (the same mean return, ``particles / E`` times cheaper)."""
     propagation: Literal["ts_inf", "mean"] = "ts_inf"
     """``"ts_inf"`` (PETS' TS-inf): each particle is bound to one ensemble member for the whole
     horizon (``particles`` must be a multiple of the ensemble size; 20 = 4 per member of 5).
@@ -200,7 +202,11 @@ class MPCAgent:
         n_members = self.n_members
         # Rows are laid out [E, n, P, r] so that member e's block is contiguous: "ts_inf" binds
         # particle (e, r) to member e; "mean" has E copies of every particle, averaged each step.
-        if cfg.propagation == "ts_inf":
+        if not cfg.sample:
+            # Deterministic predictions: the particles of one member (ts_inf), or all particles
+            # (mean), coincide, so one copy gives the same mean return, particles/E times cheaper.
+            per_member = 1
+        elif cfg.propagation == "ts_inf":
             per_member = cfg.particles // n_members
         else:
             per_member = cfg.particles

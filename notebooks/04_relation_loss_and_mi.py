@@ -1,0 +1,425 @@
+# ---
+# jupyter:
+#   jupytext:
+#     cell_metadata_filter: tags,-all
+#     formats: ipynb,py:percent
+#     notebook_metadata_filter: kernelspec,jupytext
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.7
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # The relation loss and mutual information
+#
+# **You will learn**
+#
+# - the relation loss of eq. 2 and its intervention version, eq. 6;
+# - why eq. 6 is an ordinary binary cross-entropy with the *soft target*
+#   $t = y + (1 - y)\,w$, and what the relational head learns from it;
+# - the appendix's link to mutual information: a classifier that tells joint pairs from
+#   product pairs estimates $I(X; Y)$ (Tsai et al., 2020);
+# - how well that estimator works, checked on correlated Gaussians whose MI is known exactly,
+#   and where it is biased.
+#
+# **You need** binary cross-entropy and logits, the ACDE distance of eq. 5 (previous chapters),
+# and the definition of mutual information, $I(X; Y) = \mathbb{E}_{p(x, y)}
+# [\log p(x, y) / (p(x) p(y))]$.
+
+# %%
+# %matplotlib inline
+import matplotlib.pyplot as plt
+import numpy as np
+import torch
+
+from ria_core.causal import TransitionSCM
+from ria_core.config import current_scale
+from ria_core.intervention import acde, similarity_weights
+from ria_core.losses import relation_loss
+from ria_core.mi import (
+    classifier_mi_details,
+    gaussian_mi,
+    sample_correlated_gaussians,
+)
+
+SCALE = current_scale()
+# The MI estimator trains a small classifier per point; smoke runs fewer points, smaller data.
+if SCALE == "smoke":
+    N_PAIRS, EPOCHS = 2000, 150
+    RHOS = (0.0, 0.5, 0.8, 0.95)
+    HEADS = ("mlp", "concat")
+    DIMS = (1, 5, 20)
+else:
+    N_PAIRS, EPOCHS = 5000, 300
+    RHOS = (0.0, 0.2, 0.4, 0.6, 0.7, 0.8, 0.9, 0.95, 0.99)
+    HEADS = ("mlp", "symmetric", "concat")
+    DIMS = (1, 2, 5, 10, 20)
+rng = np.random.default_rng(0)
+print("scale:", SCALE)
+
+# %% [markdown]
+# ## The relation loss (eq. 2)
+#
+# The relational encoder turns each history window into a context $\hat z^i$. A mini-batch of
+# $N$ contexts gives $N(N - 1)$ ordered pairs $(i, j)$, $i \ne j$. The relational head $h$ maps
+# a pair, concatenated as $[\hat z^i, \hat z^j]$, to a score in $(0, 1)$: its belief that the
+# two contexts belong together. With $y^{i,j} = 1$ when both come from the same trajectory
+# (positives) and $0$ otherwise (negatives), the relation loss is the binary cross-entropy
+#
+# $$
+# \mathcal{L}^{relation}_{\varphi, \phi} = -\frac{1}{N(N-1)} \sum_{i=1}^{N} \sum_{j=1}^{N}
+#   \Big[ y^{i,j} \log h([\hat z^i, \hat z^j]; \varphi)
+#   + (1 - y^{i,j}) \log \big(1 - h([\hat z^i, \hat z^j]; \varphi)\big) \Big].
+# \tag{2}
+# $$
+#
+# `ria_core.losses.relation_loss(logits, same, w=None)` computes it from the $N \times N$
+# matrix of head logits ($h = \mathrm{sigmoid}(\text{logit})$) and the boolean matrix `same`
+# $= y$, over the pairs $i \ne j$ (a context paired with itself says nothing).
+#
+# A toy batch: 6 trajectories, 3 contexts each, from two environments (trajectories 0-2 and
+# 3-5). A head that knows nothing (all logits 0) pays $\log 2 \approx 0.693$ per pair; one that
+# recognises trajectories pays much less.
+
+# %%
+N_TRAJ, PER_TRAJ = 6, 3
+traj = np.repeat(np.arange(N_TRAJ), PER_TRAJ)  # [N] trajectory of each context
+env = (traj >= N_TRAJ // 2).astype(int)  # [N] environment (hidden from the method)
+same = torch.tensor(traj[:, None] == traj[None, :])  # [N, N] y^{i,j}
+n_ctx = len(traj)
+
+uninformed = torch.zeros(n_ctx, n_ctx)
+informed = torch.where(same, 3.0, -3.0)
+print(f"eq. 2, all logits 0:          {relation_loss(uninformed, same):.3f}")
+print(f"eq. 2, logits +-3 by y^(i,j): {relation_loss(informed, same):.3f}")
+
+# %% [markdown]
+# Eq. 2 pulls together contexts of one trajectory and pushes apart *all* others, including
+# trajectories of the same environment (here, trajectory 0 and trajectory 1). That is the
+# problem the intervention solves.
+#
+# ## The intervention version (eq. 6) and its soft target
+#
+# The ACDE of eq. 5 gives a distance $d^{i,j}$ between contexts, turned into a similarity
+# $w^{i,j} = \exp(-d^{i,j} / \beta) \in (0, 1]$ (after normalising $d$ by its batch spread).
+# Eq. 6 lets similar contexts of *different* trajectories count partly as positives:
+#
+# $$
+# \begin{aligned}
+# \mathcal{L}^{i\text{-}relation}_{\varphi, \phi} = -\frac{1}{N(N-1)} \sum_{i=1}^{N}
+#   \sum_{j=1}^{N} \Big[ & \big[y^{i,j} + (1 - y^{i,j})\, w^{i,j}\big]
+#     \log h([\hat z^i, \hat z^j]; \varphi) \\
+#   & + (1 - y^{i,j})(1 - w^{i,j}) \log \big(1 - h([\hat z^i, \hat z^j]; \varphi)\big) \Big].
+# \end{aligned}
+# \tag{6}
+# $$
+#
+# Write $t^{i,j} = y^{i,j} + (1 - y^{i,j})\, w^{i,j}$. Then
+# $1 - t^{i,j} = (1 - y^{i,j}) - (1 - y^{i,j}) w^{i,j} = (1 - y^{i,j})(1 - w^{i,j})$, which is
+# exactly the weight of the second term. **Eq. 6 is eq. 2 with the hard label $y$ replaced by
+# the soft target $t$**: same-trajectory pairs keep target 1, other pairs get target $w$.
+# `relation_loss(logits, same, w)` implements it that way.
+#
+# Below, the contexts of the toy batch are simulated ($\hat z$ = the environment's $Z$ plus a
+# trajectory-specific offset, the "redundant information", plus noise), the ACDE is computed
+# on the true mechanism of chapter 2's SCM, and `similarity_weights` turns it into $w$. Pairs
+# from the same environment get high $w$ even across trajectories.
+
+# %%
+scm = TransitionSCM()
+z_env = np.array([-1.0, 1.0])[env]
+z_hat = z_env + 0.2 * rng.standard_normal(N_TRAJ)[traj] + 0.05 * rng.standard_normal(n_ctx)
+states = scm.sample(256, rng)
+d = acde(
+    scm.as_mean_fn(),
+    torch.tensor(states["S"][:, None]),
+    torch.tensor(states["A"][:, None]),
+    torch.tensor(z_hat[:, None]),
+)
+w = similarity_weights(d, beta=0.6)
+y = same.double()
+t = y + (1 - y) * w  # the soft target, shown for the figure
+
+fig, axes = plt.subplots(1, 3, figsize=(11, 3.4), layout="constrained")
+for ax, mat, title in zip(
+    axes,
+    (y, w, t),
+    ("$y$ (same trajectory)", "$w = \\exp(-d/\\beta)$", "$t = y + (1-y)w$"),
+    strict=True,
+):
+    im = ax.imshow(mat.numpy(), vmin=0, vmax=1, cmap="magma")
+    ax.set(title=title, xlabel="context $j$")
+axes[0].set_ylabel("context $i$")
+fig.colorbar(im, ax=axes, shrink=0.8)
+plt.show()
+
+# %% [markdown]
+# What does the head learn from a soft target? For one pair the loss is
+# $-[t \log h + (1 - t) \log(1 - h)]$, whose derivative $-t/h + (1 - t)/(1 - h)$ vanishes at
+# $h = t$. So the best head *predicts the similarity*: $h \to 1$ for same-trajectory pairs,
+# $h \to w$ for the others. The curves below are `relation_loss` on a two-context batch whose
+# only pairs are negatives with target $t$: each is minimal at $h = t$.
+
+# %%
+h_grid = torch.linspace(0.01, 0.99, 197)
+two_different = torch.eye(2, dtype=torch.bool)  # the off-diagonal pairs are negatives
+fig, ax = plt.subplots(figsize=(5.5, 3.6))
+for target in (0.0, 0.3, 0.7, 1.0):
+    w_pair = torch.full((2, 2), target)
+    losses = [
+        float(relation_loss(torch.full((2, 2), float(torch.logit(h))), two_different, w_pair))
+        for h in h_grid
+    ]
+    line = ax.plot(h_grid, losses, label=f"t = {target}")[0]
+    best = int(np.argmin(losses))
+    ax.plot(h_grid[best], losses[best], "o", color=line.get_color())
+ax.set(xlabel="head output $h$", ylabel="eq. 6 loss of the pair", ylim=(0, 3))
+ax.set_title("a soft target t is learned as h = t", fontsize=10)
+ax.legend()
+plt.show()
+
+# %% [markdown]
+# ## From a classifier to mutual information
+#
+# The paper's appendix reads eq. 2 through mutual information. Let a Bernoulli variable $C$
+# say whether a pair $(x, y)$ was drawn from the joint $P_{XY}$ ($C = 1$) or from the product of
+# the marginals $P_X P_Y$ ($C = 0$). Then $p(x, y) = p(x, y \mid C = 1)$ and
+# $p(x) p(y) = p(x, y \mid C = 0)$, and Bayes' rule gives
+#
+# $$
+# I(X; Y) = \mathbb{E}_{P_{XY}}\Big[\log \frac{p(x, y)}{p(x) p(y)}\Big]
+#   = \mathbb{E}_{P_{XY}}\Big[\log \frac{p(x, y \mid C = 1)}{p(x, y \mid C = 0)}\Big]
+#   = \mathbb{E}_{P_{XY}}\Big[\log \frac{p(C = 0)\, p(C = 1 \mid x, y)}
+#       {p(C = 1)\, p(C = 0 \mid x, y)}\Big].
+# $$
+#
+# The prior ratio $p(C=0)/p(C=1) = r$ is the number of product pairs per joint pair used in
+# training. The posterior ratio $p(C = 1 \mid x, y) / p(C = 0 \mid x, y)$ is what a classifier
+# $h$ trained with the binary cross-entropy learns: its logit. So, over held-out joint pairs,
+#
+# $$
+# \hat I(X; Y) = \frac{1}{m} \sum_{i=1}^{m} \Big[\log r + \operatorname{logit} h(x_i, y_i)\Big].
+# $$
+#
+# The loss that trains $h$ is the relation loss, with $C$ as the label. In eq. 2 the
+# "joint" pairs are two contexts of one trajectory and the "product" pairs are contexts of two
+# different trajectories: minimising eq. 2 fits the density ratio between them, and training
+# the encoder to make that classification easy maximises (an estimate of) the mutual
+# information between contexts of one trajectory, i.e. keeps what a trajectory's windows share.
+#
+# `ria_core.mi.classifier_mi` implements the estimator: it splits the pairs into training and
+# held-out parts, draws fresh product pairs $(x_i, y_{\pi(i)})$ with random permutations $\pi$
+# each epoch, fits $h$ by full-batch Adam on the BCE, and averages $\log r + \text{logit}$ over
+# the held-out joint pairs. Held-out, because on the training positives an overfitted classifier
+# would report memorisation as information.
+
+# %% [markdown]
+# ## Checking the estimator on correlated Gaussians
+#
+# For $d$ independent pairs of standard Gaussians with correlation $\rho$ the MI is known:
+#
+# $$
+# I(X; Y) = -\frac{d}{2} \log(1 - \rho^2).
+# $$
+#
+# `gaussian_mi` computes it and `sample_correlated_gaussians` draws the data. We compare three
+# heads: an MLP on $[x, y]$ (`"mlp"`); the library's distance-based head
+# $b - s \lVert P x - P y \rVert^2$ (`"symmetric"`, book scale only); and the paper's relational
+# head, one linear layer on $[x, y]$ (`"concat"`).
+
+# %%
+estimates = {head: [] for head in HEADS}
+for rho in RHOS:
+    x, y_ = sample_correlated_gaussians(N_PAIRS, rho, 1, rng)
+    for head in HEADS:
+        res = classifier_mi_details(x, y_, epochs=EPOCHS, head=head, seed=1)
+        estimates[head].append(res.mi)
+
+rho_dense = np.linspace(0, max(RHOS), 200)
+fig, ax = plt.subplots(figsize=(6, 3.8))
+ax.plot(rho_dense, [gaussian_mi(r) for r in rho_dense], "k-", label="truth")
+for head, marker in zip(HEADS, "os^", strict=False):
+    ax.plot(RHOS, estimates[head], marker, ls=":", label=f"classifier, head = {head!r}")
+ax.set(xlabel=r"correlation $\rho$", ylabel="MI (nats)", title="MI estimate vs truth, d = 1")
+ax.legend()
+plt.show()
+
+# %% [markdown]
+# The MLP head follows the truth. The `"concat"` head stays at zero: its logit is
+# $u(x) + v(y)$, a sum of a function of $x$ and a function of $y$, and the log density ratio of
+# dependent variables is never of that form (for Gaussians it contains the product $x y$). An
+# additive head cannot tell joint pairs from product pairs at all, whatever the data. The
+# distance head sits in between: it can express "close means together", but not the full
+# quadratic log-ratio, so it underestimates. The capacity of $h$ bounds what the relation loss
+# can measure.
+#
+# `classifier_mi_details` also reports diagnostics. `ratio_mean` estimates
+# $\mathbb{E}_{P_X P_Y}[e^{f}]$ for the learned log ratio $f = \log r + \text{logit}$, which is
+# 1 for the true ratio; `mi_dv` is the Donsker-Varadhan value
+# $\mathbb{E}_{P_{XY}}[f] - \log \mathbb{E}_{P_X P_Y}[e^f]$ of the same critic, which (with
+# exact expectations) is a lower bound on the MI for any $f$ and equals it for the true ratio.
+
+# %%
+x, y_ = sample_correlated_gaussians(N_PAIRS, 0.8, 1, rng)
+res = classifier_mi_details(x, y_, epochs=EPOCHS, seed=2)
+print(f"truth {gaussian_mi(0.8):.3f}")
+for field, value in vars(res).items():
+    print(f"{field:17s} {value:.3f}")
+
+# %% [markdown]
+# ## Where the estimator is biased
+#
+# The estimator is consistent (exact for the Bayes-optimal classifier) but not a bound, and
+# with finite data it errs in known ways:
+#
+# - **Too little capacity or training** underestimates (the `"concat"` head is the extreme).
+# - **Overfitting** makes the classifier overconfident; evaluating on held-out pairs removes
+#   the optimistic bias on the training set, but a miscalibrated ratio can still err either
+#   way. `ratio_mean` far from 1 is the warning sign.
+# - **Large MI** is the hard case: joint pairs lie where product pairs are exponentially rare
+#   (about $e^{-I}$ of them), so the classifier sees few informative negatives. Below, with
+#   $\rho = 0.9$ and a growing number of dimensions $d$, the estimate first follows the truth,
+#   then falls behind while `ratio_mean` explodes. The DV value, which needs the average of
+#   $e^f$ over product pairs (dominated by rare, huge terms), falls short and turns erratic
+#   even earlier.
+#   More samples and more negatives per positive (`n_neg_ratio`) push the limit out.
+
+# %%
+dim_est, dim_dv, dim_ratio = [], [], []
+for dim in DIMS:
+    x, y_ = sample_correlated_gaussians(N_PAIRS, 0.9, dim, rng)
+    res = classifier_mi_details(x, y_, epochs=EPOCHS, seed=3)
+    dim_est.append(res.mi)
+    dim_dv.append(res.mi_dv)
+    dim_ratio.append(res.ratio_mean)
+
+fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
+axes[0].plot(DIMS, [gaussian_mi(0.9, d_) for d_ in DIMS], "k-", label="truth")
+axes[0].plot(DIMS, dim_est, "o:", label="classifier estimate")
+axes[0].plot(DIMS, dim_dv, "s:", label="DV value of the same critic")
+axes[0].set(xlabel="dimension d", ylabel="MI (nats)", title=r"$\rho = 0.9$, growing MI")
+axes[0].legend()
+axes[1].semilogy(DIMS, dim_ratio, "o:")
+axes[1].axhline(1.0, color="k", lw=0.8)
+axes[1].set(xlabel="dimension d", ylabel="ratio_mean", title="calibration check (1 is ideal)")
+fig.tight_layout()
+plt.show()
+
+# %% [markdown]
+# ## Exercises
+#
+# ### Exercise 1: eq. 6 term by term
+#
+# For the toy batch above (`same`, `w`) and the random logits below, write eq. 6 directly with
+# `torch.log` and `torch.sigmoid`: sum both terms over the pairs $i \ne j$ and divide by
+# $N(N-1)$. Store the value (a float) in `answer_1`; it is compared with `relation_loss`.
+
+# %%
+logits_ex = torch.randn(n_ctx, n_ctx, generator=torch.Generator().manual_seed(0))
+answer_1 = None  # your code here
+
+# %% tags=["hide-cell"]
+h_ex = torch.sigmoid(logits_ex)
+y_ex = same.float()
+w_ex = w.float()
+terms = (y_ex + (1 - y_ex) * w_ex) * torch.log(h_ex) + (1 - y_ex) * (1 - w_ex) * torch.log(1 - h_ex)
+off_diagonal = ~torch.eye(n_ctx, dtype=torch.bool)
+answer_1 = float(-terms[off_diagonal].sum() / (n_ctx * (n_ctx - 1)))
+
+# %%
+assert answer_1 is not None, "fill in answer_1 above"
+expected_1 = float(relation_loss(logits_ex, same, w.float()))
+assert abs(answer_1 - expected_1) < 1e-4, f"{answer_1:.5f} != {expected_1:.5f} (pairs i != j?)"
+print(f"Exercise 1: correct, eq. 6 = {answer_1:.4f}")
+
+# %% [markdown]
+# ### Exercise 2: what the head should output
+#
+# A pair from two different trajectories has similarity $w = 0.3$. Which head output $h$
+# minimises its eq. 6 loss? Find it numerically (for example with `relation_loss` on a grid, as
+# in the figure) or by calculus, and store it in `answer_2`.
+
+# %%
+answer_2 = None  # your code here
+
+# %% tags=["hide-cell"]
+# y = 0, so t = w: the BCE with target t is minimal at h = t.
+answer_2 = 0.3
+
+# %%
+assert answer_2 is not None, "fill in answer_2 above"
+assert abs(answer_2 - 0.3) < 0.01, f"h = {answer_2} is not the minimiser: compute t first"
+print("Exercise 2: correct, h* = t = y + (1 - y) w = 0.3")
+
+# %% [markdown]
+# ### Exercise 3: the prior ratio hidden in eq. 2
+#
+# Read as an MI estimator, eq. 2 has a class prior $r = p(C = 0) / p(C = 1)$: negative pairs
+# per positive pair. Compute it for the toy batch from the `same` matrix (pairs $i \ne j$ only)
+# and store it in `answer_3`. How does it grow with the number of trajectories per batch?
+
+# %%
+answer_3 = None  # your code here
+
+# %% tags=["hide-cell"]
+off_diagonal = ~torch.eye(n_ctx, dtype=torch.bool)
+answer_3 = float((~same & off_diagonal).sum() / (same & off_diagonal).sum())
+# With T trajectories of m contexts: r = (N - m) / (m - 1) = m (T - 1) / (m - 1), linear in T.
+
+# %%
+assert answer_3 is not None, "fill in answer_3 above"
+expected_3 = (n_ctx - PER_TRAJ) / (PER_TRAJ - 1)
+assert abs(answer_3 - expected_3) < 1e-9, f"r = {answer_3}, count only the pairs i != j"
+print(f"Exercise 3: correct, r = {answer_3} negatives per positive, log r = {np.log(answer_3):.3f}")
+
+# %% [markdown]
+# ## The relational head as that classifier
+#
+# The relational head of RIA is trained exactly like the classifier of this chapter: its
+# "joint" pairs are two contexts $\hat z^i, \hat z^j$ from the same trajectory, its "product"
+# pairs are contexts from different trajectories, and its loss is the BCE of eq. 2 (or eq. 6,
+# where the soft target moves same-environment pairs towards the joint side). The logits of a
+# trained head, averaged over held-out same-trajectory pairs and shifted by $\log r$, therefore
+# estimate the mutual information between contexts of one trajectory, and the comparison above
+# tells us what to expect from the paper's linear `"concat"` head and from the alternatives.
+
+# %% [markdown]
+# <!-- TODO(lead): add code here once training exists: train RIA at smoke scale, collect the
+# relational head's logits on held-out same-trajectory pairs, and report the MI estimate
+# (mean logit + log r, r from Exercise 3) for eq. 2 vs eq. 6 and for the two head kinds. -->
+
+# %% [markdown]
+# ## Summary
+#
+# - The relation loss (eq. 2) is a binary cross-entropy over all ordered pairs of contexts in a
+#   batch, with "same trajectory" as the label.
+# - Its intervention version (eq. 6) is the same BCE with the soft target
+#   $t = y + (1 - y)\,w$; the optimal head outputs $h = t$, i.e. it predicts the causal-effect
+#   similarity $w$ for pairs of different trajectories.
+# - A classifier of joint versus product pairs, trained with this BCE, estimates mutual
+#   information: $\hat I = \mathbb{E}_{\text{joint}}[\log r + \text{logit}]$. On correlated
+#   Gaussians an MLP head recovers the exact MI; an additive head (the paper's linear head on
+#   $[x, y]$) cannot see any dependence.
+# - The estimate is biased when the head is too weak, when it is miscalibrated, and when the MI
+#   is large compared with what the negatives can reveal.
+#
+# ## References
+#
+# - J. Guo, M. Gong, D. Tao. *A Relational Intervention Approach for Unsupervised Dynamics
+#   Generalization in Model-Based Reinforcement Learning.* ICLR 2022. Sections 3.3-3.4 and the
+#   appendix "Connection between Relation Loss and Mutual Information".
+# - Y.-H. H. Tsai, H. Zhao, M. Yamada, L.-P. Morency, R. Salakhutdinov. *Neural Methods for
+#   Point-wise Dependency Estimation.* NeurIPS 2020 (the probabilistic-classifier estimator).
+# - M. Patacchiola, A. Storkey. *Self-Supervised Relational Reasoning for Representation
+#   Learning.* NeurIPS 2020 (the relational head and its loss).
+# - M. D. Donsker, S. R. S. Varadhan. *Asymptotic evaluation of certain Markov process
+#   expectations for large time, IV.* Communications on Pure and Applied Mathematics, 1983
+#   (the DV representation).
+# - D. McAllester, K. Stratos. *Formal Limitations on the Measurement of Mutual Information.*
+#   AISTATS 2020 (why large MI is hard to estimate from samples).

@@ -1,0 +1,143 @@
+"""Collect the learned contexts z_hat of a trained model, with their true environments.
+
+The paper clusters z_hat by environment but does not say which environments or how many
+contexts per episode. We make that explicit: :func:`analysis_settings` picks a few training
+settings spread over the training list plus one test setting per test group, and
+:func:`collect_contexts` rolls out episodes there and encodes the history window at evenly
+spaced steps of each episode.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from ria_core.data import TransitionDataset
+from ria_core.envs import get_family
+from ria_core.rollout import RandomPolicy, collect
+
+
+@dataclass
+class Contexts:
+    """Contexts with their ground truth; unpacks as ``Z, labels, params = contexts``.
+
+    Attributes:
+        Z: ``[N, dz]`` context vectors z_hat.
+        labels: ``[N]`` integer environment label (train settings keep their env id; test
+            settings are offset by the number of train settings, so the two never collide).
+        params: ``[N, p]`` true parameters, columns in ``param_names`` order.
+        traj_ids: ``[N]`` which episode each context came from.
+        is_test: ``[N]`` bool, True for contexts from test settings.
+        param_names: names of the ``params`` columns.
+        names: label -> readable setting name, e.g. ``"train mass=0.75 length=1.0"``.
+    """
+
+    Z: np.ndarray
+    labels: np.ndarray
+    params: np.ndarray
+    traj_ids: np.ndarray
+    is_test: np.ndarray
+    param_names: tuple[str, ...]
+    names: dict[int, str]
+
+    def __iter__(self):
+        return iter((self.Z, self.labels, self.params))
+
+    def __len__(self) -> int:
+        return len(self.Z)
+
+
+def analysis_settings(env: str, n_train: int = 5) -> dict[str, list[int]]:
+    """Settings used for cluster analysis: ``n_train`` training settings evenly spread over the
+    training list, and the first setting of every test group."""
+    spec = get_family(env)
+    n = len(spec.settings("train"))
+    train_ids = sorted({int(round(x)) for x in np.linspace(0, n - 1, min(n_train, n))})
+    test_ids = sorted({group[0] for group in spec.test_groups})
+    return {"train": train_ids, "test": test_ids}
+
+
+def _setting_name(params: dict[str, float]) -> str:
+    return " ".join(f"{k}={v:g}" for k, v in params.items())
+
+
+@torch.no_grad()
+def collect_contexts(
+    result,
+    split: str = "both",
+    episodes_per_setting: int = 2,
+    seed: int = 0,
+    settings: dict[str, list[int]] | None = None,
+    steps_per_episode: int = 20,
+    policy=None,
+) -> Contexts:
+    """Roll out episodes in chosen settings and return their contexts and true environments.
+
+    Args:
+        result: a :class:`ria_core.training.TrainResult` (its model and config are used).
+        split: ``"train"``, ``"test"`` or ``"both"``.
+        episodes_per_setting: episodes per setting.
+        seed: seed of the episodes (and of the random policy).
+        settings: ``{"train": [ids], "test": [ids]}`` (default :func:`analysis_settings`).
+        steps_per_episode: contexts per episode, at evenly spaced steps t >= k.
+        policy: any ``reset``/``act`` policy (default: uniform random actions, so every method
+            is probed on the same kind of data; pass ``make_agent(...)`` for the trained agent).
+    """
+    from ria_core.training import action_bounds
+
+    if split not in ("train", "test", "both"):
+        raise ValueError(f"split must be 'train', 'test' or 'both', got {split!r}")
+    model, config = result.model, result.config
+    spec = get_family(config.env)
+    if not model.method.uses_context:
+        raise ValueError(f"method {model.method.name!r} learns no context z; nothing to collect")
+    settings = settings or analysis_settings(config.env)
+    splits = ["train", "test"] if split == "both" else [split]
+    k = model.history_len
+    offset = {"train": 0, "test": len(spec.settings("train"))}
+    Z, labels, params, traj_ids, is_test, names = [], [], [], [], [], {}
+    n_traj = 0
+    for s in splits:
+        env_ids = [i for i in settings[s] for _ in range(episodes_per_setting)]
+        if not env_ids:
+            continue
+        if policy is None:
+            low, high = action_bounds(config.env)
+            pol = RandomPolicy(low, high, seed=seed + (s == "test"))
+        else:
+            pol = policy
+        trajs = collect(
+            config.env,
+            s,
+            len(env_ids),
+            pol,
+            seed=seed + 7 * (s == "test"),
+            history_len=k,
+            env_ids=env_ids,
+        )
+        data = TransitionDataset(history_len=k)
+        data.add(trajs)
+        f = data.flat
+        for i, traj in enumerate(trajs):
+            T = len(traj)
+            steps = np.unique(np.linspace(k, T - 1, steps_per_episode).round().astype(int))
+            b = data.batch(f["offset"][i] + steps)
+            Z.append(model.encode(b.history).cpu().numpy())
+            label = offset[s] + traj.env_id
+            labels.append(np.full(len(steps), label))
+            params.append(np.tile([traj.params[p] for p in spec.param_names], (len(steps), 1)))
+            traj_ids.append(np.full(len(steps), n_traj))
+            is_test.append(np.full(len(steps), s == "test"))
+            names[int(label)] = f"{s} {_setting_name(traj.params)}"
+            n_traj += 1
+    return Contexts(
+        Z=np.concatenate(Z),
+        labels=np.concatenate(labels),
+        params=np.concatenate(params).astype(float),
+        traj_ids=np.concatenate(traj_ids),
+        is_test=np.concatenate(is_test),
+        param_names=tuple(spec.param_names),
+        names=names,
+    )

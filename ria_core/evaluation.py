@@ -1,0 +1,176 @@
+"""Evaluation of a trained run: zero-shot returns, one-step and open-loop prediction errors.
+
+Definitions (also stated in the book):
+
+* **Zero-shot return**: the trained model plans with CEM/MPC in a test setting it never saw,
+  with no adaptation step; the context z comes from the real history of the current episode.
+  We report the mean return per test setting, per test group (the reference code's groups)
+  with its standard deviation over the group's episodes, and over all test episodes.
+* **One-step prediction error**: on held-out transitions collected with uniform random actions
+  (so every method is scored on the same data), the mean over transitions and over state
+  dimensions of ``(mu(s, a, z) - s')^2`` in raw observation space, where ``mu`` is the
+  ensemble-mean predicted next observation and z is encoded from the transition's real history
+  window. The paper reports a "prediction error" without fully specifying it (space,
+  normalisation, data); compare our figures to its numbers with that caveat.
+* **Open-loop error curve**: from a start step t0 >= k, roll the model forward h steps on the
+  real actions, z held at its value from the real history before t0; the error after step j is
+  the mean squared error between the predicted and the real observation j steps ahead.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from ria_core.config import Config
+from ria_core.data import Trajectory, TransitionDataset
+from ria_core.envs import get_family
+from ria_core.model import ContextualDynamics
+from ria_core.rollout import RandomPolicy, collect
+
+
+def pick_settings(config: Config, split: str = "test") -> list[int]:
+    """Indices of the settings evaluated: all, or ``config.eval_settings`` spread over groups."""
+    spec = get_family(config.env)
+    n = len(spec.settings(split))
+    if config.eval_settings is None or config.eval_settings >= n:
+        return list(range(n))
+    groups = spec.test_groups if split == "test" else [list(range(n))]
+    # Round-robin over the groups so a small budget still touches each group.
+    order, g = [], 0
+    while len(order) < config.eval_settings:
+        group = groups[g % len(groups)]
+        pos = g // len(groups)
+        if pos < len(group) and group[pos] not in order:
+            order.append(group[pos])
+        g += 1
+        if g > 10 * n:
+            break
+    return sorted(order)
+
+
+def evaluate_returns(
+    model: ContextualDynamics,
+    config: Config,
+    seed: int = 10_000,
+    split: str = "test",
+    progress: bool = False,
+) -> dict:
+    """Zero-shot MPC returns on the settings of ``split`` (see the module docstring)."""
+    from ria_core.training import make_agent
+
+    spec = get_family(config.env)
+    settings = pick_settings(config, split)
+    env_ids = [i for i in settings for _ in range(config.eval_episodes_per_setting)]
+    agent = make_agent(model, config, seed=seed)
+    model.eval()
+    trajs = collect(
+        config.env,
+        split,
+        len(env_ids),
+        agent,
+        seed=seed,
+        history_len=config.model.history_len,
+        env_ids=env_ids,
+        progress=progress,
+    )
+    return summarise_returns(trajs, spec.test_groups if split == "test" else [settings]), trajs
+
+
+def summarise_returns(trajs: list[Trajectory], groups: list[list[int]]) -> dict:
+    """Mean returns per setting, per group (mean and std over episodes) and overall."""
+    rets = np.array([t.episode_return for t in trajs])
+    ids = np.array([t.env_id for t in trajs])
+    per_setting = {int(i): float(rets[ids == i].mean()) for i in np.unique(ids)}
+    per_group = []
+    for g, members in enumerate(groups):
+        mask = np.isin(ids, members)
+        if mask.any():
+            per_group.append(
+                {"group": g, "mean": float(rets[mask].mean()), "std": float(rets[mask].std())}
+            )
+    return {
+        "mean": float(rets.mean()),
+        "std": float(rets.std()),
+        "episodes": len(rets),
+        "per_setting": per_setting,
+        "per_group": per_group,
+    }
+
+
+def heldout_data(config: Config, split: str, seed: int) -> TransitionDataset:
+    """Random-action episodes in the settings of ``split``, for prediction errors."""
+    from ria_core.training import action_bounds
+
+    spec = get_family(config.env)
+    low, high = action_bounds(config.env)
+    n_episodes = max(1, int(np.ceil(config.eval_transitions / spec.episode_length)))
+    settings = pick_settings(config, split)
+    env_ids = [settings[i % len(settings)] for i in range(n_episodes)]
+    trajs = collect(
+        config.env,
+        split,
+        n_episodes,
+        RandomPolicy(low, high, seed=seed),
+        seed=seed,
+        history_len=config.model.history_len,
+        env_ids=env_ids,
+    )
+    ds = TransitionDataset(history_len=config.model.history_len)
+    ds.add(trajs)
+    return ds
+
+
+@torch.no_grad()
+def prediction_error(
+    model: ContextualDynamics, data: TransitionDataset, batch: int = 4096
+) -> float:
+    """One-step state-space MSE of the ensemble-mean prediction (module docstring)."""
+    model.eval()
+    n = len(data)
+    total, count = 0.0, 0
+    for start in range(0, n, batch):
+        b = data.batch(np.arange(start, min(n, start + batch)))
+        z = model.encode(b.history)
+        pred = model.predict_next_obs(
+            model._expand(b.obs), model._expand(b.act), model._expand(z)
+        ).mean(dim=0)
+        total += float(((pred - b.next_obs) ** 2).sum())
+        count += b.obs.numel()
+    return total / count
+
+
+@torch.no_grad()
+def open_loop_errors(
+    model: ContextualDynamics, data: TransitionDataset, horizon: int, starts_per_traj: int = 4
+) -> list[float]:
+    """Mean squared error after each of ``horizon`` open-loop model steps (module docstring)."""
+    model.eval()
+    k = data.history_len
+    errs = np.zeros(horizon)
+    count = 0
+    rng = np.random.default_rng(0)
+    f = data.flat
+    for i, traj in enumerate(data.trajectories):
+        T = len(traj)
+        if T < k + horizon:
+            continue
+        t0s = rng.choice(
+            np.arange(k, T - horizon + 1),
+            size=min(starts_per_traj, T - horizon + 1 - k),
+            replace=False,
+        )
+        idx = f["offset"][i] + t0s
+        b = data.batch(idx)
+        z = model._expand(model.encode(b.history))
+        obs = model._expand(b.obs)
+        for j in range(horizon):
+            act = torch.as_tensor(traj.act[t0s + j])
+            obs = model.predict_next_obs(obs, model._expand(act), z)
+            pred = obs.mean(dim=0)
+            # Continue every member from the ensemble mean, as the "mean" propagation does.
+            obs = model._expand(pred)
+            true = torch.as_tensor(traj.next_obs[t0s + j])
+            errs[j] += float(((pred - true) ** 2).mean(dim=-1).sum())
+        count += len(t0s)
+    return (errs / max(count, 1)).tolist()

@@ -1,0 +1,150 @@
+"""Run folders: train + evaluate into ``metrics.json``, a cache shared by the notebooks, sweeps.
+
+A *run folder* holds ``config.json``, ``losses.csv``, ``model.pt``, ``data.npz``,
+``train.json`` (written by :func:`ria_core.training.train`) and ``metrics.json`` (written by
+:func:`evaluate_run`). A run is *complete* when ``metrics.json`` exists.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+import subprocess
+import time
+from pathlib import Path
+from typing import Any
+
+from ria_core.config import Config, cache_dir
+from ria_core.training import TrainResult, load_run, train
+
+
+def code_version() -> str:
+    """The git commit of the working tree (``+dirty`` when it has changes), or ``unknown``."""
+    root = Path(__file__).resolve().parents[1]
+    try:
+        commit = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, check=True
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--", "ria_core"],
+            cwd=root,
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+        return commit + ("+dirty" if dirty else "")
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def code_digest() -> str:
+    """A hash of the library's source, so cached runs are never reused across code changes."""
+    h = hashlib.sha256()
+    for path in sorted(Path(__file__).resolve().parent.rglob("*.py")):
+        h.update(path.read_bytes())
+    return h.hexdigest()[:12]
+
+
+def evaluate_run(result: TrainResult, progress: bool = False) -> dict[str, Any]:
+    """Evaluate a trained run (returns, prediction errors, open-loop curve) and, when it has a
+    run folder, write ``metrics.json`` there."""
+    from ria_core.evaluation import (
+        evaluate_returns,
+        heldout_data,
+        open_loop_errors,
+        prediction_error,
+    )
+
+    config = result.config
+    t0 = time.perf_counter()
+    returns, _ = evaluate_returns(
+        result.model, config, seed=config.seed + 10_000, progress=progress
+    )
+    t_returns = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    test_data = heldout_data(config, "test", seed=config.seed + 20_000)
+    train_data = heldout_data(config, "train", seed=config.seed + 30_000)
+    metrics = {
+        "env": config.env,
+        "method": config.method,
+        "seed": config.seed,
+        "scale": config.scale,
+        "test_return": returns,
+        "prediction_error": {
+            "test": prediction_error(result.model, test_data),
+            "train": prediction_error(result.model, train_data),
+        },
+        "open_loop_error": {
+            "test": open_loop_errors(result.model, test_data, config.open_loop_horizon),
+            "train": open_loop_errors(result.model, train_data, config.open_loop_horizon),
+        },
+        "wall_time": {
+            "train": result.wall_time,
+            "evaluate_returns": t_returns,
+            "evaluate_prediction": time.perf_counter() - t0,
+        },
+        "code_version": code_version(),
+        "config": config.to_dict(),
+    }
+    if result.run_dir is not None:
+        (result.run_dir / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    return metrics
+
+
+def run(config: Config, out: str | Path, force: bool = False, progress: bool = True) -> dict:
+    """Train (Algorithm 1 with MPC collection) and evaluate into the run folder ``out``.
+
+    Refuses to touch a folder that holds another run unless ``force``.
+    """
+    out = Path(out)
+    prepare_run_dir(out, config, force)
+    result = train(config, run_dir=out, progress=progress)
+    return evaluate_run(result, progress=progress)
+
+
+def prepare_run_dir(out: Path, config: Config, force: bool) -> None:
+    """Make ``out`` ready for a new run of ``config`` (never overwrite without ``force``)."""
+    if out.exists() and any(out.iterdir()):
+        if not force:
+            old = out / "config.json"
+            if old.exists() and json.loads(old.read_text()) != config.to_dict():
+                raise FileExistsError(
+                    f"{out} holds a run with a different config; choose another folder or "
+                    "pass force=True (--force) to overwrite it"
+                )
+            raise FileExistsError(f"{out} already holds a run; pass force=True (--force)")
+        shutil.rmtree(out)
+    out.mkdir(parents=True, exist_ok=True)
+
+
+def is_complete(run_dir: Path, config: Config | None = None) -> bool:
+    """Whether ``run_dir`` holds a finished, evaluated run (of ``config``, when given)."""
+    if not (run_dir / "metrics.json").exists() or not (run_dir / "config.json").exists():
+        return False
+    return config is None or json.loads((run_dir / "config.json").read_text()) == config.to_dict()
+
+
+def cached_run(
+    config: Config, evaluate: bool = True, progress: bool = True
+) -> tuple[TrainResult, dict | None]:
+    """Train (and evaluate) ``config`` once per code version; later calls reload the result.
+
+    The notebooks of one book build share their trained models through this cache, which lives
+    in ``RIA_CACHE_DIR`` (``make`` sets it to ``.ria_cache/`` in the repository).
+    """
+    key = f"{config.env}-{config.method}-seed{config.seed}-{config.digest()}-{code_digest()}"
+    run_dir = cache_dir() / key
+    done = run_dir / ("metrics.json" if evaluate else "train.json")
+    if done.exists():
+        result = load_run(run_dir)
+        metrics = json.loads((run_dir / "metrics.json").read_text()) if evaluate else None
+        return result, metrics
+    if (run_dir / "train.json").exists():
+        result = load_run(run_dir)
+    else:
+        if run_dir.exists():
+            shutil.rmtree(run_dir)  # a run that died half-way: start it again
+        result = train(config, run_dir=run_dir, progress=progress)
+    metrics = evaluate_run(result) if evaluate else None
+    return result, metrics

@@ -1,0 +1,89 @@
+"""End-to-end runs of Algorithm 1 at the smallest scale that still means something."""
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from ria_core import Config, load_run, train
+from ria_core.methods import METHODS
+from ria_core.training import compute_losses
+
+
+def _cfg(method, **kw):
+    base = dict(
+        method=method,
+        iterations=1,
+        episodes_per_iteration=4,
+        collect="random",
+        epochs_per_iteration=6,
+        max_steps_per_epoch=8,
+    )
+    base.update(kw)
+    return Config.for_scale("smoke", **base)
+
+
+@pytest.mark.parametrize("method", list(METHODS))
+def test_each_method_trains_and_nll_falls(method):
+    result = train(_cfg(method), progress=False)
+    first, last = result.losses[0], result.losses[-1]
+    assert last["nll"] < first["nll"], (first, last)
+    assert all(math.isfinite(row["total"]) for row in result.losses)
+    spec = METHODS[method]
+    assert (first["relation"] != 0) == (spec.relation != "none")
+    assert (first["dist"] != 0) == (spec.dist != "none")
+    assert (first["backward"] != 0) == (spec.backward_weight > 0)
+
+
+def test_same_seed_same_losses_and_checkpoint_reload(tmp_path):
+    cfg = _cfg("ria", epochs_per_iteration=2)
+    a = train(cfg, run_dir=tmp_path / "a", progress=False)
+    b = train(cfg, progress=False)
+    assert [r["total"] for r in a.losses] == [r["total"] for r in b.losses]
+    for name in ("config.json", "losses.csv", "model.pt", "data.npz", "train.json"):
+        assert (tmp_path / "a" / name).exists(), name
+    again = load_run(tmp_path / "a")
+    assert again.config == cfg
+    batch = a.dataset.batch(np.arange(64))
+    with torch.no_grad():
+        z1 = a.model.encode(batch.history)
+        z2 = again.model.encode(batch.history)
+        m1, v1 = a.model(batch.obs, batch.act, z1)
+        m2, v2 = again.model(batch.obs, batch.act, z2)
+    assert torch.equal(z1, z2) and torch.equal(m1, m2) and torch.equal(v1, v2)
+    assert [r["total"] for r in again.losses] == pytest.approx([r["total"] for r in a.losses])
+
+
+def test_mpc_collection_iteration_runs():
+    cfg = Config.for_scale("smoke", iterations=2, episodes_per_iteration=2, collect="mpc")
+    result = train(cfg, progress=False)
+    assert len(result.dataset.trajectories) == 4
+    assert len(result.iterations) == 2
+
+
+def test_nan_loss_names_iteration_and_term(monkeypatch):
+    import ria_core.training as tr
+
+    real = tr.compute_losses
+
+    def poisoned(*args, **kwargs):
+        terms = real(*args, **kwargs)
+        terms["dist"] = terms["dist"] * float("nan")
+        return terms
+
+    monkeypatch.setattr(tr, "compute_losses", poisoned)
+    with pytest.raises(FloatingPointError, match=r"iteration 0, epoch 0, step 0: loss term 'dist'"):
+        train(_cfg("ria"), progress=False)
+
+
+def test_relation_loss_uses_intervention_weights():
+    """For ria the relation term differs from the no-intervention one on the same batch."""
+    cfg = _cfg("ria")
+    result = train(cfg.replace(epochs_per_iteration=1), progress=False)
+    batch = result.dataset.batch(np.arange(0, 800, 25))
+    with torch.no_grad():
+        ria = compute_losses(result.model, batch, METHODS["ria"], cfg)
+        plain = compute_losses(result.model, batch, METHODS["no_intervention"], cfg)
+    assert not torch.isclose(ria["relation"], plain["relation"])
+    assert torch.isclose(ria["nll"], plain["nll"])
