@@ -2,6 +2,10 @@
 
     ria envs                                   list the dynamics families
     ria train --env pendulum --method ria --scale book --seed 0 --out runs/NAME
+    ria run   --env pendulum --method ria --scale book --seed 0 --out runs/NAME
+    ria evaluate runs/NAME                     re-evaluate a saved run
+    ria sweep --envs pendulum --methods ria,no_intervention --seeds 0,1,2 --out results/X
+    ria analyse runs/NAME                      clustering scores, probes and figures
 
 Every command prints ``--help``. Output folders are never overwritten without ``--force``.
 """
@@ -9,8 +13,6 @@ Every command prints ``--help``. Output folders are never overwritten without ``
 from __future__ import annotations
 
 import argparse
-import json
-import shutil
 import sys
 from pathlib import Path
 
@@ -41,17 +43,12 @@ def _cmd_envs(args: argparse.Namespace) -> int:
 
 
 def _prepare_out(out: Path, config: Config, force: bool) -> None:
-    """Refuse to mix a new run into a folder that holds another one (unless --force)."""
-    if out.exists() and any(out.iterdir()):
-        old = out / "config.json"
-        if not force:
-            if old.exists() and json.loads(old.read_text()) != config.to_dict():
-                raise SystemExit(
-                    f"error: {out} holds a run with a different config; "
-                    "choose another --out or pass --force to overwrite it"
-                )
-            raise SystemExit(f"error: {out} already holds a run; pass --force to overwrite it")
-        shutil.rmtree(out)
+    from ria_core.runs import prepare_run_dir
+
+    try:
+        prepare_run_dir(out, config, force)
+    except FileExistsError as err:
+        raise SystemExit(f"error: {err}") from None
 
 
 def _config_from_args(args: argparse.Namespace) -> Config:
@@ -72,6 +69,86 @@ def _cmd_train(args: argparse.Namespace) -> int:
     _prepare_out(out, config, args.force)
     result = train(config, run_dir=out, progress=not args.quiet)
     print(f"trained {config.method} on {config.env} in {result.wall_time:.1f} s -> {out}")
+    return 0
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from ria_core.runs import evaluate_run
+    from ria_core.training import train
+
+    config = _config_from_args(args)
+    out = Path(args.out)
+    _prepare_out(out, config, args.force)
+    result = train(config, run_dir=out, progress=not args.quiet)
+    metrics = evaluate_run(result, progress=not args.quiet)
+    _print_metrics(metrics)
+    print(f"-> {out / 'metrics.json'}")
+    return 0
+
+
+def _print_metrics(metrics: dict) -> None:
+    ret = metrics["test_return"]
+    err = metrics["prediction_error"]
+    print(
+        f"{metrics['method']} on {metrics['env']} (seed {metrics['seed']}): "
+        f"test return {ret['mean']:.1f} +- {ret['std']:.1f} over {ret['episodes']} episodes; "
+        f"one-step MSE test {err['test']:.4g}, train {err['train']:.4g}"
+    )
+
+
+def _load(run_dir: str):
+    from ria_core.training import load_run
+
+    try:
+        return load_run(run_dir)
+    except (FileNotFoundError, ValueError) as err:
+        raise SystemExit(f"error: {err}") from None
+
+
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from ria_core.runs import evaluate_run
+
+    metrics = evaluate_run(_load(args.run_dir), progress=not args.quiet)
+    _print_metrics(metrics)
+    return 0
+
+
+def _cmd_analyse(args: argparse.Namespace) -> int:
+    from ria_core.analysis.report import FILES, analyse_run
+
+    result = _load(args.run_dir)
+    if not result.model.method.uses_context:
+        raise SystemExit(f"error: method {result.config.method!r} learns no context to analyse")
+    report = analyse_run(result, seed=args.seed)
+    scores = report["clustering"]["both"]
+    print(
+        f"{result.config.method}: ARI {scores['ari']:.3f}, v-measure {scores['v_measure']:.3f}; "
+        f"wrote {', '.join(FILES)} into {result.run_dir}"
+    )
+    return 0
+
+
+def _split(text: str) -> list[str]:
+    return [t.strip() for t in text.split(",") if t.strip()]
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from ria_core.sweep import sweep
+
+    try:
+        rows = sweep(
+            envs=_split(args.envs),
+            methods=_split(args.methods),
+            seeds=[int(s) for s in _split(args.seeds)],
+            scale=args.scale,
+            out=Path(args.out),
+            jobs=args.jobs,
+            force=args.force,
+        )
+    except (ValueError, FileExistsError) as err:
+        raise SystemExit(f"error: {err}") from None
+    for row in rows:
+        print(f"{row['status']:>8}  {row['run_dir']}")
     return 0
 
 
@@ -100,6 +177,26 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("train", help="run Algorithm 1 (collect + train) and save a run folder")
     _add_run_args(p)
     p.set_defaults(func=_cmd_train)
+    p = sub.add_parser("run", help="train with MPC collection, then evaluate (metrics.json)")
+    _add_run_args(p)
+    p.set_defaults(func=_cmd_run)
+    p = sub.add_parser("evaluate", help="re-evaluate a saved run folder")
+    p.add_argument("run_dir")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=_cmd_evaluate)
+    p = sub.add_parser("analyse", help="clustering scores, probes and figures of a run's z_hat")
+    p.add_argument("run_dir")
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=_cmd_analyse)
+    p = sub.add_parser("sweep", help="run methods x seeds x families; skips completed runs")
+    p.add_argument("--envs", default="pendulum", help="comma-separated families")
+    p.add_argument("--methods", default="ria,no_intervention,true_label")
+    p.add_argument("--seeds", default="0,1,2")
+    p.add_argument("--scale", default=None, choices=SCALES)
+    p.add_argument("--out", required=True, help="folder that holds one sub-folder per run")
+    p.add_argument("--jobs", type=int, default=1, help="runs in parallel (joblib)")
+    p.add_argument("--force", action="store_true", help="redo runs whose config differs")
+    p.set_defaults(func=_cmd_sweep)
     return parser
 
 

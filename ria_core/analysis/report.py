@@ -1,0 +1,144 @@
+"""One-call analysis of a trained run: ``ria analyse runs/NAME`` writes scores and figures.
+
+Files written into the run folder (or ``out_dir``):
+
+* ``analysis.json``: clustering scores (train settings, test settings, both), probe R² per true
+  parameter, the rank correlation between ACDE and parameter distances, the variance
+  decomposition of z_hat, and the AUROC of the similarity w and of the relational head for
+  telling same-environment pairs from different ones;
+* ``pca.png``, ``tsne.png``: 2-D embeddings of z_hat coloured by environment;
+* ``similarity.png``: the paper's appendix box plot (w between an anchor and every setting);
+* ``pair_scores.png``: the relational head's score on same- vs different-environment pairs.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+import numpy as np
+import torch
+
+from ria_core.analysis.clustering import cluster_scores
+from ria_core.analysis.contexts import Contexts, collect_contexts
+from ria_core.analysis.probes import (
+    distance_rank_correlation,
+    pair_auroc,
+    probe_r2,
+    variance_decomposition,
+)
+from ria_core.intervention import pairwise_l1, similarity_weights
+
+FILES = ("analysis.json", "pca.png", "tsne.png", "similarity.png", "pair_scores.png")
+"""Everything :func:`analyse_run` writes."""
+
+
+@torch.no_grad()
+def context_distances(result, Z: np.ndarray, n_states: int = 64, seed: int = 0) -> np.ndarray:
+    """ACDE distances ``[N, N]`` between contexts ``Z [N, dz]``, averaged over ``n_states``
+    training states and all ensemble members."""
+    model = result.model
+    f = result.dataset.flat
+    rng = np.random.default_rng(seed)
+    idx = rng.choice(len(f["obs"]), size=min(n_states, len(f["obs"])), replace=False)
+    obs, act = torch.as_tensor(f["obs"][idx]), torch.as_tensor(f["act"][idx])
+    z = torch.as_tensor(Z, dtype=torch.float32)
+    return pairwise_l1(model.pairwise_mean(obs, act, z)).mean(dim=0).numpy()
+
+
+@torch.no_grad()
+def head_scores(result, Z: np.ndarray) -> np.ndarray | None:
+    """``[N, N]`` sigmoid scores of the relational head on every pair (None without a head)."""
+    head = result.model.head
+    if head is None:
+        return None
+    return torch.sigmoid(head.pairwise_logits(torch.as_tensor(Z, dtype=torch.float32))).numpy()
+
+
+def anchor_label(contexts: Contexts) -> int:
+    """The training setting closest to the nominal parameters (all 1), used as the anchor."""
+    train = ~contexts.is_test
+    dist = np.abs(np.log(contexts.params[train])).sum(axis=1)
+    return int(contexts.labels[train][np.argmin(dist)])
+
+
+def context_report(result, contexts: Contexts, seed: int = 0) -> dict[str, Any]:
+    """Every score of the analysis, for contexts collected from ``result``'s model."""
+    Z, labels, params = contexts
+    train, test = ~contexts.is_test, contexts.is_test
+    out: dict[str, Any] = {"n_contexts": len(Z), "settings": contexts.names}
+    out["clustering"] = {"both": cluster_scores(Z, labels, seed)}
+    if train.any() and len(np.unique(labels[train])) > 1:
+        out["clustering"]["train"] = cluster_scores(Z[train], labels[train], seed)
+    if test.any() and len(np.unique(labels[test])) > 1:
+        out["clustering"]["test"] = cluster_scores(Z[test], labels[test], seed)
+    out["probe_r2"] = probe_r2(Z, params, contexts.param_names, groups=contexts.traj_ids, seed=seed)
+    d = context_distances(result, Z, seed=seed)
+    out["acde_param_spearman"] = distance_rank_correlation(d, params)
+    out["variance"] = variance_decomposition(Z, labels, contexts.traj_ids)
+    same_env = labels[:, None] == labels[None, :]
+    out["w_auroc"] = pair_auroc(similarity_weights(torch.as_tensor(d)).numpy(), same_env)
+    scores = head_scores(result, Z)
+    out["head_auroc"] = None if scores is None else pair_auroc(scores, same_env)
+    return out
+
+
+def analyse_run(
+    result, out_dir: str | Path | None = None, episodes_per_setting: int = 2, seed: int = 0
+) -> dict[str, Any]:
+    """Collect contexts, score them and write ``FILES`` into ``out_dir`` (default: run folder)."""
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    from ria_core.analysis.plots import plot_embedding, plot_pair_scores, plot_similarity_boxes
+
+    out_dir = Path(out_dir if out_dir is not None else result.run_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    contexts = collect_contexts(
+        result, "both", episodes_per_setting=episodes_per_setting, seed=seed
+    )
+    report = context_report(result, contexts, seed=seed)
+    report["method"] = result.config.method
+    report["env"] = result.config.env
+    (out_dir / "analysis.json").write_text(json.dumps(report, indent=2, default=float))
+
+    Z, labels, _ = contexts
+    for method in ("pca", "tsne"):
+        fig = plot_embedding(
+            Z,
+            labels,
+            method=method,
+            is_test=contexts.is_test,
+            label_names=contexts.names,
+            seed=seed,
+            title=f"{result.config.method}: {method.upper()} of z_hat",
+        )
+        fig.savefig(out_dir / f"{method}.png", dpi=110, bbox_inches="tight")
+        plt.close(fig)
+    anchor = anchor_label(contexts)
+    d = context_distances(result, Z, seed=seed)
+    w = similarity_weights(torch.as_tensor(d)).numpy()
+    first = int(np.flatnonzero(labels == anchor)[0])
+    keep = np.arange(len(Z)) != first
+    fig = plot_similarity_boxes(
+        w[first][keep],
+        labels[keep],
+        anchor,
+        label_names=contexts.names,
+        title=f"{result.config.method}: similarity w to an anchor ({contexts.names[anchor]})",
+    )
+    fig.savefig(out_dir / "similarity.png", dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    scores = head_scores(result, Z)
+    same_env = labels[:, None] == labels[None, :]
+    fig = plot_pair_scores(
+        w if scores is None else scores,
+        same_env,
+        score_name="similarity w" if scores is None else "relational head score",
+        title=f"{result.config.method}: pair scores",
+    )
+    fig.savefig(out_dir / "pair_scores.png", dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return report

@@ -1,0 +1,84 @@
+"""`ria run`, `ria evaluate`, `ria sweep` and `ria analyse` at smoke scale."""
+
+import json
+
+import pytest
+
+from ria_core.analysis.report import FILES
+from ria_core.cli import main
+from ria_core.config import Config
+from ria_core.sweep import run_dir_for
+
+
+@pytest.fixture(scope="module")
+def smoke_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs") / "ria"
+    assert main(["run", "--scale", "smoke", "--seed", "1", "--out", str(out), "--quiet"]) == 0
+    return out
+
+
+def test_run_writes_a_complete_reloadable_folder(smoke_run):
+    for name in ("config.json", "losses.csv", "model.pt", "data.npz", "train.json", "metrics.json"):
+        assert (smoke_run / name).exists(), name
+    metrics = json.loads((smoke_run / "metrics.json").read_text())
+    assert metrics["config"] == Config.for_scale("smoke", seed=1).to_dict()
+    assert metrics["test_return"]["episodes"] == 2
+    assert metrics["prediction_error"]["test"] > 0
+    assert len(metrics["open_loop_error"]["test"]) == 5
+    assert metrics["code_version"]
+
+
+def test_evaluate_gives_the_same_metrics(smoke_run):
+    before = json.loads((smoke_run / "metrics.json").read_text())
+    assert main(["evaluate", str(smoke_run), "--quiet"]) == 0
+    after = json.loads((smoke_run / "metrics.json").read_text())
+    assert after["test_return"] == before["test_return"]
+    assert after["prediction_error"] == before["prediction_error"]
+    assert after["open_loop_error"] == before["open_loop_error"]
+
+
+def test_run_refuses_to_overwrite(smoke_run):
+    with pytest.raises(SystemExit, match="already holds a run"):
+        main(["run", "--scale", "smoke", "--seed", "1", "--out", str(smoke_run)])
+    with pytest.raises(SystemExit, match="different config"):
+        main(["run", "--scale", "smoke", "--seed", "2", "--out", str(smoke_run)])
+
+
+def test_analyse_writes_every_file(smoke_run):
+    assert main(["analyse", str(smoke_run)]) == 0
+    for name in FILES:
+        assert (smoke_run / name).stat().st_size > 0, name
+    report = json.loads((smoke_run / "analysis.json").read_text())
+    assert set(report["clustering"]["both"]) == {
+        "homogeneity",
+        "completeness",
+        "v_measure",
+        "ari",
+        "ami",
+    }
+
+
+def test_evaluate_of_a_missing_run_is_clear(tmp_path):
+    with pytest.raises(SystemExit, match="not a complete run folder"):
+        main(["evaluate", str(tmp_path)])
+
+
+def test_second_sweep_does_nothing_new(tmp_path, capsys):
+    argv = [
+        "sweep",
+        "--methods",
+        "pets",
+        "--seeds",
+        "0",
+        "--scale",
+        "smoke",
+        "--out",
+        str(tmp_path),
+    ]
+    assert main(argv) == 0
+    run_dir = run_dir_for(tmp_path, "pendulum", "pets", 0)
+    stamp = (run_dir / "metrics.json").stat().st_mtime_ns
+    capsys.readouterr()
+    assert main(argv) == 0
+    assert "skipped" in capsys.readouterr().out
+    assert (run_dir / "metrics.json").stat().st_mtime_ns == stamp
