@@ -110,6 +110,8 @@ class Config:
     acde_members: int | None = None
     """Ensemble members the ACDE is averaged over, drawn afresh each step (None: all E). With
     late injection this divides the intervention's cost by E / acde_members."""
+    tmcl_warmup_iterations: int = 3
+    """TMCL: iterations in which every head learns from every segment (TMCL: the first 3)."""
     grad_clip: float | None = None
     """Clip the gradient norm to this value (None: no clipping)."""
     model: ModelConfig = field(default_factory=ModelConfig)
@@ -244,6 +246,7 @@ def _smoke() -> Config:
             particles=2,
             cem=CEMConfig(population=16, elites=4, iterations=2),
         ),
+        tmcl_warmup_iterations=1,
         eval_episodes_per_setting=1,
         eval_settings=2,
         eval_transitions=200,
@@ -266,6 +269,7 @@ def _book() -> Config:
         # of the full ACDE at about a twentieth of its cost (chapter 3 measures the error).
         acde_states=32,
         acde_members=1,
+        tmcl_warmup_iterations=2,
         model=ModelConfig(),
         planner=PlannerConfig(
             horizon=15,

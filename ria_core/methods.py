@@ -12,7 +12,11 @@ method                  context    z injection     relation loss               d
 ``true_label``          yes        late            eq. 2, TRUE environment ids environment
 ``pets``                no         none            off                         off
 ``cadm``                yes        input           off (+ backward model)      off
+``tmcl``                yes        3 heads         off (winner-take-all heads) off
+``tmcl_no_adapt``       yes        3 heads         as tmcl; mean over heads    off
 ======================  =========  ==============  ==========================  ===========
+
+``tmcl`` and ``tmcl_no_adapt`` train identically; they differ only at test time.
 """
 
 from __future__ import annotations
@@ -39,6 +43,11 @@ class MethodSpec:
     """Dist loss pairs: ``none``, ``trajectory`` (same trajectory) or ``true_label``."""
     backward_weight: float = 0.0
     """Weight of a backward model b(s', a, z) -> s - s' trained beside f (CaDM: 0.5)."""
+    n_heads: int = 1
+    """Prediction heads of f (TMCL: 3, multiple-choice learning over trajectory segments)."""
+    adapt_heads: bool = False
+    """TMCL at test time: the head with the lowest error on the episode's last <= 9 real
+    transitions (True), or the mean over heads (False: ``tmcl_no_adapt``)."""
 
 
 METHODS: dict[str, MethodSpec] = {
@@ -84,6 +93,26 @@ METHODS: dict[str, MethodSpec] = {
             relation="none",
             dist="none",
             backward_weight=0.5,
+        ),
+        MethodSpec(
+            "tmcl",
+            "TMCL: 3 heads, trajectory-wise multiple-choice learning, test-time head choice",
+            uses_context=True,
+            z_injection="late",
+            relation="none",
+            dist="none",
+            n_heads=3,
+            adapt_heads=True,
+        ),
+        MethodSpec(
+            "tmcl_no_adapt",
+            "TMCL without adaptation: predicts with the mean over its 3 heads",
+            uses_context=True,
+            z_injection="late",
+            relation="none",
+            dist="none",
+            n_heads=3,
+            adapt_heads=False,
         ),
     ]
 }

@@ -18,10 +18,12 @@ from typing import Any
 import torch
 from torch import Tensor, nn
 
+from ria_core import tmcl
 from ria_core.config import ModelConfig
 from ria_core.data import TransitionDataset
 from ria_core.methods import MethodSpec
 from ria_core.models import ContextEncoder, GaussianEnsemble, Normalizer, make_relational_head
+from ria_core.models.multihead import MultiHeadGaussianEnsemble
 
 
 def history_feature_dim(obs_dim: int, act_dim: int, kind: str) -> int:
@@ -56,15 +58,27 @@ class ContextualDynamics(nn.Module):
             if method.uses_context
             else None
         )
-        self.dynamics = GaussianEnsemble(
-            obs_dim + act_dim,
-            obs_dim,
-            z_dim=z_dim,
-            ensemble_size=cfg.ensemble_size,
-            hidden_dim=cfg.hidden_dim,
-            n_hidden=cfg.n_hidden,
-            z_injection=z_injection if method.uses_context else "none",
-        )
+        self.is_multihead = method.n_heads > 1
+        if self.is_multihead:
+            self.dynamics = MultiHeadGaussianEnsemble(
+                obs_dim + act_dim,
+                obs_dim,
+                z_dim=z_dim,
+                n_heads=method.n_heads,
+                ensemble_size=cfg.ensemble_size,
+                hidden_dim=cfg.hidden_dim,
+                n_hidden=cfg.n_hidden,
+            )
+        else:
+            self.dynamics = GaussianEnsemble(
+                obs_dim + act_dim,
+                obs_dim,
+                z_dim=z_dim,
+                ensemble_size=cfg.ensemble_size,
+                hidden_dim=cfg.hidden_dim,
+                n_hidden=cfg.n_hidden,
+                z_injection=z_injection if method.uses_context else "none",
+            )
         self.head = (
             make_relational_head(cfg.head, cfg.z_dim)
             if method.uses_context and method.relation != "none"
@@ -131,10 +145,41 @@ class ContextualDynamics(nn.Module):
         """``[N, f] -> [E, N, f]`` (the same rows for every member)."""
         return None if t is None else t.unsqueeze(0).expand(self.ensemble_size, -1, -1)
 
-    def forward(self, obs: Tensor, act: Tensor, z: Tensor | None) -> tuple[Tensor, Tensor]:
+    def forward(
+        self, obs: Tensor, act: Tensor, z: Tensor | None, head: Tensor | int | None = None
+    ) -> tuple[Tensor, Tensor]:
         """Every member on the same rows: ``[N, .]`` -> mean, log_var ``[E, N, ds]``
-        (normalised state-difference space)."""
-        return self.dynamics(self._expand(self.model_input(obs, act)), self._expand(z))
+        (normalised state-difference space). ``head`` picks TMCL heads per row (None: the mean
+        over heads); single-head models ignore it."""
+        x, zz = self._expand(self.model_input(obs, act)), self._expand(z)
+        return self.dynamics(x, zz, head) if self.is_multihead else self.dynamics(x, zz)
+
+    def forward_all(self, obs: Tensor, act: Tensor, z: Tensor | None) -> tuple[Tensor, Tensor]:
+        """TMCL: every head, ``[N, .]`` -> mean, log_var ``[E, H, N, ds]``."""
+        return self.dynamics.forward_all(self._expand(self.model_input(obs, act)), self._expand(z))
+
+    def head_predictor(
+        self, obs: Tensor, act: Tensor, next_obs: Tensor, z: Tensor | None
+    ) -> tuple[Tensor, Tensor]:
+        """A :data:`ria_core.tmcl.HeadPredictor`: all heads' means and the normalised target."""
+        mean_all, _ = self.forward_all(obs, act, z)
+        return mean_all, self.target(obs, next_obs)
+
+    def planning_context(self, history: Tensor) -> Tensor | None:
+        """What the planner holds fixed over the horizon: z, and for TMCL the chosen head as a
+        last column (the adapted head, or the mean-over-heads marker without adaptation)."""
+        z = self.encode(history)
+        if not self.is_multihead:
+            return z
+        heads = tmcl.select_heads(
+            self.head_predictor,
+            history,
+            self.obs_dim,
+            self.act_dim,
+            z,
+            adapt=self.method.adapt_heads,
+        )
+        return torch.cat([z, heads.to(z.dtype).unsqueeze(-1)], dim=-1)
 
     def pairwise_mean(
         self, obs: Tensor, act: Tensor, z: Tensor, members: Tensor | None = None
@@ -142,6 +187,13 @@ class ContextualDynamics(nn.Module):
         """Mean for every (state i, context j): ``obs [S, ds], z [B, dz] -> [E, S, B, ds]``
         (``[M, S, B, ds]`` for the ``M`` member indices in ``members``)."""
         x = self.model_input(obs, act)
+        if self.is_multihead:
+            # No fast path for TMCL: tile the pairs through the mean over heads.
+            n_s, n_b = len(obs), len(z)
+            mean = self.mean_fn(
+                obs.repeat_interleave(n_b, 0), act.repeat_interleave(n_b, 0), z.repeat(n_s, 1)
+            )
+            return mean.reshape(1, n_s, n_b, -1)
         if members is None:
             return self.dynamics.pairwise_mean(self._expand(x), self._expand(z))
         n = len(members)
@@ -150,15 +202,24 @@ class ContextualDynamics(nn.Module):
         )
 
     def mean_fn(self, obs: Tensor, act: Tensor, z: Tensor) -> Tensor:
-        """Row-wise predicted mean averaged over members, ``[N, .] -> [N, ds]`` (for ``acde``)."""
+        """Row-wise predicted mean averaged over members (and TMCL heads), ``[N, .] -> [N, ds]``
+        (for ``acde``)."""
         mean, _ = self.forward(obs, act, z)
         return mean.mean(dim=0)
 
     def predict_next_obs(
         self, obs: Tensor, act: Tensor, z: Tensor | None, sample: bool = False
     ) -> Tensor:
-        """PlanningModel: ``obs [E, M, ds], act [E, M, da], z [E, M, dz]`` -> ``[E, M, ds]``."""
-        mean, log_var = self.dynamics(self.model_input(obs, act), z)
+        """PlanningModel: ``obs [E, M, ds], act [E, M, da], z [E, M, dz]`` -> ``[E, M, ds]``.
+
+        For TMCL, z carries the head as a last column (see :meth:`planning_context`)."""
+        x = self.model_input(obs, act)
+        if self.is_multihead:
+            # The planner lays out the same rows for every member, so member 0's column is [M].
+            z, head = z[..., :-1], z[0, :, -1].long()
+            mean, log_var = self.dynamics(x, z, head)
+        else:
+            mean, log_var = self.dynamics(x, z)
         if sample:
             mean = mean + torch.randn_like(mean) * (0.5 * log_var).exp()
         return obs + self.out_norm.denormalize(mean)

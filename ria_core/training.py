@@ -38,6 +38,7 @@ from ria_core.methods import MethodSpec, get_method
 from ria_core.model import ContextualDynamics
 from ria_core.planning.mpc import MPCAgent
 from ria_core.rollout import RandomPolicy, collect
+from ria_core.tmcl import tmcl_loss
 
 LOSS_TERMS = ("total", "nll", "relation", "dist", "backward", "reg")
 """Columns of ``losses.csv`` besides iteration/epoch (terms a method does not use are 0)."""
@@ -100,12 +101,22 @@ def compute_losses(
     method: MethodSpec,
     config: Config,
     generator: torch.Generator | None = None,
+    warmup: bool = False,
 ) -> dict[str, Tensor]:
-    """All loss terms of one batch, and their weighted sum under ``"total"``."""
+    """All loss terms of one batch, and their weighted sum under ``"total"``.
+
+    ``warmup`` (TMCL only): every head learns from every segment instead of the winner only.
+    """
     z = model.encode(batch.history)  # [B, dz] or None
-    mean, log_var = model(batch.obs, batch.act, z)  # [E, B, ds]
-    target = model.target(batch.obs, batch.next_obs).unsqueeze(0).expand_as(mean)
-    terms: dict[str, Tensor] = {"nll": gaussian_nll(mean, log_var, target)}
+    target = model.target(batch.obs, batch.next_obs)  # [B, ds]
+    terms: dict[str, Tensor] = {}
+    if method.n_heads > 1:
+        # Multiple-choice learning: segments = the samples of one trajectory in the batch.
+        mean_all, log_var_all = model.forward_all(batch.obs, batch.act, z)
+        terms["nll"] = tmcl_loss(mean_all, log_var_all, target, batch.traj, warmup)[0]
+    else:
+        mean, log_var = model(batch.obs, batch.act, z)  # [E, B, ds]
+        terms["nll"] = gaussian_nll(mean, log_var, target.unsqueeze(0).expand_as(mean))
     # PETS adds its regulariser to the NLL summed over members; ours is averaged, hence / E.
     terms["reg"] = model.dynamics.regularization() / model.ensemble_size
 
@@ -139,7 +150,7 @@ def compute_losses(
     if model.backward_model is not None:
         x_back = model._expand(model.model_input(batch.next_obs, batch.act))
         b_mean, b_log_var = model.backward_model(x_back, model._expand(z))
-        terms["backward"] = gaussian_nll(b_mean, b_log_var, -target)
+        terms["backward"] = gaussian_nll(b_mean, b_log_var, -target.unsqueeze(0).expand_as(b_mean))
 
     weights = {
         "nll": 1.0,
@@ -259,7 +270,8 @@ def train(
             steps = 0
             for index in sampler.epoch(config.max_steps_per_epoch):
                 batch = dataset.batch(index, device=device)
-                terms = compute_losses(model, batch, method, config, generator)
+                warmup = it < config.tmcl_warmup_iterations
+                terms = compute_losses(model, batch, method, config, generator, warmup)
                 _check_finite(terms, f"iteration {it}, epoch {epoch}, step {steps}")
                 optimizer.zero_grad(set_to_none=True)
                 terms["total"].backward()

@@ -179,7 +179,10 @@ class MPCAgent:
         if self._plan is None or self._plan.shape[0] != n:
             self.reset(n)
         hist_t = torch.as_tensor(np.asarray(history), dtype=torch.float32, device=self.device)
-        z = self.model.encode(hist_t)  # once per real step, fixed over the horizon
+        # Once per real step, fixed over the horizon. A model may add to z what else it holds
+        # fixed (TMCL: its chosen head) through an optional ``planning_context``.
+        context = getattr(self.model, "planning_context", None)
+        z = context(hist_t) if context is not None else self.model.encode(hist_t)
         plan = self.optimizer.optimize(lambda cand: self._returns(obs_t, z, cand), self._plan)
         # Shift by one step; the new last step starts from the middle of the bounds.
         tail = self.optimizer.middle[None, -1:].expand(n, -1, -1)

@@ -1,0 +1,676 @@
+# ---
+# jupyter:
+#   jupytext:
+#     cell_metadata_filter: tags,-all
+#     formats: ipynb,py:percent
+#     notebook_metadata_filter: kernelspec,jupytext
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.7
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # The intervention in practice: CDE and ACDE
+#
+# **You will learn**
+#
+# - how the controlled direct effect (CDE, eqs. 3-4) and its batch average, the ACDE (eq. 5),
+#   are computed from a dynamics model with `ria_core.intervention.acde`;
+# - what the ACDE is on toy models where it has a closed form, and why it must average the
+#   *absolute* effect over the observed states;
+# - what the ACDE matrix of a trained RIA model looks like on a mini-batch of pendulum data;
+# - how the $B \times B$ matrix is computed in one vectorised call, why late injection of $z$
+#   makes it cheap, and what it costs as the batch grows;
+# - how accurate the cheaper estimate from a subset of the states (`n_states`) is;
+# - how distances become the similarities $w$ of eq. 6 (`similarity_weights`).
+#
+# **You need** chapter 2 (the causal graph, eqs. 3-5 and why the do-operators can be dropped),
+# the structure of the model $\hat f(s, a, \hat z)$ (an ensemble of MLPs that predict the next
+# state from the state, the action and a context $\hat z$), and basic PyTorch.
+
+# %%
+# %matplotlib inline
+import time
+
+import matplotlib.pyplot as plt
+import numpy as np
+import torch
+
+from ria_core import Config
+from ria_core.analysis import distance_rank_correlation, pair_auroc
+from ria_core.causal import TransitionSCM, cde_closed_form
+from ria_core.config import current_scale
+from ria_core.data import SegmentSampler
+from ria_core.intervention import acde, pairwise_l1, similarity_weights
+from ria_core.runs import cached_run
+
+SCALE = current_scale()
+# Timing and Monte-Carlo sizes. Smoke only checks that every cell runs.
+if SCALE == "smoke":
+    TIMING_B = (4, 8, 16)  # batch sizes B (= S) whose cost is measured
+    LOOP_B = (4, 8)  # B at which the per-pair Python loop is timed too
+    REPEATS = 2  # timing repetitions (the best is kept)
+    N_DRAWS = 8  # random state subsets per n_states
+else:
+    TIMING_B = (16, 32, 64, 128)
+    LOOP_B = (8, 16)
+    REPEATS = 3
+    N_DRAWS = 16
+rng = np.random.default_rng(0)
+torch.manual_seed(0)
+print("scale:", SCALE)
+
+# %% [markdown]
+# ## From one direct effect to a distance between contexts
+#
+# Chapter 2 defined the direct effect of switching the environment factor from $\hat z^j$ to
+# $\hat z^k$ at a state $s_t$ and an action $a_t$, and showed why, without a hidden confounder,
+# it can be read off a dynamics model fitted to observational data:
+#
+# $$
+# \mathrm{CDE}_{\hat z^j, \hat z^k}(s_t, a_t)
+#   = \mathbb{E}[S_{t+1} \mid do(S_t = s_t, A_t = a_t), do(Z = \hat z^j)]
+#   - \mathbb{E}[S_{t+1} \mid do(S_t = s_t, A_t = a_t), do(Z = \hat z^k)]
+# \tag{3}
+# $$
+#
+# $$
+# \phantom{\mathrm{CDE}_{\hat z^j, \hat z^k}(s_t, a_t)}
+#   = \mathbb{E}[S_{t+1} \mid S_t = s_t, A_t = a_t, Z = \hat z^j]
+#   - \mathbb{E}[S_{t+1} \mid S_t = s_t, A_t = a_t, Z = \hat z^k].
+# \tag{4}
+# $$
+#
+# With a model, eq. 4 is a difference of two predictions,
+# $\mu(s_t, a_t, \hat z^j) - \mu(s_t, a_t, \hat z^k)$, where $\mu$ is the model's predicted
+# mean. The effect depends on the state, so the paper averages its size over the $N$ states
+# and actions of the mini-batch:
+#
+# $$
+# \mathrm{ACDE}_{\hat z^j, \hat z^k}
+#   = \frac{1}{N} \sum_{i=1}^{N} \left| \mathrm{CDE}_{\hat z^j, \hat z^k}(s_t^i, a_t^i) \right|.
+# \tag{5}
+# $$
+#
+# The next state is a vector, and eq. 5 does not say how $|\cdot|$ treats it. `ria_core` takes
+# the mean absolute value over the state dimensions (an L1 distance divided by the dimension
+# $d$), measured in the model's *normalised* output space, where every dimension has unit
+# variance over the data. So for S states and B contexts,
+#
+# $$
+# d^{j,k} = \frac{1}{S} \sum_{i=1}^{S} \frac{1}{d} \sum_{c=1}^{d}
+#   \big|\mu_c(s^i, a^i, \hat z^j) - \mu_c(s^i, a^i, \hat z^k)\big| ,
+# $$
+#
+# a $B \times B$ matrix, symmetric, with a zero diagonal. `acde(mean_fn, obs, act, z)` computes
+# it for any function `mean_fn(obs [N, ds], act [N, da], z [N, dz]) -> [N, d]`.
+
+# %% [markdown]
+# ## A toy with a closed form: a model linear in $z$
+#
+# Let the mean be linear in everything, $\mu(s, a, z) = A s + B a + C z$. Then the CDE is
+# $C(z^j - z^k)$ at *every* state: the states and actions cancel, and the ACDE is
+# $\frac{1}{d}\sum_c |[C(z^j - z^k)]_c|$, whatever states we average over. We check that
+# `acde` returns exactly this.
+
+# %%
+DS, DA, DZ = 3, 1, 2  # pendulum-sized state and action, a 2-d context
+A_toy = torch.randn(DS, DS, dtype=torch.float64)
+B_toy = torch.randn(DS, DA, dtype=torch.float64)
+C_toy = torch.randn(DS, DZ, dtype=torch.float64)
+
+
+def linear_mean_fn(obs, act, z):
+    """The toy model mu = A s + B a + C z, row by row: [N, ds], [N, da], [N, dz] -> [N, ds]."""
+    return obs @ A_toy.T + act @ B_toy.T + z @ C_toy.T
+
+
+obs_toy = torch.randn(64, DS, dtype=torch.float64)
+act_toy = torch.randn(64, DA, dtype=torch.float64)
+z_toy = torch.randn(6, DZ, dtype=torch.float64)
+d_toy = acde(linear_mean_fn, obs_toy, act_toy, z_toy)
+diff = z_toy[:, None, :] - z_toy[None, :, :]  # [B, B, dz] z_j - z_k
+closed = (diff @ C_toy.T).abs().mean(dim=-1)  # [B, B] mean_c |C (z_j - z_k)|_c
+print(f"largest |acde - closed form|: {(d_toy - closed).abs().max():.2e}")
+other_states = acde(linear_mean_fn, 5 + 3 * obs_toy, act_toy, z_toy)
+print(f"same contexts, very different states: change {(other_states - d_toy).abs().max():.2e}")
+
+# %% [markdown]
+# Both differences are at the level of floating-point rounding. For a linear model the
+# averaging over states is idle. It matters as soon as the effect of $z$ depends on the state.
+#
+# ## A toy where the state matters
+#
+# The structural causal model of chapter 2, `TransitionSCM`, has the mechanism
+# $\mathbb{E}[S_{t+1} \mid s, a, z] = b_s s + b_a a + b_z z + b_{sz} s z$, so the CDE is
+# $(b_z + b_{sz} s)(z^j - z^k)$: its size grows with $s$, and it *changes sign* at
+# $s^* = -b_z / b_{sz}$. We lower $b_z$ so that $s^*$ lies inside the data, and hand the true
+# mechanism to `acde` (`scm.as_mean_fn()`) with states sampled from the SCM itself. The exact
+# ACDE is the average of $|$`cde_closed_form`$|$ over the same states.
+
+# %%
+LEVELS = (-1.0, -0.5, 0.5, 1.0)  # four environments
+scm = TransitionSCM(z_levels=LEVELS, next_z=0.2, next_sz=0.6)
+data = scm.sample(2000, rng)
+s_obs = torch.tensor(data["S"][:, None])
+a_obs = torch.tensor(data["A"][:, None])
+z_lv = torch.tensor(LEVELS, dtype=torch.float64)[:, None]
+d_scm = acde(scm.as_mean_fn(), s_obs, a_obs, z_lv)
+exact = np.array(
+    [
+        [np.abs(cde_closed_form(scm, data["S"], data["A"], zj, zk)).mean() for zk in LEVELS]
+        for zj in LEVELS
+    ]
+)
+print(f"largest |acde - exact| over the 4 x 4 matrix: {np.abs(d_scm.numpy() - exact).max():.2e}")
+s_star = -scm.next_z / scm.next_sz
+cde_pair = cde_closed_form(scm, data["S"], data["A"], 1.0, -1.0)
+print(f"sign change of the CDE at s* = {s_star:.3f}")
+print(f"share of states below s*: {np.mean(data['S'] < s_star):.2f}")
+print(f"z = +1 vs z = -1: ACDE = mean |CDE| = {d_scm[3, 0]:.3f}")
+print(f"                  |mean CDE|       = {abs(cde_pair.mean()):.3f}")
+
+# %% [markdown]
+# Averaging the signed CDE would let the states on both sides of $s^*$ cancel, and
+# understate how differently the two environments move; eq. 5 averages the absolute value.
+#
+# The ACDE also depends on *which* states are averaged over. Below, the same pair of contexts
+# ($z^j = 1$, $z^k = -1$) is compared on the states visited by each environment separately:
+# the environment $z = -1$ lives around the sign change, where the two contexts act alike,
+# the environment $z = +1$ far from it. This is why the paper takes the states from the data
+# (the mini-batch) and not from an arbitrary distribution: the distance is measured where the
+# model will be used and where it was trained.
+
+# %%
+fig, axes = plt.subplots(1, 2, figsize=(11, 3.6))
+grid = np.linspace(data["S"].min(), data["S"].max(), 200)
+axes[0].plot(grid, cde_closed_form(scm, grid, 0.0, 1.0, -1.0), "k-", label="CDE(s), z: +1 vs -1")
+axes[0].axhline(0, color="gray", lw=0.8)
+axes[0].axvline(s_star, color="gray", ls=":", label="$s^*$")
+axes[0].set(xlabel="state $s_t$", ylabel="CDE", title="the direct effect depends on the state")
+axes[0].legend(fontsize=8)
+acde_by_env = {}
+for z in (-1.0, 1.0):
+    mask = data["Z"] == z
+    d_env = acde(scm.as_mean_fn(), s_obs[mask], a_obs[mask], z_lv)
+    acde_by_env[z] = float(d_env[3, 0])
+    axes[1].hist(
+        data["S"][mask],
+        bins=40,
+        histtype="step",
+        density=True,
+        label=f"states of z = {z:+.0f}: ACDE = {acde_by_env[z]:.2f}",
+    )
+axes[1].axvline(s_star, color="gray", ls=":")
+axes[1].set(xlabel="state $s_t$", ylabel="density", title="ACDE(+1, -1) on different states")
+axes[1].legend(fontsize=8)
+fig.tight_layout()
+plt.show()
+print(f"ACDE(+1, -1) on the states of z = -1: {acde_by_env[-1.0]:.3f}")
+print(f"ACDE(+1, -1) on the states of z = +1: {acde_by_env[1.0]:.3f}")
+
+# %% [markdown]
+# ### Exercise 1: the linear toy by hand
+#
+# For the linear toy, compute the ACDE between the contexts $z^j = (1, 0)$ and $z^k = (0, 1)$
+# from the matrix `C_toy` alone (no call to `acde`), and store it as a float in `answer_1`.
+
+# %%
+answer_1 = None  # your code here
+
+# %% tags=["hide-cell"]
+# The CDE is C (z_j - z_k) at every state; eq. 5 then takes the mean absolute value over dims.
+answer_1 = float((C_toy[:, 0] - C_toy[:, 1]).abs().mean())
+
+# %%
+assert answer_1 is not None, "fill in answer_1 above"
+pair = torch.tensor([[1.0, 0.0], [0.0, 1.0]], dtype=torch.float64)
+expected_1 = float(acde(linear_mean_fn, obs_toy, act_toy, pair)[0, 1])
+assert abs(answer_1 - expected_1) < 1e-9, f"{answer_1:.4f} != {expected_1:.4f}: abs, then mean"
+print(f"Exercise 1: correct, ACDE = {answer_1:.4f}")
+
+# %% [markdown]
+# ### Exercise 2: where two environments act alike
+#
+# For the SCM toy, which single state $s$ makes the environments $z = 0.5$ and $z = -0.5$
+# indistinguishable by their direct effect? Use the fields `scm.next_z` and `scm.next_sz`,
+# and store the state in `answer_2`. Then compute the ACDE between the two contexts on states
+# drawn close to it (e.g. `s_obs` within 0.05 of it): how small is it?
+
+# %%
+answer_2 = None  # your code here
+
+# %% tags=["hide-cell"]
+# CDE(s) = (next_z + next_sz * s) (z_j - z_k) vanishes at s = -next_z / next_sz, for any pair.
+answer_2 = -scm.next_z / scm.next_sz
+near = (s_obs[:, 0] - answer_2).abs() < 0.05
+d_near = acde(scm.as_mean_fn(), s_obs[near], a_obs[near], z_lv)
+print(f"ACDE(+0.5, -0.5) on {int(near.sum())} states near s*: {d_near[2, 1]:.4f}")
+
+# %%
+assert answer_2 is not None, "fill in answer_2 above"
+assert abs(cde_closed_form(scm, answer_2, 0.0, 0.5, -0.5)) < 1e-9, f"CDE({answer_2}) is not 0"
+print(f"Exercise 2: correct, s* = {answer_2:.4f}")
+
+# %% [markdown]
+# ## The ACDE of a trained RIA model
+#
+# Now the real thing: a RIA model trained on pendulum data at this book's scale (shared with
+# the other chapters through `cached_run`). We draw one mini-batch the way the trainer does
+# (`SegmentSampler`: `segments_per_trajectory` random time steps from each of several
+# trajectories), encode each sample's history window into $\hat z$, and compute the ACDE
+# between all pairs of contexts, averaged over the batch's own states and actions, as in
+# training.
+#
+# `model.mean_fn` is the ensemble's mean prediction (averaged over members) in the normalised
+# target space. To make structure visible we sort the samples by environment, here by the
+# pendulum's torque gain $b = 3 / (m l^2)$ (chapter 1), and by trajectory within it.
+
+# %%
+cfg = Config.for_scale(method="ria")
+t0 = time.perf_counter()
+result, _ = cached_run(cfg, evaluate=False, progress=False)
+print(f"trained model ready in {time.perf_counter() - t0:.1f} s")
+model, dataset = result.model, result.dataset
+print(
+    f"{dataset.n_trajectories} training trajectories, {len(dataset)} transitions, "
+    f"{len({t.env_id for t in dataset.trajectories})} distinct settings"
+)
+
+sampler = SegmentSampler(dataset, cfg.batch_size, cfg.segments_per_trajectory, rng)
+index = sampler.sample_index()
+params = [dataset.trajectories[i].params for i in dataset.flat["traj"][index]]
+gain = np.array([3 / (p["mass"] * p["length"] ** 2) for p in params])
+order = np.lexsort((dataset.flat["traj"][index], gain))  # by gain, then by trajectory
+batch = dataset.batch(index[order])
+same_traj = batch.same_trajectory().numpy()
+same_env = batch.same_environment().numpy()
+log_params = np.log([[p["mass"], p["length"]] for p in params])[order]
+with torch.no_grad():
+    z = model.encode(batch.history)
+    d = acde(model.mean_fn, batch.obs, batch.act, z)
+n_b = len(index)
+off = ~np.eye(n_b, dtype=bool)
+print(f"batch: B = {n_b} samples from {len(np.unique(batch.traj))} trajectories")
+print(
+    f"pairs: {(same_traj & off).sum()} same-trajectory, "
+    f"{(same_env & ~same_traj).sum()} same-setting but different trajectory, "
+    f"{(~same_env).sum()} different settings"
+)
+
+# %%
+d_np = d.numpy()
+traj_sorted = batch.traj.numpy()
+edges = np.flatnonzero(np.diff(traj_sorted)) + 0.5  # block boundaries
+blocks = np.unique(traj_sorted, return_index=True)[1]
+blocks.sort()
+block_id = np.searchsorted(blocks, np.arange(n_b), side="right") - 1
+n_blk = len(blocks)
+# Mean ACDE per pair of trajectories (the diagonal excludes the zero self-distances).
+block_mean = np.zeros((n_blk, n_blk))
+for p in range(n_blk):
+    for q in range(n_blk):
+        mask = (block_id[:, None] == p) & (block_id[None, :] == q) & off
+        block_mean[p, q] = d_np[mask].mean()
+param_dist = np.linalg.norm(log_params[blocks][:, None] - log_params[blocks][None, :], axis=-1)
+
+fig, axes = plt.subplots(1, 2, figsize=(11.5, 4.6))
+im = axes[0].imshow(d_np, cmap="viridis")
+for e in edges:
+    axes[0].axhline(e, color="w", lw=0.4)
+    axes[0].axvline(e, color="w", lw=0.4)
+axes[0].set(
+    xlabel="context $k$ (sorted by torque gain, then trajectory)",
+    ylabel="context $j$",
+    title="ACDE matrix of one batch (eq. 5)",
+)
+fig.colorbar(im, ax=axes[0], shrink=0.85)
+iu = np.triu_indices(n_blk, k=1)
+axes[1].scatter(param_dist[iu], block_mean[iu], s=14, label="two trajectories")
+axes[1].scatter(
+    np.zeros(n_blk), np.diag(block_mean), s=14, marker="x", label="within one trajectory"
+)
+axes[1].set(
+    xlabel=r"distance of the true settings, $\|\Delta \log(m, l)\|$",
+    ylabel="mean ACDE of the block",
+    title="ACDE against the physics",
+)
+axes[1].legend(fontsize=8)
+fig.tight_layout()
+plt.show()
+
+within = d_np[same_traj & off].mean()
+between = d_np[~same_traj].mean()
+print(f"mean ACDE within a trajectory {within:.4f}, between trajectories {between:.4f}")
+print(f"ratio between / within: {between / within:.2f}")
+print(f"AUROC of -d for same-trajectory pairs: {pair_auroc(-d_np, same_traj):.3f}")
+rho = distance_rank_correlation(block_mean, log_params[blocks], log=False)
+print(f"Spearman rank correlation of block ACDE with the settings' distance: {rho:.3f}")
+
+# %% [markdown]
+# How to read the figure. If the context encoder and the model had learned what the paper
+# hopes, the matrix would be dark in the diagonal blocks (two windows of one trajectory have
+# the same direct effect, which the dist loss asks for) and would get brighter away from the
+# diagonal, since neighbouring blocks have similar torque gains. The printout above says how
+# far that holds for *this* model: the ratio of the mean distance between trajectories to the
+# one within, the AUROC of $-d$ for telling same-trajectory pairs from the others (0.5 is
+# chance, 1 is perfect), and the rank correlation between a trajectory pair's ACDE and the
+# distance between their true settings (right panel). The model, its training budget and the
+# batch all come from the current scale, so the numbers change with it; the paper reports no
+# ACDE matrix to compare with.
+
+# %% [markdown]
+# ## How the $B \times B$ matrix is computed
+#
+# The ACDE needs the mean $\mu(s^i, a^i, \hat z^j)$ for every state $i$ and every context $j$:
+# an $S \times B$ grid of predictions. `acde` builds the grid as one batch of $S \cdot B$ rows
+# (row $i B + j$ holds state $i$ and context $j$), calls `mean_fn` **once**, reshapes the result
+# to `[S, B, d]` and hands it to `pairwise_l1`, which computes all $B^2$ distances with
+# `torch.cdist(p=1)` per state. There is no Python loop over pairs, and gradients flow to
+# $\hat z$ and to the model (the dist loss needs both).
+#
+# With *late injection* (the released RIA code, `z_injection="late"`) $\hat z$ only enters
+# the last hidden layer, so there is a faster path, `model.pairwise_mean(obs, act, z)`:
+# the first layers run on the S states alone; the last hidden layer's pre-activation splits
+# into a state part and a context part, $W_h h_i + W_z \hat z_j + b$, added by broadcasting;
+# only the output layer runs on all $S \cdot B$ rows. It returns the means of every member,
+# `[E, S, B, d]`. Averaging over members *before* `pairwise_l1` gives exactly `acde` with
+# `model.mean_fn`:
+
+# %%
+with torch.no_grad():
+    grid_mu = model.pairwise_mean(batch.obs, batch.act, z)  # [E, S, B, ds]
+    d_fast = pairwise_l1(grid_mu.mean(dim=0))
+    d_members = pairwise_l1(grid_mu)  # [E, B, B], one ACDE matrix per member
+print(f"pairwise_mean: {tuple(grid_mu.shape)} (members, states, contexts, state dims)")
+print(f"largest |fast path - acde(mean_fn)|: {(d_fast - d).abs().max():.2e}")
+ratio = (d_members.mean(0)[off] / d[off]).mean()
+print(f"per-member ACDE, averaged over members, / ACDE of the ensemble mean: {ratio:.3f}")
+
+# %% [markdown]
+# :::{note}
+# The trainer uses the per-member form: `pairwise_l1(model.pairwise_mean(...))` gives one
+# matrix per ensemble member, and their average is the distance it minimises (dist loss) and
+# turns into $w$. By the triangle inequality the member average is never smaller than the ACDE
+# of the ensemble mean, which `acde(model.mean_fn, ...)` computes; the ratio printed above says
+# by how much the members disagree about the effect of $\hat z$. The paper, with one
+# deterministic mean per member, does not distinguish the two.
+# :::
+#
+# ### What it costs as the batch grows
+#
+# In training, the states and the contexts come from the same mini-batch, so $S = B$ and the
+# grid has $B^2$ cells: the cost grows quadratically. We time three ways to fill it, all
+# without gradients, keeping the best of a few repetitions:
+#
+# - a per-pair Python loop, the straightforward translation of eq. 5 (two model calls on the S
+#   states for each of the $B(B-1)/2$ pairs);
+# - `acde(model.mean_fn, ...)`: one call on $S \cdot B$ rows through the whole network;
+# - the late-injection fast path, `pairwise_l1(model.pairwise_mean(...).mean(0))`.
+
+
+# %%
+def acde_per_pair_loop(mean_fn, obs, act, z):
+    """Teaching baseline, NOT how ria_core does it: eq. 5 pair by pair, two model calls each."""
+    n_ctx = len(z)
+    out = torch.zeros(n_ctx, n_ctx)
+    for j in range(n_ctx):
+        for k in range(j + 1, n_ctx):
+            mu_j = mean_fn(obs, act, z[j].expand(len(obs), -1))
+            mu_k = mean_fn(obs, act, z[k].expand(len(obs), -1))
+            out[j, k] = out[k, j] = (mu_j - mu_k).abs().mean()
+    return out
+
+
+def best_time(fn, repeats=REPEATS):
+    """Smallest wall time of ``repeats`` calls of ``fn()``, in seconds."""
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+pool = dataset.batch(rng.choice(len(dataset), size=max(TIMING_B), replace=False))
+with torch.no_grad():
+    z_pool = model.encode(pool.history)
+    d_loop = acde_per_pair_loop(model.mean_fn, pool.obs[:8], pool.act[:8], z_pool[:8])
+    d_ref = acde(model.mean_fn, pool.obs[:8], pool.act[:8], z_pool[:8])
+print(f"loop vs acde, B = 8: largest difference {(d_loop - d_ref).abs().max():.2e}")
+
+# One thread while timing: on a busy machine torch's thread pool can wait for cores far longer
+# than these small computations take, which would measure the machine, not the algorithm.
+threads = torch.get_num_threads()
+torch.set_num_threads(1)
+timings = {"loop": {}, "acde": {}, "fast": {}}
+with torch.no_grad():
+    for n in TIMING_B:
+        o, a, zz = pool.obs[:n], pool.act[:n], z_pool[:n]
+        timings["acde"][n] = best_time(lambda o=o, a=a, zz=zz: acde(model.mean_fn, o, a, zz))
+        timings["fast"][n] = best_time(
+            lambda o=o, a=a, zz=zz: pairwise_l1(model.pairwise_mean(o, a, zz).mean(0))
+        )
+        if n in LOOP_B:
+            timings["loop"][n] = best_time(
+                lambda o=o, a=a, zz=zz: acde_per_pair_loop(model.mean_fn, o, a, zz), repeats=1
+            )
+torch.set_num_threads(threads)
+for n in TIMING_B:
+    row = f"B = S = {n:4d}:  acde {1e3 * timings['acde'][n]:8.2f} ms"
+    row += f"   fast path {1e3 * timings['fast'][n]:8.2f} ms"
+    if n in timings["loop"]:
+        row += f"   loop {1e3 * timings['loop'][n]:9.1f} ms"
+        row += f"   (loop / acde = {timings['loop'][n] / timings['acde'][n]:.0f}x)"
+    print(row)
+
+# %%
+fig, ax = plt.subplots(figsize=(6.2, 4.0))
+styles = {"loop": ("s-", "per-pair loop"), "acde": ("o-", "acde (one call)")}
+styles["fast"] = ("^-", "pairwise_mean + pairwise_l1")
+for key, (fmt, label) in styles.items():
+    bs = sorted(timings[key])
+    ax.loglog(bs, [1e3 * timings[key][b] for b in bs], fmt, label=label)
+b_ref = np.array(TIMING_B, dtype=float)
+ax.loglog(
+    b_ref,
+    1e3 * timings["acde"][TIMING_B[-1]] * (b_ref / b_ref[-1]) ** 2,
+    "k:",
+    label=r"$\propto B^2$",
+)
+ax.set(xlabel="batch size B (= number of states S)", ylabel="time (ms), best of a few")
+ax.set_title(f"cost of the ACDE matrix ({SCALE} model, no gradients, 1 CPU thread)", fontsize=10)
+ax.legend(fontsize=8)
+fig.tight_layout()
+plt.show()
+big = TIMING_B[-1]
+print(f"at B = {big}: acde / fast path = {timings['acde'][big] / timings['fast'][big]:.1f}x")
+
+# %% [markdown]
+# The loop pays Python and call overhead for every pair, so it is slower by the factor printed
+# above already at small B, and its cost grows as $B^2$ model calls. The single call grows as
+# $B^2$ rows; for small B the fixed overhead hides that, for large B the curves approach the
+# $B^2$ line. The fast path saves the trunk's work on the $S \cdot B$ rows; its advantage grows
+# with the network's depth. (Timings are from whatever machine built this page, and the book
+# scale model is the paper's size: 5 members, 4 hidden layers of 200 units.)
+#
+# ## Cheaper: a subset of the states
+#
+# The cost is proportional to the number of states S. `acde(..., n_states=n)` averages over a
+# random subset of n of the S states, drawn without replacement: each state is equally
+# likely to be picked, so the estimate is **unbiased** (its expectation is the full average),
+# and its spread follows the finite-population formula of survey sampling: the standard
+# deviation of a mean of n out of S values is proportional to $\sqrt{(S - n) / (n (S - 1))}$.
+# Below, the relative error $\|d_n - d\| / \|d\|$ (Frobenius norm) of single draws, and of the
+# average of all draws at each n, against the full-batch ACDE `d` of the trained model.
+
+# %%
+n_total = len(batch.obs)
+N_STATES = [n for n in (2, 4, 8, 16, 32, 64) if n < n_total]
+gen = torch.Generator().manual_seed(0)
+errors, mean_errors = {}, {}
+with torch.no_grad():
+    for n in N_STATES:
+        draws = torch.stack(
+            [
+                acde(model.mean_fn, batch.obs, batch.act, z, n_states=n, generator=gen)
+                for _ in range(N_DRAWS)
+            ]
+        )
+        errors[n] = ((draws - d).norm(dim=(-2, -1)) / d.norm()).numpy()
+        mean_errors[n] = float((draws.mean(0) - d).norm() / d.norm())
+
+fig, ax = plt.subplots(figsize=(6.2, 4.0))
+ns = np.array(N_STATES)
+ax.errorbar(
+    ns,
+    [errors[n].mean() for n in ns],
+    yerr=[errors[n].std() for n in ns],
+    fmt="o-",
+    capsize=3,
+    label=f"one draw (mean and sd over {N_DRAWS})",
+)
+ax.plot(ns, [mean_errors[n] for n in ns], "s--", label=f"average of the {N_DRAWS} draws")
+fpc = np.sqrt((n_total - ns) / (ns * (n_total - 1)))
+ax.plot(ns, fpc * errors[ns[0]].mean() / fpc[0], "k:", label=r"$\propto \sqrt{(S-n)/(n(S-1))}$")
+ax.set(xscale="log", yscale="log", xlabel="states averaged over, n", ylabel="relative error")
+ax.set_title(f"state-subsample estimate of the ACDE (S = {n_total})", fontsize=10)
+ax.legend(fontsize=8)
+fig.tight_layout()
+plt.show()
+for n in N_STATES:
+    print(
+        f"n = {n:3d}: relative error of one draw {errors[n].mean():.3f}, "
+        f"of the average of {N_DRAWS} draws {mean_errors[n]:.3f}"
+    )
+
+# %% [markdown]
+# The single-draw error falls along the finite-population curve, and the average of many
+# draws is much closer to the full ACDE than any single draw (roughly $\sqrt{\text{draws}}$
+# times): the errors of different draws cancel, as they do for an unbiased estimate. In
+# training a fresh subset is drawn at every step, so the errors also average out over steps.
+#
+# The book scale trains with `acde_states` states and `acde_members` randomly chosen ensemble
+# members per step (the per-member form of the note above, from one member instead of all).
+# The printout gives the size of both errors on this batch.
+
+# %%
+print(f"this scale trains with acde_states = {cfg.acde_states}, acde_members = {cfg.acde_members}")
+member_err = (d_members - d_members.mean(0)).norm(dim=(-2, -1)) / d_members.mean(0).norm()
+print(
+    "relative error of one member's ACDE vs the member average: "
+    + ", ".join(f"{e:.3f}" for e in member_err.tolist())
+)
+
+# %% [markdown]
+# ## From distance to similarity
+#
+# Eq. 6 (next chapter) needs a similarity $w \in (0, 1]$, large for contexts with similar
+# direct effects. The paper maps $d$ through $w^{j,k} = \exp(-d^{j,k} / \beta)$, with
+# $\beta = 0.6$, after "normalising $d$ with the batch variance" so that one $\beta$ fits every
+# task, whatever its state dimension and scale. `similarity_weights(d, beta)` divides by the
+# standard deviation of all $B^2$ entries (dividing by the variance would not remove the
+# scale), so
+#
+# $$
+# w^{j,k} = \exp\!\Big(-\frac{d^{j,k}}{\beta\, \mathrm{std}(d)}\Big),
+# $$
+#
+# unchanged if $d$ is multiplied by any constant. It is detached: $w$ is a target, and no
+# gradient flows through it.
+
+# %%
+w = similarity_weights(d, beta=cfg.beta)
+print(f"beta = {cfg.beta}; std(d) over the batch = {d.std(correction=0):.4f}")
+w_scaled = similarity_weights(100 * d, beta=cfg.beta)
+print(f"similarity of 100 d vs of d: largest difference {(w_scaled - w).abs().max():.2e}")
+print(f"w at one standard deviation: exp(-1 / beta) = {np.exp(-1 / cfg.beta):.3f}")
+
+d_norm = (d / d.std(correction=0)).numpy()
+w_np = w.numpy()
+fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
+x = np.linspace(0, max(3.0, d_norm.max()), 200)
+for beta in (0.2, 0.6, 1.0, 2.0):
+    axes[0].plot(x, np.exp(-x / beta), label=rf"$\beta$ = {beta}")
+axes[0].plot(d_norm[off], w_np[off], ".", ms=2, color="k", alpha=0.3, label="this batch")
+axes[0].set(xlabel=r"$d / \mathrm{std}(d)$", ylabel="$w$", title="distance to similarity")
+axes[0].legend(fontsize=8)
+bins = np.linspace(0, 1, 41)
+axes[1].hist(w_np[same_traj & off], bins=bins, density=True, alpha=0.6, label="same trajectory")
+axes[1].hist(w_np[~same_traj], bins=bins, density=True, alpha=0.6, label="different trajectories")
+axes[1].set(xlabel=rf"$w$ ($\beta$ = {cfg.beta})", ylabel="density")
+axes[1].set_title("similarity of the trained model's contexts", fontsize=10)
+axes[1].legend(fontsize=8)
+fig.tight_layout()
+plt.show()
+print(f"mean w, same trajectory:         {w_np[same_traj & off].mean():.3f}")
+print(f"mean w, different trajectories:  {w_np[~same_traj].mean():.3f}")
+print(f"AUROC of w for same-trajectory pairs: {pair_auroc(w_np, same_traj):.3f}")
+for beta in (0.2, 0.6, 2.0):
+    w_b = similarity_weights(d, beta=beta).numpy()
+    print(f"beta = {beta}: mean w of different-trajectory pairs {w_b[~same_traj].mean():.3f}")
+
+# %% [markdown]
+# $w$ is a monotone function of $d$, so its AUROC equals that of $-d$ above: the mapping
+# changes how *strongly* the relation loss treats a pair as positive, not which pairs look
+# alike. $\beta$ sets that strength: with a small $\beta$ only near-identical contexts count
+# as similar and eq. 6 approaches the plain relation loss of eq. 2 (all other pairs pushed
+# apart); with a large $\beta$ most pairs get a weight near 1 and are pulled together. Because
+# $d$ is divided by its own spread, $w$ says how close a pair is *relative to the rest of the
+# batch*: even a batch of identical environments gets some pairs with small $w$.
+#
+# ### Exercise 3: similarity by hand
+#
+# Compute $w$ for the batch distance `d` with $\beta = 0.3$ directly from the formula above
+# (population standard deviation over all $B^2$ entries), and store the `[B, B]` tensor in
+# `answer_3`. It is compared with `similarity_weights`.
+
+# %%
+answer_3 = None  # your code here
+
+# %% tags=["hide-cell"]
+answer_3 = torch.exp(-d / (0.3 * d.std(correction=0)))
+
+# %%
+assert answer_3 is not None, "fill in answer_3 above"
+expected_3 = similarity_weights(d, beta=0.3)
+assert answer_3.shape == expected_3.shape, f"shape {tuple(answer_3.shape)}, expected [B, B]"
+gap = float((answer_3 - expected_3).abs().max())
+assert gap < 1e-4, f"largest difference {gap:.2e}: population std (correction=0), all entries?"
+print("Exercise 3: correct")
+
+# %% [markdown]
+# ## Summary
+#
+# - The CDE of eq. 4 is a difference of two model predictions at one state and action; the
+#   ACDE of eq. 5 averages its size over the mini-batch's states and, in `ria_core`, over the
+#   (normalised) state dimensions. `acde(mean_fn, obs, act, z)` returns the $B \times B$ matrix.
+# - For a model linear in $z$ the ACDE is $\mathrm{mean}|C(z^j - z^k)|$, independent of the
+#   states. When the effect of $z$ depends on the state it can change sign, so the absolute
+#   value must be taken before averaging, and the states averaged over matter: the paper uses
+#   the data's own states.
+# - The matrix is computed in one call on $S \cdot B$ rows, or, with late injection, by
+#   `model.pairwise_mean` (trunk on S rows, a broadcast for the context) and `pairwise_l1`; a
+#   per-pair loop is much slower. With $S = B$ the cost grows as $B^2$.
+# - Averaging over a random subset of `n_states` states is unbiased, with a relative error
+#   that shrinks like $\sqrt{(S - n) / (n (S - 1))}$.
+# - `similarity_weights` turns distances into $w = \exp(-d / (\beta\,\mathrm{std}(d)))$, a
+#   scale-free, detached target for eq. 6; $\beta$ sets how many pairs count as similar.
+#
+# ## References
+#
+# - J. Guo, M. Gong, D. Tao. *A Relational Intervention Approach for Unsupervised Dynamics
+#   Generalization in Model-Based Reinforcement Learning.* ICLR 2022. Section 3.4, eqs. 3-6.
+# - J. Pearl. *Direct and Indirect Effects.* UAI 2001 (the controlled direct effect).
+# - J. Pearl, M. Glymour, N. P. Jewell. *Causal Inference in Statistics: A Primer.* Wiley, 2016
+#   (averaging effects over a population of states).
+# - K. Chua, R. Calandra, R. McAllister, S. Levine. *Deep Reinforcement Learning in a Handful
+#   of Trials using Probabilistic Dynamics Models.* NeurIPS 2018 (the ensemble model $\hat f$).
+# - W. G. Cochran. *Sampling Techniques*, 3rd ed. Wiley, 1977 (sampling without replacement
+#   and the finite-population correction).

@@ -1,0 +1,554 @@
+# ---
+# jupyter:
+#   jupytext:
+#     cell_metadata_filter: tags,-all
+#     formats: ipynb,py:percent
+#     notebook_metadata_filter: kernelspec,jupytext
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.7
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Training: Algorithm 1 on the pendulum
+#
+# **You will learn**
+#
+# - the paper's training procedure (Algorithm 1 of its appendix), line by line, next to the
+#   library's `ria_core.training.train`;
+# - which fields of `Config` set the size of a run, and how far this book's scale is from the
+#   paper's protocol;
+# - how a mini-batch is built so that every sample has *positives*: several samples per
+#   trajectory;
+# - how RIA, its ablation without the intervention, and the true-label oracle compare after
+#   training: loss curves, one-step prediction errors and open-loop error curves, on the train
+#   settings and on unseen test settings.
+#
+# **You need** the losses of the previous chapters: the prediction loss (eq. 1), the relation
+# loss (eq. 2), the ACDE distance (eq. 5) and the intervention relation loss (eq. 6), and the
+# pendulum family of chapter 1.
+
+# %%
+# %matplotlib inline
+import dataclasses
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+
+from ria_core import Config
+from ria_core.config import current_scale
+from ria_core.data import SegmentSampler
+from ria_core.envs import get_family
+from ria_core.methods import get_method
+from ria_core.paper import PREDICTION_ERROR
+from ria_core.runs import cached_run
+from ria_core.training import compute_losses
+
+SCALE = current_scale()
+METHODS = ("ria", "no_intervention", "true_label")
+cfg = Config.for_scale()  # this build's preset: RIA on the pendulum, seed 0
+paper_cfg = Config.for_scale("paper")  # the paper's protocol, for comparison only
+spec = get_family(cfg.env)
+print("scale:", SCALE, "| env:", cfg.env, "| method:", cfg.method, "| seed:", cfg.seed)
+
+# %% [markdown]
+# ## Algorithm 1
+#
+# The paper trains its three learnable functions, the relational encoder $g(\cdot; \phi)$, the
+# dynamics model $\hat f(\cdot; \theta)$ and the relational head $h(\cdot; \varphi)$, by
+# alternating data collection and model fitting. Its appendix writes (notation slightly
+# tidied):
+#
+# > **Algorithm 1** *The training procedure of the relational intervention approach*
+# >
+# > initialise $\phi$, $\theta$, $\varphi$; dataset $\mathcal{B} \gets \emptyset$
+# > **for** each iteration **do**
+# > $\quad$ sample environments $\mathcal{M}^i$ from the training environments
+# > $\{\mathcal{M}^{tr}_i\}_{i=0}^{K}$ $\qquad$ *(collecting data)*
+# > $\quad$ **for** $t = 1$ **to** TaskHorizon **do**
+# > $\qquad$ estimate the context $\hat z^i_{t-k:t-1} = g(\tau^i_{t-k:t-1}; \phi)$
+# > $\qquad$ collect $(s_t, a_t, s_{t+1}, r_t, \tau^i_{t-k:t-1})$ from $\mathcal{M}^i$ with the
+# > dynamics model $\theta$ (MPC)
+# > $\qquad$ $\mathcal{B} \gets \mathcal{B} \cup \{(s_t, a_t, s_{t+1}, r_t,
+# > \tau^i_{t-k:t-1})\}$
+# > $\quad$ **for** each dynamics training iteration **do** $\qquad$ *(update $\phi$,
+# > $\theta$, $\varphi$)*
+# > $\qquad$ sample a batch of $B$ segments from $\mathcal{B}$
+# > $\qquad$ contexts $\hat z = g(\tau; \phi)$ for every segment
+# > $\qquad$ similarities $w$ of every pair of contexts (the intervention, eq. 5)
+# > $\qquad$ $\mathcal{L}^{tot} = \mathcal{L}^{pred}_{\phi,\theta} +
+# > \mathcal{L}^{i\text{-}relation}_{\phi,\varphi} + \mathcal{L}^{dist}_{\phi,\theta}$
+# > $\qquad$ $\theta, \phi, \varphi \gets \theta, \phi, \varphi - \nabla \frac{1}{B}
+# > \mathcal{L}^{tot}$ (Adam)
+#
+# The three loss terms are the ones derived in the previous chapters: the Gaussian negative
+# log-likelihood of the next state,
+#
+# $$
+# \mathcal{L}^{pred}_{\theta,\phi} = -\frac{1}{N} \sum_{i=1}^{N}
+#   \log \hat f\big(s^i_{t+1} \mid s^i_t, a^i_t, g(\tau^i_{t-k:t-1}; \phi); \theta\big),
+# \tag{1}
+# $$
+#
+# the intervention relation loss, a binary cross-entropy whose target for a pair from different
+# trajectories is the causal-effect similarity $w^{i,j} = \exp(-d^{i,j} / \beta)$,
+#
+# $$
+# \mathcal{L}^{i\text{-}relation}_{\varphi,\phi} = -\frac{1}{N(N-1)} \sum_{i,j}
+#   \Big[\big(y^{i,j} + (1 - y^{i,j}) w^{i,j}\big) \log h([\hat z^i, \hat z^j])
+#   + (1 - y^{i,j})(1 - w^{i,j}) \log\big(1 - h([\hat z^i, \hat z^j])\big)\Big],
+# \tag{6}
+# $$
+#
+# with $d^{i,j} = \mathrm{ACDE}_{\hat z^i, \hat z^j}$ of eq. 5, and the dist loss, the mean
+# $\mathrm{ACDE}$ between contexts of the *same* trajectory, which pulls them to the same causal
+# effect.
+#
+# `ria_core.training.train(config)` is this loop. Each line has its counterpart:
+#
+# - *sample environments, collect with the model*: `collect(cfg.env, "train",
+#   cfg.episodes_per_iteration, policy, ...)`, one freshly drawn train setting per episode;
+#   random actions in iteration 0, then the MPC agent `make_agent(model, ...)`, unless
+#   `cfg.collect == "random"`;
+# - *$\mathcal{B} \gets \mathcal{B} \cup \dots$*: `dataset.add(new)`, then the input, target
+#   and history normalisers are refitted on all data so far;
+# - *each dynamics training iteration*: `cfg.epochs_per_iteration` epochs over all data so far,
+#   each at most `cfg.max_steps_per_epoch` gradient steps;
+# - *sample a batch*: `SegmentSampler` draws `cfg.segments_per_trajectory` samples from each of
+#   `cfg.batch_size / cfg.segments_per_trajectory` trajectories (next section);
+# - *contexts, $w$, $\mathcal{L}^{tot}$*: `compute_losses(model, batch, method, cfg)`;
+# - *update*: one Adam step on `terms["total"]`, learning rate `cfg.lr`.
+#
+# The same trainer runs every method: `ria_core.methods` only switches loss terms on and off.
+# `no_intervention` replaces eq. 6 by eq. 2 (positives = same trajectory, all other pairs
+# negative) and has no dist loss; `true_label` uses eq. 2 and the dist loss with the *true*
+# environment ids as labels: an oracle that the unsupervised methods cannot have.
+
+# %%
+for name in METHODS:
+    m = get_method(name)
+    print(f"{name:16s} relation: {m.relation:12s} dist: {m.dist:10s} | {m.description}")
+
+# %% [markdown]
+# ## The configuration: this book versus the paper
+#
+# `Config.for_scale()` returns the preset of the scale named by `RIA_SCALE`. The fields below
+# decide how much data a run sees and how long it trains; the paper's column is the `paper`
+# preset, built from the paper's appendix and the authors' released code.
+
+# %%
+FIELDS = [
+    ("iterations", "outer iterations"),
+    ("episodes_per_iteration", "episodes collected per iteration"),
+    ("collect", "collection policy after iteration 0"),
+    ("epochs_per_iteration", "training epochs per iteration"),
+    ("max_steps_per_epoch", "cap on gradient steps per epoch"),
+    ("batch_size", "samples per gradient step B"),
+    ("segments_per_trajectory", "samples per trajectory in a batch"),
+    ("lr", "Adam learning rate"),
+    ("beta", "similarity temperature beta"),
+    ("acde_states", "states in the ACDE (None: whole batch)"),
+    ("acde_members", "ensemble members in the ACDE (None: all)"),
+    ("model.history_len", "history length k"),
+    ("model.z_dim", "context dimension"),
+    ("model.ensemble_size", "ensemble members E"),
+    ("model.hidden_dim", "width of f"),
+    ("model.n_hidden", "hidden layers of f"),
+    ("planner.horizon", "MPC horizon H"),
+    ("planner.particles", "particles per candidate"),
+    ("planner.cem.population", "CEM candidates"),
+    ("planner.cem.iterations", "CEM iterations"),
+]
+
+
+def field_value(config, dotted):
+    """The value of ``config.a.b`` for ``dotted = "a.b"``."""
+    value = config
+    for part in dotted.split("."):
+        value = getattr(value, part)
+    return value
+
+
+config_table = pd.DataFrame(
+    {
+        "meaning": [meaning for _, meaning in FIELDS],
+        f"this build ({SCALE})": [str(field_value(cfg, f)) for f, _ in FIELDS],
+        "paper": [str(field_value(paper_cfg, f)) for f, _ in FIELDS],
+    },
+    index=[f for f, _ in FIELDS],
+)
+config_table
+
+# %% [markdown]
+# The total amount of data and of optimisation follows from these numbers. An epoch is one
+# pass over the data so far ($|\mathcal{B}| / B$ steps), so with no cap the number of steps
+# per epoch grows with every iteration.
+
+
+# %%
+def budget(config):
+    """Transitions collected and gradient steps taken by a run of ``config``."""
+    per_iter = config.episodes_per_iteration * spec.episode_length
+    steps = 0
+    for it in range(config.iterations):
+        per_epoch = max(1, per_iter * (it + 1) // config.batch_size)
+        if config.max_steps_per_epoch is not None:
+            per_epoch = min(per_epoch, config.max_steps_per_epoch)
+        steps += per_epoch * config.epochs_per_iteration
+    return per_iter * config.iterations, steps
+
+
+ours_data, ours_steps = budget(cfg)
+paper_data, paper_steps = budget(paper_cfg)
+print(f"this build: {ours_data:7d} transitions, {ours_steps:6d} gradient steps")
+print(f"paper:      {paper_data:7d} transitions, {paper_steps:6d} gradient steps")
+print(f"ratio:      {paper_data / ours_data:7.1f} x data, {paper_steps / ours_steps:6.1f} x steps")
+
+# %% [markdown]
+# :::{important}
+# The book's runs are small on purpose: the whole book, all chapters and all trained models,
+# must build in minutes on a laptop. They show that the pipeline works and how the quantities
+# behave, not the paper's numbers. Two differences matter beyond size. At book scale the
+# collection stays random (`collect` above) instead of MPC, so the data never contain the
+# swing-up-and-balance states that a good controller visits; and the ACDE is an unbiased
+# estimate from a subset of states and one ensemble member per step (`acde_states`,
+# `acde_members`), which is cheaper but noisier than the full average.
+# :::
+#
+# ## How a batch is built
+#
+# Eqs. 2 and 6 need *positive* pairs: two contexts from the same trajectory. A batch of $B$
+# samples drawn uniformly from $|\mathcal{B}|$ transitions would almost never contain two from
+# one trajectory. `SegmentSampler` therefore draws $B / S$ distinct trajectories and $S$ =
+# `segments_per_trajectory` time steps from each, every sample with its own history window
+# $\tau_{t-k:t-1}$. The paper's implementation section says the same: "the trajectory segments
+# are randomly sampled from the same trajectory".
+#
+# We train the three methods now (or reload them: `cached_run` trains each configuration once
+# per version of the code and shares it with the other chapters), then draw one batch from the
+# RIA run's data.
+
+# %%
+runs = {}
+for name in METHODS:
+    result, metrics = cached_run(Config.for_scale(method=name), evaluate=True, progress=False)
+    runs[name] = (result, metrics)
+    print(
+        f"{name:16s} trained in {result.wall_time:6.1f} s on {len(result.dataset)} transitions "
+        f"from {result.dataset.n_trajectories} trajectories"
+    )
+
+# %%
+ria_result = runs["ria"][0]
+sampler = SegmentSampler(
+    ria_result.dataset, cfg.batch_size, cfg.segments_per_trajectory, np.random.default_rng(0)
+)
+batch = ria_result.dataset.batch(sampler.sample_index())
+print("obs", tuple(batch.obs.shape), "act", tuple(batch.act.shape))
+print("history", tuple(batch.history.shape), "= [B, k, 2 ds + da]")
+print("distinct trajectories in the batch:", len(np.unique(batch.traj.numpy())))
+print("distinct settings in the batch:    ", len(np.unique(batch.env_id.numpy())))
+
+fig, axes = plt.subplots(1, 2, figsize=(9, 4.2))
+for ax, mask, title in [
+    (axes[0], batch.same_trajectory(), "same trajectory: y (eqs. 2, 6)"),
+    (axes[1], batch.same_environment(), "same setting: the oracle's labels"),
+]:
+    ax.imshow(mask.numpy(), cmap="Greys", interpolation="nearest")
+    ax.set(title=title, xlabel="sample j", ylabel="sample i")
+fig.tight_layout()
+plt.show()
+
+# %% [markdown]
+# The left matrix is block-diagonal: each block is one trajectory's samples, the positives of
+# eq. 2. The right one marks pairs from the same physical setting. With many train settings
+# and few trajectories per batch, two trajectories rarely share a setting, so the two matrices
+# are nearly the same; that is why, on the pendulum, most pairs that RIA must judge by their
+# causal effect really do come from different settings.
+#
+# `compute_losses` evaluates all the terms of this batch, the same function that `train` calls
+# at every step. Below it runs with the trained RIA model (no gradient step is taken).
+
+# %%
+terms = compute_losses(ria_result.model, batch, get_method("ria"), cfg)
+print({k: round(float(v), 4) for k, v in terms.items()})
+
+# %% [markdown]
+# ## Loss curves
+#
+# `result.losses` holds one row per epoch: the mean of each loss term over the epoch's steps.
+# The dashed lines mark the start of each iteration, where new data arrive.
+
+# %%
+fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
+for name in METHODS:
+    losses = pd.DataFrame(runs[name][0].losses)
+    for ax, term in zip(axes, ("nll", "relation", "dist"), strict=True):
+        if losses[term].abs().sum() > 0:  # a term the method does not use is logged as 0
+            ax.plot(np.arange(len(losses)), losses[term], marker=".", label=name)
+starts = pd.DataFrame(ria_result.losses).query("epoch == 0").index
+for ax, title in zip(
+    axes, ("prediction loss (eq. 1)", "relation loss (eq. 2 / 6)", "dist loss"), strict=True
+):
+    for s in starts[1:]:
+        ax.axvline(s - 0.5, color="grey", ls="--", lw=0.8)
+    ax.set(title=title, xlabel="epoch (all iterations)")
+axes[0].set_ylabel("mean over the epoch")
+axes[2].set_yscale("log")
+axes[1].legend()
+fig.tight_layout()
+plt.show()
+
+# %% [markdown]
+# How to read them:
+#
+# - The prediction loss is the Gaussian NLL of eq. 1 (up to constants, see
+#   `ria_core.losses.gaussian_nll`), so it can fall below zero once the predicted variances
+#   are small. It jumps at an iteration boundary when the new data are harder, and the
+#   normalisers have been refitted.
+# - The relation losses are not comparable across methods: `no_intervention` asks the head to
+#   separate *every* pair of different trajectories, `ria` asks it to output the soft target
+#   $w$ for them (eq. 6 is minimised at $h = y + (1 - y) w$, not at 0), and `true_label` uses
+#   other labels. A binary cross-entropy near $\log 2 \approx 0.69$ means the head is no better
+#   than a coin.
+# - The dist loss is the mean ACDE between same-trajectory contexts, for `ria` (pairs from one
+#   trajectory) and `true_label` (pairs from one setting). It falls as contexts from one
+#   trajectory come to have the same effect on $\hat f$; the model can also make it small by
+#   making $\hat f$ ignore $\hat z$, which the prediction loss works against.
+
+# %%
+final = {name: runs[name][0].losses[-1] for name in METHODS}
+for name, row in final.items():
+    print(
+        f"{name:16s} last epoch: nll {row['nll']:8.4f}  relation {row['relation']:.4f}"
+        f"  dist {row['dist']:.4f}  ({int(row['steps'])} steps)"
+    )
+
+# %% [markdown]
+# ## One-step prediction error
+#
+# `cached_run(..., evaluate=True)` also evaluates each run (`ria_core.evaluation`). The one-step
+# prediction error is the mean over held-out transitions and state dimensions of
+# $(\mu(s, a, \hat z) - s')^2$ in raw observation space, where $\mu$ is the ensemble-mean
+# prediction and $\hat z$ is encoded from the transition's real history. The held-out data are
+# random-action episodes, fresh ones in the train settings and in the *test* settings, which no
+# model has seen.
+
+# %%
+rows = []
+for name in METHODS:
+    metrics = runs[name][1]
+    open_loop = metrics["open_loop_error"]
+    rows.append(
+        {
+            "method": name,
+            "pred. error train": metrics["prediction_error"]["train"],
+            "pred. error test": metrics["prediction_error"]["test"],
+            "test / train": metrics["prediction_error"]["test"]
+            / metrics["prediction_error"]["train"],
+            f"open loop h={cfg.open_loop_horizon} train": open_loop["train"][-1],
+            f"open loop h={cfg.open_loop_horizon} test": open_loop["test"][-1],
+            "train time (s)": runs[name][0].wall_time,
+        }
+    )
+table = pd.DataFrame(rows).set_index("method")
+table.style.format("{:.4g}")
+
+# %%
+fig, ax = plt.subplots(figsize=(6.5, 3.6))
+x = np.arange(len(METHODS))
+ax.bar(x - 0.2, table["pred. error train"], 0.4, label="train settings")
+ax.bar(x + 0.2, table["pred. error test"], 0.4, label="test settings (unseen)")
+ax.set_xticks(x, METHODS)
+ax.set(yscale="log", ylabel="one-step MSE (log scale)", title="one-step prediction error")
+ax.legend()
+fig.tight_layout()
+plt.show()
+
+# %%
+best_test = table["pred. error test"].idxmin()
+ratio = table.loc["no_intervention", "pred. error test"] / table.loc["ria", "pred. error test"]
+print(f"lowest test error: {best_test}")
+print(f"no_intervention / ria test error: {ratio:.2f}")
+print(f"paper, pendulum test prediction error: {PREDICTION_ERROR['pendulum']}")
+
+# %% [markdown]
+# Every model is markedly worse on the test settings than on the train settings (the "test /
+# train" column): the test pendulums swing and respond to torque outside anything in the data
+# (chapter 1), so this is extrapolation. The printed lines above say which method is best here
+# and by how much; at this scale such differences are within what another seed would change,
+# so read them as a first look, not as a result. The paper reports test prediction errors for
+# the pendulum (printed above, with RIA lowest), but it does not fully define its metric (the
+# space, normalisation and data behind it), so its figures and ours are not on one scale.
+#
+# ## Open-loop error curves
+#
+# A planner does not use the model for one step: it chains $H$ predictions. The open-loop
+# curve starts from a real state, holds $\hat z$ at its value from the real history before the
+# start, feeds the model its own predictions and the real actions, and records the mean squared
+# error $j$ steps ahead.
+
+# %%
+fig, axes = plt.subplots(1, 2, figsize=(11, 3.8), sharey=True)
+steps_ahead = np.arange(1, cfg.open_loop_horizon + 1)
+for ax, split in zip(axes, ("train", "test"), strict=True):
+    for name in METHODS:
+        ax.plot(steps_ahead, runs[name][1]["open_loop_error"][split], marker=".", label=name)
+    ax.set(title=f"{split} settings", xlabel="steps ahead j", yscale="log")
+axes[0].set_ylabel("MSE (log scale)")
+axes[0].legend()
+fig.tight_layout()
+plt.show()
+
+# %% [markdown]
+# Errors compound: a small one-step error grows by orders of magnitude over the horizon, and
+# faster on the unseen settings. The MPC horizon of this build, `cfg.planner.horizon`, is the
+# part of the curve that matters for control (next chapter).
+
+# %%
+h = min(cfg.planner.horizon, cfg.open_loop_horizon)
+for name in METHODS:
+    curve = runs[name][1]["open_loop_error"]
+    print(
+        f"{name:16s} error {h} steps ahead: train {curve['train'][h - 1]:.4g}"
+        f"  test {curve['test'][h - 1]:.4g}"
+        f"  (x{curve['test'][h - 1] / curve['test'][0]:.0f} the one-step test error)"
+    )
+
+# %% [markdown]
+# ## Running the paper's protocol
+#
+# The command-line tool `ria` runs the same code at any scale and writes a run folder
+# (`config.json`, `losses.csv`, `model.pt`, `data.npz`, `metrics.json`):
+#
+# ```bash
+# ria train --env pendulum --method ria --scale paper --out runs/pendulum-ria-0
+# ria run   --env pendulum --method ria --scale paper --out runs/pendulum-ria-0   # + evaluate
+# ria sweep --envs pendulum --methods ria,no_intervention,true_label --seeds 0,1,2 \
+#           --scale paper --out runs/ --jobs 3
+# ```
+#
+# `ria train` runs Algorithm 1 only; `ria run` trains with MPC collection and then evaluates
+# (returns, prediction errors, open-loop curves); `ria sweep` runs a grid of families, methods
+# and seeds and skips the runs already complete. At paper scale a pendulum run takes hours on a
+# CPU (most of it in MPC collection and evaluation); `--device auto` uses a GPU when there is
+# one. The paper averages its returns over ten runs for RIA and three for the baselines.
+#
+# ## Exercises
+#
+# ### Exercise 1: positives in a batch
+#
+# In a batch of $B$ = `cfg.batch_size` samples, $S$ = `cfg.segments_per_trajectory` from each
+# trajectory, what fraction of the ordered pairs $(i, j)$, $i \ne j$, are positives of eq. 2
+# (same trajectory)? Give a formula in $B$ and $S$, evaluate it for this build's config and
+# store it in `answer_1`.
+
+# %%
+answer_1 = None  # your code here
+
+# %% tags=["hide-cell"]
+# Solution: each sample has S - 1 partners in its trajectory among B - 1 others.
+B, S = cfg.batch_size, cfg.segments_per_trajectory
+answer_1 = (S - 1) / (B - 1)
+
+# %%
+assert answer_1 is not None, "fill in answer_1 above"
+same = batch.same_trajectory().numpy()
+off_diagonal = ~np.eye(len(same), dtype=bool)
+measured_1 = same[off_diagonal].mean()
+assert abs(answer_1 - measured_1) < 1e-9, f"{answer_1:.4f} != {measured_1:.4f} (count i != j)"
+print(f"Exercise 1: correct, {answer_1:.4f} of the pairs are positives")
+
+# %% [markdown]
+# ### Exercise 2: how many gradient steps?
+#
+# From the configuration alone (`cfg.iterations`, `cfg.episodes_per_iteration`,
+# `spec.episode_length`, `cfg.batch_size`, `cfg.epochs_per_iteration`,
+# `cfg.max_steps_per_epoch`), compute how many gradient steps the RIA run took *in its last
+# iteration*, without the `budget` function above. Store it in `answer_2`; the check compares it
+# with the steps logged in `result.losses`.
+
+# %%
+answer_2 = None  # your code here
+
+# %% tags=["hide-cell"]
+# Solution: the last iteration trains on all data collected so far.
+n_data = cfg.iterations * cfg.episodes_per_iteration * spec.episode_length
+per_epoch = max(1, n_data // cfg.batch_size)
+if cfg.max_steps_per_epoch is not None:
+    per_epoch = min(per_epoch, cfg.max_steps_per_epoch)
+answer_2 = per_epoch * cfg.epochs_per_iteration
+
+# %%
+assert answer_2 is not None, "fill in answer_2 above"
+logged = pd.DataFrame(ria_result.losses)
+logged_2 = int(logged.loc[logged["iteration"] == cfg.iterations - 1, "steps"].sum())
+assert answer_2 == logged_2, f"{answer_2} != {logged_2}: did you cap the steps per epoch?"
+print(f"Exercise 2: correct, {answer_2} gradient steps in the last iteration")
+
+# %% [markdown]
+# ### Exercise 3: a config for a longer run
+#
+# Build, with `Config.for_scale(...)` and overrides only, a configuration that keeps this
+# build's preset but trains with the paper's number of epochs per iteration and no cap on the
+# steps per epoch. Store it in `answer_3` (do not train it: `cached_run(answer_3)` would).
+
+# %%
+answer_3 = None  # your code here
+
+# %% tags=["hide-cell"]
+# Solution
+answer_3 = Config.for_scale(
+    epochs_per_iteration=paper_cfg.epochs_per_iteration, max_steps_per_epoch=None
+)
+
+# %%
+assert answer_3 is not None, "fill in answer_3 above"
+assert answer_3.epochs_per_iteration == paper_cfg.epochs_per_iteration, "epochs: see paper_cfg"
+assert answer_3.max_steps_per_epoch is None, "remove the cap on the steps per epoch"
+assert (
+    dataclasses.replace(
+        answer_3,
+        epochs_per_iteration=cfg.epochs_per_iteration,
+        max_steps_per_epoch=cfg.max_steps_per_epoch,
+    )
+    == cfg
+), "change nothing else"
+print(f"Exercise 3: correct, {budget(answer_3)[1]} gradient steps instead of {ours_steps}")
+
+# %% [markdown]
+# ## Summary
+#
+# - Algorithm 1 alternates collecting episodes in freshly drawn train settings with training
+#   the encoder, the dynamics model and the relational head on all data so far; `train(config)`
+#   implements it for every method, which differ only in their loss terms.
+# - A batch holds `segments_per_trajectory` samples from each of several trajectories, so every
+#   sample has positives for the relation loss, and the ACDE compares every pair of contexts.
+# - `result.losses` logs the prediction, relation and dist losses per epoch;
+#   `cached_run(..., evaluate=True)` adds one-step prediction errors and open-loop error curves
+#   on held-out train and test settings.
+# - All models extrapolate poorly to the unseen test settings, and errors compound over an
+#   open-loop horizon. The book-scale runs are far smaller than the paper's protocol (see the
+#   budget above), so their comparisons between methods are indicative only; `ria run` and
+#   `ria sweep` run the paper's scale.
+#
+# ## References
+#
+# - J. Guo, M. Gong, D. Tao. *A Relational Intervention Approach for Unsupervised Dynamics
+#   Generalization in Model-Based Reinforcement Learning.* ICLR 2022. Sec. 3 (losses),
+#   Sec. 4 (experiments) and the appendix (Algorithm 1, training details).
+# - K. Chua, R. Calandra, R. McAllister, S. Levine. *Deep Reinforcement Learning in a Handful of
+#   Trials using Probabilistic Dynamics Models (PETS).* NeurIPS 2018 (the probabilistic
+#   ensemble and its NLL).
+# - K. Lee, Y. Seo, S. Lee, H. Lee, J. Shin. *Context-aware Dynamics Model for Generalization in
+#   Model-Based Reinforcement Learning (CaDM).* ICML 2020 (the protocol RIA follows).
+# - Y. Seo, K. Lee, I. Clavera, T. Kurutach, J. Shin, P. Abbeel. *Trajectory-wise Multiple
+#   Choice Learning for Dynamics Generalization in Reinforcement Learning (TMCL).*
+#   NeurIPS 2020 (segments sampled from one trajectory).
