@@ -551,10 +551,11 @@ for n in N_STATES:
     )
 
 # %% [markdown]
-# The single-draw error falls along the finite-population curve, and the average of many
-# draws is much closer to the full ACDE than any single draw (roughly $\sqrt{\text{draws}}$
-# times): the errors of different draws cancel, as they do for an unbiased estimate. In
-# training a fresh subset is drawn at every step, so the errors also average out over steps.
+# The single-draw error falls roughly along the finite-population curve, and the average of
+# the draws is closer to the full ACDE than a typical single draw: the errors of different
+# draws cancel, as they do for an unbiased estimate. (They cancel slowly when a few unusual
+# states dominate the spread, which is common for a learned model.) In training a fresh subset
+# is drawn at every step, so the errors also average out over steps.
 #
 # The book scale trains with `acde_states` states and `acde_members` randomly chosen ensemble
 # members per step (the per-member form of the note above, from one member instead of all).

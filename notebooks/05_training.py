@@ -68,23 +68,23 @@ print("scale:", SCALE, "| env:", cfg.env, "| method:", cfg.method, "| seed:", cf
 #
 # > **Algorithm 1** *The training procedure of the relational intervention approach*
 # >
-# > initialise $\phi$, $\theta$, $\varphi$; dataset $\mathcal{B} \gets \emptyset$
-# > **for** each iteration **do**
+# > initialise $\phi$, $\theta$, $\varphi$; dataset $\mathcal{B} \gets \emptyset$ \
+# > **for** each iteration **do** \
 # > $\quad$ sample environments $\mathcal{M}^i$ from the training environments
-# > $\{\mathcal{M}^{tr}_i\}_{i=0}^{K}$ $\qquad$ *(collecting data)*
-# > $\quad$ **for** $t = 1$ **to** TaskHorizon **do**
-# > $\qquad$ estimate the context $\hat z^i_{t-k:t-1} = g(\tau^i_{t-k:t-1}; \phi)$
+# > $\{\mathcal{M}^{tr}_i\}_{i=0}^{K}$ $\qquad$ *(collecting data)* \
+# > $\quad$ **for** $t = 1$ **to** TaskHorizon **do** \
+# > $\qquad$ estimate the context $\hat z^i_{t-k:t-1} = g(\tau^i_{t-k:t-1}; \phi)$ \
 # > $\qquad$ collect $(s_t, a_t, s_{t+1}, r_t, \tau^i_{t-k:t-1})$ from $\mathcal{M}^i$ with the
-# > dynamics model $\theta$ (MPC)
+# > dynamics model $\theta$ (MPC) \
 # > $\qquad$ $\mathcal{B} \gets \mathcal{B} \cup \{(s_t, a_t, s_{t+1}, r_t,
-# > \tau^i_{t-k:t-1})\}$
+# > \tau^i_{t-k:t-1})\}$ \
 # > $\quad$ **for** each dynamics training iteration **do** $\qquad$ *(update $\phi$,
-# > $\theta$, $\varphi$)*
-# > $\qquad$ sample a batch of $B$ segments from $\mathcal{B}$
-# > $\qquad$ contexts $\hat z = g(\tau; \phi)$ for every segment
-# > $\qquad$ similarities $w$ of every pair of contexts (the intervention, eq. 5)
+# > $\theta$, $\varphi$)* \
+# > $\qquad$ sample a batch of $B$ segments from $\mathcal{B}$ \
+# > $\qquad$ contexts $\hat z = g(\tau; \phi)$ for every segment \
+# > $\qquad$ similarities $w$ of every pair of contexts (the intervention, eq. 5) \
 # > $\qquad$ $\mathcal{L}^{tot} = \mathcal{L}^{pred}_{\phi,\theta} +
-# > \mathcal{L}^{i\text{-}relation}_{\phi,\varphi} + \mathcal{L}^{dist}_{\phi,\theta}$
+# > \mathcal{L}^{i\text{-}relation}_{\phi,\varphi} + \mathcal{L}^{dist}_{\phi,\theta}$ \
 # > $\qquad$ $\theta, \phi, \varphi \gets \theta, \phi, \varphi - \nabla \frac{1}{B}
 # > \mathcal{L}^{tot}$ (Adam)
 #

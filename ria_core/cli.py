@@ -144,6 +144,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
             out=Path(args.out),
             jobs=args.jobs,
             force=args.force,
+            analyse=not args.no_analyse,
         )
     except (ValueError, FileExistsError) as err:
         raise SystemExit(f"error: {err}") from None
@@ -196,6 +197,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="folder that holds one sub-folder per run")
     p.add_argument("--jobs", type=int, default=1, help="runs in parallel (joblib)")
     p.add_argument("--force", action="store_true", help="redo runs whose config differs")
+    p.add_argument("--no-analyse", action="store_true", help="skip `ria analyse` of each run")
     p.set_defaults(func=_cmd_sweep)
     return parser
 

@@ -7,6 +7,7 @@ A *run folder* holds ``config.json``, ``losses.csv``, ``model.pt``, ``data.npz``
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import json
 import shutil
@@ -38,10 +39,20 @@ def code_version() -> str:
         return "unknown"
 
 
+# Modules that cannot change what a trained and evaluated run holds; editing them keeps the cache.
+_NOT_IN_DIGEST = {"cli.py", "sweep.py", "notebook_pairs.py", "paper.py", "causal.py", "mi.py"}
+
+
 def code_digest() -> str:
-    """A hash of the library's source, so cached runs are never reused across code changes."""
+    """A hash of the library source that training and evaluation depend on, so cached runs are
+    never reused across code changes (the analysis package and the CLI are left out)."""
+    root = Path(__file__).resolve().parent
     h = hashlib.sha256()
-    for path in sorted(Path(__file__).resolve().parent.rglob("*.py")):
+    for path in sorted(root.rglob("*.py")):
+        rel = path.relative_to(root)
+        if rel.parts[0] == "analysis" or rel.name in _NOT_IN_DIGEST:
+            continue
+        h.update(str(rel).encode())
         h.update(path.read_bytes())
     return h.hexdigest()[:12]
 
@@ -135,6 +146,16 @@ def cached_run(
     """
     key = f"{config.env}-{config.method}-seed{config.seed}-{config.digest()}-{code_digest()}"
     run_dir = cache_dir() / key
+    run_dir.parent.mkdir(parents=True, exist_ok=True)
+    # One process trains a given run; others (parallel notebooks) wait for it, then reload.
+    with open(run_dir.parent / f"{key}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        return _cached_run_locked(config, run_dir, evaluate, progress)
+
+
+def _cached_run_locked(
+    config: Config, run_dir: Path, evaluate: bool, progress: bool
+) -> tuple[TrainResult, dict | None]:
     done = run_dir / ("metrics.json" if evaluate else "train.json")
     if done.exists():
         result = load_run(run_dir)

@@ -21,12 +21,18 @@ def run_dir_for(out: Path, env: str, method: str, seed: int) -> Path:
     return out / env / method / f"seed{seed}"
 
 
-def _one(config: Config, run_dir: Path, threads: int | None) -> None:
+def _one(config: Config, run_dir: Path, threads: int | None, analyse: bool) -> None:
+    from ria_core.methods import get_method
     from ria_core.runs import run
 
     if threads is not None:
         config = config.replace(threads=threads)
     run(config, run_dir, force=True, progress=False)
+    if analyse and get_method(config.method).uses_context:
+        from ria_core.analysis.report import analyse_run
+        from ria_core.training import load_run
+
+        analyse_run(load_run(run_dir))
 
 
 def sweep(
@@ -37,8 +43,12 @@ def sweep(
     scale: str | None = None,
     jobs: int = 1,
     force: bool = False,
+    analyse: bool = True,
 ) -> list[dict]:
-    """Run every (env, method, seed) not yet complete; return one status row per run."""
+    """Run every (env, method, seed) not yet complete; return one status row per run.
+
+    With ``analyse``, runs of methods that learn a context also get ``ria analyse``'s files.
+    """
     from ria_core.runs import is_complete
 
     todo, rows = [], []
@@ -65,5 +75,5 @@ def sweep(
                 rows.append({"run_dir": str(run_dir), "status": "ran"})
     # With several jobs on few cores, one torch thread per job avoids oversubscription.
     threads = 1 if jobs > 1 else None
-    Parallel(n_jobs=jobs)(delayed(_one)(c, d, threads) for c, d in todo)
+    Parallel(n_jobs=jobs)(delayed(_one)(c, d, threads, analyse) for c, d in todo)
     return rows

@@ -1,0 +1,459 @@
+# ---
+# jupyter:
+#   jupytext:
+#     cell_metadata_filter: tags,-all
+#     formats: ipynb,py:percent
+#     notebook_metadata_filter: kernelspec,jupytext
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.7
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Planning: CEM, MPC and zero-shot returns
+#
+# **You will learn**
+#
+# - the cross-entropy method (CEM), a derivative-free optimiser, on a 2-D toy problem;
+# - model-predictive control (MPC): how the agent plans with a learned model and the known
+#   reward, with the context $\hat z$ inferred once per real step from the real history, and
+#   how TS-$\infty$ particles carry the ensemble's uncertainty;
+# - what the planner achieves with the *true* pendulum physics, an upper bound for any
+#   learned model;
+# - the zero-shot returns of the trained models on the unseen test settings, beside the
+#   paper's table, and what one episode of a light and a heavy unseen pendulum looks like.
+#
+# **You need** the pendulum family (chapter 1) and the trained models of the previous chapter
+# (`cached_run` reloads them, or trains them if this chapter runs first).
+
+# %%
+# %matplotlib inline
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+import torch
+
+from ria_core import Config
+from ria_core.config import current_scale
+from ria_core.envs import get_family
+from ria_core.evaluation import pick_settings, summarise_returns
+from ria_core.paper import TEST_RETURNS
+from ria_core.planning import CEMConfig, CEMOptimizer, MPCAgent, TruePendulumModel
+from ria_core.rollout import RandomPolicy, collect
+from ria_core.runs import cached_run
+from ria_core.training import action_bounds, make_agent
+
+SCALE = current_scale()
+cfg = Config.for_scale()
+spec = get_family(cfg.env)
+low, high = action_bounds(cfg.env)
+EVAL_SEED = cfg.seed + 10_000  # the seed `cached_run` evaluates returns with: same episodes
+print("scale:", SCALE, "| env:", cfg.env, "| planner:", cfg.planner)
+
+# %% [markdown]
+# ## The cross-entropy method
+#
+# CEM maximises a black-box function $J(x)$ over a box $[l, u]$ without gradients. It keeps a
+# Gaussian $\mathcal{N}(\mu, \sigma^2)$ (one mean and variance per coordinate) and repeats:
+#
+# 1. draw $P$ candidates $x_1, \dots, x_P$ from the Gaussian (PETS' variant truncates it at
+#    $\pm 2\sigma$ and shrinks $\sigma$ near the bounds, so every candidate is feasible);
+# 2. score them, $J(x_p)$, and keep the $K$ best, the *elites*;
+# 3. refit the Gaussian to the elites, smoothed with the old one:
+#    $\mu \gets \alpha\,\mu + (1 - \alpha)\,\mathrm{mean}(\text{elites})$,
+#    $\sigma^2 \gets \alpha\,\sigma^2 + (1 - \alpha)\,\mathrm{var}(\text{elites})$.
+#
+# After the last iteration the mean $\mu$ is the answer. `ria_core.planning.CEMOptimizer`
+# knows nothing about reinforcement learning: it solves `n` independent problems of any shape at
+# once, and its default `CEMConfig` is the paper's (200 candidates, 50 elites, 5 iterations,
+# $\alpha = 0.1$). We let it find the higher of two bumps in the square $[-2, 2]^2$, recording
+# every population it draws.
+
+# %%
+PEAKS = torch.tensor([[1.0, 0.8], [-1.0, -0.6]])
+HEIGHTS = torch.tensor([1.0, 0.7])
+
+
+def toy_objective(x):
+    """Two Gaussian bumps: ``x [..., 2] -> [...]``; the global maximum is near PEAKS[0]."""
+    sq = ((x[..., None, :] - PEAKS) ** 2).sum(-1)
+    return (HEIGHTS * torch.exp(-sq / 0.5)).sum(-1)
+
+
+toy_cfg = CEMConfig()
+cem = CEMOptimizer(
+    toy_cfg, torch.full((2,), -2.0), torch.full((2,), 2.0), torch.Generator().manual_seed(1)
+)
+populations = []
+
+
+def recorded(cand):  # cand [n=1, P, 2] -> scores [1, P], keeping every population
+    populations.append(cand[0].clone())
+    return toy_objective(cand)
+
+
+solution = cem.optimize(recorded, cem.middle[None])[0]
+print("CEM config:", toy_cfg)
+print("solution:", solution.numpy().round(3), "| objective:", float(toy_objective(solution)))
+
+# %%
+grid = torch.linspace(-2, 2, 121)
+gx, gy = torch.meshgrid(grid, grid, indexing="xy")
+surface = toy_objective(torch.stack([gx, gy], -1))
+fig, axes = plt.subplots(1, len(populations), figsize=(3.0 * len(populations), 3.2))
+for i, (ax, pop) in enumerate(zip(axes, populations, strict=True)):
+    elites = pop[toy_objective(pop).topk(toy_cfg.elites).indices]
+    ax.contourf(gx, gy, surface, levels=12, cmap="Greys")
+    ax.scatter(pop[:, 0], pop[:, 1], s=5, c="tab:blue", label="candidates")
+    ax.scatter(elites[:, 0], elites[:, 1], s=7, c="tab:orange", label="elites")
+    ax.set(title=f"iteration {i + 1}", xlim=(-2, 2), ylim=(-2, 2), xticks=[], yticks=[])
+    ax.set_aspect("equal")
+axes[0].legend(loc="lower right", fontsize=7)
+fig.tight_layout()
+plt.show()
+
+spread = [pop.std(dim=0).mean().item() for pop in populations]
+print("population std per iteration:", np.round(spread, 3))
+
+# %% [markdown]
+# The first population covers much of the square; the elites sit on the higher bump, and each
+# refit concentrates the next population around them. CEM is a *local* search in this sense:
+# had the first elites landed on the lower bump, it would have settled there. In MPC the
+# "candidates" are whole action sequences and $J$ is their predicted return.
+#
+# ## Model-predictive control
+#
+# At every real step $t$ the agent:
+#
+# 1. encodes the context once from the last $k$ real transitions,
+#    $\hat z_t = g(\tau_{t-k:t-1})$, and holds it fixed over the plan;
+# 2. optimises an action sequence $a_{t:t+H-1}$ with CEM, scoring each candidate by its
+#    predicted return under the model and the *known* reward function,
+#
+# $$
+# J(a_{t:t+H-1}) = \frac{1}{P} \sum_{p=1}^{P} \sum_{\tau=t}^{t+H-1}
+#   r\big(\hat s^p_\tau, a_\tau, \hat s^p_{\tau+1}\big), \qquad
+# \hat s^p_{\tau+1} = \hat f_{e(p)}\big(\hat s^p_\tau, a_\tau, \hat z_t\big), \quad
+# \hat s^p_t = s_t ;
+# $$
+#
+# 3. executes only the first action $a_t$, observes $s_{t+1}$, and starts again, warm-started
+#    with the rest of the plan shifted by one step.
+#
+# The particles $p = 1, \dots, P$ follow PETS' *TS-$\infty$* propagation: each is bound to one
+# ensemble member $e(p)$ for the whole horizon, so a candidate scores well only if it is good
+# under every member's view of the dynamics. The paper (following CaDM and TMCL) uses $H = 30$,
+# 200 CEM candidates and 20 particles; this build uses `cfg.planner` (printed at the top). With
+# `sample=False` (the default: the means of the Gaussians, as in the reference code) the
+# particles of one member coincide, so the planner computes one per member.
+#
+# `MPCAgent(model, reward_fn, low, high, cfg.planner, seed)` implements this for many
+# environments at once. Any object with `ensemble_size`, `encode(history)` and
+# `predict_next_obs(obs, act, z)` can be planned with; a thin wrapper that counts the calls
+# shows the shape of one planning step.
+
+
+# %%
+class CountingModel:
+    """Wraps a planning model and counts its calls (and the rows of each prediction)."""
+
+    def __init__(self, model):
+        self.model, self.ensemble_size = model, model.ensemble_size
+        self.encode_calls, self.predict_rows = 0, []
+
+    def encode(self, history):
+        self.encode_calls += 1
+        return self.model.encode(history)
+
+    def predict_next_obs(self, obs, act, z, sample=False):
+        self.predict_rows.append(obs.shape[:-1])
+        return self.model.predict_next_obs(obs, act, z, sample)
+
+
+counter = CountingModel(TruePendulumModel(mass=1.0, length=1.0))
+agent = MPCAgent(counter, spec.reward_fn, low, high, cfg.planner, seed=0)
+n_envs = 3
+obs = np.tile(np.array([[-1.0, 0.0, 0.0]], np.float32), (n_envs, 1))  # hanging down, at rest
+history = np.zeros((n_envs, cfg.model.history_len, 2 * spec.obs_dim + spec.act_dim), np.float32)
+agent.reset(n_envs)
+action = agent.act(obs, history)
+print("actions:", action.ravel().round(3))
+print("encode calls:", counter.encode_calls)
+print("predict_next_obs calls:", len(counter.predict_rows), "each on rows", counter.predict_rows[0])
+
+# %% [markdown]
+# One real step: one `encode`, and $H \times$ (CEM iterations) model steps, each on
+# $E \times n \times P$ rows (members, environments, candidates): every candidate of every
+# environment is rolled out in one batch.
+#
+# ## An upper bound: planning with the true physics
+#
+# `TruePendulumModel` is gymnasium's pendulum written in torch. Given one $(m, l)$ per
+# environment, its `encode` returns the true parameters, so the planner gets a perfect model
+# of every test setting. Its returns bound what any learned model can reach *with this planner*:
+# the remaining gap to the optimum is the planner's (short horizon, few candidates). We run it
+# on exactly the test episodes that `cached_run` evaluated the learned models on (same
+# settings, same seed, hence the same start states).
+
+# %%
+test_settings = spec.settings("test")
+env_ids = [i for i in pick_settings(cfg, "test") for _ in range(cfg.eval_episodes_per_setting)]
+oracle = TruePendulumModel(
+    mass=[test_settings[i]["mass"] for i in env_ids],
+    length=[test_settings[i]["length"] for i in env_ids],
+)
+oracle_agent = MPCAgent(oracle, spec.reward_fn, low, high, cfg.planner, seed=EVAL_SEED)
+oracle_trajs = collect(cfg.env, "test", len(env_ids), oracle_agent, seed=EVAL_SEED, env_ids=env_ids)
+oracle_returns = summarise_returns(oracle_trajs, spec.test_groups)
+print(
+    f"true physics: {oracle_returns['mean']:.1f} +- {oracle_returns['std']:.1f} over "
+    f"{oracle_returns['episodes']} test episodes"
+)
+
+# %% [markdown]
+# ## Zero-shot returns of the learned models
+#
+# Now the learned models plan in the same test settings, which none of them saw in training,
+# with no adaptation step: $\hat z$ comes from the real history of the current episode only.
+# `cached_run(..., evaluate=True)` has already run this evaluation
+# (`ria_core.evaluation.evaluate_returns`) and stored the returns per setting, per test group
+# (mean and standard deviation over the group's episodes) and overall. Groups 0 and 1 are the
+# light and long pendulums, groups 2 and 3 the heavy and short ones (chapter 1).
+
+# %%
+METHODS = ("ria", "no_intervention", "true_label")
+runs = {m: cached_run(Config.for_scale(method=m), evaluate=True, progress=False) for m in METHODS}
+returns = {"true physics": oracle_returns}
+returns.update({m: runs[m][1]["test_return"] for m in METHODS})
+zero_policy = RandomPolicy(np.zeros_like(low), np.zeros_like(high), seed=0)  # always u = 0
+returns["zero torque"] = summarise_returns(
+    collect(cfg.env, "test", len(env_ids), zero_policy, seed=EVAL_SEED, env_ids=env_ids),
+    spec.test_groups,
+)
+paper_names = {"ria": "RIA"}
+
+
+def mean_std(mean, std):
+    return f"{mean:.1f} ± {std:.1f}"
+
+
+rows = {}
+for name, summary in returns.items():
+    row = {f"group {g['group']}": mean_std(g["mean"], g["std"]) for g in summary["per_group"]}
+    row["all test (ours)"] = mean_std(summary["mean"], summary["std"])
+    row["paper"] = TEST_RETURNS["pendulum"].get(paper_names.get(name, ""), np.nan)
+    rows[name] = row
+for name in ("PETS", "CaDM", "TMCL"):
+    rows[f"{name} (paper only)"] = {"paper": TEST_RETURNS["pendulum"][name]}
+return_table = pd.DataFrame.from_dict(rows, orient="index").fillna("")
+return_table
+
+# %%
+fig, ax = plt.subplots(figsize=(8, 3.8))
+names = list(returns)
+groups = [g["group"] for g in oracle_returns["per_group"]]
+width = 0.8 / len(names)
+for i, name in enumerate(names):
+    per_group = {g["group"]: g for g in returns[name]["per_group"]}
+    ax.bar(
+        np.array(groups) + (i - (len(names) - 1) / 2) * width,
+        [per_group[g]["mean"] if g in per_group else np.nan for g in groups],
+        width,
+        yerr=[per_group[g]["std"] if g in per_group else np.nan for g in groups],
+        label=name,
+    )
+ax.axhline(TEST_RETURNS["pendulum"]["RIA"], color="k", ls="--", lw=1, label="paper: RIA, all")
+ax.set_xticks(groups, [f"group {g}" for g in groups])
+ax.set(ylabel="return (higher is better)", title="zero-shot returns on the unseen settings")
+ax.legend(fontsize=7, ncol=2)
+fig.tight_layout()
+plt.show()
+
+# %%
+gap = {m: returns[m]["mean"] - oracle_returns["mean"] for m in METHODS}
+for m in METHODS:
+    print(f"{m:16s} mean test return {returns[m]['mean']:8.1f}  (true physics {gap[m]:+.1f})")
+print(f"best learned model here: {max(METHODS, key=lambda m: returns[m]['mean'])}")
+print(f"paper, pendulum test returns: {TEST_RETURNS['pendulum']}")
+
+# %% [markdown]
+# How to read the table. "Zero torque" (the pendulum just hangs) is the floor: a planner that cannot
+# beat it has learned nothing useful, and every return in the paper's table lies well above it.
+# "True physics" is the ceiling for this planner. The learned models lie between, and the printed
+# gaps say how far below the ceiling each one is. Compare with the paper with care: its returns come
+# from models trained with 20 iterations of MPC-collected data and 50 epochs per iteration, planned
+# with a 30-step horizon and 200 candidates, averaged over ten runs (RIA) and, in the reference
+# code, ten episodes per test setting; this build trains far less (chapter 5), plans with a lighter
+# planner, and reports one seed. Differences between our methods at this scale are not evidence
+# either way; the paper's ordering (RIA above TMCL above CaDM above PETS) is what a paper-scale
+# sweep (`ria sweep ... --scale paper`) would test.
+#
+# ## One episode up close: a light and a heavy pendulum
+#
+# We pick the lightest and the heaviest test pendulums and watch one episode of the RIA agent
+# in each, beside the true-physics planner from the same start. The angle is read back from
+# the observation, $\theta = \operatorname{atan2}(\sin\theta, \cos\theta)$, with $\theta = 0$
+# upright and $\pm\pi$ hanging down.
+
+# %%
+light = min(range(len(test_settings)), key=lambda i: test_settings[i]["mass"])
+heavy = max(range(len(test_settings)), key=lambda i: test_settings[i]["mass"])
+pair = [light, heavy]
+ria_model = runs["ria"][0].model
+episodes = {
+    "ria": collect(cfg.env, "test", 2, make_agent(ria_model, cfg, seed=0), seed=1, env_ids=pair),
+    "true physics": collect(
+        cfg.env,
+        "test",
+        2,
+        MPCAgent(
+            TruePendulumModel(
+                mass=[test_settings[i]["mass"] for i in pair],
+                length=[test_settings[i]["length"] for i in pair],
+            ),
+            spec.reward_fn,
+            low,
+            high,
+            cfg.planner,
+            seed=0,
+        ),
+        seed=1,
+        env_ids=pair,
+    ),
+}
+
+fig, axes = plt.subplots(2, 2, figsize=(11, 5.5), sharex=True)
+seconds = np.arange(spec.episode_length) * 0.05
+for col, setting in enumerate(pair):
+    for name, trajs in episodes.items():
+        traj = trajs[col]
+        theta = np.arctan2(traj.obs[:, 1], traj.obs[:, 0])
+        label = f"{name} (return {traj.episode_return:.0f})"
+        axes[0, col].plot(seconds, theta, label=label)
+        axes[1, col].plot(seconds, traj.act[:, 0], lw=0.8, label=name)
+    params = test_settings[setting]
+    axes[0, col].set(
+        title=f"test setting {setting}: m = {params['mass']}, l = {params['length']}",
+        ylabel="angle θ (rad), 0 = upright",
+        ylim=(-3.3, 3.3),
+    )
+    axes[1, col].set(xlabel="time (s)", ylabel="torque u")
+    axes[0, col].legend(fontsize=8)
+fig.tight_layout()
+plt.show()
+
+# %% [markdown]
+# The light, long pendulum needs little torque relative to its inertia, but it swings slowly.
+# The heavy, short one reacts strongly to torque and falls quickly, so a model that misjudges
+# its torque gain overshoots. The true-physics planner shows what a correct model buys with
+# the same planner; where the RIA agent's curve departs from it, the learned model's error on
+# this unseen setting (chapter 5's open-loop curves) is what the planner is paying for.
+#
+# ## Exercises
+#
+# ### Exercise 1: the cost of one CEM call
+#
+# How many candidates does one call of `CEMOptimizer.optimize` score, for one problem, with the
+# toy configuration `toy_cfg` (and `min_var = 0`, so no early stop)? Store it in `answer_1`.
+
+# %%
+answer_1 = None  # your code here
+
+# %% tags=["hide-cell"]
+# Solution: one population per iteration.
+answer_1 = toy_cfg.population * toy_cfg.iterations
+
+# %%
+assert answer_1 is not None, "fill in answer_1 above"
+scored = sum(len(pop) for pop in populations)
+assert answer_1 == scored, f"{answer_1} != {scored}: one population per iteration"
+print(f"Exercise 1: correct, {answer_1} candidates per call")
+
+# %% [markdown]
+# ### Exercise 2: model rows per real step
+#
+# With this build's planner (`cfg.planner`) and a model of `E = cfg.model.ensemble_size`
+# members planning `n = 2` environments, how many rows in total (summed over all calls) does
+# `predict_next_obs` see in one real step of `MPCAgent.act`, with `sample=False`? Store the
+# number in `answer_2`; the check counts them with `CountingModel` around a true-physics model
+# with `E` identical members.
+
+# %%
+answer_2 = None  # your code here
+
+# %% tags=["hide-cell"]
+# Solution: H model steps per CEM iteration, each on E x n x population rows.
+E, n = cfg.model.ensemble_size, 2
+answer_2 = cfg.planner.horizon * cfg.planner.cem.iterations * E * n * cfg.planner.cem.population
+
+# %%
+assert answer_2 is not None, "fill in answer_2 above"
+E_2 = cfg.model.ensemble_size
+counter_2 = CountingModel(TruePendulumModel(ensemble_size=E_2))
+agent_2 = MPCAgent(counter_2, spec.reward_fn, low, high, cfg.planner, seed=0)
+agent_2.reset(2)
+agent_2.act(obs[:2], history[:2])
+counted = sum(int(np.prod(rows)) for rows in counter_2.predict_rows)
+assert answer_2 == counted, f"{answer_2} != {counted} rows: every candidate, every member"
+print(f"Exercise 2: correct, {counted} rows per real step for E = {E_2}, n = 2")
+
+# %% [markdown]
+# ### Exercise 3: how good is the ceiling?
+#
+# The reward is $-(\theta^2 + 0.1\,\dot\theta^2 + 0.001\,u^2)$ per step. A pendulum that hangs
+# still for a whole episode earns about $-\pi^2$ per step. Using `returns["zero torque"]` and
+# `returns["true physics"]`, compute the fraction of the way from "hang still" to a perfect
+# score of 0 that the true-physics planner covers on the test settings:
+# $1 - R_\text{true} / R_\text{zero}$. Store it in `answer_3`.
+
+# %%
+answer_3 = None  # your code here
+
+# %% tags=["hide-cell"]
+# Solution
+answer_3 = 1 - returns["true physics"]["mean"] / returns["zero torque"]["mean"]
+
+# %%
+assert answer_3 is not None, "fill in answer_3 above"
+expected_3 = 1 - oracle_returns["mean"] / returns["zero torque"]["mean"]
+assert abs(answer_3 - expected_3) < 1e-9, f"{answer_3:.3f} != {expected_3:.3f}"
+hang = -(np.pi**2) * spec.episode_length
+print(
+    f"Exercise 3: correct, {answer_3:.2f} (zero torque: {returns['zero torque']['mean']:.0f},"
+    f" hanging still exactly: {hang:.0f})"
+)
+
+# %% [markdown]
+# ## Summary
+#
+# - CEM maximises a black-box objective by sampling a Gaussian, keeping the elites and refitting;
+#   `CEMOptimizer` solves many problems at once and defaults to the paper's settings.
+# - The MPC agent infers $\hat z$ once per real step from the real history, scores candidate
+#   action sequences by their predicted return under the model and the known reward, with
+#   TS-$\infty$ particles bound to ensemble members, and executes the first action.
+# - Planning with the true physics (`TruePendulumModel`) bounds what a learned model can reach
+#   with this planner; zero torque is the floor.
+# - `cached_run(..., evaluate=True)` reports the learned models' zero-shot returns per test
+#   group and overall; at book scale they are one seed of small runs, so their ordering is not
+#   the paper's evidence, which came from far longer training and a stronger planner.
+#
+# ## References
+#
+# - J. Guo, M. Gong, D. Tao. *A Relational Intervention Approach for Unsupervised Dynamics
+#   Generalization in Model-Based Reinforcement Learning.* ICLR 2022. Sec. 4 (planning,
+#   Table 1).
+# - K. Chua, R. Calandra, R. McAllister, S. Levine. *Deep Reinforcement Learning in a Handful of
+#   Trials using Probabilistic Dynamics Models (PETS).* NeurIPS 2018 (CEM with truncated
+#   sampling, TS-$\infty$ particles).
+# - P.-T. de Boer, D. P. Kroese, S. Mannor, R. Y. Rubinstein. *A Tutorial on the Cross-Entropy
+#   Method.* Annals of Operations Research, 2005.
+# - K. Lee, Y. Seo, S. Lee, H. Lee, J. Shin. *Context-aware Dynamics Model for Generalization in
+#   Model-Based Reinforcement Learning (CaDM).* ICML 2020 (the pendulum protocol and the PETS
+#   numbers the paper copies).
+# - J. M. Maciejowski. *Predictive Control with Constraints.* Prentice Hall, 2002 (MPC).

@@ -1,0 +1,61 @@
+"""Read a folder of run results (``ria sweep`` output) into tables beside the paper's numbers.
+
+The folder holds ``ENV/METHOD/seedN/`` run folders; each contributes its ``metrics.json`` and,
+when ``ria analyse`` ran on it, its ``analysis.json``. Results folders are committed without the
+checkpoints (``model.pt``, ``data.npz``), which ``git`` ignores there.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ria_core import paper
+
+
+def load_results(folder: str | Path) -> pd.DataFrame:
+    """One row per run: env, method, seed, scale, test return, prediction errors, clustering."""
+    rows = []
+    for metrics_path in sorted(Path(folder).glob("*/*/seed*/metrics.json")):
+        m = json.loads(metrics_path.read_text())
+        row = {
+            "env": m["env"],
+            "method": m["method"],
+            "seed": m["seed"],
+            "scale": m["scale"],
+            "test_return": m["test_return"]["mean"],
+            "test_return_std": m["test_return"]["std"],
+            "pred_error_test": m["prediction_error"]["test"],
+            "pred_error_train": m["prediction_error"]["train"],
+            "train_seconds": m["wall_time"]["train"],
+            "code_version": m["code_version"],
+        }
+        analysis = metrics_path.parent / "analysis.json"
+        if analysis.exists():
+            a = json.loads(analysis.read_text())
+            for k, v in a["clustering"]["both"].items():
+                row[f"cluster_{k}"] = v
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def mean_std_table(df: pd.DataFrame, column: str, env: str, digits: int = 3) -> pd.DataFrame:
+    """``method`` rows with the mean, std and count over seeds of ``column`` for ``env``."""
+    sub = df[df["env"] == env]
+    if sub.empty or column not in sub:
+        return pd.DataFrame(columns=["mean", "std", "seeds"])
+    g = sub.groupby("method")[column]
+    out = pd.DataFrame({"mean": g.mean(), "std": g.std(ddof=0), "seeds": g.count()})
+    return out.round(digits)
+
+
+def with_paper(table: pd.DataFrame, paper_values: dict[str, float]) -> pd.DataFrame:
+    """Add a ``paper`` column (our method names mapped with ``paper.METHOD_NAMES``)."""
+    out = table.copy()
+    out["paper"] = [
+        paper_values.get(paper.METHOD_NAMES.get(method, method), np.nan) for method in out.index
+    ]
+    return out
