@@ -387,6 +387,10 @@ print(f"paper, pendulum test prediction error: {PREDICTION_ERROR['pendulum']}")
 # so read them as a first look, not as a result. The paper reports test prediction errors for
 # the pendulum (printed above, with RIA lowest), but it does not fully define its metric (the
 # space, normalisation and data behind it), so its figures and ours are not on one scale.
+# The paper also observes, in its ablation, that on the pendulum the model *without* the
+# intervention reaches a lower prediction error on the training settings yet lower returns,
+# which it reads as over-fitting to the training environments; a low train error alone is not
+# the goal.
 #
 # ## Open-loop error curves
 #

@@ -271,13 +271,15 @@ def _book() -> Config:
         acde_members=1,
         tmcl_warmup_iterations=2,
         model=ModelConfig(),
+        # Planning dominates the cost of a book run on a CPU: a short horizon and a small
+        # population, and two test settings per group instead of all sixteen.
         planner=PlannerConfig(
-            horizon=15,
+            horizon=12,
             particles=5,
-            cem=CEMConfig(population=64, elites=8, iterations=3),
+            cem=CEMConfig(population=32, elites=6, iterations=3),
         ),
         eval_episodes_per_setting=1,
-        eval_settings=None,
+        eval_settings=8,
         eval_transitions=2000,
         open_loop_horizon=20,
     )

@@ -1,0 +1,520 @@
+# ---
+# jupyter:
+#   jupytext:
+#     cell_metadata_filter: tags,-all
+#     formats: ipynb,py:percent
+#     notebook_metadata_filter: kernelspec,jupytext
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.7
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Cluster analysis: do the contexts find the environments?
+#
+# **You will learn**
+#
+# - how the paper judges a context encoder: K-means on $\hat z$ scored against the true
+#   environment (its appendix tables), PCA and t-SNE pictures, and box plots of the similarity
+#   $w$ to an anchor;
+# - what the five clustering scores (homogeneity, completeness, v-measure, ARI, AMI) measure,
+#   and why the paper's homogeneity column cannot be right;
+# - how to probe $\hat z$ against the ground truth the paper had but did not use: a linear
+#   read-out of the true mass and length, the rank correlation of the ACDE with the distance
+#   between true parameters, and the share of $\hat z$'s variance that the environment explains
+#   (the rest is the "redundant information" RIA is meant to remove);
+# - how far our book-scale models are from the paper's numbers, and why.
+#
+# **You need** the model and losses of the previous chapters (the encoder $g$, the ACDE of
+# eq. 5, the relation losses of eqs. 2 and 6) and the idea of K-means clustering.
+
+# %%
+# %matplotlib inline
+import time
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+import torch
+from IPython.display import display
+from sklearn.metrics import roc_auc_score
+
+from ria_core import Config, paper
+from ria_core.analysis import (
+    analysis_settings,
+    cluster_scores,
+    clustering_table,
+    collect_contexts,
+    distance_rank_correlation,
+    pair_auroc,
+    plot_embedding,
+    plot_pair_scores,
+    plot_scores_bar,
+    plot_similarity_boxes,
+    probe_r2,
+    variance_decomposition,
+)
+from ria_core.analysis.report import anchor_label, context_distances, head_scores
+from ria_core.config import current_scale
+from ria_core.envs import get_family
+from ria_core.intervention import similarity_weights
+from ria_core.methods import METHODS
+from ria_core.runs import cached_run
+
+SCALE = current_scale()
+# Every method that learns a context z_hat, in the order of the paper's tables. A method that
+# is not (yet) in ria_core.methods is skipped, so adding one to the analysis is one edit here.
+CANDIDATES = ["cadm", "tmcl", "no_intervention", "ria", "true_label"]
+ANALYSED = [m for m in CANDIDATES if m in METHODS and METHODS[m].uses_context]
+# Contexts per episode: fewer in the smoke test, where t-SNE would otherwise dominate the time.
+STEPS_PER_EPISODE = 8 if SCALE == "smoke" else 20
+SEED = 0
+print("scale:", SCALE, "| methods analysed:", ", ".join(ANALYSED))
+
+# %% [markdown]
+# ## The question: one cluster per environment
+#
+# The encoder $g$ turns the last $k$ transitions $\tau_{t-k:t-1}$ of an episode into a context
+# $\hat z = g(\tau_{t-k:t-1}; \phi)$, and the dynamics model predicts with it (eq. 1). The true
+# factor $Z$ is fixed within an environment, so a good $\hat z$ should be too: contexts from
+# one environment close together, contexts from different environments apart. Trained only on
+# prediction (CaDM) or with trajectory labels (eq. 2, "no intervention"), $\hat z$ also encodes
+# the particular states and actions of the history window, which the paper calls *redundant
+# information*. RIA pulls together contexts with a small average controlled direct effect
+#
+# $$
+# ACDE_{\hat z^j, \hat z^k} = \frac{1}{N} \sum_{i=1}^{N}
+#   \big| CDE_{\hat z^j, \hat z^k}(s_t^i, a_t^i) \big|,
+# \tag{5}
+# $$
+#
+# turned into the similarity $w^{j,k} = \exp(-d^{j,k} / \beta)$ that weights the intervention
+# relation loss (eq. 6). This chapter measures, on trained models, whether that worked.
+#
+# ## The trained models
+#
+# Every chapter shares the same trained models through `cached_run`: the plain preset of the
+# current scale, seed 0. The first chapter of a build that asks for a model trains it; the
+# others reload it.
+
+# %%
+results = {}
+for method in ANALYSED:
+    start = time.perf_counter()
+    results[method], _ = cached_run(Config.for_scale(method=method), evaluate=False, progress=False)
+    print(f"{method:16s} ready in {time.perf_counter() - start:6.1f} s")
+cfg = results["ria"].config
+
+# %% [markdown]
+# ## Which settings are analysed
+#
+# The paper clusters $\hat z$ "from different environments" but never says which, how many, or
+# how many contexts per episode; its figure captions only mention that mass 0.5 and mass 1.3
+# are test environments. We make the choice explicit with `analysis_settings`: five training
+# settings spread evenly over the training list, and the first setting of each of the four
+# test groups (which happen to include the two masses of the captions).
+
+# %%
+spec = get_family(cfg.env)
+chosen = analysis_settings(cfg.env)
+for split in ("train", "test"):
+    for i in chosen[split]:
+        print(f"{split:5s} setting {i:3d}: {spec.settings(split)[i]}")
+
+# %% [markdown]
+# `collect_contexts` rolls out two episodes per setting with uniformly random actions (so every
+# method is probed on the *same* data: same seed, same settings, same actions) and encodes the
+# history window at evenly spaced steps of each episode. Labels of test settings are offset by
+# the number of training settings, so the two splits never share a label.
+
+# %%
+contexts = {
+    m: collect_contexts(
+        results[m], "both", episodes_per_setting=2, seed=SEED, steps_per_episode=STEPS_PER_EPISODE
+    )
+    for m in ANALYSED
+}
+first = contexts[ANALYSED[0]]
+print(f"{len(first)} contexts of dimension {first.Z.shape[1]} per method, from", end=" ")
+print(f"{len(first.names)} settings and {len(np.unique(first.traj_ids))} episodes")
+assert all(np.array_equal(c.labels, first.labels) for c in contexts.values())
+
+# %% [markdown]
+# ## Pictures: PCA and t-SNE of $\hat z$
+#
+# The paper's Figure 1 and its appendix show 2-D projections of $\hat z$ coloured by
+# environment. Dots are training settings, crosses test settings. PCA is a linear projection
+# (the axis labels give the share of variance it keeps); t-SNE keeps neighbourhoods, not
+# distances, so the size of a t-SNE cluster and the gaps between clusters mean little.
+
+# %%
+fig, axes = plt.subplots(
+    2, len(ANALYSED), figsize=(4.2 * len(ANALYSED), 8), layout="constrained", squeeze=False
+)
+for col, m in enumerate(ANALYSED):
+    c = contexts[m]
+    for row, how in enumerate(("pca", "tsne")):
+        plot_embedding(
+            c.Z,
+            c.labels,
+            method=how,
+            is_test=c.is_test,
+            label_names=c.names,
+            seed=SEED,
+            ax=axes[row, col],
+            title=f"{m}: {how.upper()}",
+        )
+        if col < len(ANALYSED) - 1:
+            axes[row, col].get_legend().remove()
+plt.show()
+
+# %% [markdown]
+# ## K-means scores: the paper's table
+#
+# The paper's appendix runs K-means on $\hat z$, predicts each context's environment from its
+# cluster and scores the prediction with scikit-learn's metrics (following scikit-learn's
+# "demo of K-means"). `cluster_scores` sets $k$ to the number of settings and reports:
+#
+# - **homogeneity**: each cluster holds contexts of a single environment (1 = pure clusters);
+# - **completeness**: all contexts of one environment fall in a single cluster;
+# - **v-measure**: their harmonic mean, $v = 2hc / (h + c)$;
+# - **ARI** (adjusted Rand index) and **AMI** (adjusted mutual information): agreement between
+#   clusters and environments, corrected for chance (about 0 for a random clustering, 1 for a
+#   perfect one).
+#
+# Our method names map to the paper's through `ria_core.paper.METHOD_NAMES`; `true_label` (the
+# oracle with the true environment ids) is not in the paper's table, and methods the paper
+# has but we did not analyse get a row with only the paper's numbers.
+
+# %%
+scores = {
+    paper.METHOD_NAMES.get(m, m): cluster_scores(contexts[m].Z, contexts[m].labels, seed=SEED)
+    for m in ANALYSED
+}
+table = clustering_table(scores, paper=paper.CLUSTERING[cfg.env])
+display(table)
+
+# %% [markdown]
+# The paper's homogeneity column holds only 0 or 1, which cannot be right. The v-measure is the
+# harmonic mean of homogeneity and completeness, so homogeneity 0 forces a v-measure of 0, and
+# homogeneity 1 with completeness $c$ forces $v = 2c / (1 + c)$. Solving $v = 2hc / (h + c)$
+# for $h$ gives the homogeneity the paper's other two columns imply:
+
+# %%
+implied = pd.DataFrame(
+    {
+        name: {
+            "paper homogeneity": row["homogeneity"],
+            "implied by v and c": row["v_measure"]
+            * row["completeness"]
+            / (2 * row["completeness"] - row["v_measure"]),
+        }
+        for name, row in paper.CLUSTERING[cfg.env].items()
+    }
+).T
+display(implied.round(3))
+
+# %% [markdown]
+# So read the paper's homogeneity as a typo (it may have been rounded to an integer) and
+# compare the other four columns. The same five scores as bars:
+
+# %%
+fig = plot_scores_bar(scores, title=f"K-means on z_hat, {cfg.env}, {SCALE} scale")
+plt.show()
+
+# %% [markdown]
+# The table pools training and test settings, as the paper's figures do. Split apart, the
+# scores say whether the encoder separates the settings it was trained on, and whether it
+# still separates settings it never saw:
+
+# %%
+by_split = {}
+for m in ANALYSED:
+    c = contexts[m]
+    by_split[m] = {
+        f"ARI {name}": cluster_scores(c.Z[mask], c.labels[mask], seed=SEED)["ari"]
+        for name, mask in (("train", ~c.is_test), ("test", c.is_test), ("both", slice(None)))
+    }
+display(pd.DataFrame(by_split).T.round(3))
+
+# %% [markdown]
+# ## Similarity to an anchor
+#
+# The paper's appendix ("Similarities Visualization") takes one $\hat z^i$ from the nominal
+# environment (mass 1) as an anchor, computes the similarity $w$ between it and contexts from
+# every environment, and draws one box per environment: the box spans the middle half of the
+# similarities, the whiskers the minimum and maximum. If the intervention module works, the
+# anchor's own environment should stand out.
+#
+# We use the training setting closest to mass 1, length 1 (`anchor_label`), its first context
+# as the anchor, and every other context (the paper samples 200). The ACDE is averaged over 64
+# training states and all ensemble members (`context_distances`), and `similarity_weights`
+# normalises it by its standard deviation over all pairs before $w = \exp(-d / \beta)$, as in
+# training. Every method has a dynamics model, so $w$ is defined for all of them, including
+# the ones that never trained with it.
+
+# %%
+anchor = anchor_label(first)
+print("anchor setting:", first.names[anchor])
+short = {k: v.replace("mass=", "m=").replace("length=", "l=") for k, v in first.names.items()}
+distances, weights = {}, {}
+fig, axes = plt.subplots(
+    1, len(ANALYSED), figsize=(4.2 * len(ANALYSED), 4.3), layout="constrained", squeeze=False
+)
+for ax, m in zip(axes[0], ANALYSED, strict=True):
+    c = contexts[m]
+    distances[m] = context_distances(results[m], c.Z, seed=SEED)
+    weights[m] = similarity_weights(torch.as_tensor(distances[m]), cfg.beta).numpy()
+    i = int(np.flatnonzero(c.labels == anchor)[0])
+    others = np.arange(len(c)) != i
+    plot_similarity_boxes(
+        weights[m][i, others], c.labels[others], anchor, label_names=short, ax=ax, title=m
+    )
+    ax.set_xlabel("setting (anchor in red)")
+plt.show()
+
+# %% [markdown]
+# ## The relational head on pairs
+#
+# The relational head $h([\hat z^i, \hat z^j])$ is the classifier of eqs. 2 and 6: it scores
+# whether two contexts belong together. Trained on trajectory labels or on $w$, it has never
+# seen an environment label (except the `true_label` oracle), so whether it separates
+# same-environment pairs from different-environment pairs is a real test. The title of each
+# panel gives the AUROC: the probability that a random same-environment pair scores higher than
+# a random different-environment pair (0.5 = chance). Methods without a relational head get no
+# panel (the cell prints which).
+
+# %%
+same_env = first.labels[:, None] == first.labels[None, :]
+with_head = [m for m in ANALYSED if results[m].model.head is not None]
+print("no relational head:", ", ".join(m for m in ANALYSED if m not in with_head) or "none")
+fig, axes = plt.subplots(
+    1, len(with_head), figsize=(4.6 * len(with_head), 3.8), layout="constrained", squeeze=False
+)
+for ax, m in zip(axes[0], with_head, strict=True):
+    plot_pair_scores(
+        head_scores(results[m], contexts[m].Z), same_env, score_name="head score", ax=ax, title=m
+    )
+plt.show()
+
+# %% [markdown]
+# ## Probes against the ground truth
+#
+# Clustering scores ask whether contexts group by environment, not whether $\hat z$ knows the
+# *physics*: two environments can be separated yet placed in an arbitrary order. Because we
+# know the true mass and length of every context, three more direct measurements are possible
+# (they go beyond the paper):
+#
+# - **probe R²**: a linear ridge read-out of $\log m$ and $\log l$ from $\hat z$, scored on
+#   held-out *episodes* (`probe_r2` with `groups=traj_ids`, so no episode is on both sides of
+#   a split). 1 is a perfect read-out, 0 no better than the mean;
+# - **ACDE vs parameters**: Spearman's rank correlation between the ACDE of eq. 5 and the
+#   distance between the true (log) parameters (`distance_rank_correlation`): does the
+#   intervention's distance grow with the physical difference?
+# - **variance shares**: `variance_decomposition` splits $\hat z$'s total variance into the part
+#   explained by the environment, by the episode within an environment, and the residual
+#   variation within one episode. The last two are the redundant information, measured.
+#
+# We add the AUROC of $w$ and of the head for same- vs different-environment pairs.
+
+# %%
+rows = {}
+for m in ANALYSED:
+    c = contexts[m]
+    r2 = probe_r2(c.Z, c.params, c.param_names, groups=c.traj_ids, seed=SEED)
+    shares = variance_decomposition(c.Z, c.labels, c.traj_ids)
+    scores_head = head_scores(results[m], c.Z)
+    rows[m] = {
+        **{f"R² {name}": value for name, value in r2.items()},
+        "ACDE rank corr.": distance_rank_correlation(distances[m], c.params),
+        "env share": shares["env"],
+        "episode share": shares["traj"],
+        "residual share": shares["residual"],
+        "w AUROC": pair_auroc(weights[m], same_env),
+        "head AUROC": np.nan if scores_head is None else pair_auroc(scores_head, same_env),
+    }
+probes = pd.DataFrame(rows).T
+probes.index.name = "method"
+display(probes.round(3))
+
+# %% [markdown]
+# The three variance shares add up to 1. A perfect context would have an environment share of
+# 1: no variation between the episodes of one environment, none within an episode.
+#
+# ## How far we are from the paper
+#
+# The paper trains every model for 20 iterations of 50 epochs each, each epoch a full pass over
+# all data collected so far. The book preset trains far less, so that the whole book builds in
+# minutes; the smoke preset only checks that the code runs. Here is the training budget as
+# gradient steps (the paper's is computed from its protocol; ours is counted from the run):
+
+
+# %%
+def paper_steps(config):
+    """Gradient steps of a run without a step cap: every epoch one pass over the data so far."""
+    per_iteration = config.episodes_per_iteration * spec.episode_length
+    return sum(
+        config.epochs_per_iteration * max(1, per_iteration * (i + 1) // config.batch_size)
+        for i in range(config.iterations)
+    )
+
+
+ours_steps = sum(int(row["steps"]) for row in results["ria"].losses)
+protocol_steps = paper_steps(Config.for_scale("paper"))
+print(f"gradient steps: ours ({SCALE}) {ours_steps}, paper protocol {protocol_steps}")
+print(f"our run trains on {ours_steps / protocol_steps:.2%} of the paper's gradient steps")
+ria_name, ablation = paper.METHOD_NAMES["ria"], paper.METHOD_NAMES["no_intervention"]
+for metric in ("v_measure", "ari", "ami"):
+    ours_ria = table.loc[ria_name, (metric, "ours")]
+    ours_abl = table.loc[ablation, (metric, "ours")]
+    theirs = table.loc[ria_name, (metric, "paper")]
+    order = "above" if ours_ria > ours_abl else "not above"
+    print(
+        f"{metric:10s} RIA ours {ours_ria:.3f} vs paper {theirs:.3f};"
+        f" ours is {order} our no-intervention ablation ({ours_abl:.3f})"
+    )
+
+# %% [markdown]
+# The lines above say plainly how our numbers compare: at the book scale our scores are
+# computed from models trained on a small fraction of the paper's gradient steps, on
+# random-action data only (`collect="random"`), so expect them to fall short of the paper's
+# table, and expect the ranking of the methods to be noisy: with one seed and a few hundred
+# contexts, differences of a few hundredths are not meaningful. The settings analysed also
+# differ from the paper's (which it does not state), and so may the number of contexts, the
+# policy that generated the histories, and the standardisation of $\hat z$ before K-means
+# (`cluster_scores(..., standardize=True)` tries the alternative). Run the paper scale
+# (`RIA_SCALE=paper`, hours) for the closest comparison.
+#
+# ## The same analysis on a saved run
+#
+# Everything in this chapter is one call for a run folder written by `ria train` or `ria run`:
+#
+# ```bash
+# ria analyse runs/NAME
+# ```
+#
+# writes `analysis.json` (clustering scores on train, test and both, probe R², the ACDE rank
+# correlation, the variance shares and both AUROCs) and the figures `pca.png`, `tsne.png`,
+# `similarity.png` and `pair_scores.png` into the run folder. In Python,
+# `ria_core.analysis.report.analyse_run(load_run("runs/NAME"))` does the same and returns the
+# report as a dict.
+#
+# ## Exercises
+#
+# ### Exercise 1: v-measure from homogeneity and completeness
+#
+# Check the identity $v = 2hc / (h + c)$ on our own scores: compute the v-measure of **our
+# RIA row** from its homogeneity and completeness (from `scores`, whose keys are the paper's
+# method names) and store it in `answer_1`.
+
+# %%
+answer_1 = None  # your code here
+
+# %% tags=["hide-cell"]
+# Solution
+h, c_ = scores[ria_name]["homogeneity"], scores[ria_name]["completeness"]
+answer_1 = 2 * h * c_ / (h + c_)
+
+# %%
+assert answer_1 is not None, "fill in answer_1 above"
+assert abs(answer_1 - scores[ria_name]["v_measure"]) < 1e-9, f"{answer_1} is not the v-measure"
+print(f"Exercise 1: correct, v = {answer_1:.3f}")
+
+# %% [markdown]
+# ### Exercise 2: the environment's share of the variance, by hand
+#
+# For RIA's contexts `contexts["ria"]`, compute the share of the total sum of squares
+# $\sum_i \lVert \hat z_i - \bar z \rVert^2$ that the environment explains,
+# $\sum_e n_e \lVert \bar z_e - \bar z \rVert^2$, where $\bar z_e$ is the mean context of
+# setting $e$ (use `.labels`) and $n_e$ its number of contexts. Store it in `answer_2`.
+
+# %%
+answer_2 = None  # your code here
+
+# %% tags=["hide-cell"]
+# Solution
+Z, labels = contexts["ria"].Z, contexts["ria"].labels
+grand = Z.mean(axis=0)
+between = sum(
+    (labels == e).sum() * np.sum((Z[labels == e].mean(axis=0) - grand) ** 2) for e in set(labels)
+)
+answer_2 = between / np.sum((Z - grand) ** 2)
+
+# %%
+assert answer_2 is not None, "fill in answer_2 above"
+expected = probes.loc["ria", "env share"]
+assert abs(answer_2 - expected) < 1e-6, f"{answer_2:.4f}, expected {expected:.4f}"
+print(f"Exercise 2: correct, the environment explains {answer_2:.1%} of RIA's z_hat variance")
+
+# %% [markdown]
+# ### Exercise 3: AUROC as a probability
+#
+# The AUROC of a score is the probability that a random same-environment pair scores higher
+# than a random different-environment pair (ties count one half). Compute it for RIA's
+# similarities **to the anchor only**: `w = weights["ria"][i]` with `i` the anchor context used
+# above, comparing contexts of the anchor's setting (other than the anchor itself) with
+# contexts of every other setting. Store it in `answer_3`.
+
+# %%
+answer_3 = None  # your code here
+
+# %% tags=["hide-cell"]
+# Solution
+c = contexts["ria"]
+i = int(np.flatnonzero(c.labels == anchor)[0])
+w = weights["ria"][i]
+same = (c.labels == anchor) & (np.arange(len(c)) != i)
+pos, neg = w[same], w[c.labels != anchor]
+answer_3 = np.mean((pos[:, None] > neg[None, :]) + 0.5 * (pos[:, None] == neg[None, :]))
+
+# %%
+assert answer_3 is not None, "fill in answer_3 above"
+ria_labels = contexts["ria"].labels
+i_anchor = int(np.flatnonzero(ria_labels == anchor)[0])
+keep = np.arange(len(ria_labels)) != i_anchor
+expected = roc_auc_score(ria_labels[keep] == anchor, weights["ria"][i_anchor][keep])
+assert abs(answer_3 - expected) < 1e-9, f"{answer_3:.4f}, expected {expected:.4f}"
+print(f"Exercise 3: correct, AUROC of w to the anchor = {answer_3:.3f}")
+
+# %% [markdown]
+# ## Summary
+#
+# - The paper judges $\hat z$ by K-means against the true environment ids (homogeneity,
+#   completeness, v-measure, ARI, AMI), by PCA / t-SNE pictures and by box plots of the
+#   similarity $w$ to an anchor from the nominal environment. `cluster_scores`,
+#   `clustering_table`, `plot_embedding` and `plot_similarity_boxes` reproduce each.
+# - The paper does not say which settings it analysed; `analysis_settings` makes ours explicit
+#   (five spread training settings, one per test group), and every method is probed on the same
+#   random-action episodes.
+# - The paper's homogeneity column (only 0 or 1) contradicts its own v-measure and
+#   completeness; the other columns are the ones to compare.
+# - With the true parameters we can go further: linear probe R² of mass and length on held-out
+#   episodes, the rank correlation of the ACDE with the parameter distance, and the share of
+#   $\hat z$'s variance that the environment explains; the rest is the redundant information.
+# - Our book-scale models train on a small fraction of the paper's gradient steps, so our
+#   scores are not the paper's; `ria analyse runs/NAME` repeats the analysis on any saved run,
+#   e.g. one trained at the paper scale.
+#
+# ## References
+#
+# - J. Guo, M. Gong, D. Tao. *A Relational Intervention Approach for Unsupervised Dynamics
+#   Generalization in Model-Based Reinforcement Learning.* ICLR 2022. Appendix "Quantitative
+#   Clustering Performance Comparison", "Similarities Visualization", t-SNE and PCA figures.
+# - A. Rosenberg, J. Hirschberg. *V-Measure: A Conditional Entropy-Based External Cluster
+#   Evaluation Measure.* EMNLP-CoNLL 2007 (homogeneity, completeness, v-measure).
+# - L. Hubert, P. Arabie. *Comparing partitions.* Journal of Classification, 1985 (ARI).
+# - N. X. Vinh, J. Epps, J. Bailey. *Information Theoretic Measures for Clusterings
+#   Comparison.* JMLR 2010 (AMI).
+# - L. van der Maaten, G. Hinton. *Visualizing Data using t-SNE.* JMLR 2008.
+# - scikit-learn, "A demo of K-Means clustering on the handwritten digits data" and "Clustering
+#   performance evaluation" (the paper's stated protocol).
+# - K. Lee, Y. Seo, S. Lee, H. Lee, J. Shin. *Context-aware Dynamics Model for Generalization in
+#   Model-Based Reinforcement Learning.* ICML 2020 (CaDM).
+# - Y. Seo, K. Lee, I. Clavera, T. Kurutach, J. Shin, P. Abbeel. *Trajectory-wise Multiple
+#   Choice Learning for Dynamics Generalization in Reinforcement Learning.* NeurIPS 2020 (TMCL).

@@ -1,0 +1,469 @@
+# ---
+# jupyter:
+#   jupytext:
+#     cell_metadata_filter: tags,-all
+#     formats: ipynb,py:percent
+#     notebook_metadata_filter: kernelspec,jupytext
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.7
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Your own dynamics family
+#
+# **You will learn**
+#
+# - what `ria_core` needs to know about a dynamics family: a gymnasium environment whose
+#   physical parameters can change, a batched reward function for the planner, train and test
+#   settings, wrapped in a `FamilySpec`;
+# - how to write such an environment (a mass-spring-damper whose mass and stiffness vary),
+#   check it with gymnasium's `check_env` and register it with `register_family`;
+# - how to train RIA on it with the same `train(Config...)` call as the built-in families, and
+#   analyse the contexts it learns (clustering scores, probes, a PCA picture) and its zero-shot
+#   returns in test settings it never saw.
+#
+# **You need** the gymnasium `Env` interface (`reset`, `step`, spaces), a little mechanics
+# (Newton's second law for a spring) and the previous chapters: the model, the training loop
+# (Algorithm 1) and the cluster analysis of chapter 7.
+
+# %%
+# %matplotlib inline
+import time
+
+import gymnasium as gym
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+import torch
+from gymnasium.utils.env_checker import check_env
+from IPython.display import display
+
+from ria_core import Config, train
+from ria_core.analysis import (
+    cluster_scores,
+    collect_contexts,
+    plot_embedding,
+    probe_r2,
+    variance_decomposition,
+)
+from ria_core.config import current_scale
+from ria_core.envs import FamilySpec, families, get_family, make, register_family
+from ria_core.envs.settings import grid
+from ria_core.envs.spec import positive
+from ria_core.evaluation import evaluate_returns
+from ria_core.rollout import RandomPolicy, collect
+
+SCALE = current_scale()
+print("scale:", SCALE)
+
+# %% [markdown]
+# ## A mass on a spring
+#
+# A block of mass $m$ hangs on a spring of stiffness $K_0 k$ (with $K_0 = 4$ N/m, so that $k$
+# is a dimensionless scale around 1) and a damper $c$. The agent pushes it with a force
+# $F = F_{\max}\, a$, $a \in [-1, 1]$, and must bring it to the target position $x^* = 1$ and hold
+# it there:
+#
+# $$
+# m \ddot x = -K_0 k\, x - c\, \dot x + F_{\max}\, a, \qquad
+# r = -\big((x - x^*)^2 + 0.1\, \dot x^2 + 0.01\, a^2\big).
+# $$
+#
+# Holding the block at $x^*$ takes the constant force $K_0 k x^*$, that is the action
+# $a = K_0 k x^* / F_{\max}$: **the right action depends on the hidden stiffness**, and how fast
+# the block answers a push depends on the hidden mass. The free oscillation has the angular
+# frequency $\omega = \sqrt{K_0 k / m}$. A model that does not infer $(m, k)$ from the recent
+# transitions must hedge between them. That is the situation RIA is for.
+#
+# The environment below is ordinary gymnasium code, the part you write for your own system.
+# It integrates the equation with semi-implicit Euler steps of $\Delta t = 0.05$ s, starts near
+# rest around the origin, and never terminates (the episode length is set by the family). The
+# reward is computed from the state *before* the step, as in gymnasium's Pendulum.
+
+# %%
+DT = 0.05  # s per step
+K0 = 4.0  # N/m: the spring constant at stiffness scale k = 1
+DAMPING = 0.5  # N s/m
+MAX_FORCE = 8.0  # N at action 1
+TARGET = 1.0  # m
+LIMITS = np.array([10.0, 20.0], np.float32)  # bounds of position (m) and velocity (m/s)
+
+
+class SpringEnv(gym.Env):
+    """A mass-spring-damper driven by a force; observation ``[x, x_dot]``, action ``[a]``."""
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, mass: float = 1.0, stiffness: float = 1.0) -> None:
+        self.observation_space = gym.spaces.Box(-LIMITS, LIMITS, dtype=np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
+        self.set_params(mass, stiffness)
+        self.state = np.zeros(2)
+
+    def set_params(self, mass: float, stiffness: float) -> None:
+        """Change the physics in place (takes effect from the next step)."""
+        self.mass, self.stiffness = float(mass), float(stiffness)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)  # seeds self.np_random
+        self.state = self.np_random.uniform([-0.3, -0.3], [0.3, 0.3])
+        return self.state.astype(np.float32), {}
+
+    def step(self, action):
+        a = float(np.clip(action[0], -1.0, 1.0))
+        x, v = self.state
+        reward = -((x - TARGET) ** 2 + 0.1 * v**2 + 0.01 * a**2)
+        accel = (MAX_FORCE * a - K0 * self.stiffness * x - DAMPING * v) / self.mass
+        v = v + DT * accel  # semi-implicit Euler: new velocity first,
+        x = x + DT * v  # then the position with the new velocity
+        self.state = np.clip([x, v], -LIMITS, LIMITS)
+        return self.state.astype(np.float32), float(reward), False, False, {}
+
+
+# gymnasium's own checker: spaces, seeding, reset/step signatures and dtypes.
+check_env(SpringEnv(), skip_render_check=True)
+print("SpringEnv passes gymnasium's check_env")
+
+# %% [markdown]
+# ## The reward for the planner
+#
+# The MPC planner scores thousands of imagined action sequences at once, so it needs the
+# reward as a batched torch function `reward_fn(obs [..., ds], act [..., da], next_obs [..., ds])
+# -> [...]`. It must be exactly the environment's reward (the planner optimises this function,
+# not the real one). Exercise 1 checks it on a real rollout.
+
+
+# %%
+def spring_reward(obs: torch.Tensor, act: torch.Tensor, next_obs: torch.Tensor) -> torch.Tensor:
+    """SpringEnv's reward, batched: from the state before the step and the clipped action."""
+    del next_obs
+    x, v = obs[..., 0], obs[..., 1]
+    a = act[..., 0].clamp(-1.0, 1.0)
+    return -((x - TARGET) ** 2 + 0.1 * v**2 + 0.01 * a**2)
+
+
+# %% [markdown]
+# ## Train and test settings
+#
+# Training settings: a 3 x 3 grid of mass and stiffness scales around 1. Test settings pair
+# extremes, as the paper's pendulum test groups do: light with stiff (a fast spring) and heavy
+# with soft (a slow one). Both lie outside the training range in $\omega$ as well as in each
+# parameter. The grid is small to keep this chapter cheap; the built-in families use larger
+# ones.
+
+# %%
+FAMILY = "spring"
+train_settings = grid({"mass": [0.75, 1.0, 1.25], "stiffness": [0.75, 1.0, 1.25]})
+test_groups = [
+    [{"mass": 0.5, "stiffness": 1.5}, {"mass": 0.6, "stiffness": 1.6}],  # light and stiff
+    [{"mass": 1.5, "stiffness": 0.5}, {"mass": 1.6, "stiffness": 0.6}],  # heavy and soft
+]
+test_settings = [s for group in test_groups for s in group]
+
+
+def omega(setting):
+    """Free angular frequency sqrt(K0 k / m) of a setting (rad/s)."""
+    return np.sqrt(K0 * setting["stiffness"] / setting["mass"])
+
+
+train_omega = [omega(s) for s in train_settings]
+print(f"train omega in [{min(train_omega):.2f}, {max(train_omega):.2f}] rad/s")
+for g, group in enumerate(test_groups):
+    print(f"test group {g}: omega", ", ".join(f"{omega(s):.2f}" for s in group))
+
+# %% [markdown]
+# ## The family: `FamilySpec` and `register_family`
+#
+# A `FamilySpec` ties it together: the parameter names, both splits, the episode length, the
+# sizes, the reward, a factory that builds an environment for one setting, and (optionally) a
+# fast `set_params` that changes the physics in place, so `make` need not rebuild the
+# environment at every reset. `validate_params` rejects impossible settings with a clear message
+# (`positive` is the library's check for strictly positive parameters). `register_family` adds
+# it to the registry; `overwrite=True` lets this cell run again after you edit it.
+
+# %%
+spec = FamilySpec(
+    name=FAMILY,
+    param_names=("mass", "stiffness"),
+    train_settings=train_settings,
+    test_settings=test_settings,
+    test_groups=[[0, 1], [2, 3]],  # indices into test_settings
+    episode_length=100,  # 5 s
+    obs_dim=2,
+    act_dim=1,
+    reward_fn=spring_reward,
+    env_factory=lambda params: SpringEnv(params["mass"], params["stiffness"]),
+    set_params=lambda env, params: env.set_params(params["mass"], params["stiffness"]),
+    validate_params=positive(FAMILY, "mass", "stiffness"),
+    description="mass-spring-damper, mass and stiffness scaled; reach and hold x = 1",
+)
+register_family(spec, overwrite=True)
+print(sorted(families()))
+
+# The family's environment redraws a setting at every reset; check it too.
+check_env(make(FAMILY, seed=0), skip_render_check=True)
+env = make(FAMILY, split="test", seed=0)
+for _ in range(3):
+    obs, info = env.reset()
+    print(f"env_id {info['env_id']}  params {info['params']}  obs {np.round(obs, 3)}")
+
+# %% [markdown]
+# A family registered in a notebook lives in that notebook's Python process. To use it from the
+# `ria` command line or in other notebooks, put the environment, the reward and the
+# `register_family` call in a module and import it first (the built-in families register
+# themselves when `ria_core.envs` is imported).
+#
+# ## The same push under different physics
+#
+# As in chapter 1, one action sequence (a constant push at half force) replayed from the same
+# start in several settings shows what the context encoder has to pick up: the stiffness sets
+# where the block settles ($x = F / (K_0 k)$), the mass how fast it oscillates there.
+
+# %%
+push = np.full((100, 1), 0.5, np.float32)
+seconds = np.arange(101) * DT
+fig, axes = plt.subplots(1, 2, figsize=(11, 3.6), layout="constrained")
+for ax, key, values in (
+    (axes[0], "stiffness", (0.5, 1.0, 1.6)),
+    (axes[1], "mass", (0.5, 1.0, 1.6)),
+):
+    for value in values:
+        params = {"mass": 1.0, "stiffness": 1.0, key: value}
+        obs, _ = env.reset(seed=1, options={"params": params})
+        xs = [obs[0]] + [env.step(a)[0][0] for a in push]
+        ax.plot(seconds, xs, label=f"{key} = {value}")
+    ax.axhline(TARGET, color="0.5", ls=":", lw=1)
+    ax.set(xlabel="time (s)", ylabel="position x (m)", title=f"same push, {key} varies")
+    ax.legend()
+plt.show()
+
+# %% [markdown]
+# ## Training RIA on the new family
+#
+# Nothing about training is specific to a family: `Config.for_scale(env=FAMILY)` gives the
+# current scale's preset for it, and `train` runs Algorithm 1, minimising the prediction loss
+#
+# $$
+# \mathcal{L}^{pred}_{\theta,\phi} = -\frac{1}{N} \sum_{i=1}^{N}
+#   \log \hat f\big(s_{t+1}^i \mid s_t^i, a_t^i, g(\tau^i_{t-k:t-1}; \phi); \theta\big)
+# \tag{1}
+# $$
+#
+# together with the intervention relation loss (eq. 6) and the dist loss, as for the pendulum.
+# To keep this chapter within its time budget we derive a cheaper configuration from the
+# preset: at most three iterations, and random-action collection (the model is what we study
+# here; the book preset collects randomly too).
+#
+# We call `train` directly rather than `cached_run`: the cache is keyed by the configuration and
+# the *library's* code, not by this notebook's environment, so after you edit `SpringEnv` a
+# cached run would silently belong to the old physics.
+
+# %%
+base = Config.for_scale(env=FAMILY, method="ria")
+cfg = base.replace(iterations=min(base.iterations, 3), collect="random")
+print(
+    f"{cfg.iterations} iterations x {cfg.episodes_per_iteration} episodes, "
+    f"{cfg.epochs_per_iteration} epochs per iteration (at most {cfg.max_steps_per_epoch} steps)"
+)
+start = time.perf_counter()
+result = train(cfg, progress=False)
+took = time.perf_counter() - start
+steps = sum(int(row["steps"]) for row in result.losses)
+print(f"trained in {took:.0f} s: {len(result.dataset)} transitions, {steps} gradient steps")
+
+losses = pd.DataFrame(result.losses)
+fig, ax = plt.subplots(figsize=(6.5, 3.4), layout="constrained")
+for term in ("nll", "relation", "dist"):
+    ax.plot(np.arange(len(losses)), losses[term], label=term)
+ax.set(xlabel="epoch (over all iterations)", ylabel="mean loss", title=f"RIA on {FAMILY}")
+ax.legend()
+plt.show()
+
+# %% [markdown]
+# ## What the contexts learned
+#
+# Exactly as in chapter 7: `collect_contexts` rolls out random-action episodes in the settings
+# `analysis_settings` picks (five of the nine training settings, the first test setting of each
+# group), and encodes their history windows; `cluster_scores` runs K-means against the true
+# settings; `probe_r2` reads the true (log) mass and stiffness linearly from $\hat z$ on held-out
+# episodes; `variance_decomposition` measures how much of $\hat z$'s variance the setting
+# explains.
+
+# %%
+contexts = collect_contexts(result, "both", episodes_per_setting=2, seed=0)
+Z, labels, params = contexts
+scores = cluster_scores(Z, labels, seed=0)
+r2 = probe_r2(Z, params, contexts.param_names, groups=contexts.traj_ids, seed=0)
+shares = variance_decomposition(Z, labels, contexts.traj_ids)
+display(
+    pd.DataFrame(
+        {
+            **scores,
+            **{f"R² {k}": v for k, v in r2.items()},
+            **{f"{k} share": v for k, v in shares.items()},
+        },
+        index=[f"ria on {FAMILY}"],
+    ).round(3)
+)
+
+fig = plot_embedding(
+    Z, labels, method="pca", is_test=contexts.is_test, label_names=contexts.names, seed=0
+)
+fig.axes[0].set_title(f"PCA of z_hat, RIA on {FAMILY} ({SCALE} scale)")
+plt.show()
+
+# %% [markdown]
+# Expect modest scores after this chapter's short training (its number of gradient steps is
+# printed above). Raise `iterations` and `epochs_per_iteration` in the configuration (or run at
+# `RIA_SCALE=paper`) and watch the clusters form.
+#
+# ## Zero-shot returns
+#
+# Finally the agent: `evaluate_returns` plans with CEM/MPC through the trained model and the
+# family's `reward_fn`, in test settings the model never saw, with no adaptation (the context
+# comes from the episode's own history). Planning is the expensive part, so we use a lighter
+# planner than the preset's (a shorter horizon, fewer candidates and CEM iterations; the
+# particles stay a multiple of the ensemble size, as PETS' TS-inf propagation requires), one
+# episode in one test setting per group. A reference point costs nothing: the return of doing
+# nothing ($a = 0$) in the same settings.
+
+# %%
+light = {
+    "horizon": min(cfg.planner.horizon, 10),
+    "cem": {
+        "population": min(cfg.planner.cem.population, 32),
+        "elites": min(cfg.planner.cem.elites, 8),
+        "iterations": min(cfg.planner.cem.iterations, 2),
+    },
+}
+eval_cfg = cfg.replace(
+    planner=light, eval_settings=len(spec.test_groups), eval_episodes_per_setting=1
+)
+start = time.perf_counter()
+summary, trajectories = evaluate_returns(result.model, eval_cfg, seed=10_000)
+print(f"planned {summary['episodes']} test episodes in {time.perf_counter() - start:.0f} s")
+
+
+class ZeroPolicy:
+    """The do-nothing reference: action 0 everywhere."""
+
+    def reset(self, n_envs):
+        pass
+
+    def act(self, obs, history):
+        return np.zeros((len(obs), 1), np.float32)
+
+
+zero = collect(
+    FAMILY,
+    "test",
+    len(trajectories),
+    ZeroPolicy(),
+    seed=10_000,
+    env_ids=[t.env_id for t in trajectories],
+)
+table = pd.DataFrame(
+    [
+        {
+            "setting": " ".join(f"{k}={v:g}" for k, v in t.params.items()),
+            "RIA + MPC": t.episode_return,
+            "do nothing": z.episode_return,
+        }
+        for t, z in zip(trajectories, zero, strict=True)
+    ]
+)
+display(table.round(1))
+
+# %% [markdown]
+# ## Exercises
+#
+# ### Exercise 1: the planner's reward is the environment's
+#
+# A wrong `reward_fn` is the easiest bug to make in a new family, and a silent one: the planner
+# happily optimises the wrong objective. Roll out one random-action episode with
+# `collect(FAMILY, "train", 1, RandomPolicy(low, high, seed=0), seed=0)` (a list of
+# trajectories with `.obs`, `.act`, `.next_obs` and the environment's rewards `.rew`), evaluate
+# `get_family(FAMILY).reward_fn` on it and store the largest absolute difference from the
+# environment's rewards in `answer_1`.
+
+# %%
+low, high = env.action_space.low, env.action_space.high
+answer_1 = None  # your code here
+
+# %% tags=["hide-cell"]
+# Solution
+traj = collect(FAMILY, "train", 1, RandomPolicy(low, high, seed=0), seed=0)[0]
+predicted = get_family(FAMILY).reward_fn(
+    torch.as_tensor(traj.obs), torch.as_tensor(traj.act), torch.as_tensor(traj.next_obs)
+)
+answer_1 = float(np.abs(predicted.numpy() - traj.rew).max())
+
+# %%
+assert answer_1 is not None, "fill in answer_1 above"
+assert answer_1 < 1e-4, f"reward_fn differs from the env's reward by up to {answer_1}"
+print(f"Exercise 1: correct, largest difference {answer_1:.1e}")
+
+# %% [markdown]
+# ### Exercise 2: the action that holds the target
+#
+# In the heavy, soft test setting `{"mass": 1.6, "stiffness": 0.6}`, which **constant** action
+# $a$ makes the block settle at $x = x^* = 1$? Find it by experiment: run `env` (the family's
+# test env from above) with `env.reset(seed=0, options={"params": ...})` and a constant action
+# for a long time (say 1000 steps, 50 s), and adjust $a$ until the final position is 1 (e.g. by
+# bisection, or by using that the final position is proportional to $a$). Store it in
+# `answer_2`. Then compare with the formula in the first section.
+
+# %%
+answer_2 = None  # your code here
+
+
+# %% tags=["hide-cell"]
+# Solution
+def settle(a, steps=1000):
+    """Position after ``steps`` steps of the constant action ``a`` in the heavy, soft setting."""
+    env.reset(seed=0, options={"params": {"mass": 1.6, "stiffness": 0.6}})
+    for _ in range(steps):
+        obs = env.step(np.array([a], np.float32))[0]
+    return float(obs[0])
+
+
+answer_2 = 0.5 * TARGET / settle(0.5)  # the settled position is proportional to the force
+
+# %%
+assert answer_2 is not None, "fill in answer_2 above"
+expected = K0 * 0.6 * TARGET / MAX_FORCE
+assert abs(answer_2 - expected) < 0.01, f"a = {answer_2:.3f}; the block does not settle at 1"
+print(f"Exercise 2: correct, a = {answer_2:.3f} (formula K0 k x* / F_max = {expected:.3f})")
+
+# %% [markdown]
+# ## Summary
+#
+# - A dynamics family is a `FamilySpec`: parameter names, train and test settings (with test
+#   groups), episode length, sizes, a batched torch `reward_fn` equal to the environment's
+#   reward, an `env_factory` for one setting and optionally an in-place `set_params`.
+# - Write the environment as an ordinary `gymnasium.Env`, check it (and the family's env from
+#   `make`) with `check_env`, and `register_family(spec, overwrite=True)`.
+# - From then on everything works unchanged: `Config.for_scale(env=...)`, `train`,
+#   `collect_contexts` and the cluster analysis, `evaluate_returns`.
+# - Check the `reward_fn` against the environment's rewards on a real rollout: the planner only
+#   ever sees the function.
+# - A notebook-defined family is not part of the library's code version, so train it with
+#   `train` (not `cached_run`), or move it into a module.
+#
+# ## References
+#
+# - J. Guo, M. Gong, D. Tao. *A Relational Intervention Approach for Unsupervised Dynamics
+#   Generalization in Model-Based Reinforcement Learning.* ICLR 2022 (Algorithm 1, eqs. 1
+#   and 6).
+# - M. Towers et al. *Gymnasium: A Standard Interface for Reinforcement Learning
+#   Environments.* 2024 (the `Env` API and `check_env`).
+# - K. Chua, R. Calandra, R. McAllister, S. Levine. *Deep Reinforcement Learning in a Handful
+#   of Trials using Probabilistic Dynamics Models.* NeurIPS 2018 (PETS: the ensemble and the
+#   CEM/MPC planner with a known reward).
