@@ -58,10 +58,10 @@ if SCALE == "smoke":
     REPEATS = 2  # timing repetitions (the best is kept)
     N_DRAWS = 8  # random state subsets per n_states
 else:
-    TIMING_B = (16, 32, 64, 128)
+    TIMING_B = (8, 16, 32, 64, 128)
     LOOP_B = (8, 16)
     REPEATS = 3
-    N_DRAWS = 16
+    N_DRAWS = 12
 rng = np.random.default_rng(0)
 torch.manual_seed(0)
 print("scale:", SCALE)
@@ -265,8 +265,8 @@ print(f"Exercise 2: correct, s* = {answer_2:.4f}")
 # the other chapters through `cached_run`). We draw one mini-batch the way the trainer does
 # (`SegmentSampler`: `segments_per_trajectory` random time steps from each of several
 # trajectories), encode each sample's history window into $\hat z$, and compute the ACDE
-# between all pairs of contexts, averaged over the batch's own states and actions, as in
-# training.
+# between all pairs of contexts, averaged over all the batch's own states and actions (eq. 5
+# with N = B).
 #
 # `model.mean_fn` is the ensemble's mean prediction (averaged over members) in the normalised
 # target space. To make structure visible we sort the samples by environment, here by the
@@ -298,6 +298,10 @@ with torch.no_grad():
 n_b = len(index)
 off = ~np.eye(n_b, dtype=bool)
 print(f"batch: B = {n_b} samples from {len(np.unique(batch.traj))} trajectories")
+env_of_traj = {int(t): int(e) for t, e in zip(batch.traj, batch.env_id, strict=True)}
+envs = list(env_of_traj.values())
+n_shared = sum(envs[i] == envs[j] for i in range(len(envs)) for j in range(i + 1, len(envs)))
+print(f"pairs of trajectories that share a setting: {n_shared}")
 print(
     f"pairs: {(same_traj & off).sum()} same-trajectory, "
     f"{(same_env & ~same_traj).sum()} same-setting but different trajectory, "
@@ -349,21 +353,26 @@ within = d_np[same_traj & off].mean()
 between = d_np[~same_traj].mean()
 print(f"mean ACDE within a trajectory {within:.4f}, between trajectories {between:.4f}")
 print(f"ratio between / within: {between / within:.2f}")
+if (same_env & ~same_traj).any():
+    same_setting = d_np[same_env & ~same_traj].mean()
+    print(f"mean ACDE between two trajectories of one setting {same_setting:.4f}")
+    print(f"mean ACDE between different settings {d_np[~same_env].mean():.4f}")
 print(f"AUROC of -d for same-trajectory pairs: {pair_auroc(-d_np, same_traj):.3f}")
 rho = distance_rank_correlation(block_mean, log_params[blocks], log=False)
 print(f"Spearman rank correlation of block ACDE with the settings' distance: {rho:.3f}")
 
 # %% [markdown]
-# How to read the figure. If the context encoder and the model had learned what the paper
-# hopes, the matrix would be dark in the diagonal blocks (two windows of one trajectory have
-# the same direct effect, which the dist loss asks for) and would get brighter away from the
-# diagonal, since neighbouring blocks have similar torque gains. The printout above says how
-# far that holds for *this* model: the ratio of the mean distance between trajectories to the
-# one within, the AUROC of $-d$ for telling same-trajectory pairs from the others (0.5 is
-# chance, 1 is perfect), and the rank correlation between a trajectory pair's ACDE and the
-# distance between their true settings (right panel). The model, its training budget and the
-# batch all come from the current scale, so the numbers change with it; the paper reports no
-# ACDE matrix to compare with.
+# How to read the figure. If the context encoder and the model had learned what the paper hopes, the
+# matrix would be dark in the diagonal blocks (two windows of one trajectory have the same direct
+# effect, which the dist loss asks for) and would get brighter away from the diagonal, since
+# neighbouring blocks have similar torque gains. The printout above says how far that holds for
+# *this* model: the ratio of the mean distance between trajectories to the one within, the distance
+# between two trajectories of one setting (when the batch happens to hold such a pair: the training
+# data draw a setting per episode, so repeats are rare), the AUROC of $-d$ for telling
+# same-trajectory pairs from the others (0.5 is chance, 1 is perfect), and the rank correlation
+# between a trajectory pair's ACDE and the distance between their true settings (right panel). The
+# model, its training budget and the batch all come from the current scale, so the numbers change
+# with it; the paper reports no ACDE matrix to compare with.
 
 # %% [markdown]
 # ## How the $B \times B$ matrix is computed
@@ -438,7 +447,7 @@ def best_time(fn, repeats=REPEATS):
     return min(times)
 
 
-pool = dataset.batch(rng.choice(len(dataset), size=max(TIMING_B), replace=False))
+pool = dataset.batch(rng.choice(len(dataset), size=max(TIMING_B + LOOP_B), replace=False))
 with torch.no_grad():
     z_pool = model.encode(pool.history)
     d_loop = acde_per_pair_loop(model.mean_fn, pool.obs[:8], pool.act[:8], z_pool[:8])
@@ -451,7 +460,7 @@ threads = torch.get_num_threads()
 torch.set_num_threads(1)
 timings = {"loop": {}, "acde": {}, "fast": {}}
 with torch.no_grad():
-    for n in TIMING_B:
+    for n in sorted(set(TIMING_B + LOOP_B)):
         o, a, zz = pool.obs[:n], pool.act[:n], z_pool[:n]
         timings["acde"][n] = best_time(lambda o=o, a=a, zz=zz: acde(model.mean_fn, o, a, zz))
         timings["fast"][n] = best_time(
@@ -462,7 +471,7 @@ with torch.no_grad():
                 lambda o=o, a=a, zz=zz: acde_per_pair_loop(model.mean_fn, o, a, zz), repeats=1
             )
 torch.set_num_threads(threads)
-for n in TIMING_B:
+for n in sorted(timings["acde"]):
     row = f"B = S = {n:4d}:  acde {1e3 * timings['acde'][n]:8.2f} ms"
     row += f"   fast path {1e3 * timings['fast'][n]:8.2f} ms"
     if n in timings["loop"]:
@@ -477,10 +486,10 @@ styles["fast"] = ("^-", "pairwise_mean + pairwise_l1")
 for key, (fmt, label) in styles.items():
     bs = sorted(timings[key])
     ax.loglog(bs, [1e3 * timings[key][b] for b in bs], fmt, label=label)
-b_ref = np.array(TIMING_B, dtype=float)
+b_ref = np.array(sorted(timings["acde"]), dtype=float)
 ax.loglog(
     b_ref,
-    1e3 * timings["acde"][TIMING_B[-1]] * (b_ref / b_ref[-1]) ** 2,
+    1e3 * timings["acde"][int(b_ref[-1])] * (b_ref / b_ref[-1]) ** 2,
     "k:",
     label=r"$\propto B^2$",
 )
@@ -494,11 +503,13 @@ print(f"at B = {big}: acde / fast path = {timings['acde'][big] / timings['fast']
 
 # %% [markdown]
 # The loop pays Python and call overhead for every pair, so it is slower by the factor printed
-# above already at small B, and its cost grows as $B^2$ model calls. The single call grows as
-# $B^2$ rows; for small B the fixed overhead hides that, for large B the curves approach the
-# $B^2$ line. The fast path saves the trunk's work on the $S \cdot B$ rows; its advantage grows
-# with the network's depth. (Timings are from whatever machine built this page, and the book
-# scale model is the paper's size: 5 members, 4 hidden layers of 200 units.)
+# above already at small B, and it needs $B(B-1)$ model calls. The single call does work
+# proportional to the $B^2$ rows; for small B a fixed overhead hides that, for large B its
+# curve follows the $B^2$ guide (or gets steeper once the `[S B, hidden]` activations no longer
+# fit in the CPU's caches). The fast path skips the trunk on the $S \cdot B$ rows, so it gains
+# most for a deep network; the smoke-scale network is tiny and there is little to save, the
+# book-scale one has the paper's size (5 members, 4 hidden layers of 200 units). Timings are
+# from whatever machine built this page.
 #
 # ## Cheaper: a subset of the states
 #
@@ -508,23 +519,27 @@ print(f"at B = {big}: acde / fast path = {timings['acde'][big] / timings['fast']
 # and its spread follows the finite-population formula of survey sampling: the standard
 # deviation of a mean of n out of S values is proportional to $\sqrt{(S - n) / (n (S - 1))}$.
 # Below, the relative error $\|d_n - d\| / \|d\|$ (Frobenius norm) of single draws, and of the
-# average of all draws at each n, against the full-batch ACDE `d` of the trained model.
+# average of all draws at each n, against the ACDE `d` of the trained model from all S states
+# of the batch (for every second context of the batch, to halve the cost).
 
 # %%
 n_total = len(batch.obs)
 N_STATES = [n for n in (2, 4, 8, 16, 32, 64) if n < n_total]
+# Every second context keeps all trajectories and halves the cost; the states stay all S.
+ctx = slice(None, None, 2)
+d_ref = d[ctx, ctx]
 gen = torch.Generator().manual_seed(0)
 errors, mean_errors = {}, {}
 with torch.no_grad():
     for n in N_STATES:
         draws = torch.stack(
             [
-                acde(model.mean_fn, batch.obs, batch.act, z, n_states=n, generator=gen)
+                acde(model.mean_fn, batch.obs, batch.act, z[ctx], n_states=n, generator=gen)
                 for _ in range(N_DRAWS)
             ]
         )
-        errors[n] = ((draws - d).norm(dim=(-2, -1)) / d.norm()).numpy()
-        mean_errors[n] = float((draws.mean(0) - d).norm() / d.norm())
+        errors[n] = ((draws - d_ref).norm(dim=(-2, -1)) / d_ref.norm()).numpy()
+        mean_errors[n] = float((draws.mean(0) - d_ref).norm() / d_ref.norm())
 
 fig, ax = plt.subplots(figsize=(6.2, 4.0))
 ns = np.array(N_STATES)
@@ -540,6 +555,8 @@ ax.plot(ns, [mean_errors[n] for n in ns], "s--", label=f"average of the {N_DRAWS
 fpc = np.sqrt((n_total - ns) / (ns * (n_total - 1)))
 ax.plot(ns, fpc * errors[ns[0]].mean() / fpc[0], "k:", label=r"$\propto \sqrt{(S-n)/(n(S-1))}$")
 ax.set(xscale="log", yscale="log", xlabel="states averaged over, n", ylabel="relative error")
+ax.minorticks_off()
+ax.set_xticks(ns, labels=[str(n) for n in ns])
 ax.set_title(f"state-subsample estimate of the ACDE (S = {n_total})", fontsize=10)
 ax.legend(fontsize=8)
 fig.tight_layout()
@@ -599,25 +616,40 @@ fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
 x = np.linspace(0, max(3.0, d_norm.max()), 200)
 for beta in (0.2, 0.6, 1.0, 2.0):
     axes[0].plot(x, np.exp(-x / beta), label=rf"$\beta$ = {beta}")
-axes[0].plot(d_norm[off], w_np[off], ".", ms=2, color="k", alpha=0.3, label="this batch")
+batch_label = rf"this batch, $\beta$ = {cfg.beta}"
+axes[0].plot(d_norm[off], w_np[off], ".", ms=2, color="k", alpha=0.3, label=batch_label)
 axes[0].set(xlabel=r"$d / \mathrm{std}(d)$", ylabel="$w$", title="distance to similarity")
 axes[0].legend(fontsize=8)
 bins = np.linspace(0, 1, 41)
-axes[1].hist(w_np[same_traj & off], bins=bins, density=True, alpha=0.6, label="same trajectory")
-axes[1].hist(w_np[~same_traj], bins=bins, density=True, alpha=0.6, label="different trajectories")
+groups = {
+    "same trajectory": same_traj & off,
+    "same setting, other trajectory": same_env & ~same_traj,
+    "different settings": ~same_env,
+}
+for label, mask in groups.items():
+    if mask.any():
+        axes[1].hist(w_np[mask], bins=bins, density=True, histtype="step", lw=1.5, label=label)
 axes[1].set(xlabel=rf"$w$ ($\beta$ = {cfg.beta})", ylabel="density")
 axes[1].set_title("similarity of the trained model's contexts", fontsize=10)
 axes[1].legend(fontsize=8)
 fig.tight_layout()
 plt.show()
-print(f"mean w, same trajectory:         {w_np[same_traj & off].mean():.3f}")
-print(f"mean w, different trajectories:  {w_np[~same_traj].mean():.3f}")
+for label, mask in groups.items():
+    if mask.any():
+        print(f"mean w, {label + ':':32s} {w_np[mask].mean():.3f}  ({mask.sum()} pairs)")
 print(f"AUROC of w for same-trajectory pairs: {pair_auroc(w_np, same_traj):.3f}")
 for beta in (0.2, 0.6, 2.0):
     w_b = similarity_weights(d, beta=beta).numpy()
     print(f"beta = {beta}: mean w of different-trajectory pairs {w_b[~same_traj].mean():.3f}")
 
 # %% [markdown]
+# The middle histogram is the case eq. 6 is built for: two trajectories of one setting should
+# get a *higher* $w$ than trajectories of different settings, so that the relation loss pulls
+# them together. Compare the mean $w$ of the three groups printed above. A batch holds only as
+# many such pairs as the printout of the heatmap section counts (often none or one pair of
+# trajectories), so on one batch this is an anecdote, not a measurement; the cluster-analysis
+# chapter measures the separation of settings on many contexts.
+#
 # $w$ is a monotone function of $d$, so its AUROC equals that of $-d$ above: the mapping
 # changes how *strongly* the relation loss treats a pair as positive, not which pairs look
 # alike. $\beta$ sets that strength: with a small $\beta$ only near-identical contexts count

@@ -54,6 +54,9 @@ cfg = Config.for_scale()
 spec = get_family(cfg.env)
 low, high = action_bounds(cfg.env)
 EVAL_SEED = cfg.seed + 10_000  # the seed `cached_run` evaluates returns with: same episodes
+# Planning with a learned ensemble costs seconds per real step on a laptop CPU, so the close-up
+# episodes at the end are cut short (the returns table uses full 200-step episodes).
+CLOSE_UP_STEPS = 20 if SCALE == "smoke" else 100
 print("scale:", SCALE, "| env:", cfg.env, "| planner:", cfg.planner)
 
 # %% [markdown]
@@ -247,15 +250,16 @@ rows = {}
 for name, summary in returns.items():
     row = {f"group {g['group']}": mean_std(g["mean"], g["std"]) for g in summary["per_group"]}
     row["all test (ours)"] = mean_std(summary["mean"], summary["std"])
-    row["paper"] = TEST_RETURNS["pendulum"].get(paper_names.get(name, ""), np.nan)
+    paper = TEST_RETURNS["pendulum"].get(paper_names.get(name, ""))
+    row["paper"] = "" if paper is None else f"{paper:g}"
     rows[name] = row
 for name in ("PETS", "CaDM", "TMCL"):
-    rows[f"{name} (paper only)"] = {"paper": TEST_RETURNS["pendulum"][name]}
+    rows[f"{name} (paper only)"] = {"paper": f"{TEST_RETURNS['pendulum'][name]:g}"}
 return_table = pd.DataFrame.from_dict(rows, orient="index").fillna("")
 return_table
 
 # %%
-fig, ax = plt.subplots(figsize=(8, 3.8))
+fig, ax = plt.subplots(figsize=(9, 3.8))
 names = list(returns)
 groups = [g["group"] for g in oracle_returns["per_group"]]
 width = 0.8 / len(names)
@@ -271,35 +275,37 @@ for i, name in enumerate(names):
 ax.axhline(TEST_RETURNS["pendulum"]["RIA"], color="k", ls="--", lw=1, label="paper: RIA, all")
 ax.set_xticks(groups, [f"group {g}" for g in groups])
 ax.set(ylabel="return (higher is better)", title="zero-shot returns on the unseen settings")
-ax.legend(fontsize=7, ncol=2)
+ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1))
 fig.tight_layout()
 plt.show()
 
 # %%
 gap = {m: returns[m]["mean"] - oracle_returns["mean"] for m in METHODS}
 for m in METHODS:
-    print(f"{m:16s} mean test return {returns[m]['mean']:8.1f}  (true physics {gap[m]:+.1f})")
+    print(f"{m:16s} mean test return {returns[m]['mean']:8.1f}  (vs true physics {gap[m]:+.1f})")
 print(f"best learned model here: {max(METHODS, key=lambda m: returns[m]['mean'])}")
 print(f"paper, pendulum test returns: {TEST_RETURNS['pendulum']}")
 
 # %% [markdown]
-# How to read the table. "Zero torque" (the pendulum just hangs) is the floor: a planner that cannot
-# beat it has learned nothing useful, and every return in the paper's table lies well above it.
-# "True physics" is the ceiling for this planner. The learned models lie between, and the printed
-# gaps say how far below the ceiling each one is. Compare with the paper with care: its returns come
-# from models trained with 20 iterations of MPC-collected data and 50 epochs per iteration, planned
-# with a 30-step horizon and 200 candidates, averaged over ten runs (RIA) and, in the reference
-# code, ten episodes per test setting; this build trains far less (chapter 5), plans with a lighter
-# planner, and reports one seed. Differences between our methods at this scale are not evidence
-# either way; the paper's ordering (RIA above TMCL above CaDM above PETS) is what a paper-scale
-# sweep (`ria sweep ... --scale paper`) would test.
+# How to read the table. "Zero torque" (the pendulum just hangs) is the floor: a planner that
+# cannot beat it has learned nothing useful, and every return in the paper's table lies well above
+# it. "True physics" is the ceiling for this planner. A learned model's return should lie between
+# the two; the printed gaps say how far below the ceiling each one is. Compare with the paper with
+# care: its returns come from models trained with 20 iterations of MPC-collected data and 50
+# epochs per iteration, planned with a 30-step horizon and 200 candidates, averaged over ten runs
+# (RIA) and, in the reference code, ten episodes per test setting; this build trains far less
+# (chapter 5), plans with a lighter planner, and reports one seed. Differences between our methods
+# at this scale are not evidence either way; the paper's ordering (RIA above TMCL above CaDM above
+# PETS) is what a paper-scale sweep (`ria sweep ... --scale paper`) would test.
 #
 # ## One episode up close: a light and a heavy pendulum
 #
-# We pick the lightest and the heaviest test pendulums and watch one episode of the RIA agent
-# in each, beside the true-physics planner from the same start. The angle is read back from
-# the observation, $\theta = \operatorname{atan2}(\sin\theta, \cos\theta)$, with $\theta = 0$
-# upright and $\pm\pi$ hanging down.
+# We pick the lightest and the heaviest test pendulums and watch the RIA agent in each, beside
+# the true-physics planner from the same start, for the first `CLOSE_UP_STEPS` steps of an
+# episode (`collect(..., max_steps=...)`; a full episode is 200 steps of 0.05 s). The angle is
+# read back from the observation, $\theta = \operatorname{atan2}(\sin\theta, \cos\theta)$,
+# with $\theta = 0$ upright and $\pm\pi$ hanging down; we draw $|\theta|$, the distance from
+# upright, which does not jump when the pendulum passes through the bottom.
 
 # %%
 light = min(range(len(test_settings)), key=lambda i: test_settings[i]["mass"])
@@ -307,7 +313,15 @@ heavy = max(range(len(test_settings)), key=lambda i: test_settings[i]["mass"])
 pair = [light, heavy]
 ria_model = runs["ria"][0].model
 episodes = {
-    "ria": collect(cfg.env, "test", 2, make_agent(ria_model, cfg, seed=0), seed=1, env_ids=pair),
+    "ria": collect(
+        cfg.env,
+        "test",
+        2,
+        make_agent(ria_model, cfg, seed=0),
+        seed=1,
+        env_ids=pair,
+        max_steps=CLOSE_UP_STEPS,
+    ),
     "true physics": collect(
         cfg.env,
         "test",
@@ -325,23 +339,24 @@ episodes = {
         ),
         seed=1,
         env_ids=pair,
+        max_steps=CLOSE_UP_STEPS,
     ),
 }
 
 fig, axes = plt.subplots(2, 2, figsize=(11, 5.5), sharex=True)
-seconds = np.arange(spec.episode_length) * 0.05
+seconds = np.arange(CLOSE_UP_STEPS) * 0.05
 for col, setting in enumerate(pair):
     for name, trajs in episodes.items():
         traj = trajs[col]
         theta = np.arctan2(traj.obs[:, 1], traj.obs[:, 0])
-        label = f"{name} (return {traj.episode_return:.0f})"
-        axes[0, col].plot(seconds, theta, label=label)
+        label = f"{name} (return {traj.episode_return:.0f} in {seconds[-1] + 0.05:.0f} s)"
+        axes[0, col].plot(seconds, np.abs(theta), label=label)
         axes[1, col].plot(seconds, traj.act[:, 0], lw=0.8, label=name)
     params = test_settings[setting]
     axes[0, col].set(
         title=f"test setting {setting}: m = {params['mass']}, l = {params['length']}",
-        ylabel="angle θ (rad), 0 = upright",
-        ylim=(-3.3, 3.3),
+        ylabel="|θ| (rad): 0 upright, π down",
+        ylim=(-0.1, 3.3),
     )
     axes[1, col].set(xlabel="time (s)", ylabel="torque u")
     axes[0, col].legend(fontsize=8)

@@ -66,10 +66,10 @@ print("scale:", SCALE)
 # %% [markdown]
 # ## A mass on a spring
 #
-# A block of mass $m$ hangs on a spring of stiffness $K_0 k$ (with $K_0 = 4$ N/m, so that $k$
-# is a dimensionless scale around 1) and a damper $c$. The agent pushes it with a force
-# $F = F_{\max}\, a$, $a \in [-1, 1]$, and must bring it to the target position $x^* = 1$ and hold
-# it there:
+# A block of mass $m$ is held by a spring of stiffness $K_0 k$ (with $K_0 = 4$ N/m, so that $k$
+# is a dimensionless scale around 1) and a damper $c = 0.5$ N s/m, with no gravity or friction.
+# The agent pushes it with a force $F = F_{\max}\, a$, $a \in [-1, 1]$, and must bring it to the
+# target position $x^* = 1$ and hold it there:
 #
 # $$
 # m \ddot x = -K_0 k\, x - c\, \dot x + F_{\max}\, a, \qquad

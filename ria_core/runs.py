@@ -147,6 +147,8 @@ def cached_run(
     key = f"{config.env}-{config.method}-seed{config.seed}-{config.digest()}-{code_digest()}"
     run_dir = cache_dir() / key
     run_dir.parent.mkdir(parents=True, exist_ok=True)
+    if (run_dir / ("metrics.json" if evaluate else "train.json")).exists():
+        return _cached_run_locked(config, run_dir, evaluate, progress)  # finished: no waiting
     # One process trains a given run; others (parallel notebooks) wait for it, then reload.
     with open(run_dir.parent / f"{key}.lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
