@@ -41,6 +41,7 @@ import dataclasses
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+import torch
 
 from ria_core import Config
 from ria_core.config import current_scale
@@ -233,7 +234,8 @@ print(f"ratio:      {paper_data / ours_data:7.1f} x data, {paper_steps / ours_st
 #
 # We train the three methods now (or reload them: `cached_run` trains each configuration once
 # per version of the code and shares it with the other chapters), then draw one batch from the
-# RIA run's data.
+# RIA run's data. The training times printed are wall-clock seconds on the machine that trained
+# each run, which may have been shared with other jobs.
 
 # %%
 runs = {}
@@ -255,6 +257,8 @@ print("obs", tuple(batch.obs.shape), "act", tuple(batch.act.shape))
 print("history", tuple(batch.history.shape), "= [B, k, 2 ds + da]")
 print("distinct trajectories in the batch:", len(np.unique(batch.traj.numpy())))
 print("distinct settings in the batch:    ", len(np.unique(batch.env_id.numpy())))
+shared = batch.same_environment() & ~batch.same_trajectory()
+print("pairs of different trajectories in one setting:", int(shared.sum()))
 
 fig, axes = plt.subplots(1, 2, figsize=(9, 4.2))
 for ax, mask, title in [
@@ -277,7 +281,8 @@ plt.show()
 # at every step. Below it runs with the trained RIA model (no gradient step is taken).
 
 # %%
-terms = compute_losses(ria_result.model, batch, get_method("ria"), cfg)
+with torch.no_grad():  # only to look at the values: no gradient step here
+    terms = compute_losses(ria_result.model, batch, get_method("ria"), cfg)
 print({k: round(float(v), 4) for k, v in terms.items()})
 
 # %% [markdown]
@@ -355,7 +360,6 @@ for name in METHODS:
             / metrics["prediction_error"]["train"],
             f"open loop h={cfg.open_loop_horizon} train": open_loop["train"][-1],
             f"open loop h={cfg.open_loop_horizon} test": open_loop["test"][-1],
-            "train time (s)": runs[name][0].wall_time,
         }
     )
 table = pd.DataFrame(rows).set_index("method")
@@ -375,15 +379,20 @@ plt.show()
 # %%
 best_test = table["pred. error test"].idxmin()
 ratio = table.loc["no_intervention", "pred. error test"] / table.loc["ria", "pred. error test"]
+print(
+    f"test error / train error: {table['test / train'].min():.0f}x to "
+    f"{table['test / train'].max():.0f}x"
+)
 print(f"lowest test error: {best_test}")
 print(f"no_intervention / ria test error: {ratio:.2f}")
 print(f"paper, pendulum test prediction error: {PREDICTION_ERROR['pendulum']}")
 
 # %% [markdown]
-# Every model is markedly worse on the test settings than on the train settings (the "test /
-# train" column): the test pendulums swing and respond to torque outside anything in the data
-# (chapter 1), so this is extrapolation. The printed lines above say which method is best here
-# and by how much; at this scale such differences are within what another seed would change,
+# The "test / train" column (its range printed above) says how much worse each model predicts
+# the unseen settings than the train settings: the test pendulums swing and respond to torque
+# outside anything in the data (chapter 1), so this is extrapolation, and a mean squared error
+# is dominated by the few settings furthest out. The printed lines also say which method is
+# best here and by how much; one seed of a short run cannot tell such differences from chance,
 # so read them as a first look, not as a result. The paper reports test prediction errors for
 # the pendulum (printed above, with RIA lowest), but it does not fully define its metric (the
 # space, normalisation and data behind it), so its figures and ours are not on one scale.
@@ -412,9 +421,10 @@ fig.tight_layout()
 plt.show()
 
 # %% [markdown]
-# Errors compound: a small one-step error grows by orders of magnitude over the horizon, and
-# faster on the unseen settings. The MPC horizon of this build, `cfg.planner.horizon`, is the
-# part of the curve that matters for control (next chapter).
+# Errors compound: a small one-step error grows many-fold over the horizon (the factors are
+# printed below), and on the unseen settings the curve starts far higher. The first
+# `cfg.planner.horizon` steps are the part of the curve that matters for control (next
+# chapter): that is how far the planner trusts the model.
 
 # %%
 h = min(cfg.planner.horizon, cfg.open_loop_horizon)

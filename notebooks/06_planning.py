@@ -195,14 +195,15 @@ print("predict_next_obs calls:", len(counter.predict_rows), "each on rows", coun
 # $E \times n \times P$ rows (members, environments, candidates): every candidate of every
 # environment is rolled out in one batch.
 #
-# ## An upper bound: planning with the true physics
+# ## A reference: planning with the true physics
 #
 # `TruePendulumModel` is gymnasium's pendulum written in torch. Given one $(m, l)$ per
 # environment, its `encode` returns the true parameters, so the planner gets a perfect model
-# of every test setting. Its returns bound what any learned model can reach *with this planner*:
-# the remaining gap to the optimum is the planner's (short horizon, few candidates). We run it
-# on exactly the test episodes that `cached_run` evaluated the learned models on (same
-# settings, same seed, hence the same start states).
+# of every test setting. This removes every *model* error and leaves only the *planner's*: a
+# short horizon, few candidates, a stochastic search. It is the natural reference for the
+# learned models, though not a strict ceiling, as we will see. We run it on exactly the test
+# episodes that `cached_run` evaluated the learned models on (same settings, same seed, hence
+# the same start states).
 
 # %%
 test_settings = spec.settings("test")
@@ -288,15 +289,47 @@ print(f"paper, pendulum test returns: {TEST_RETURNS['pendulum']}")
 
 # %% [markdown]
 # How to read the table. "Zero torque" (the pendulum just hangs) is the floor: a planner that
-# cannot beat it has learned nothing useful, and every return in the paper's table lies well above
-# it. "True physics" is the ceiling for this planner. A learned model's return should lie between
-# the two; the printed gaps say how far below the ceiling each one is. Compare with the paper with
-# care: its returns come from models trained with 20 iterations of MPC-collected data and 50
-# epochs per iteration, planned with a 30-step horizon and 200 candidates, averaged over ten runs
-# (RIA) and, in the reference code, ten episodes per test setting; this build trains far less
-# (chapter 5), plans with a lighter planner, and reports one seed. Differences between our methods
-# at this scale are not evidence either way; the paper's ordering (RIA above TMCL above CaDM above
-# PETS) is what a paper-scale sweep (`ria sweep ... --scale paper`) would test.
+# cannot beat it has gained nothing from its model, and every return in the paper's table lies
+# well above it. With `cfg.eval_settings` test settings and `cfg.eval_episodes_per_setting`
+# episodes each, every group's mean and standard deviation come from very few episodes.
+#
+# Compare with the paper with care: its returns come from models trained with 20 iterations of
+# MPC-collected data and 50 epochs per iteration, planned with a 30-step horizon and 200
+# candidates, averaged over ten runs (RIA) and, in the reference code, ten episodes per test
+# setting; this build trains far less (chapter 5), plans with a lighter planner, and reports
+# one seed. Differences between our methods at this scale are not evidence either way; the
+# paper's ordering (RIA above TMCL above CaDM above PETS) is what a paper-scale sweep
+# (`ria sweep ... --scale paper`) would test.
+#
+# ### When the exact model is not enough
+#
+# An exact model with a poor return can only mean a planning failure. Per test setting, we set
+# the true-physics returns beside two numbers from chapter 1: the largest angular acceleration
+# the motor can give, $b\,u_{max}$ with $b = 3/(m l^2)$, and the gravity term $3g/(2l)$ it must
+# beat to lift the pendulum straight up from the bottom. Where it cannot, the pendulum must be
+# *pumped*, swung back and forth to gain energy, which takes longer than the planner looks
+# ahead ($H$ = `cfg.planner.horizon` steps of 0.05 s).
+
+# %%
+ria_per_setting = {int(k): v for k, v in returns["ria"]["per_setting"].items()}
+print(f"horizon: {cfg.planner.horizon} steps = {cfg.planner.horizon * 0.05:.2f} s")
+for i, oracle_return in sorted(oracle_returns["per_setting"].items()):
+    m, l = test_settings[i]["mass"], test_settings[i]["length"]
+    motor, gravity = 3 / (m * l**2) * float(high[0]), 3 * 10.0 / (2 * l)
+    print(
+        f"setting {i:2d} (m = {m}, l = {l}): motor {motor:5.1f} vs gravity {gravity:4.1f}"
+        f" rad/s^2, lifts directly: {str(motor > gravity):5s} | return: true physics"
+        f" {oracle_return:7.1f}, ria {ria_per_setting.get(i, np.nan):7.1f}"
+    )
+
+# %% [markdown]
+# Read the lines above with the table: wherever the true-physics return is far below the best
+# ones, the planner, not the model, has failed, typically on a pendulum that must be pumped
+# over more than the horizon. On such a setting a learned model can even do better than the
+# exact one: its errors change which plans look good, and a wrong model can stumble on a swing
+# that a myopic exact planner never tries. So "true physics" bounds the cost of *model* error
+# on average, not the return of every episode; the paper's longer horizon (30 steps) and
+# larger population (200) reduce such planner failures.
 #
 # ## One episode up close: a light and a heavy pendulum
 #
@@ -363,12 +396,20 @@ for col, setting in enumerate(pair):
 fig.tight_layout()
 plt.show()
 
+last_second = int(round(1 / 0.05))
+for col, setting in enumerate(pair):
+    for name, trajs in episodes.items():
+        theta = np.arctan2(trajs[col].obs[-last_second:, 1], trajs[col].obs[-last_second:, 0])
+        upright = bool(np.abs(theta).max() < 0.5)
+        print(f"setting {setting:2d}, {name:12s}: upright over the last second: {upright}")
+
 # %% [markdown]
-# The light, long pendulum needs little torque relative to its inertia, but it swings slowly.
-# The heavy, short one reacts strongly to torque and falls quickly, so a model that misjudges
-# its torque gain overshoots. The true-physics planner shows what a correct model buys with
-# the same planner; where the RIA agent's curve departs from it, the learned model's error on
-# this unseen setting (chapter 5's open-loop curves) is what the planner is paying for.
+# The two episodes show the failure modes that the returns average over; the lines printed
+# under the figure say whether each agent holds its pendulum upright ($|\theta| < 0.5$) over
+# the last second of the window. Where the RIA agent's curve departs from the exact-model
+# planner's (overshooting, falling back, swinging through the top), the learned model's error
+# on this unseen setting, chapter 5's open-loop curves, is what the agent pays for. The
+# returns in the legends are for these `CLOSE_UP_STEPS` steps only.
 #
 # ## Exercises
 #
@@ -419,7 +460,7 @@ assert answer_2 == counted, f"{answer_2} != {counted} rows: every candidate, eve
 print(f"Exercise 2: correct, {counted} rows per real step for E = {E_2}, n = 2")
 
 # %% [markdown]
-# ### Exercise 3: how good is the ceiling?
+# ### Exercise 3: how good is the exact-model planner?
 #
 # The reward is $-(\theta^2 + 0.1\,\dot\theta^2 + 0.001\,u^2)$ per step. A pendulum that hangs
 # still for a whole episode earns about $-\pi^2$ per step. Using `returns["zero torque"]` and
@@ -452,8 +493,9 @@ print(
 # - The MPC agent infers $\hat z$ once per real step from the real history, scores candidate
 #   action sequences by their predicted return under the model and the known reward, with
 #   TS-$\infty$ particles bound to ensemble members, and executes the first action.
-# - Planning with the true physics (`TruePendulumModel`) bounds what a learned model can reach
-#   with this planner; zero torque is the floor.
+# - Planning with the true physics (`TruePendulumModel`) removes model error and leaves the
+#   planner's own: on pendulums that must be pumped, a short horizon fails even with the exact
+#   model. Zero torque is the floor.
 # - `cached_run(..., evaluate=True)` reports the learned models' zero-shot returns per test
 #   group and overall; at book scale they are one seed of small runs, so their ordering is not
 #   the paper's evidence, which came from far longer training and a stronger planner.
