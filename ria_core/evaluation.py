@@ -55,8 +55,12 @@ def evaluate_returns(
     seed: int = 10_000,
     split: str = "test",
     progress: bool = False,
-) -> dict:
-    """Zero-shot MPC returns on the settings of ``split`` (see the module docstring)."""
+) -> tuple[dict, list[Trajectory]]:
+    """Zero-shot MPC returns on the settings of ``split`` (see the module docstring).
+
+    Returns:
+        The :func:`summarise_returns` summary and the evaluated trajectories.
+    """
     from ria_core.training import make_agent
 
     spec = get_family(config.env)

@@ -44,8 +44,10 @@ def load_results(folder: str | Path) -> pd.DataFrame:
 
 def mean_std_table(df: pd.DataFrame, column: str, env: str, digits: int = 3) -> pd.DataFrame:
     """``method`` rows with the mean, std and count over seeds of ``column`` for ``env``."""
+    if df.empty or column not in df:
+        return pd.DataFrame(columns=["mean", "std", "seeds"])
     sub = df[df["env"] == env]
-    if sub.empty or column not in sub:
+    if sub.empty:
         return pd.DataFrame(columns=["mean", "std", "seeds"])
     g = sub.groupby("method")[column]
     out = pd.DataFrame({"mean": g.mean(), "std": g.std(ddof=0), "seeds": g.count()})

@@ -8,6 +8,7 @@ A *run folder* holds ``config.json``, ``losses.csv``, ``model.pt``, ``data.npz``
 from __future__ import annotations
 
 import fcntl
+import functools
 import hashlib
 import json
 import shutil
@@ -43,9 +44,13 @@ def code_version() -> str:
 _NOT_IN_DIGEST = {"cli.py", "sweep.py", "notebook_pairs.py", "paper.py", "causal.py", "mi.py"}
 
 
+@functools.cache
 def code_digest() -> str:
     """A hash of the library source that training and evaluation depend on, so cached runs are
-    never reused across code changes (the analysis package and the CLI are left out)."""
+    never reused across code changes (the analysis package and the CLI are left out).
+
+    Computed once per process: a long-running kernel keys its runs by the code it loaded, not
+    by files edited on disk since."""
     root = Path(__file__).resolve().parent
     h = hashlib.sha256()
     for path in sorted(root.rglob("*.py")):

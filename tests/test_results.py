@@ -1,0 +1,42 @@
+"""Reading stored results into tables, including an empty or missing results folder."""
+
+import json
+
+import pytest
+
+from ria_core.paper import TEST_RETURNS
+from ria_core.results import load_results, mean_std_table, with_paper
+
+
+def _write(folder, method, seed, ret):
+    d = folder / "pendulum" / method / f"seed{seed}"
+    d.mkdir(parents=True)
+    metrics = {
+        "env": "pendulum",
+        "method": method,
+        "seed": seed,
+        "scale": "book",
+        "test_return": {"mean": ret, "std": 1.0},
+        "prediction_error": {"test": 0.1, "train": 0.01},
+        "wall_time": {"train": 1.0},
+        "code_version": "x",
+    }
+    (d / "metrics.json").write_text(json.dumps(metrics))
+
+
+def test_tables_from_runs(tmp_path):
+    _write(tmp_path, "ria", 0, -600.0)
+    _write(tmp_path, "ria", 1, -700.0)
+    _write(tmp_path, "cadm", 0, -800.0)
+    df = load_results(tmp_path)
+    table = with_paper(mean_std_table(df, "test_return", "pendulum"), TEST_RETURNS["pendulum"])
+    assert table.loc["ria", "mean"] == -650.0 and table.loc["ria", "std"] == 50.0
+    assert table.loc["ria", "seeds"] == 2
+    assert table.loc["ria", "paper"] == pytest.approx(-587.5)
+    assert table.loc["cadm", "paper"] == pytest.approx(-713.95)
+
+
+def test_empty_results_give_empty_tables(tmp_path):
+    df = load_results(tmp_path)
+    assert df.empty
+    assert mean_std_table(df, "test_return", "pendulum").empty
