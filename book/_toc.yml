@@ -20,3 +20,4 @@ parts:
     chapters:
       - file: notation
       - file: references
+      - file: execution
