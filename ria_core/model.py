@@ -59,25 +59,20 @@ class ContextualDynamics(nn.Module):
             else None
         )
         self.is_multihead = method.n_heads > 1
+        sizes = dict(
+            z_dim=z_dim,
+            ensemble_size=cfg.ensemble_size,
+            hidden_dim=cfg.hidden_dim,
+            n_hidden=cfg.n_hidden,
+        )
+        z_injection = z_injection if method.uses_context else "none"
         if self.is_multihead:
             self.dynamics = MultiHeadGaussianEnsemble(
-                obs_dim + act_dim,
-                obs_dim,
-                z_dim=z_dim,
-                n_heads=method.n_heads,
-                ensemble_size=cfg.ensemble_size,
-                hidden_dim=cfg.hidden_dim,
-                n_hidden=cfg.n_hidden,
+                obs_dim + act_dim, obs_dim, n_heads=method.n_heads, **sizes
             )
         else:
             self.dynamics = GaussianEnsemble(
-                obs_dim + act_dim,
-                obs_dim,
-                z_dim=z_dim,
-                ensemble_size=cfg.ensemble_size,
-                hidden_dim=cfg.hidden_dim,
-                n_hidden=cfg.n_hidden,
-                z_injection=z_injection if method.uses_context else "none",
+                obs_dim + act_dim, obs_dim, z_injection=z_injection, **sizes
             )
         self.head = (
             make_relational_head(cfg.head, cfg.z_dim)
@@ -86,15 +81,7 @@ class ContextualDynamics(nn.Module):
         )
         # b(s', a, z) -> s - s': same shape as f, trained beside it (CaDM; optional for RIA).
         self.backward_model = (
-            GaussianEnsemble(
-                obs_dim + act_dim,
-                obs_dim,
-                z_dim=z_dim,
-                ensemble_size=cfg.ensemble_size,
-                hidden_dim=cfg.hidden_dim,
-                n_hidden=cfg.n_hidden,
-                z_injection=z_injection if method.uses_context else "none",
-            )
+            GaussianEnsemble(obs_dim + act_dim, obs_dim, z_injection=z_injection, **sizes)
             if method.backward_weight > 0
             else None
         )
