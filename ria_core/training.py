@@ -321,6 +321,13 @@ def load_run(run_dir: str | Path) -> TrainResult:
             f"{run_dir}: model.pt holds a '{model.method.name}' model but config.json says "
             f"'{config.method}'"
         )
+    spec = get_family(config.env)
+    if (model.obs_dim, model.act_dim) != (spec.obs_dim, spec.act_dim):
+        raise ValueError(
+            f"{run_dir}: model.pt was trained on another family (obs {model.obs_dim}, act "
+            f"{model.act_dim}) but config.json says '{config.env}' (obs {spec.obs_dim}, act "
+            f"{spec.act_dim})"
+        )
     dataset = TransitionDataset.load(run_dir / "data.npz")
     losses = []
     if (run_dir / "losses.csv").exists():

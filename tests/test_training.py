@@ -87,3 +87,15 @@ def test_relation_loss_uses_intervention_weights():
         plain = compute_losses(result.model, batch, METHODS["no_intervention"], cfg)
     assert not torch.isclose(ria["relation"], plain["relation"])
     assert torch.isclose(ria["nll"], plain["nll"])
+
+
+def test_checkpoint_from_another_family_is_refused(tmp_path):
+    import json
+
+    cfg = _cfg("pets", epochs_per_iteration=1)
+    train(cfg, run_dir=tmp_path / "run", progress=False)
+    config = json.loads((tmp_path / "run" / "config.json").read_text())
+    config["env"] = "hopper"
+    (tmp_path / "run" / "config.json").write_text(json.dumps(config))
+    with pytest.raises(ValueError, match="trained on another family"):
+        load_run(tmp_path / "run")
