@@ -37,6 +37,29 @@ def pets_weight_decay(n_layers: int) -> tuple[float, ...]:
     return (2.5e-5, *middle, 1e-4)
 
 
+def resolve_weight_decay(
+    weight_decay: float | Sequence[float] | None, n_layers: int
+) -> tuple[float, ...]:
+    """One L2 coefficient per linear layer: PETS' defaults (None), one value for all, or a list.
+
+    Raises ValueError when the list has the wrong length or a coefficient is negative.
+    """
+    if weight_decay is None:
+        decay = pets_weight_decay(n_layers)
+    elif isinstance(weight_decay, (int, float)):
+        decay = (float(weight_decay),) * n_layers
+    else:
+        decay = tuple(float(c) for c in weight_decay)
+        if len(decay) != n_layers:
+            raise ValueError(
+                f"weight_decay needs one value per linear layer (n_hidden + 1 = {n_layers}), "
+                f"got {len(decay)}: {decay}"
+            )
+    if any(c < 0 for c in decay):
+        raise ValueError(f"weight_decay coefficients must be >= 0, got {decay}")
+    return decay
+
+
 class EnsembleLinear(nn.Module):
     """E independent linear layers applied in one batched matmul.
 
@@ -183,20 +206,7 @@ class GaussianEnsemble(nn.Module):
         self.max_log_var = nn.Parameter(torch.full((out_dim,), float(max_log_var)))
         self.min_log_var = nn.Parameter(torch.full((out_dim,), float(min_log_var)))
 
-        n_layers = n_hidden + 1
-        if weight_decay is None:
-            decay = pets_weight_decay(n_layers)
-        elif isinstance(weight_decay, (int, float)):
-            decay = (float(weight_decay),) * n_layers
-        else:
-            decay = tuple(float(c) for c in weight_decay)
-            if len(decay) != n_layers:
-                raise ValueError(
-                    f"weight_decay needs one value per linear layer (n_hidden + 1 = {n_layers}), "
-                    f"got {len(decay)}: {decay}"
-                )
-        if any(c < 0 for c in decay):
-            raise ValueError(f"weight_decay coefficients must be >= 0, got {decay}")
+        decay = resolve_weight_decay(weight_decay, n_hidden + 1)
         self.weight_decay: tuple[float, ...] = decay
 
     # -- helpers ------------------------------------------------------------------------------

@@ -19,7 +19,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from ria_core.models.ensemble import EnsembleLinear, GaussianEnsemble, pets_weight_decay
+from ria_core.models.ensemble import EnsembleLinear, GaussianEnsemble, resolve_weight_decay
 
 MEAN_HEAD = -1
 """Head index meaning "the mean over heads" (see :meth:`MultiHeadGaussianEnsemble.forward`)."""
@@ -101,17 +101,7 @@ class MultiHeadGaussianEnsemble(nn.Module):
         self.max_log_var = nn.Parameter(torch.full((out_dim,), float(max_log_var)))
         self.min_log_var = nn.Parameter(torch.full((out_dim,), float(min_log_var)))
 
-        n_layers = n_hidden + 1
-        if weight_decay is None:
-            decay = pets_weight_decay(n_layers)
-        elif isinstance(weight_decay, (int, float)):
-            decay = (float(weight_decay),) * n_layers
-        else:
-            decay = tuple(float(c) for c in weight_decay)
-        if len(decay) != n_layers or any(c < 0 for c in decay):
-            raise ValueError(
-                f"weight_decay needs n_hidden + 1 = {n_layers} coefficients >= 0, got {decay}"
-            )
+        decay = resolve_weight_decay(weight_decay, n_hidden + 1)
         self.weight_decay: tuple[float, ...] = decay
 
     # -- helpers ------------------------------------------------------------------------------
