@@ -14,7 +14,12 @@ method                  context    z injection     relation loss               d
 ``cadm``                yes        input           off (+ backward model)      off
 ``tmcl``                yes        3 heads         off (winner-take-all heads) off
 ``tmcl_no_adapt``       yes        3 heads         as tmcl; mean over heads    off
+``ria_backward``        yes        late            eq. 6, w from fwd + bwd     trajectory
 ======================  =========  ==============  ==========================  ===========
+
+``ria_backward`` is ``ria`` with a backward model b(s', a, z) -> s - s' trained beside f (weight
+0.5), whose ACDE is averaged with the forward one before it becomes the weights w, as in the
+authors' released code; the dist loss still uses the forward ACDE only.
 
 ``tmcl`` and ``tmcl_no_adapt`` train identically; they differ only at test time.
 """
@@ -43,11 +48,24 @@ class MethodSpec:
     """Dist loss pairs: ``none``, ``trajectory`` (same trajectory) or ``true_label``."""
     backward_weight: float = 0.0
     """Weight of a backward model b(s', a, z) -> s - s' trained beside f (CaDM: 0.5)."""
+    backward_in_weights: bool = False
+    """Average the backward model's ACDE with the forward one for the weights w (needs
+    ``relation="intervention"`` and ``backward_weight > 0``)."""
     n_heads: int = 1
     """Prediction heads of f (TMCL: 3, multiple-choice learning over trajectory segments)."""
     adapt_heads: bool = False
     """TMCL at test time: the head with the lowest error on the episode's last <= 9 real
     transitions (True), or the mean over heads (False: ``tmcl_no_adapt``)."""
+
+    def __post_init__(self) -> None:
+        if self.backward_in_weights and (
+            self.relation != "intervention" or self.backward_weight <= 0
+        ):
+            raise ValueError(
+                f"method {self.name!r}: backward_in_weights needs relation='intervention' and "
+                f"backward_weight > 0, got relation={self.relation!r}, "
+                f"backward_weight={self.backward_weight}"
+            )
 
 
 METHODS: dict[str, MethodSpec] = {
@@ -113,6 +131,16 @@ METHODS: dict[str, MethodSpec] = {
             dist="none",
             n_heads=3,
             adapt_heads=False,
+        ),
+        MethodSpec(
+            "ria_backward",
+            "RIA + backward model (weight 0.5), w from the mean of forward and backward ACDE",
+            uses_context=True,
+            z_injection=None,
+            relation="intervention",
+            dist="trajectory",
+            backward_weight=0.5,
+            backward_in_weights=True,
         ),
     ]
 }

@@ -173,7 +173,6 @@ class ContextualDynamics(nn.Module):
     ) -> Tensor:
         """Mean for every (state i, context j): ``obs [S, ds], z [B, dz] -> [E, S, B, ds]``
         (``[M, S, B, ds]`` for the ``M`` member indices in ``members``)."""
-        x = self.model_input(obs, act)
         if self.is_multihead:
             # No fast path for TMCL: tile the pairs through the mean over heads.
             n_s, n_b = len(obs), len(z)
@@ -181,10 +180,23 @@ class ContextualDynamics(nn.Module):
                 obs.repeat_interleave(n_b, 0), act.repeat_interleave(n_b, 0), z.repeat(n_s, 1)
             )
             return mean.reshape(1, n_s, n_b, -1)
+        return self._pairwise(self.dynamics, self.model_input(obs, act), z, members)
+
+    def backward_pairwise_mean(
+        self, next_obs: Tensor, act: Tensor, z: Tensor, members: Tensor | None = None
+    ) -> Tensor:
+        """As :meth:`pairwise_mean` for the backward model b(s', a, z_j): ``[E, S, B, ds]``."""
+        if self.backward_model is None:
+            raise ValueError(f"method {self.method.name!r} has no backward model")
+        return self._pairwise(self.backward_model, self.model_input(next_obs, act), z, members)
+
+    def _pairwise(
+        self, net: GaussianEnsemble, x: Tensor, z: Tensor, members: Tensor | None
+    ) -> Tensor:
         if members is None:
-            return self.dynamics.pairwise_mean(self._expand(x), self._expand(z))
+            return net.pairwise_mean(self._expand(x), self._expand(z))
         n = len(members)
-        return self.dynamics.pairwise_mean(
+        return net.pairwise_mean(
             x.unsqueeze(0).expand(n, -1, -1), z.unsqueeze(0).expand(n, -1, -1), members
         )
 

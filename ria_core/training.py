@@ -123,23 +123,31 @@ def compute_losses(
     needs_d = method.relation == "intervention" or method.dist != "none"
     d = None
     if needs_d:
-        obs, act = batch.obs, batch.act
+        obs, act, next_obs = batch.obs, batch.act, batch.next_obs
         if config.acde_states is not None and config.acde_states < len(obs):
             pick = torch.randperm(len(obs), generator=generator, device=obs.device)
             pick = pick[: config.acde_states]
-            obs, act = obs[pick], act[pick]
+            obs, act, next_obs = obs[pick], act[pick], next_obs[pick]
         members = None
         if config.acde_members is not None and config.acde_members < model.ensemble_size:
             members = torch.randperm(model.ensemble_size, generator=generator, device=obs.device)
             members = members[: config.acde_members]
         # Per member [E, B, B], then averaged: the distance as the ensemble sees it.
         d = pairwise_l1(model.pairwise_mean(obs, act, z, members)).mean(dim=0)
+    d_w = d
+    if method.backward_in_weights:
+        # w carries no gradient, so the backward ACDE needs none either.
+        with torch.no_grad():
+            d_back = pairwise_l1(model.backward_pairwise_mean(next_obs, act, z, members))
+        d_w = 0.5 * (d.detach() + d_back.mean(dim=0))
 
     same_traj = batch.same_trajectory()
     if method.relation != "none":
         logits = model.head.pairwise_logits(z)
         if method.relation == "intervention":
-            terms["relation"] = relation_loss(logits, same_traj, similarity_weights(d, config.beta))
+            terms["relation"] = relation_loss(
+                logits, same_traj, similarity_weights(d_w, config.beta)
+            )
         elif method.relation == "trajectory":
             terms["relation"] = relation_loss(logits, same_traj)
         else:  # true_label: the oracle knows which samples share an environment

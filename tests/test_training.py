@@ -99,3 +99,34 @@ def test_checkpoint_from_another_family_is_refused(tmp_path):
     (tmp_path / "run" / "config.json").write_text(json.dumps(config))
     with pytest.raises(ValueError, match="trained on another family"):
         load_run(tmp_path / "run")
+
+
+def test_ria_backward_weights_average_forward_and_backward_acde():
+    """ria_backward: w = exp(-norm(0.5 (d_fwd + d_bwd)) / beta), checked against a hand build."""
+    from ria_core.intervention import pairwise_l1, similarity_weights
+    from ria_core.losses import relation_loss
+
+    cfg = _cfg("ria_backward", acde_states=None, acde_members=None)
+    result = train(cfg.replace(epochs_per_iteration=1), progress=False)
+    model, spec = result.model, METHODS["ria_backward"]
+    batch = result.dataset.batch(np.arange(0, 800, 25))
+    with torch.no_grad():
+        terms = compute_losses(model, batch, spec, cfg)
+        z = model.encode(batch.history)
+        d_fwd = pairwise_l1(model.pairwise_mean(batch.obs, batch.act, z)).mean(dim=0)
+        d_bwd = pairwise_l1(model.backward_pairwise_mean(batch.next_obs, batch.act, z)).mean(0)
+        w = similarity_weights(0.5 * (d_fwd + d_bwd), cfg.beta)
+        expected = relation_loss(model.head.pairwise_logits(z), batch.same_trajectory(), w)
+        forward_only = relation_loss(
+            model.head.pairwise_logits(z), batch.same_trajectory(), similarity_weights(d_fwd)
+        )
+    assert torch.allclose(terms["relation"], expected, rtol=1e-5)
+    assert not torch.isclose(terms["relation"], forward_only)
+    assert "backward" in terms and torch.isfinite(terms["backward"])
+
+
+def test_backward_in_weights_needs_a_backward_model():
+    from ria_core.methods import MethodSpec
+
+    with pytest.raises(ValueError, match="backward_in_weights needs"):
+        MethodSpec("x", "x", True, None, "intervention", "trajectory", backward_in_weights=True)
