@@ -335,3 +335,51 @@ def test_mpc_with_true_model_swings_the_pendulum_up(seed):
     assert traj.episode_return > -600
     assert np.abs(theta[-50:]).max() < 0.3
     assert np.abs(traj.act).max() <= 2.0
+
+
+# -- bfloat16 planning ---------------------------------------------------------------------------
+
+
+def _paper_sized_pendulum_agent(precision: str) -> MPCAgent:
+    from ria_core import Config
+    from ria_core.training import build_model, make_agent
+
+    torch.manual_seed(0)
+    cfg = Config.for_scale("paper", env="pendulum", method="ria")
+    cfg = cfg.replace(planner={"horizon": 30, "precision": precision})
+    return make_agent(build_model(cfg).eval(), cfg, seed=0)
+
+
+def test_bfloat16_planning_keeps_the_candidate_ranking():
+    """bfloat16 matmuls change each candidate's model return by a little (states stay float32)
+    and leave the elite set nearly unchanged. Tolerances: 5% relative per return, and at least
+    85% of the 50 elites shared (measured: 0.3% and 90-94% on a random paper-sized model)."""
+    gen = torch.Generator().manual_seed(1)
+    obs, z = torch.randn(4, 3, generator=gen), torch.randn(4, 10, generator=gen)
+    cand = torch.rand(4, 200, 30, 1, generator=gen) * 4 - 2
+    with torch.inference_mode():
+        ret = {
+            p: _paper_sized_pendulum_agent(p)._returns(obs, z, cand)
+            for p in ("float32", "bfloat16")
+        }
+    ref, low = ret["float32"], ret["bfloat16"]
+    assert low.dtype == torch.float32
+    assert not torch.equal(ref, low)  # bfloat16 really ran
+    assert ((ref - low).abs() / ref.abs()).max() < 0.05
+    overlap = [
+        len(set(ref[i].topk(50).indices.tolist()) & set(low[i].topk(50).indices.tolist())) / 50
+        for i in range(len(ref))
+    ]
+    assert min(overlap) >= 0.85
+
+
+def test_planning_precision_resolves_and_rejects_bad_values():
+    from ria_core.planning import resolve_precision
+
+    assert resolve_precision("auto", torch.device("cpu")) in ("float32", "bfloat16")
+    assert resolve_precision("float32", torch.device("cpu")) == "float32"
+    assert _paper_sized_pendulum_agent("bfloat16").precision == "bfloat16"
+    with pytest.raises(
+        ValueError, match="precision must be 'float32', 'bfloat16' or 'auto', got 'half'"
+    ):
+        PlannerConfig(precision="half")

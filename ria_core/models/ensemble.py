@@ -249,7 +249,8 @@ class GaussianEnsemble(nn.Module):
         h = x
         for i, layer in enumerate(self.hidden_layers):
             if i == self._z_layer:
-                h = torch.cat([h, z], dim=-1)
+                # Under autocast h is bfloat16; a float32 z would promote the copy to float32.
+                h = torch.cat([h, z.to(h.dtype)], dim=-1)
             h = F.silu(layer(h))
         mean, raw_log_var = self.output_layer(h).chunk(2, dim=-1)
         return mean, self._bound_log_var(raw_log_var)

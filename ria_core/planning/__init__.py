@@ -1,7 +1,7 @@
 """Planning: a batched CEM optimiser, the CEM-MPC agent, and a true-physics pendulum model."""
 
 from ria_core.planning.cem import CEMConfig, CEMOptimizer
-from ria_core.planning.mpc import MPCAgent, PlannerConfig, PlanningModel
+from ria_core.planning.mpc import MPCAgent, PlannerConfig, PlanningModel, resolve_precision
 from ria_core.planning.oracle import TruePendulumModel
 
 __all__ = [
@@ -9,6 +9,7 @@ __all__ = [
     "CEMOptimizer",
     "MPCAgent",
     "PlannerConfig",
+    "resolve_precision",
     "PlanningModel",
     "TruePendulumModel",
 ]

@@ -82,6 +82,13 @@ class PlannerConfig:
     Default False: the reference code plans on the means, and on a short real-time budget the
     sampling noise mostly adds variance to the candidates' scores; with means, the particles of
     one member coincide and ensemble disagreement alone carries the model uncertainty."""
+    precision: Literal["float32", "bfloat16", "auto"] = "float32"
+    """Number format of the model's matrix products during planning (states, rewards and the
+    CEM stay float32). ``"bfloat16"`` runs them under ``torch.autocast``: 3-7x faster matmuls on
+    CPUs with AMX or AVX512-BF16 and on recent GPUs, at about 3 significant digits per product
+    (tests/test_planning.py bounds the effect on candidate returns). ``"auto"``: bfloat16 where
+    the hardware does it natively (see :func:`resolve_precision`), float32 elsewhere, where
+    bfloat16 would be emulated and slower."""
 
     def __post_init__(self) -> None:
         if self.horizon < 1:
@@ -92,6 +99,25 @@ class PlannerConfig:
             raise ValueError(
                 f"PlannerConfig.propagation must be 'ts_inf' or 'mean', got {self.propagation!r}"
             )
+        if self.precision not in ("float32", "bfloat16", "auto"):
+            raise ValueError(
+                "PlannerConfig.precision must be 'float32', 'bfloat16' or 'auto', "
+                f"got {self.precision!r}"
+            )
+
+
+def resolve_precision(precision: str, device: torch.device) -> str:
+    """``"auto"`` -> ``"bfloat16"`` where ``device`` multiplies bfloat16 natively (a CUDA GPU
+    that supports it; a CPU with AMX tiles or AVX512-BF16), else ``"float32"``. Other values
+    are returned unchanged."""
+    if precision != "auto":
+        return precision
+    if device.type == "cuda":
+        return "bfloat16" if torch.cuda.is_bf16_supported() else "float32"
+    if device.type == "cpu":
+        native = torch.cpu._is_amx_tile_supported() or torch.cpu._is_avx512_bf16_supported()
+        return "bfloat16" if native else "float32"
+    return "float32"
 
 
 def _model_device(model: object) -> torch.device:
@@ -137,6 +163,8 @@ class MPCAgent:
                 f"ensemble_size={n_members} for propagation='ts_inf'"
             )
         self.n_members = n_members
+        self.precision = resolve_precision(cfg.precision, self.device)
+        """The precision planning really uses (``cfg.precision`` with ``"auto"`` resolved)."""
         low = torch.as_tensor(np.asarray(action_low, dtype=np.float32), device=self.device)
         high = torch.as_tensor(np.asarray(action_high, dtype=np.float32), device=self.device)
         self.act_dim = low.numel()
@@ -227,7 +255,11 @@ class MPCAgent:
         total = torch.zeros(lead, dtype=obs.dtype, device=obs.device)
         for h in range(horizon):
             act = per_cand(cand[:, :, h])
-            next_state = self.model.predict_next_obs(state, act, z_rows, sample=cfg.sample)
+            with torch.autocast(
+                self.device.type, dtype=torch.bfloat16, enabled=self.precision == "bfloat16"
+            ):
+                next_state = self.model.predict_next_obs(state, act, z_rows, sample=cfg.sample)
+            next_state = next_state.to(state.dtype)  # accumulate states in float32
             if cfg.propagation == "mean":
                 next_state = next_state.mean(dim=0, keepdim=True).expand_as(next_state)
             total += self.reward_fn(state, act, next_state).reshape(lead)

@@ -1,0 +1,159 @@
+"""Wall time and peak memory of one pendulum ``ria run`` at paper scale, from measured parts.
+
+A full paper-scale run takes hours on a 2-core CPU, so this script times its parts on the real
+code and adds them up with the paper protocol's counts (20 iterations x 10 episodes of 200
+steps, 50 epochs over all data so far, MPC collection from iteration 1, zero-shot evaluation
+on every test setting):
+
+- one gradient step of ``ria`` at the paper preset (exact ACDE), with the ACDE subsampled as
+  in the book preset, and prediction-only, on a paper-sized dataset;
+- one batched real step of MPC collection (10 environments) at paper CEM settings, float32
+  and bfloat16;
+- one batched real step of zero-shot evaluation (all test settings x episodes at once).
+
+Prints the parts, the projected total and the peak resident memory of this process (which
+holds the final paper-sized dataset and a paper-sized planning step), and writes
+``bench/results/paper_run.json``.
+
+    python bench/paper_run.py [--repeats 10] [--plan-steps 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import resource
+import time
+from pathlib import Path
+
+import torch
+from ria_step import PREDICTION_ONLY, time_steps
+
+from ria_core import Config
+from ria_core.data import TransitionDataset
+from ria_core.envs import get_family
+from ria_core.evaluation import pick_settings
+from ria_core.methods import METHODS
+from ria_core.rollout import RandomPolicy, collect
+from ria_core.training import action_bounds, build_model, make_agent
+
+
+def plan_step_seconds(config: Config, n_envs: int, steps: int, split: str, warmup: bool) -> float:
+    """Seconds per batched real step of MPC for ``n_envs`` environments."""
+    torch.manual_seed(0)
+    model = build_model(config).eval()
+    agent = make_agent(model, config, seed=0)
+    if warmup:
+        collect(config.env, split, n_envs, agent, seed=0, max_steps=1)
+    start = time.perf_counter()
+    collect(config.env, split, n_envs, agent, seed=0, max_steps=steps)
+    return (time.perf_counter() - start) / steps
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=10, help="gradient steps timed per case")
+    parser.add_argument("--plan-steps", type=int, default=2, help="real steps timed per case")
+    args = parser.parse_args()
+
+    paper = Config.for_scale("paper", env="pendulum", method="ria")
+    spec = get_family("pendulum")
+    ep_len = spec.episode_length
+    per_iter = paper.episodes_per_iteration * ep_len
+    low, high = action_bounds("pendulum")
+    # The dataset of the last iteration: what training and memory face at the end of a run.
+    data = TransitionDataset(history_len=paper.model.history_len)
+    data.add(
+        collect(
+            "pendulum",
+            "train",
+            paper.iterations * paper.episodes_per_iteration,
+            RandomPolicy(low, high, seed=0),
+            seed=0,
+        )
+    )
+
+    step_cases = {
+        "ria, exact ACDE (paper preset)": (paper, METHODS["ria"]),
+        "ria, ACDE 32 states x 1 member": (
+            paper.replace(acde_states=32, acde_members=1),
+            METHODS["ria"],
+        ),
+        "prediction only": (paper, PREDICTION_ONLY),
+    }
+    step_s = {name: time_steps(c, m, data, args.repeats) for name, (c, m) in step_cases.items()}
+    grad_steps = sum(
+        paper.epochs_per_iteration * max(1, (it + 1) * per_iter // paper.batch_size)
+        for it in range(paper.iterations)
+    )
+
+    n_eval = len(pick_settings(paper, "test")) * paper.eval_episodes_per_setting
+    plan_s: dict[str, dict[str, float]] = {}
+    for precision in ("float32", "bfloat16"):
+        cfg = paper.replace(planner={"precision": precision})
+        plan_s[precision] = {
+            "collect (10 envs)": plan_step_seconds(
+                cfg, paper.episodes_per_iteration, args.plan_steps, "train", warmup=True
+            ),
+            # One step without a warm-up: it costs minutes, and first-call overheads are
+            # negligible next to it (the collect case above already warmed the code paths).
+            f"evaluate ({n_eval} envs)": plan_step_seconds(cfg, n_eval, 1, "test", warmup=False),
+        }
+    mpc_steps = (paper.iterations - 1) * math.ceil(paper.episodes_per_iteration / 10) * ep_len
+
+    def project(step_case: str, precision: str) -> dict[str, float]:
+        collect_s, eval_s = plan_s[precision].values()
+        parts = {
+            "training": grad_steps * step_s[step_case],
+            "MPC collection": mpc_steps * collect_s,
+            "evaluation": ep_len * eval_s,
+        }
+        parts["total"] = sum(parts.values())
+        return parts
+
+    projections = {
+        f"{case} + {precision} planning": project(case, precision)
+        for case in ("ria, exact ACDE (paper preset)", "ria, ACDE 32 states x 1 member")
+        for precision in ("float32", "bfloat16")
+    }
+    peak_gib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
+
+    print(f"pendulum, paper protocol: {grad_steps} gradient steps, {mpc_steps} batched MPC steps")
+    print(f"(10 envs), {ep_len} batched evaluation steps ({n_eval} envs)")
+    print(f"torch threads: {torch.get_num_threads()}")
+    for name, t in step_s.items():
+        print(f"  gradient step, {name:38s} {t:8.4f} s")
+    for precision, parts in plan_s.items():
+        for name, t in parts.items():
+            print(f"  real step, {name} {precision:9s}{'':8s} {t:8.3f} s")
+    print(f"{'projection':58s} {'train':>7s} {'collect':>8s} {'eval':>7s} {'total h':>8s}")
+    for name, p in projections.items():
+        print(
+            f"{name:58s} {p['training'] / 3600:7.2f} {p['MPC collection'] / 3600:8.2f} "
+            f"{p['evaluation'] / 3600:7.2f} {p['total'] / 3600:8.2f}"
+        )
+    print(f"peak resident memory of this process: {peak_gib:.2f} GiB")
+
+    out = Path(__file__).parent / "results" / "paper_run.json"
+    out.parent.mkdir(exist_ok=True)
+    result = {
+        "family": "pendulum",
+        "config": paper.to_dict(),
+        "gradient_steps": grad_steps,
+        "batched_mpc_steps": mpc_steps,
+        "eval_envs": n_eval,
+        "seconds_per_gradient_step": step_s,
+        "seconds_per_batched_real_step": plan_s,
+        "projected_seconds": projections,
+        "peak_rss_gib": peak_gib,
+        "torch": torch.__version__,
+        "threads": torch.get_num_threads(),
+        "machine": platform.machine(),
+    }
+    out.write_text(json.dumps(result, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()
