@@ -294,10 +294,13 @@ def _paper() -> Config:
         epochs_per_iteration=50,
         batch_size=128,
         model=ModelConfig(),
+        # bfloat16 model matmuls where the hardware has them natively (about 3x faster planning
+        # on AMX CPUs, candidate returns within 0.3%: tests/test_planning.py), else float32.
         planner=PlannerConfig(
             horizon=30,
             particles=20,
             cem=CEMConfig(population=200, elites=50, iterations=5, alpha=0.1),
+            precision="auto",
         ),
         eval_episodes_per_setting=10,
     )

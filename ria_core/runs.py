@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from ria_core.config import Config, cache_dir
+from ria_core.planning import resolve_precision
 from ria_core.training import TrainResult, load_run, train
 
 
@@ -101,6 +102,9 @@ def evaluate_run(result: TrainResult, progress: bool = False) -> dict[str, Any]:
             "evaluate_prediction": time.perf_counter() - t0,
         },
         "code_version": code_version(),
+        "planner_precision": resolve_precision(
+            config.planner.precision, next(result.model.parameters()).device
+        ),
         "config": config.to_dict(),
     }
     if result.run_dir is not None:
