@@ -35,7 +35,7 @@
 #
 # ```bash
 # ria sweep --envs pendulum \
-#     --methods ria,no_intervention,true_label,pets,cadm,tmcl,tmcl_no_adapt \
+#     --methods ria,no_intervention,true_label,pets,cadm,tmcl,tmcl_no_adapt,ria_backward \
 #     --seeds 0,1,2 --scale book --out results/book
 # ```
 #
@@ -52,7 +52,8 @@ import matplotlib.pyplot as plt
 import pandas as pd
 
 from ria_core import Config, paper
-from ria_core.results import load_results, mean_std_table, with_paper
+from ria_core.methods import METHODS
+from ria_core.results import load_results, mean_std_table, paired_difference, with_paper
 from ria_core.runs import cached_run
 
 RESULTS = Path("..") / "results" / "book"
@@ -60,6 +61,30 @@ df = load_results(RESULTS) if RESULTS.exists() else pd.DataFrame()
 print(f"{len(df)} stored runs in {RESULTS}")
 if not df.empty:
     print("scales:", sorted(df["scale"].unique()), "| methods:", sorted(df["method"].unique()))
+
+# %% [markdown]
+# ## The methods: one trainer, different switches
+#
+# Every method below is a `MethodSpec` of `ria_core.methods`: the same data pipeline, networks,
+# optimiser, budget, seeds and planner, with parts of the model and terms of the loss switched
+# on or off. That is what makes the comparison fair. ReBAL and GrBAL (meta-learning baselines
+# whose numbers the paper copies from CaDM's paper) are not reimplemented here.
+
+# %%
+pd.DataFrame(
+    [
+        {
+            "method": m.name,
+            "context z": m.uses_context,
+            "relation loss": m.relation,
+            "dist loss": m.dist,
+            "backward model": m.backward_weight,
+            "heads": m.n_heads,
+            "description": m.description,
+        }
+        for m in METHODS.values()
+    ]
+).set_index("method")
 
 # %% [markdown]
 # ## Zero-shot returns on the unseen test settings (the paper's Table 1)
@@ -116,6 +141,28 @@ for metric in ("ari", "v_measure"):
         mean_std_table(df, f"cluster_{metric}", "pendulum", 3), paper_values
     )
 pd.concat(clusters, axis=1) if not df.empty else pd.DataFrame()
+
+# %% [markdown]
+# ## Does the backward model help RIA?
+#
+# The authors' released code trains a backward model $b(s', a, \hat z) \to s - s'$ beside $f$
+# and averages its ACDE with the forward one before turning distances into the weights $w$
+# (the paper does not mention it). `ria_backward` is exactly that; `ria` is the paper's
+# description. Runs with the same seed collect in the same settings, so we compare them seed
+# by seed: a positive return difference or a negative error difference favours the backward
+# model.
+
+# %%
+for column in ("test_return", "pred_error_test", "cluster_ari"):
+    diff = paired_difference(df, column, "pendulum", "ria_backward", "ria")
+    if diff.empty:
+        print(f"{column}: no seed with both runs stored")
+        continue
+    d = diff["difference"]
+    print(
+        f"{column:16s} ria_backward - ria per seed: {d.round(4).tolist()}  "
+        f"mean {d.mean():+.4f}, std {d.std(ddof=0):.4f} over {len(d)} seeds"
+    )
 
 # %% [markdown]
 # ## Where we disagree with the paper

@@ -61,3 +61,23 @@ def with_paper(table: pd.DataFrame, paper_values: dict[str, float]) -> pd.DataFr
         paper_values.get(paper.METHOD_NAMES.get(method, method), np.nan) for method in out.index
     ]
     return out
+
+
+def paired_difference(
+    df: pd.DataFrame, column: str, env: str, method: str, baseline: str
+) -> pd.DataFrame:
+    """Per-seed ``method - baseline`` differences of ``column`` on the seeds both have.
+
+    Runs with the same seed share their collected settings and initial draws, so the paired
+    difference has less noise than the difference of two means. Returns one row per shared
+    seed (``method``, ``baseline``, ``difference``), empty when no seed is shared.
+    """
+    cols = ["seed", method, baseline, "difference"]
+    if df.empty or column not in df:
+        return pd.DataFrame(columns=cols)
+    sub = df[df["env"] == env].pivot_table(index="seed", columns="method", values=column)
+    if method not in sub or baseline not in sub:
+        return pd.DataFrame(columns=cols)
+    out = sub[[method, baseline]].dropna()
+    out["difference"] = out[method] - out[baseline]
+    return out.reset_index()[cols]

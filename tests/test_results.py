@@ -5,7 +5,7 @@ import json
 import pytest
 
 from ria_core.paper import TEST_RETURNS
-from ria_core.results import load_results, mean_std_table, with_paper
+from ria_core.results import load_results, mean_std_table, paired_difference, with_paper
 
 
 def _write(folder, method, seed, ret):
@@ -40,3 +40,16 @@ def test_empty_results_give_empty_tables(tmp_path):
     df = load_results(tmp_path)
     assert df.empty
     assert mean_std_table(df, "test_return", "pendulum").empty
+
+
+def test_paired_difference_uses_shared_seeds_only(tmp_path):
+    _write(tmp_path, "ria", 0, -600.0)
+    _write(tmp_path, "ria", 1, -700.0)
+    _write(tmp_path, "ria_backward", 1, -650.0)
+    _write(tmp_path, "ria_backward", 2, -500.0)
+    df = load_results(tmp_path)
+    diff = paired_difference(df, "test_return", "pendulum", "ria_backward", "ria")
+    assert diff["seed"].tolist() == [1]
+    assert diff["difference"].tolist() == [50.0]
+    assert paired_difference(df, "test_return", "pendulum", "tmcl", "ria").empty
+    assert paired_difference(load_results(tmp_path / "none"), "test_return", "x", "a", "b").empty
