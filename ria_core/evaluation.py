@@ -15,6 +15,9 @@ Definitions (also stated in the book):
 * **Open-loop error curve**: from a start step t0 >= k, roll the model forward h steps on the
   real actions, z held at its value from the real history before t0; the error after step j is
   the mean squared error between the predicted and the real observation j steps ahead.
+
+Both errors use what the model holds fixed when it plans (``planning_context``): z, and for
+TMCL the head it chooses at test time from the same history (adapted or the mean over heads).
 """
 
 from __future__ import annotations
@@ -135,7 +138,7 @@ def prediction_error(
     total, count = 0.0, 0
     for start in range(0, n, batch):
         b = data.batch(np.arange(start, min(n, start + batch)))
-        z = model.encode(b.history)
+        z = model.planning_context(b.history)
         pred = model.predict_next_obs(
             model._expand(b.obs), model._expand(b.act), model._expand(z)
         ).mean(dim=0)
@@ -166,7 +169,7 @@ def open_loop_errors(
         )
         idx = f["offset"][i] + t0s
         b = data.batch(idx)
-        z = model._expand(model.encode(b.history))
+        z = model._expand(model.planning_context(b.history))
         obs = model._expand(b.obs)
         for j in range(horizon):
             act = torch.as_tensor(traj.act[t0s + j])

@@ -46,6 +46,31 @@ def pairwise_l1(mu: Tensor) -> Tensor:
     return 0.5 * (dist + dist.mT)
 
 
+def pairwise_l1_at(mu: Tensor, rows: Tensor, cols: Tensor) -> Tensor:
+    """The ACDE distances of chosen pairs only: ``out[..., p] = pairwise_l1(mu)[..., rows[p],
+    cols[p]]`` (up to float rounding), without the other B^2 - P pairs.
+
+    The dist loss needs gradients only through the same-trajectory pairs, a few percent of
+    all pairs; the full matrix for the weights w needs none. Splitting the two saves the
+    backward of :func:`pairwise_l1` over the whole B x B matrix.
+
+    Args:
+        mu: ``[..., S, B, d]`` as for :func:`pairwise_l1`.
+        rows, cols: ``[P]`` integer context indices of the pairs.
+
+    Returns:
+        ``[..., P]``.
+    """
+    if mu.dim() < 3:
+        raise ValueError(f"mu must have shape [..., S, B, d], got {tuple(mu.shape)}")
+    if rows.shape != cols.shape or rows.dim() != 1:
+        raise ValueError(
+            f"rows and cols must be [P] index tensors, got {tuple(rows.shape)}, {tuple(cols.shape)}"
+        )
+    diff = mu.index_select(-2, rows) - mu.index_select(-2, cols)  # [..., S, P, d]
+    return diff.abs().mean(dim=(-3, -1))
+
+
 def acde(
     mean_fn: MeanFn,
     obs: Tensor,

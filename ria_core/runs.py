@@ -128,7 +128,7 @@ def prepare_run_dir(out: Path, config: Config, force: bool) -> None:
     if out.exists() and any(out.iterdir()):
         if not force:
             old = out / "config.json"
-            if old.exists() and json.loads(old.read_text()) != config.to_dict():
+            if old.exists() and not stored_config_matches(old, config):
                 raise FileExistsError(
                     f"{out} holds a run with a different config; choose another folder or "
                     "pass force=True (--force) to overwrite it"
@@ -138,11 +138,25 @@ def prepare_run_dir(out: Path, config: Config, force: bool) -> None:
     out.mkdir(parents=True, exist_ok=True)
 
 
+def stored_config_matches(path: Path, config: Config) -> bool:
+    """Whether the ``config.json`` at ``path`` describes ``config``.
+
+    The stored dict is read back through :meth:`Config.from_dict`, so a knob added to the
+    library later, whose default reproduces the old behaviour, does not make old runs look
+    different; a stored key the library no longer knows does.
+    """
+    try:
+        stored = Config.from_dict(json.loads(path.read_text()))
+    except (TypeError, ValueError):
+        return False
+    return stored.to_dict() == config.to_dict()
+
+
 def is_complete(run_dir: Path, config: Config | None = None) -> bool:
     """Whether ``run_dir`` holds a finished, evaluated run (of ``config``, when given)."""
     if not (run_dir / "metrics.json").exists() or not (run_dir / "config.json").exists():
         return False
-    return config is None or json.loads((run_dir / "config.json").read_text()) == config.to_dict()
+    return config is None or stored_config_matches(run_dir / "config.json", config)
 
 
 def cached_run(

@@ -8,7 +8,6 @@ is an error unless ``force``.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from joblib import Parallel, delayed
@@ -49,7 +48,7 @@ def sweep(
 
     With ``analyse``, runs of methods that learn a context also get ``ria analyse``'s files.
     """
-    from ria_core.runs import is_complete
+    from ria_core.runs import is_complete, stored_config_matches
 
     todo, rows = [], []
     for env in envs:
@@ -64,7 +63,7 @@ def sweep(
                 if (
                     (run_dir / "metrics.json").exists()
                     and old.exists()
-                    and json.loads(old.read_text()) != config.to_dict()
+                    and not stored_config_matches(old, config)
                     and not force
                 ):
                     raise FileExistsError(

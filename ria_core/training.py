@@ -32,7 +32,7 @@ from tqdm.auto import tqdm
 from ria_core.config import Config
 from ria_core.data import Batch, SegmentSampler, TransitionDataset
 from ria_core.envs import get_family, make
-from ria_core.intervention import pairwise_l1, similarity_weights
+from ria_core.intervention import pairwise_l1, pairwise_l1_at, similarity_weights
 from ria_core.losses import dist_loss, gaussian_nll, relation_loss
 from ria_core.methods import MethodSpec, get_method
 from ria_core.model import ContextualDynamics
@@ -121,7 +121,6 @@ def compute_losses(
     terms["reg"] = model.dynamics.regularization() / model.ensemble_size
 
     needs_d = method.relation == "intervention" or method.dist != "none"
-    d = None
     if needs_d:
         obs, act, next_obs = batch.obs, batch.act, batch.next_obs
         if config.acde_states is not None and config.acde_states < len(obs):
@@ -132,16 +131,30 @@ def compute_losses(
         if config.acde_members is not None and config.acde_members < model.ensemble_size:
             members = torch.randperm(model.ensemble_size, generator=generator, device=obs.device)
             members = members[: config.acde_members]
-        # Per member [E, B, B], then averaged: the distance as the ensemble sees it.
-        d = pairwise_l1(model.pairwise_mean(obs, act, z, members)).mean(dim=0)
-    d_w = d
-    if method.backward_in_weights:
-        # w carries no gradient, so the backward ACDE needs none either.
-        with torch.no_grad():
-            d_back = pairwise_l1(model.backward_pairwise_mean(next_obs, act, z, members))
-        d_w = 0.5 * (d.detach() + d_back.mean(dim=0))
+        # [E', S, B, ds]: every state under every context, for the members in use. Only the
+        # dist loss needs its gradient.
+        with torch.set_grad_enabled(torch.is_grad_enabled() and method.dist != "none"):
+            mu = model.pairwise_mean(obs, act, z, members)
 
     same_traj = batch.same_trajectory()
+    d_w = None  # the B x B ACDE behind the weights w: no gradient (w is a constant target)
+    if method.relation == "intervention":
+        with torch.no_grad():
+            # Per member [E, B, B], then averaged: the distance as the ensemble sees it.
+            d_w = pairwise_l1(mu).mean(dim=0)
+            if method.backward_in_weights:
+                d_back = pairwise_l1(model.backward_pairwise_mean(next_obs, act, z, members))
+                d_w = 0.5 * (d_w + d_back.mean(dim=0))
+    d_dist = None  # the ACDE with gradient, at the pairs the dist loss uses only
+    if method.dist != "none":
+        same = same_traj if method.dist == "trajectory" else batch.same_environment()
+        rows, cols = torch.nonzero(
+            same & ~torch.eye(len(same), dtype=torch.bool, device=same.device), as_tuple=True
+        )
+        d_pairs = pairwise_l1_at(mu, rows, cols).mean(dim=0)  # [P]
+        d_dist = torch.zeros(same.shape, dtype=d_pairs.dtype, device=d_pairs.device)
+        d_dist = d_dist.index_put((rows, cols), d_pairs)
+
     if method.relation != "none":
         logits = model.head.pairwise_logits(z)
         if method.relation == "intervention":
@@ -153,8 +166,7 @@ def compute_losses(
         else:  # true_label: the oracle knows which samples share an environment
             terms["relation"] = relation_loss(logits, batch.same_environment())
     if method.dist != "none":
-        same = same_traj if method.dist == "trajectory" else batch.same_environment()
-        terms["dist"] = dist_loss(d, same)
+        terms["dist"] = dist_loss(d_dist, same)
     if model.backward_model is not None:
         x_back = model._expand(model.model_input(batch.next_obs, batch.act))
         b_mean, b_log_var = model.backward_model(x_back, model._expand(z))

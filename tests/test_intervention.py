@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from torch import nn
 
-from ria_core.intervention import acde, pairwise_l1, similarity_weights
+from ria_core.intervention import acde, pairwise_l1, pairwise_l1_at, similarity_weights
 from ria_core.models import GaussianEnsemble
 
 FAST = settings(max_examples=15, deadline=None)
@@ -273,3 +273,19 @@ def test_similarity_weights_per_matrix_over_leading_dims():
     w = similarity_weights(d)
     torch.testing.assert_close(w[0], similarity_weights(d[0]))
     torch.testing.assert_close(w[1], similarity_weights(d[1]))
+
+
+def test_pairwise_l1_at_equals_the_full_matrix_at_those_pairs_with_gradients():
+    gen = torch.Generator().manual_seed(3)
+    mu = torch.randn(2, 7, 5, 3, generator=gen, requires_grad=True)
+    rows, cols = torch.tensor([0, 1, 4, 2]), torch.tensor([1, 0, 2, 2])
+    full = pairwise_l1(mu)
+    some = pairwise_l1_at(mu, rows, cols)
+    assert some.shape == (2, 4)
+    torch.testing.assert_close(some, full[:, rows, cols])
+    assert torch.all(some[:, 3] == 0)  # a pair with itself
+    (g_full,) = torch.autograd.grad(full[:, rows, cols].sum(), mu)
+    (g_some,) = torch.autograd.grad(pairwise_l1_at(mu, rows, cols).sum(), mu)
+    torch.testing.assert_close(g_some, g_full)
+    with pytest.raises(ValueError, match="rows and cols"):
+        pairwise_l1_at(mu, rows, cols[:2])

@@ -7,6 +7,7 @@ import pytest
 from ria_core.analysis.report import FILES
 from ria_core.cli import main
 from ria_core.config import Config
+from ria_core.methods import METHODS
 from ria_core.sweep import run_dir_for
 
 
@@ -82,3 +83,36 @@ def test_second_sweep_does_nothing_new(tmp_path, capsys):
     assert main(argv) == 0
     assert "skipped" in capsys.readouterr().out
     assert (run_dir / "metrics.json").stat().st_mtime_ns == stamp
+
+
+@pytest.mark.parametrize("method", sorted(METHODS))
+def test_every_method_runs_and_evaluates(tmp_path, method):
+    """`ria run` end to end for each method: training, returns and both prediction errors
+    (TMCL predicts with its test-time head choice, which the evaluation must pass on)."""
+    import math
+
+    from ria_core.runs import run
+
+    cfg = Config.for_scale("smoke", method=method, iterations=1, eval_transitions=400)
+    metrics = run(cfg, tmp_path / method, progress=False)
+    assert math.isfinite(metrics["test_return"]["mean"])
+    for split in ("test", "train"):
+        assert math.isfinite(metrics["prediction_error"][split])
+        assert all(math.isfinite(e) for e in metrics["open_loop_error"][split])
+    assert (tmp_path / method / "metrics.json").exists()
+
+
+def test_a_stored_config_missing_a_new_default_knob_still_matches(tmp_path):
+    """Runs stored before a knob existed stay complete when the knob's default is in use."""
+    from ria_core.runs import stored_config_matches
+
+    cfg = Config.for_scale("smoke")
+    stored = cfg.to_dict()
+    del stored["planner"]["precision"]
+    path = tmp_path / "config.json"
+    path.write_text(json.dumps(stored))
+    assert stored_config_matches(path, cfg)
+    assert not stored_config_matches(path, cfg.replace(planner={"precision": "bfloat16"}))
+    stored["no_such_knob"] = 1
+    path.write_text(json.dumps(stored))
+    assert not stored_config_matches(path, cfg)

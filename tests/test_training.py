@@ -130,3 +130,39 @@ def test_backward_in_weights_needs_a_backward_model():
 
     with pytest.raises(ValueError, match="backward_in_weights needs"):
         MethodSpec("x", "x", True, None, "intervention", "trajectory", backward_in_weights=True)
+
+
+@pytest.mark.parametrize("method", ["ria", "true_label"])
+def test_dist_loss_and_weights_match_the_full_acde_matrix(method):
+    """The trainer splits the ACDE (no-gradient B x B matrix for w, gradient only at the dist
+    loss's pairs); loss values and gradients equal the direct eq. 5 -> eq. 6 computation."""
+    from ria_core.intervention import pairwise_l1, similarity_weights
+    from ria_core.losses import dist_loss, relation_loss
+
+    cfg = _cfg(method, acde_states=None, acde_members=None)
+    result = train(cfg.replace(epochs_per_iteration=1), progress=False)
+    model, spec = result.model, METHODS[method]
+    batch = result.dataset.batch(np.arange(0, 800, 25))
+    params = [p for p in model.parameters() if p.requires_grad]
+
+    terms = compute_losses(model, batch, spec, cfg)
+    fast = torch.autograd.grad(terms["dist"] + terms["relation"], params, allow_unused=True)
+
+    z = model.encode(batch.history)
+    d = pairwise_l1(model.pairwise_mean(batch.obs, batch.act, z)).mean(dim=0)
+    logits = model.head.pairwise_logits(z)
+    if method == "ria":
+        same = batch.same_trajectory()
+        relation = relation_loss(logits, same, similarity_weights(d.detach(), cfg.beta))
+    else:
+        same = batch.same_environment()
+        relation = relation_loss(logits, same)
+    dist = dist_loss(d, same)
+    slow = torch.autograd.grad(dist + relation, params, allow_unused=True)
+    torch.testing.assert_close(terms["dist"], dist, rtol=1e-5, atol=1e-7)
+    torch.testing.assert_close(terms["relation"], relation, rtol=1e-5, atol=1e-7)
+    for g_fast, g_slow in zip(fast, slow, strict=True):
+        if g_slow is None:
+            assert g_fast is None or torch.all(g_fast == 0)
+        else:
+            torch.testing.assert_close(g_fast, g_slow, rtol=1e-4, atol=1e-6)
