@@ -143,13 +143,14 @@ def stored_config_matches(path: Path, config: Config) -> bool:
 
     The stored dict is read back through :meth:`Config.from_dict`, so a knob added to the
     library later, whose default reproduces the old behaviour, does not make old runs look
-    different; a stored key the library no longer knows does.
+    different; a stored key the library no longer knows does. ``threads`` is ignored: it is how
+    fast a run went (``ria sweep --jobs`` sets it), not what the run was.
     """
     try:
         stored = Config.from_dict(json.loads(path.read_text()))
     except (TypeError, ValueError):
         return False
-    return stored.to_dict() == config.to_dict()
+    return stored.replace(threads=None).to_dict() == config.replace(threads=None).to_dict()
 
 
 def is_complete(run_dir: Path, config: Config | None = None) -> bool:

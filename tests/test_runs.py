@@ -116,3 +116,20 @@ def test_a_stored_config_missing_a_new_default_knob_still_matches(tmp_path):
     stored["no_such_knob"] = 1
     path.write_text(json.dumps(stored))
     assert not stored_config_matches(path, cfg)
+
+
+def test_a_parallel_sweep_resumes(tmp_path, capsys):
+    """`--jobs 2` stores threads=1 in each run's config; a second call still skips them."""
+    args = ["sweep", "--scale", "smoke", "--methods", "pets", "--seeds", "0,1", "--jobs", "2"]
+    args += ["--out", str(tmp_path), "--no-analyse"]
+    assert main(args) == 0
+    stored = json.loads((run_dir_for(tmp_path, "pendulum", "pets", 0) / "config.json").read_text())
+    assert stored["threads"] == 1
+    stamp = (run_dir_for(tmp_path, "pendulum", "pets", 1) / "metrics.json").stat().st_mtime_ns
+    capsys.readouterr()
+    assert main(args) == 0
+    statuses = [line.split()[0] for line in capsys.readouterr().out.splitlines()]
+    assert statuses == ["skipped", "skipped"]
+    assert (
+        run_dir_for(tmp_path, "pendulum", "pets", 1) / "metrics.json"
+    ).stat().st_mtime_ns == stamp
