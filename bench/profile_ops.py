@@ -1,0 +1,87 @@
+"""Where the time goes: the top operators of a `ria` gradient step or of one CEM iteration.
+
+Runs ``torch.profiler`` (operator level: it shows which tensor operations dominate, which a
+Python-level sampler such as pyinstrument lumps into the calls that issue them) and prints
+the top entries by self CPU time.
+
+    python bench/profile_ops.py ria_step         # paper settings, exact ACDE, 10 steps
+    python bench/profile_ops.py prediction_step  # the same model, prediction loss only
+    python bench/profile_ops.py planning         # one CEM iteration, 10 envs, paper CEM
+    python bench/profile_ops.py planning --precision bfloat16
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+import torch
+from ria_step import PREDICTION_ONLY
+from torch.profiler import profile
+
+from ria_core import Config
+from ria_core.data import SegmentSampler, TransitionDataset
+from ria_core.methods import METHODS
+from ria_core.rollout import RandomPolicy, collect
+from ria_core.training import action_bounds, build_model, compute_losses, make_agent
+
+
+def profile_steps(method_name: str, steps: int) -> profile:
+    paper = Config.for_scale("paper", env="pendulum", method="ria")
+    low, high = action_bounds("pendulum")
+    data = TransitionDataset(history_len=paper.model.history_len)
+    data.add(collect("pendulum", "train", 20, RandomPolicy(low, high, seed=0), seed=0))
+    method = PREDICTION_ONLY if method_name == "prediction_step" else METHODS["ria"]
+    torch.manual_seed(0)
+    model = build_model(paper)
+    model.fit_normalizers(data)
+    opt = torch.optim.Adam(model.parameters(), lr=paper.lr)
+    rng = np.random.default_rng(0)
+    sampler = SegmentSampler(data, paper.batch_size, paper.segments_per_trajectory, rng)
+    batches = [data.batch(sampler.sample_index()) for _ in range(steps + 3)]
+
+    def step(batch):
+        terms = compute_losses(model, batch, method, paper)
+        opt.zero_grad()
+        terms["total"].backward()
+        opt.step()
+
+    for b in batches[:3]:
+        step(b)
+    with profile() as prof:
+        for b in batches[3:]:
+            step(b)
+    return prof
+
+
+def profile_planning(precision: str) -> profile:
+    paper = Config.for_scale("paper", env="pendulum", method="ria")
+    paper = paper.replace(planner={"precision": precision})
+    torch.manual_seed(0)
+    agent = make_agent(build_model(paper).eval(), paper, seed=0)
+    n, cem = 10, paper.planner.cem
+    obs, z = torch.randn(n, 3), torch.randn(n, paper.model.z_dim)
+    cand = torch.rand(n, cem.population, paper.planner.horizon, 1) * 4 - 2
+    with torch.inference_mode():
+        agent._returns(obs, z, cand)
+        with profile() as prof:
+            agent._returns(obs, z, cand)
+    return prof
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("what", choices=("ria_step", "prediction_step", "planning"))
+    parser.add_argument("--steps", type=int, default=10)
+    parser.add_argument("--precision", default="float32")
+    parser.add_argument("--rows", type=int, default=10)
+    args = parser.parse_args()
+    if args.what == "planning":
+        prof = profile_planning(args.precision)
+    else:
+        prof = profile_steps(args.what, args.steps)
+    print(prof.key_averages().table(sort_by="self_cpu_time_total", row_limit=args.rows))
+
+
+if __name__ == "__main__":
+    main()
