@@ -56,6 +56,8 @@ def main() -> None:
         for name, batch_size, precision in modes:
             cfg = config.replace(planner={"precision": precision})
             agent = make_agent(model, cfg, seed=0)
+            # Warm-up: first calls allocate buffers and pick kernels.
+            collect("pendulum", "train", 1, agent, seed=0, max_steps=1)
             start = time.perf_counter()
             collect(
                 "pendulum",
