@@ -7,7 +7,7 @@ candidates, 50 elites, 5 iterations and 20 particles (one computed per member: t
 the means). Prints real environment steps per second for both ways, in float32 and in bfloat16,
 and their ratios, and writes them to ``bench/results/planning_batched.json``.
 
-    python bench/planning_batched.py --steps 3        # shortened episodes (quick)
+    python bench/planning_batched.py --steps 3 --repeats 2   # shortened episodes (quick)
     python bench/planning_batched.py --device cuda    # full episodes on a GPU
 """
 
@@ -45,16 +45,18 @@ def main() -> None:
     steps = spec.episode_length if args.steps is None else min(args.steps, spec.episode_length)
     env_steps = args.episodes * steps
     modes = [
-        (f"{layout}, {precision}", batch_size, precision)
+        (f"{layout}, {precision}", batch_size, {"precision": precision})
         for precision in args.precision.split(",")
         for layout, batch_size in (("batched", None), ("one at a time", 1))
     ]
+    # The batched float32 case once more in a single model pass (no max_rows chunks).
+    modes.append(("batched, float32, one pass", None, {"precision": "float32", "max_rows": None}))
     times: dict[str, list[float]] = {name: [] for name, _, _ in modes}
     # Alternate the modes and keep each one's best time: on a shared CPU, other load only ever
     # slows a run down, so the minimum is the least disturbed estimate.
     for _ in range(args.repeats):
-        for name, batch_size, precision in modes:
-            cfg = config.replace(planner={"precision": precision})
+        for name, batch_size, planner in modes:
+            cfg = config.replace(planner=planner)
             agent = make_agent(model, cfg, seed=0)
             # Warm-up: first calls allocate buffers and pick kernels.
             collect("pendulum", "train", 1, agent, seed=0, max_steps=1)

@@ -383,3 +383,21 @@ def test_planning_precision_resolves_and_rejects_bad_values():
         ValueError, match="precision must be 'float32', 'bfloat16' or 'auto', got 'half'"
     ):
         PlannerConfig(precision="half")
+
+
+def test_planning_in_env_chunks_gives_the_same_returns():
+    """max_rows splits the environments into passes; each row's arithmetic is unchanged."""
+    gen = torch.Generator().manual_seed(2)
+    obs, z = torch.randn(5, 3, generator=gen), torch.randn(5, 10, generator=gen)
+    cand = torch.rand(5, 200, 30, 1, generator=gen) * 4 - 2
+    agent = _paper_sized_pendulum_agent("float32")
+    with torch.inference_mode():
+        agent.max_rows = None
+        whole = agent._returns(obs, z, cand)
+        agent.max_rows = 400  # two environments per pass: 2 + 2 + 1
+        chunked = agent._returns(obs, z, cand)
+    torch.testing.assert_close(chunked, whole, rtol=1e-6, atol=1e-4)
+    assert _paper_sized_pendulum_agent("float32").max_rows == 1024  # "auto" on a CPU
+    assert _paper_sized_pendulum_agent("bfloat16").max_rows is None
+    with pytest.raises(ValueError, match="max_rows must be a positive int"):
+        PlannerConfig(max_rows=0)

@@ -90,6 +90,14 @@ class PlannerConfig:
     the hardware does it natively (see :func:`resolve_precision`), float32 elsewhere, where
     bfloat16 would be emulated and slower."""
 
+    max_rows: int | Literal["auto"] | None = "auto"
+    """Most model rows per ensemble member in one forward pass; environments beyond that are
+    scored in consecutive chunks (the same numbers, computed in pieces). On a CPU in float32
+    the activations of ~1000 rows stay in cache, and 10 environments x 200 candidates in one
+    pass run about 1.5x slower than in chunks (``bench/planning_batched.py``); bfloat16 and
+    GPUs gain from large passes. ``"auto"``: 1024 for float32 on a CPU, no limit otherwise;
+    None: no limit."""
+
     def __post_init__(self) -> None:
         if self.horizon < 1:
             raise ValueError(f"PlannerConfig.horizon must be >= 1, got {self.horizon}")
@@ -98,6 +106,15 @@ class PlannerConfig:
         if self.propagation not in ("ts_inf", "mean"):
             raise ValueError(
                 f"PlannerConfig.propagation must be 'ts_inf' or 'mean', got {self.propagation!r}"
+            )
+        if (
+            self.max_rows is not None
+            and self.max_rows != "auto"
+            and (not isinstance(self.max_rows, int) or self.max_rows < 1)
+        ):
+            raise ValueError(
+                f"PlannerConfig.max_rows must be a positive int, 'auto' or None, "
+                f"got {self.max_rows!r}"
             )
         if self.precision not in ("float32", "bfloat16", "auto"):
             raise ValueError(
@@ -165,6 +182,11 @@ class MPCAgent:
         self.n_members = n_members
         self.precision = resolve_precision(cfg.precision, self.device)
         """The precision planning really uses (``cfg.precision`` with ``"auto"`` resolved)."""
+        self.max_rows = cfg.max_rows
+        """Rows per member per model pass (``cfg.max_rows`` with ``"auto"`` resolved)."""
+        if cfg.max_rows == "auto":
+            cpu32 = self.device.type == "cpu" and self.precision == "float32"
+            self.max_rows = 1024 if cpu32 else None
         low = torch.as_tensor(np.asarray(action_low, dtype=np.float32), device=self.device)
         high = torch.as_tensor(np.asarray(action_high, dtype=np.float32), device=self.device)
         self.act_dim = low.numel()
@@ -241,8 +263,20 @@ class MPCAgent:
             per_member = cfg.particles // n_members
         else:
             per_member = cfg.particles
-        lead = (n_members, n, pop, per_member)
         rows = n * pop * per_member
+        if self.max_rows is not None and n > 1 and rows > self.max_rows:
+            step = max(1, self.max_rows // (pop * per_member))
+            return torch.cat(
+                [
+                    self._returns(
+                        obs[i : i + step],
+                        None if z is None else z[i : i + step],
+                        cand[i : i + step],
+                    )
+                    for i in range(0, n, step)
+                ]
+            )
+        lead = (n_members, n, pop, per_member)
 
         def per_env(x: Tensor) -> Tensor:  # [n, f] -> [E, rows, f]
             return x[None, :, None, None].expand(*lead, x.shape[-1]).reshape(n_members, rows, -1)
