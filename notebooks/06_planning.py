@@ -34,10 +34,14 @@
 
 # %%
 # %matplotlib inline
+import json
+from pathlib import Path
+
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 import torch
+from IPython.display import display
 
 from ria_core import Config
 from ria_core.config import current_scale
@@ -195,6 +199,36 @@ print("predict_next_obs calls:", len(counter.predict_rows), "each on rows", coun
 # $E \times n \times P$ rows (members, environments, candidates): every candidate of every
 # environment is rolled out in one batch.
 #
+# ### What a real step costs at the paper's scale
+#
+# With the paper's planner one real step of one environment is $30 \times 5$ model steps on
+# $5 \times 200$ rows: 150,000 evaluations of a 4 x 200 network, about $4 \cdot 10^{10}$
+# floating-point operations. That arithmetic, not Python overhead, is what a CPU spends its
+# time on, so planning many environments in one batch helps far less on a CPU than on a GPU.
+# Two knobs of `PlannerConfig` matter here. `precision="bfloat16"` runs the model's matrix
+# products in bfloat16: fast on CPUs with AMX or AVX512-BF16 and on GPUs, and candidate
+# returns changed by about 0.3% on a random paper-sized model (`tests/test_planning.py`).
+# `max_rows` splits large batches into cache-sized passes in float32. The stored benchmark
+# below was measured by `python bench/planning_batched.py --steps 3 --repeats 2`
+# (`bench/README.md` names the machine); it is read from its JSON file, not recomputed here.
+
+# %%
+bench_file = Path("..") / "bench" / "results" / "planning_batched.json"
+if bench_file.exists():
+    bench = json.loads(bench_file.read_text())
+    print(
+        f"device: {bench['device']}, {bench['torch_threads']} torch threads, torch {bench['torch']}"
+    )
+    display(
+        pd.DataFrame(bench["results"])
+        .set_index("mode")[["seconds_per_env_step", "env_steps_per_s"]]
+        .assign(speedup=pd.Series(bench["speedup_over_one_at_a_time_float32"]))
+        .round(3)
+    )
+else:
+    print(f"no stored benchmark at {bench_file}")
+
+# %% [markdown]
 # ## A reference: planning with the true physics
 #
 # `TruePendulumModel` is gymnasium's pendulum written in torch. Given one $(m, l)$ per
