@@ -16,6 +16,11 @@ holds the final paper-sized dataset and a paper-sized planning step), and writes
 ``bench/results/paper_run.json``.
 
     python bench/paper_run.py [--repeats 10] [--plan-steps 2]
+    python bench/paper_run.py --validate     # also a real 2-iteration paper-scale run
+
+``--validate`` checks the projection: it runs ``ria run`` for real at paper scale, cut to 2
+iterations and 10 evaluation episodes (one per test setting, 10 settings), and prints its
+wall time beside the time the same measured parts predict for that cut protocol.
 """
 
 from __future__ import annotations
@@ -52,10 +57,49 @@ def plan_step_seconds(config: Config, n_envs: int, steps: int, split: str, warmu
     return (time.perf_counter() - start) / steps
 
 
+def validate(paper: Config, step_s: dict, plan_s: dict, ep_len: int) -> dict:
+    """A real paper-scale run cut to 2 iterations and 10 evaluation episodes, against the
+    projection of the same cut protocol from the measured parts."""
+    import tempfile
+
+    from ria_core.planning import resolve_precision
+    from ria_core.runs import run
+
+    cut = paper.replace(iterations=2, eval_settings=10, eval_episodes_per_setting=1)
+    precision = resolve_precision(cut.planner.precision, torch.device("cpu"))
+    per_iter = cut.episodes_per_iteration * ep_len
+    steps = sum(
+        cut.epochs_per_iteration * max(1, (it + 1) * per_iter // cut.batch_size)
+        for it in range(cut.iterations)
+    )
+    collect_s = plan_s[precision]["collect (10 envs)"]
+    projected = {
+        "training": steps * step_s["ria, exact ACDE (paper preset)"],
+        "MPC collection": (cut.iterations - 1) * ep_len * collect_s,
+        "evaluation": ep_len * collect_s,  # 10 environments, as the collection step
+    }
+    projected["total"] = sum(projected.values())
+    with tempfile.TemporaryDirectory() as tmp:
+        start = time.perf_counter()
+        metrics = run(cut, Path(tmp) / "run", progress=True)
+        actual = time.perf_counter() - start
+    print(f"validation ({cut.iterations} iterations, 10 evaluation episodes, {precision}):")
+    print(f"  projected {projected['total']:.0f} s, measured {actual:.0f} s")
+    print(f"  measured parts: {metrics['wall_time']}")
+    return {
+        "config": cut.to_dict(),
+        "projected_seconds": projected,
+        "measured_seconds": actual,
+        "wall_time": metrics["wall_time"],
+        "peak_rss_gib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20,
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=10, help="gradient steps timed per case")
     parser.add_argument("--plan-steps", type=int, default=2, help="real steps timed per case")
+    parser.add_argument("--validate", action="store_true", help="also a real 2-iteration run")
     args = parser.parse_args()
 
     paper = Config.for_scale("paper", env="pendulum", method="ria")
@@ -136,6 +180,8 @@ def main() -> None:
         )
     print(f"peak resident memory of this process: {peak_gib:.2f} GiB")
 
+    validation = validate(paper, step_s, plan_s, ep_len) if args.validate else None
+
     out = Path(__file__).parent / "results" / "paper_run.json"
     out.parent.mkdir(exist_ok=True)
     result = {
@@ -148,6 +194,7 @@ def main() -> None:
         "seconds_per_batched_real_step": plan_s,
         "projected_seconds": projections,
         "peak_rss_gib": peak_gib,
+        "validation": validation,
         "torch": torch.__version__,
         "threads": torch.get_num_threads(),
         "machine": platform.machine(),
