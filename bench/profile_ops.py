@@ -14,16 +14,15 @@ from __future__ import annotations
 
 import argparse
 
-import numpy as np
 import torch
-from ria_step import PREDICTION_ONLY
+from ria_step import PREDICTION_ONLY, make_stepper
 from torch.profiler import profile
 
 from ria_core import Config
-from ria_core.data import SegmentSampler, TransitionDataset
+from ria_core.data import TransitionDataset
 from ria_core.methods import METHODS
 from ria_core.rollout import RandomPolicy, collect
-from ria_core.training import action_bounds, build_model, compute_losses, make_agent
+from ria_core.training import action_bounds, build_model, make_agent
 
 
 def profile_steps(method_name: str, steps: int) -> profile:
@@ -32,20 +31,7 @@ def profile_steps(method_name: str, steps: int) -> profile:
     data = TransitionDataset(history_len=paper.model.history_len)
     data.add(collect("pendulum", "train", 20, RandomPolicy(low, high, seed=0), seed=0))
     method = PREDICTION_ONLY if method_name == "prediction_step" else METHODS["ria"]
-    torch.manual_seed(0)
-    model = build_model(paper)
-    model.fit_normalizers(data)
-    opt = torch.optim.Adam(model.parameters(), lr=paper.lr)
-    rng = np.random.default_rng(0)
-    sampler = SegmentSampler(data, paper.batch_size, paper.segments_per_trajectory, rng)
-    batches = [data.batch(sampler.sample_index()) for _ in range(steps + 3)]
-
-    def step(batch):
-        terms = compute_losses(model, batch, method, paper)
-        opt.zero_grad()
-        terms["total"].backward()
-        opt.step()
-
+    step, batches = make_stepper(paper, method, data, steps + 3)
     for b in batches[:3]:
         step(b)
     with profile() as prof:

@@ -34,7 +34,9 @@ PREDICTION_ONLY = MethodSpec(
 )
 
 
-def time_steps(config: Config, method: MethodSpec, data, repeats: int) -> float:
+def make_stepper(config: Config, method: MethodSpec, data, n_batches: int):
+    """A fresh model, its optimiser and ``n_batches`` batches; returns ``(step, batches)``,
+    where ``step(batch)`` is one full gradient step of ``method``."""
     torch.manual_seed(0)
     model = build_model(config.replace(method="ria"))
     model.fit_normalizers(data)
@@ -42,7 +44,7 @@ def time_steps(config: Config, method: MethodSpec, data, repeats: int) -> float:
     sampler = SegmentSampler(
         data, config.batch_size, config.segments_per_trajectory, np.random.default_rng(0)
     )
-    batches = [data.batch(sampler.sample_index()) for _ in range(repeats + 3)]
+    batches = [data.batch(sampler.sample_index()) for _ in range(n_batches)]
 
     def step(batch):
         terms = compute_losses(model, batch, method, config)
@@ -50,6 +52,12 @@ def time_steps(config: Config, method: MethodSpec, data, repeats: int) -> float:
         terms["total"].backward()
         opt.step()
 
+    return step, batches
+
+
+def time_steps(config: Config, method: MethodSpec, data, repeats: int) -> float:
+    """Mean seconds per gradient step over ``repeats`` steps, after 3 warm-up steps."""
+    step, batches = make_stepper(config, method, data, repeats + 3)
     for b in batches[:3]:
         step(b)
     start = time.perf_counter()
