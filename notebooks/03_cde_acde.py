@@ -410,6 +410,12 @@ print(f"per-member ACDE, averaged over members, / ACDE of the ensemble mean: {ra
 # of the ensemble mean, which `acde(model.mean_fn, ...)` computes; the ratio printed above says
 # by how much the members disagree about the effect of $\hat z$. The paper, with one
 # deterministic mean per member, does not distinguish the two.
+#
+# The two uses need different things: $w$ is a fixed target (no gradient) over all $B^2$
+# pairs, while the dist loss needs gradients, but only at its same-trajectory pairs. So the
+# trainer computes the grid of means once, takes `pairwise_l1` of it without gradient for
+# $w$, and `pairwise_l1_at` (the same distances at chosen pairs only) with gradient for the
+# dist loss. The values are identical; the backward pass skips the other pairs.
 # :::
 #
 # ### What it costs as the batch grows
