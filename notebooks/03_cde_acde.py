@@ -415,7 +415,8 @@ print(f"per-member ACDE, averaged over members, / ACDE of the ensemble mean: {ra
 # pairs, while the dist loss needs gradients, but only at its same-trajectory pairs. So the
 # trainer computes the grid of means once, takes `pairwise_l1` of it without gradient for
 # $w$, and `pairwise_l1_at` (the same distances at chosen pairs only) with gradient for the
-# dist loss. The values are identical; the backward pass skips the other pairs.
+# dist loss. Values and gradients are equal up to rounding (`tests/test_training.py`); the
+# backward pass skips the other pairs.
 # :::
 #
 # ### What it costs as the batch grows
