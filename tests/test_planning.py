@@ -401,3 +401,15 @@ def test_planning_in_env_chunks_gives_the_same_returns():
     assert _paper_sized_pendulum_agent("bfloat16").max_rows is None
     with pytest.raises(ValueError, match="max_rows must be a positive int"):
         PlannerConfig(max_rows=0)
+
+
+def test_auto_precision_follows_the_cpu(monkeypatch):
+    from ria_core.planning import resolve_precision
+
+    cpu = torch.device("cpu")
+    monkeypatch.setattr(torch.cpu, "_is_amx_tile_supported", lambda: False)
+    monkeypatch.setattr(torch.cpu, "_is_avx512_bf16_supported", lambda: False)
+    assert resolve_precision("auto", cpu) == "float32"  # emulated bfloat16 would be slower
+    monkeypatch.setattr(torch.cpu, "_is_avx512_bf16_supported", lambda: True)
+    assert resolve_precision("auto", cpu) == "bfloat16"
+    assert resolve_precision("float32", cpu) == "float32"
