@@ -60,6 +60,21 @@ def resolve_weight_decay(
     return decay
 
 
+def pets_regularization(
+    layers: Sequence[EnsembleLinear],
+    weight_decay: Sequence[float],
+    max_log_var: Tensor,
+    min_log_var: Tensor,
+) -> Tensor:
+    """PETS' extra loss terms, a scalar: ``sum_l weight_decay[l] * ||W_l||^2 / 2`` over the
+    layers' weights (not biases; the ``/ 2`` is TensorFlow's ``l2_loss``, as in PETS) plus
+    ``0.01 * sum(max_log_var - min_log_var)``."""
+    decay = sum(
+        c * 0.5 * layer.weight.square().sum() for c, layer in zip(weight_decay, layers, strict=True)
+    )
+    return decay + 0.01 * (max_log_var - min_log_var).sum()
+
+
 class EnsembleLinear(nn.Module):
     """E independent linear layers applied in one batched matmul.
 
@@ -334,11 +349,7 @@ class GaussianEnsemble(nn.Module):
         over members (as :func:`ria_core.losses.gaussian_nll`) they weigh E times more.
         """
         layers = [*self.hidden_layers, self.output_layer]
-        decay = sum(
-            c * 0.5 * layer.weight.square().sum()
-            for c, layer in zip(self.weight_decay, layers, strict=True)
-        )
-        return decay + 0.01 * (self.max_log_var - self.min_log_var).sum()
+        return pets_regularization(layers, self.weight_decay, self.max_log_var, self.min_log_var)
 
     def extra_repr(self) -> str:
         return (

@@ -19,7 +19,12 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from ria_core.models.ensemble import EnsembleLinear, GaussianEnsemble, resolve_weight_decay
+from ria_core.models.ensemble import (
+    EnsembleLinear,
+    GaussianEnsemble,
+    pets_regularization,
+    resolve_weight_decay,
+)
 
 MEAN_HEAD = -1
 """Head index meaning "the mean over heads" (see :meth:`MultiHeadGaussianEnsemble.forward`)."""
@@ -222,11 +227,7 @@ class MultiHeadGaussianEnsemble(nn.Module):
         layer), plus ``0.01 * sum(max_log_var - min_log_var)``.
         """
         layers = [*self.trunk, self.head_hidden, self.head_output]
-        decay = sum(
-            c * 0.5 * layer.weight.square().sum()
-            for c, layer in zip(self.weight_decay, layers, strict=True)
-        )
-        return decay + 0.01 * (self.max_log_var - self.min_log_var).sum()
+        return pets_regularization(layers, self.weight_decay, self.max_log_var, self.min_log_var)
 
     def extra_repr(self) -> str:
         return (
