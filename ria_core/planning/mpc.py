@@ -132,7 +132,9 @@ def resolve_precision(precision: str, device: torch.device) -> str:
     if device.type == "cuda":
         return "bfloat16" if torch.cuda.is_bf16_supported() else "float32"
     if device.type == "cpu":
-        native = torch.cpu._is_amx_tile_supported() or torch.cpu._is_avx512_bf16_supported()
+        # Private probes of torch.cpu; a torch without them counts as no native bfloat16.
+        probes = ("_is_amx_tile_supported", "_is_avx512_bf16_supported")
+        native = any(getattr(torch.cpu, name, lambda: False)() for name in probes)
         return "bfloat16" if native else "float32"
     return "float32"
 
