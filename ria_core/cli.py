@@ -89,9 +89,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
 def _print_metrics(metrics: dict) -> None:
     ret = metrics["test_return"]
     err = metrics["prediction_error"]
+    returns = (
+        "no returns (eval_returns=False)"
+        if ret is None
+        else f"test return {ret['mean']:.1f} +- {ret['std']:.1f} over {ret['episodes']} episodes"
+    )
     print(
-        f"{metrics['method']} on {metrics['env']} (seed {metrics['seed']}): "
-        f"test return {ret['mean']:.1f} +- {ret['std']:.1f} over {ret['episodes']} episodes; "
+        f"{metrics['method']} on {metrics['env']} (seed {metrics['seed']}): {returns}; "
         f"one-step MSE test {err['test']:.4g}, train {err['train']:.4g}"
     )
 

@@ -1,8 +1,9 @@
 """All knobs of a run in one dataclass, and the one place that decides problem size.
 
 The problem size is set by the ``RIA_SCALE`` environment variable, read only by
-:func:`current_scale`: ``smoke`` (CI, seconds), ``book`` (the built book, minutes) or ``paper``
-(the paper's protocol, hours). Notebooks and scripts ask for their configuration with
+:func:`current_scale`: ``smoke`` (CI, seconds), ``book`` (the built book, minutes), ``study``
+(the paper's model learning without its planner: minutes per run, the stored study of
+``results/study``) or ``paper`` (the paper's protocol, hours). Notebooks and scripts ask for their configuration with
 ``Config.for_scale()`` and never hard-code sizes, so one variable rescales everything.
 
 Example::
@@ -23,9 +24,10 @@ from typing import Any
 from ria_core.planning.cem import CEMConfig
 from ria_core.planning.mpc import PlannerConfig
 
-SCALES = ("smoke", "book", "paper")
+SCALES = ("smoke", "book", "study", "paper")
 """Allowed problem sizes: ``smoke`` for CI (seconds), ``book`` for the built book (minutes),
-``paper`` for the paper's protocol (hours)."""
+``study`` for the model-learning study (the paper's networks and losses, many gradient steps,
+random-action data, no planner; minutes per run), ``paper`` for the paper's protocol (hours)."""
 
 
 def current_scale() -> str:
@@ -92,11 +94,19 @@ class Config:
     """Training epochs over all data so far, after each collection (reference code: 50)."""
     max_steps_per_epoch: int | None = None
     """Cap on gradient steps per epoch (None: one pass over the data). Keeps small scales cheap."""
+    steps_per_epoch: int | None = None
+    """Exactly this many gradient steps per epoch, whatever the data size (None: one pass over
+    the data, capped by ``max_steps_per_epoch``). Fixes the budget of a run across families."""
     batch_size: int = 128
     """Samples per gradient step (paper: 128)."""
     segments_per_trajectory: int = 8
     """Samples drawn from each trajectory in a batch, so every sample has same-trajectory
     positives (batch_size must be a multiple of it)."""
+    future_length: int = 1
+    """M: transitions t ... t+M-1 that the one context from the window tau_{t-k:t-1} must
+    predict, one step each from the true states, in the NLL, the backward loss and the ACDE
+    (Algorithm 1's tau_{t:M}; the authors' run script: 5). 1: each context predicts only its
+    own next transition."""
     lr: float = 1e-3
     """Adam learning rate (paper: 0.001)."""
     beta: float = 0.6
@@ -119,6 +129,9 @@ class Config:
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     """MPC/CEM settings, for collection and for evaluation."""
 
+    eval_returns: bool = True
+    """Plan in the test settings and report zero-shot returns (False: model-only evaluation,
+    prediction errors and contexts; metrics.json then has ``test_return: null``)."""
     eval_episodes_per_setting: int = 10
     """Zero-shot evaluation: episodes per test setting (reference code: 10)."""
     eval_settings: int | None = None
@@ -127,6 +140,10 @@ class Config:
     """Held-out transitions per split for the one-step prediction error."""
     open_loop_horizon: int = 20
     """Length h of the open-loop error curve."""
+    curve_points: int = 0
+    """Points of the learning curve recorded during training (``curve.csv``: gradient steps,
+    train/test/pooled ARI of the contexts, train/test prediction error), evenly spaced over
+    the run's gradient steps; 0: none."""
     device: str = "cpu"
     """``cpu``, ``cuda`` or ``auto`` (a GPU when present)."""
     threads: int | None = None
@@ -179,9 +196,15 @@ class Config:
                 f"batch_size={self.batch_size} must be a multiple of "
                 f"segments_per_trajectory={self.segments_per_trajectory}"
             )
+        if self.steps_per_epoch is not None and self.steps_per_epoch < 1:
+            raise ValueError(f"steps_per_epoch must be >= 1 or None, got {self.steps_per_epoch}")
         for name in ("iterations", "episodes_per_iteration", "epochs_per_iteration", "batch_size"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.future_length < 1:
+            raise ValueError(f"future_length must be >= 1, got {self.future_length}")
+        if self.curve_points < 0:
+            raise ValueError(f"curve_points must be >= 0, got {self.curve_points}")
         if self.beta <= 0:
             raise ValueError(f"beta must be > 0, got {self.beta}")
         if self.model.history_features not in ("obs_act_delta", "delta_act"):
@@ -285,6 +308,35 @@ def _book() -> Config:
     )
 
 
+STUDY_EPOCHS = 30
+"""Epochs of 100 gradient steps in a ``study`` run (chosen from the measured learning curves,
+chapter 5)."""
+
+
+def _study() -> Config:
+    # The paper's networks, losses, beta, batch and future segment, with the compute spent on
+    # model learning: all data collected with random actions (the study asks what the model
+    # and its contexts learn, not how well a planner explores), many gradient steps, no planner.
+    return Config(
+        iterations=1,
+        episodes_per_iteration=40,
+        collect="random",
+        epochs_per_iteration=STUDY_EPOCHS,
+        steps_per_epoch=100,
+        batch_size=128,
+        segments_per_trajectory=8,
+        future_length=5,
+        acde_states=32,
+        acde_members=1,
+        tmcl_warmup_iterations=0,
+        model=ModelConfig(),
+        eval_returns=False,
+        eval_transitions=2000,
+        open_loop_horizon=20,
+        curve_points=10,
+    )
+
+
 def _paper() -> Config:
     # The paper's protocol (tables.json: hyperparameters_paper and _reference_code).
     return Config(
@@ -293,6 +345,7 @@ def _paper() -> Config:
         collect="mpc",
         epochs_per_iteration=50,
         batch_size=128,
+        future_length=5,
         model=ModelConfig(),
         # bfloat16 model matmuls where the hardware has them natively (batched planning 1.9x
         # faster on a 2-core AMX CPU, bench/README.md; candidate returns within 0.3%,
@@ -307,4 +360,4 @@ def _paper() -> Config:
     )
 
 
-_PRESETS = {"smoke": _smoke, "book": _book, "paper": _paper}
+_PRESETS = {"smoke": _smoke, "book": _book, "study": _study, "paper": _paper}

@@ -2,7 +2,9 @@
 
 A sample is one transition ``(obs, act, next_obs)`` at time t of a trajectory, together with the
 *history window* tau_{t-k:t-1}: the k raw transitions before t, each row ``[obs, act, next_obs]``,
-zero rows before the episode start. The sampler builds batches of several samples from each of
+zero rows before the episode start, and the *future segment* tau_{t:t+M-1}: the M transitions
+from t on (Algorithm 1's tau_{t:M}; M = ``future_length``). The one context encoded from the
+window must predict all M of them, so it cannot lean on what is local to the window. The sampler builds batches of several samples from each of
 a few trajectories, so every sample has same-trajectory positives for the relation loss (the
 authors' code formed positives only by chance).
 
@@ -56,10 +58,13 @@ class Batch:
     """A mini-batch of B samples (torch tensors on one device).
 
     Attributes:
-        obs: ``[B, ds]``; act: ``[B, da]``; next_obs: ``[B, ds]``.
+        obs: ``[B, ds]``; act: ``[B, da]``; next_obs: ``[B, ds]``: the transition at t, right
+            after the history window.
         history: ``[B, k, 2*ds + da]`` raw history windows (zero rows before the episode start).
         traj: ``[B]`` index of each sample's trajectory in the dataset.
         env_id: ``[B]`` true environment id (evaluation and the oracle only).
+        future_obs, future_act, future_next_obs: ``[B, M, .]``, the transitions t ... t+M-1 of
+            the same trajectory (``future_obs[:, 0] == obs``); None when not gathered.
     """
 
     obs: Tensor
@@ -68,6 +73,26 @@ class Batch:
     history: Tensor
     traj: Tensor
     env_id: Tensor
+    future_obs: Tensor | None = None
+    future_act: Tensor | None = None
+    future_next_obs: Tensor | None = None
+
+    @property
+    def future_length(self) -> int:
+        """M, the transitions each context predicts (1 when no future segment was gathered)."""
+        return 1 if self.future_obs is None else self.future_obs.shape[1]
+
+    def future_rows(self) -> tuple[Tensor, Tensor, Tensor]:
+        """The future segments flattened, sample-major: ``obs, act, next_obs [B*M, .]``; row
+        ``b * M + m`` is transition t+m of sample b (the row order of
+        ``z.repeat_interleave(M, 0)``)."""
+        if self.future_obs is None:
+            return self.obs, self.act, self.next_obs
+        return (
+            self.future_obs.flatten(0, 1),
+            self.future_act.flatten(0, 1),
+            self.future_next_obs.flatten(0, 1),
+        )
 
     def same_trajectory(self) -> Tensor:
         """``[B, B]`` bool: True where two samples come from the same trajectory."""
@@ -131,14 +156,25 @@ class TransitionDataset:
         flat_idx = np.where(valid, index[:, None] - k + np.arange(k)[None, :], 0)
         return f["rows"][flat_idx] * valid[..., None]
 
-    def batch(self, index: np.ndarray, device: torch.device | str = "cpu") -> Batch:
-        """The samples at flat ``index [B]`` as a :class:`Batch`."""
+    def batch(
+        self,
+        index: np.ndarray,
+        device: torch.device | str = "cpu",
+        future_length: int | None = None,
+    ) -> Batch:
+        """The samples at flat ``index [B]`` as a :class:`Batch`.
+
+        With ``future_length`` M, also gather each sample's future segment (transitions
+        t ... t+M-1); every sample must have M transitions left in its trajectory
+        (:class:`SegmentSampler` draws only such steps).
+        """
         f = self.flat
+        index = np.asarray(index)
 
         def as_t(x: np.ndarray) -> Tensor:
             return torch.as_tensor(x, device=device)
 
-        return Batch(
+        out = Batch(
             obs=as_t(f["obs"][index]),
             act=as_t(f["act"][index]),
             next_obs=as_t(f["next_obs"][index]),
@@ -146,6 +182,24 @@ class TransitionDataset:
             traj=as_t(f["traj"][index]),
             env_id=as_t(f["env_id"][index]),
         )
+        if future_length is not None:
+            if future_length < 1:
+                raise ValueError(f"future_length must be >= 1, got {future_length}")
+            fut = index[:, None] + np.arange(future_length)[None, :]  # [B, M]
+            lengths = np.array([len(t) for t in self.trajectories])
+            left = lengths[f["traj"][index]] - f["t"][index]  # transitions from t to the end
+            short = np.flatnonzero(left < future_length)
+            if len(short):
+                i = int(index[short[0]])
+                raise ValueError(
+                    f"sample {i} (step {int(f['t'][i])} of a trajectory of "
+                    f"{int(lengths[f['traj'][i]])}) has only {int(left[short[0]])} transitions "
+                    f"left, fewer than future_length={future_length}"
+                )
+            out.future_obs = as_t(f["obs"][fut])
+            out.future_act = as_t(f["act"][fut])
+            out.future_next_obs = as_t(f["next_obs"][fut])
+        return out
 
     # ------------------------------------------------------------------ persistence
     def save(self, path: str | Path) -> None:
@@ -191,7 +245,8 @@ class SegmentSampler:
     ``batch_size // per_trajectory`` distinct trajectories.
 
     An epoch visits about as many samples as the dataset holds; trajectories are drawn without
-    replacement within a batch, steps without replacement within a trajectory.
+    replacement within a batch, steps without replacement within a trajectory. Only steps with
+    ``future_length`` transitions left are drawn (with ``future_length=1``, every step).
     """
 
     def __init__(
@@ -200,22 +255,33 @@ class SegmentSampler:
         batch_size: int,
         per_trajectory: int,
         rng: np.random.Generator,
+        future_length: int = 1,
     ) -> None:
         if batch_size % per_trajectory:
             raise ValueError(
                 f"batch_size={batch_size} must be a multiple of per_trajectory={per_trajectory}"
             )
+        if future_length < 1:
+            raise ValueError(f"future_length must be >= 1, got {future_length}")
         self.dataset = dataset
         self.batch_size = batch_size
         self.per_trajectory = per_trajectory
         self.rng = rng
+        self.future_length = future_length
 
     def sample_index(self) -> np.ndarray:
         """Flat indices ``[batch_size]`` of one batch."""
         ds = self.dataset
         f = ds.flat
         n_traj = self.batch_size // self.per_trajectory
-        lengths = np.array([len(t) for t in ds.trajectories])
+        # Start steps with a whole future segment left: T - M + 1 of them per trajectory.
+        lengths = np.array([len(t) for t in ds.trajectories]) - (self.future_length - 1)
+        if (lengths < self.per_trajectory).any():
+            raise ValueError(
+                f"a trajectory of {int(lengths.min()) + self.future_length - 1} steps has fewer "
+                f"than per_trajectory={self.per_trajectory} start steps with "
+                f"future_length={self.future_length} transitions left"
+            )
         replace = n_traj > ds.n_trajectories
         trajs = self.rng.choice(ds.n_trajectories, size=n_traj, replace=replace)
         steps = [
@@ -223,10 +289,13 @@ class SegmentSampler:
         ]
         return (f["offset"][trajs][:, None] + np.stack(steps)).reshape(-1)
 
-    def epoch(self, max_steps: int | None = None) -> Iterator[np.ndarray]:
-        """Yield the flat indices of each batch of one epoch."""
+    def epoch(self, max_steps: int | None = None, steps: int | None = None) -> Iterator[np.ndarray]:
+        """Yield the flat indices of each batch of one epoch: ``steps`` batches when given,
+        else one pass over the data (``len // batch_size`` batches) capped at ``max_steps``."""
         n = max(1, len(self.dataset) // self.batch_size)
         if max_steps is not None:
             n = min(n, max_steps)
+        if steps is not None:
+            n = steps
         for _ in range(n):
             yield self.sample_index()

@@ -15,7 +15,15 @@ method                  context    z injection     relation loss               d
 ``tmcl``                yes        3 heads         off (winner-take-all heads) off
 ``tmcl_no_adapt``       yes        3 heads         as tmcl; mean over heads    off
 ``ria_backward``        yes        late            eq. 6, w from fwd + bwd     trajectory
+``ria_no_dist``         yes        late            eq. 6, trajectory + ACDE w  off
 ======================  =========  ==============  ==========================  ===========
+
+Every method with a relation loss uses the paper's relational head (one linear layer on
+``[z_i; z_j]``) unless its name ends in ``_symmetric``: ``ria_symmetric``,
+``no_intervention_symmetric`` and ``true_label_symmetric`` are the same methods with the
+symmetric head of :class:`ria_core.models.heads.SymmetricRelationalHead`, whose logit falls with
+the distance between the two contexts. The concat head is additive in z_i and z_j, so at its
+optimum the relation loss gives z almost no gradient (chapter 4 measures it).
 
 ``ria_backward`` is ``ria`` with a backward model b(s', a, z) -> s - s' trained beside f (weight
 0.5), whose ACDE is averaged with the forward one before it becomes the weights w, as in the
@@ -26,7 +34,7 @@ authors' released code; the dist loss still uses the forward ACDE only.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 
 @dataclass(frozen=True)
@@ -51,6 +59,8 @@ class MethodSpec:
     backward_in_weights: bool = False
     """Average the backward model's ACDE with the forward one for the weights w (needs
     ``relation="intervention"`` and ``backward_weight > 0``)."""
+    head: str | None = None
+    """Relational head (``concat`` or ``symmetric``); None: take ``ModelConfig.head``."""
     n_heads: int = 1
     """Prediction heads of f (TMCL: 3, multiple-choice learning over trajectory segments)."""
     adapt_heads: bool = False
@@ -58,6 +68,11 @@ class MethodSpec:
     transitions (True), or the mean over heads (False: ``tmcl_no_adapt``)."""
 
     def __post_init__(self) -> None:
+        if self.head not in (None, "concat", "symmetric"):
+            raise ValueError(
+                f"method {self.name!r}: head must be None, 'concat' or 'symmetric', "
+                f"got {self.head!r}"
+            )
         if self.backward_in_weights and (
             self.relation != "intervention" or self.backward_weight <= 0
         ):
@@ -142,8 +157,33 @@ METHODS: dict[str, MethodSpec] = {
             backward_weight=0.5,
             backward_in_weights=True,
         ),
+        MethodSpec(
+            "ria_no_dist",
+            "RIA without the dist loss: prediction + intervention relation loss (eq. 6) only",
+            uses_context=True,
+            z_injection=None,
+            relation="intervention",
+            dist="none",
+        ),
     ]
 }
+
+
+def _symmetric(spec: MethodSpec) -> MethodSpec:
+    return replace(
+        spec,
+        name=f"{spec.name}_symmetric",
+        description=f"{spec.description}; symmetric relational head",
+        head="symmetric",
+    )
+
+
+METHODS.update(
+    {
+        f"{name}_symmetric": _symmetric(METHODS[name])
+        for name in ("ria", "no_intervention", "true_label")
+    }
+)
 
 
 def get_method(name: str) -> MethodSpec:

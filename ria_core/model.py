@@ -75,7 +75,7 @@ class ContextualDynamics(nn.Module):
                 obs_dim + act_dim, obs_dim, z_injection=z_injection, **sizes
             )
         self.head = (
-            make_relational_head(cfg.head, cfg.z_dim)
+            make_relational_head(method.head or cfg.head, cfg.z_dim)
             if method.uses_context and method.relation != "none"
             else None
         )

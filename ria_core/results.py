@@ -21,13 +21,14 @@ def load_results(folder: str | Path) -> pd.DataFrame:
     rows = []
     for metrics_path in sorted(Path(folder).glob("*/*/seed*/metrics.json")):
         m = json.loads(metrics_path.read_text())
+        ret = m["test_return"] or {"mean": np.nan, "std": np.nan}
         row = {
             "env": m["env"],
             "method": m["method"],
             "seed": m["seed"],
             "scale": m["scale"],
-            "test_return": m["test_return"]["mean"],
-            "test_return_std": m["test_return"]["std"],
+            "test_return": ret["mean"],
+            "test_return_std": ret["std"],
             "pred_error_test": m["prediction_error"]["test"],
             "pred_error_train": m["prediction_error"]["train"],
             "train_seconds": m["wall_time"]["train"],
@@ -38,6 +39,9 @@ def load_results(folder: str | Path) -> pd.DataFrame:
             a = json.loads(analysis.read_text())
             for k, v in a["clustering"]["both"].items():
                 row[f"cluster_{k}"] = v
+            for split in ("train", "test"):
+                for k, v in a["clustering"].get(split, {}).items():
+                    row[f"cluster_{split}_{k}"] = v
         rows.append(row)
     return pd.DataFrame(rows)
 

@@ -75,9 +75,11 @@ def evaluate_run(result: TrainResult, progress: bool = False) -> dict[str, Any]:
 
     config = result.config
     t0 = time.perf_counter()
-    returns, _ = evaluate_returns(
-        result.model, config, seed=config.seed + 10_000, progress=progress
-    )
+    returns = None
+    if config.eval_returns:
+        returns, _ = evaluate_returns(
+            result.model, config, seed=config.seed + 10_000, progress=progress
+        )
     t_returns = time.perf_counter() - t0
     t0 = time.perf_counter()
     test_data = heldout_data(config, "test", seed=config.seed + 20_000)
@@ -101,6 +103,7 @@ def evaluate_run(result: TrainResult, progress: bool = False) -> dict[str, Any]:
             "evaluate_returns": t_returns,
             "evaluate_prediction": time.perf_counter() - t0,
         },
+        "curve": result.curve,
         "code_version": code_version(),
         "planner_precision": resolve_precision(
             config.planner.precision, next(result.model.parameters()).device

@@ -62,6 +62,8 @@ class TrainResult:
     """One row per iteration: mean return of the episodes collected, wall times."""
     wall_time: float = 0.0
     """Seconds spent in :func:`train`."""
+    curve: list[dict[str, float]] = field(default_factory=list)
+    """Learning-curve rows (``ria_core.curve.CURVE_COLUMNS``), when ``config.curve_points``."""
 
 
 def resolve_device(name: str) -> torch.device:
@@ -108,25 +110,35 @@ def compute_losses(
     ``warmup`` (TMCL only): every head learns from every segment instead of the winner only.
     """
     z = model.encode(batch.history)  # [B, dz] or None
-    target = model.target(batch.obs, batch.next_obs)  # [B, ds]
+    # The future segment: each context predicts its sample's M transitions t ... t+M-1, one
+    # step each from the true states (Algorithm 1's tau_{t:M}). With M = 1 these are the
+    # batch's own transitions and every line below is the one-step objective.
+    m = batch.future_length
+    obs, act, next_obs = batch.future_rows()  # [B*M, .]
+    # [B*M, dz]; with M = 1, z itself, so that the autograd graph (and the order in which z's
+    # gradients are summed) is exactly the one-step objective's.
+    z_rows = z if z is None or m == 1 else z.repeat_interleave(m, dim=0)
+    target = model.target(obs, next_obs)  # [B*M, ds]
     terms: dict[str, Tensor] = {}
     if method.n_heads > 1:
         # Multiple-choice learning: segments = the samples of one trajectory in the batch.
-        mean_all, log_var_all = model.forward_all(batch.obs, batch.act, z)
-        terms["nll"] = tmcl_loss(mean_all, log_var_all, target, batch.traj, warmup)[0]
+        mean_all, log_var_all = model.forward_all(obs, act, z_rows)
+        segments = batch.traj.repeat_interleave(m, dim=0)
+        terms["nll"] = tmcl_loss(mean_all, log_var_all, target, segments, warmup)[0]
     else:
-        mean, log_var = model(batch.obs, batch.act, z)  # [E, B, ds]
+        mean, log_var = model(obs, act, z_rows)  # [E, B*M, ds]
         terms["nll"] = gaussian_nll(mean, log_var, target.unsqueeze(0).expand_as(mean))
     # PETS adds its regulariser to the NLL summed over members; ours is averaged, hence / E.
     terms["reg"] = model.dynamics.regularization() / model.ensemble_size
 
     needs_d = method.relation == "intervention" or method.dist != "none"
     if needs_d:
-        obs, act, next_obs = batch.obs, batch.act, batch.next_obs
-        if config.acde_states is not None and config.acde_states < len(obs):
-            pick = torch.randperm(len(obs), generator=generator, device=obs.device)
+        # The intervention's states: the B*M future transitions (or a random subset of them).
+        s_obs, s_act, s_next = obs, act, next_obs
+        if config.acde_states is not None and config.acde_states < len(s_obs):
+            pick = torch.randperm(len(s_obs), generator=generator, device=s_obs.device)
             pick = pick[: config.acde_states]
-            obs, act, next_obs = obs[pick], act[pick], next_obs[pick]
+            s_obs, s_act, s_next = s_obs[pick], s_act[pick], s_next[pick]
         members = None
         if config.acde_members is not None and config.acde_members < model.ensemble_size:
             members = torch.randperm(model.ensemble_size, generator=generator, device=obs.device)
@@ -134,7 +146,7 @@ def compute_losses(
         # [E', S, B, ds]: every state under every context, for the members in use. Only the
         # dist loss needs its gradient.
         with torch.set_grad_enabled(torch.is_grad_enabled() and method.dist != "none"):
-            mu = model.pairwise_mean(obs, act, z, members)
+            mu = model.pairwise_mean(s_obs, s_act, z, members)
 
     same_traj = batch.same_trajectory()
     d_w = None  # the B x B ACDE behind the weights w: no gradient (w is a constant target)
@@ -143,7 +155,8 @@ def compute_losses(
             # Per member [E, B, B], then averaged: the distance as the ensemble sees it.
             d_w = pairwise_l1(mu).mean(dim=0)
             if method.backward_in_weights:
-                d_back = pairwise_l1(model.backward_pairwise_mean(next_obs, act, z, members))
+                d_back = model.backward_pairwise_mean(s_next, s_act, z, members)
+                d_back = pairwise_l1(d_back)
                 d_w = 0.5 * (d_w + d_back.mean(dim=0))
     d_dist = None  # the ACDE with gradient, at the pairs the dist loss uses only
     if method.dist != "none":
@@ -168,8 +181,8 @@ def compute_losses(
     if method.dist != "none":
         terms["dist"] = dist_loss(d_dist, same)
     if model.backward_model is not None:
-        x_back = model._expand(model.model_input(batch.next_obs, batch.act))
-        b_mean, b_log_var = model.backward_model(x_back, model._expand(z))
+        x_back = model._expand(model.model_input(next_obs, act))
+        b_mean, b_log_var = model.backward_model(x_back, model._expand(z_rows))
         terms["backward"] = gaussian_nll(b_mean, b_log_var, -target.unsqueeze(0).expand_as(b_mean))
 
     weights = {
@@ -208,6 +221,17 @@ class _RunWriter:
             self._csv, fieldnames=["iteration", "epoch", "steps", *LOSS_TERMS]
         )
         self._writer.writeheader()
+
+    def curve(self, rows: list[dict[str, float]]) -> None:
+        if self.run_dir is not None and rows:
+            from ria_core.curve import CURVE_COLUMNS
+
+            tmp = self.run_dir / "curve.csv.tmp"
+            with open(tmp, "w", newline="") as fh:
+                w = csv.DictWriter(fh, fieldnames=list(CURVE_COLUMNS))
+                w.writeheader()
+                w.writerows(rows)
+            tmp.replace(self.run_dir / "curve.csv")
 
     def epoch(self, row: dict[str, float]) -> None:
         if self.run_dir is not None:
@@ -259,9 +283,19 @@ def train(
     dataset = TransitionDataset(history_len=config.model.history_len)
     params = [p for p in model.parameters() if p.requires_grad]
     optimizer = torch.optim.Adam(params, lr=config.lr)
-    sampler = SegmentSampler(dataset, config.batch_size, config.segments_per_trajectory, rng)
+    sampler = SegmentSampler(
+        dataset, config.batch_size, config.segments_per_trajectory, rng, config.future_length
+    )
     low, high = action_bounds(config.env)
     result = TrainResult(model=model, dataset=dataset, config=config, run_dir=run_dir)
+    probe, probe_epochs = None, set()
+    if config.curve_points > 0:
+        from ria_core.curve import LearningCurve, curve_epochs
+
+        probe = LearningCurve(config, uses_context=method.uses_context)
+        total_epochs = config.iterations * config.epochs_per_iteration
+        probe_epochs = set(curve_epochs(total_epochs, config.curve_points))
+    total_steps = 0
 
     bar = tqdm(range(config.iterations), desc=f"{config.method}/{config.env}", disable=not progress)
     for it in bar:
@@ -282,14 +316,16 @@ def train(
         dataset.add(new)
         t_collect = time.perf_counter() - t0
         model.fit_normalizers(dataset)
+        if probe is not None and it == 0:
+            result.curve.append(probe(model, 0))  # the untrained model, for the curve's start
 
         model.train()
         t1 = time.perf_counter()
         for epoch in range(config.epochs_per_iteration):
             sums = dict.fromkeys(LOSS_TERMS, 0.0)
             steps = 0
-            for index in sampler.epoch(config.max_steps_per_epoch):
-                batch = dataset.batch(index, device=device)
+            for index in sampler.epoch(config.max_steps_per_epoch, config.steps_per_epoch):
+                batch = dataset.batch(index, device=device, future_length=config.future_length)
                 warmup = it < config.tmcl_warmup_iterations
                 terms = compute_losses(model, batch, method, config, generator, warmup)
                 _check_finite(terms, f"iteration {it}, epoch {epoch}, step {steps}")
@@ -301,10 +337,14 @@ def train(
                 for k, v in terms.items():
                     sums[k] += float(v.detach())
                 steps += 1
+            total_steps += steps
             row = {"iteration": it, "epoch": epoch, "steps": steps}
             row.update({k: sums[k] / steps for k in LOSS_TERMS})
             result.losses.append(row)
             writer.epoch(row)
+            if it * config.epochs_per_iteration + epoch in probe_epochs:
+                result.curve.append(probe(model, total_steps))
+                writer.curve(result.curve)
         model.eval()
         writer.checkpoint(model, dataset)
         it_row = {
@@ -358,6 +398,10 @@ def load_run(run_dir: str | Path) -> TrainResult:
         if (run_dir / "train.json").exists()
         else {}
     )
+    curve = []
+    if (run_dir / "curve.csv").exists():
+        with open(run_dir / "curve.csv") as fh:
+            curve = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(fh)]
     return TrainResult(
         model=model,
         dataset=dataset,
@@ -366,4 +410,5 @@ def load_run(run_dir: str | Path) -> TrainResult:
         losses=losses,
         iterations=info.get("iterations", []),
         wall_time=info.get("wall_time", 0.0),
+        curve=curve,
     )

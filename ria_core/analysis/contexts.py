@@ -63,25 +63,22 @@ def _setting_name(params: dict[str, float]) -> str:
     return " ".join(f"{k}={v:g}" for k, v in params.items())
 
 
-@torch.no_grad()
-def collect_contexts(
-    result,
+def analysis_episodes(
+    config,
     split: str = "both",
     episodes_per_setting: int = 2,
     seed: int = 0,
     settings: dict[str, list[int]] | None = None,
-    steps_per_episode: int = 20,
     policy=None,
-) -> Contexts:
-    """Roll out episodes in chosen settings and return their contexts and true environments.
+) -> dict[str, list]:
+    """The episodes that contexts are encoded from: ``{split: [Trajectory, ...]}``.
 
     Args:
-        result: a :class:`ria_core.training.TrainResult` (its model and config are used).
+        config: the run's :class:`ria_core.config.Config` (its env and history length are used).
         split: ``"train"``, ``"test"`` or ``"both"``.
         episodes_per_setting: episodes per setting.
         seed: seed of the episodes (and of the random policy).
         settings: ``{"train": [ids], "test": [ids]}`` (default :func:`analysis_settings`).
-        steps_per_episode: contexts per episode, at evenly spaced steps t >= k.
         policy: any ``reset``/``act`` policy (default: uniform random actions, so every method
             is probed on the same kind of data; pass ``make_agent(...)`` for the trained agent).
     """
@@ -89,16 +86,9 @@ def collect_contexts(
 
     if split not in ("train", "test", "both"):
         raise ValueError(f"split must be 'train', 'test' or 'both', got {split!r}")
-    model, config = result.model, result.config
-    spec = get_family(config.env)
-    if not model.method.uses_context:
-        raise ValueError(f"method {model.method.name!r} learns no context z; nothing to collect")
     settings = settings or analysis_settings(config.env)
     splits = ["train", "test"] if split == "both" else [split]
-    k = model.history_len
-    offset = {"train": 0, "test": len(spec.settings("train"))}
-    Z, labels, params, traj_ids, is_test, names = [], [], [], [], [], {}
-    n_traj = 0
+    out: dict[str, list] = {}
     for s in splits:
         env_ids = [i for i in settings[s] for _ in range(episodes_per_setting)]
         if not env_ids:
@@ -108,15 +98,30 @@ def collect_contexts(
             pol = RandomPolicy(low, high, seed=seed + (s == "test"))
         else:
             pol = policy
-        trajs = collect(
+        out[s] = collect(
             config.env,
             s,
             len(env_ids),
             pol,
             seed=seed + 7 * (s == "test"),
-            history_len=k,
+            history_len=config.model.history_len,
             env_ids=env_ids,
         )
+    return out
+
+
+@torch.no_grad()
+def encode_contexts(model, env: str, episodes: dict[str, list], steps_per_episode: int = 20):
+    """Encode the history windows of ``episodes`` (from :func:`analysis_episodes`) at
+    ``steps_per_episode`` evenly spaced steps t >= k of each episode -> :class:`Contexts`."""
+    spec = get_family(env)
+    if not model.method.uses_context:
+        raise ValueError(f"method {model.method.name!r} learns no context z; nothing to collect")
+    k = model.history_len
+    offset = {"train": 0, "test": len(spec.settings("train"))}
+    Z, labels, params, traj_ids, is_test, names = [], [], [], [], [], {}
+    n_traj = 0
+    for s, trajs in episodes.items():
         data = TransitionDataset(history_len=k)
         data.add(trajs)
         f = data.flat
@@ -124,7 +129,7 @@ def collect_contexts(
             T = len(traj)
             steps = np.unique(np.linspace(k, T - 1, steps_per_episode).round().astype(int))
             b = data.batch(f["offset"][i] + steps)
-            Z.append(model.encode(b.history).cpu().numpy())
+            Z.append(model.encode(b.history.to(model.in_norm.mean.device)).cpu().numpy())
             label = offset[s] + traj.env_id
             labels.append(np.full(len(steps), label))
             params.append(np.tile([traj.params[p] for p in spec.param_names], (len(steps), 1)))
@@ -141,3 +146,29 @@ def collect_contexts(
         param_names=tuple(spec.param_names),
         names=names,
     )
+
+
+def collect_contexts(
+    result,
+    split: str = "both",
+    episodes_per_setting: int = 2,
+    seed: int = 0,
+    settings: dict[str, list[int]] | None = None,
+    steps_per_episode: int = 20,
+    policy=None,
+) -> Contexts:
+    """Roll out episodes in chosen settings and return their contexts and true environments.
+
+    :func:`analysis_episodes` then :func:`encode_contexts`; the arguments are theirs.
+
+    Args:
+        result: a :class:`ria_core.training.TrainResult` (its model and config are used).
+    """
+    if not result.model.method.uses_context:
+        raise ValueError(
+            f"method {result.model.method.name!r} learns no context z; nothing to collect"
+        )
+    episodes = analysis_episodes(
+        result.config, split, episodes_per_setting, seed, settings=settings, policy=policy
+    )
+    return encode_contexts(result.model, result.config.env, episodes, steps_per_episode)
