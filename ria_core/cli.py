@@ -136,11 +136,34 @@ def _split(text: str) -> list[str]:
     return [t.strip() for t in text.split(",") if t.strip()]
 
 
+def _parse_overrides(items: list[str]) -> dict:
+    """``["future_length=1", "model.head=symmetric"]`` -> ``{"future_length": 1, "model":
+    {"head": "symmetric"}}``; values are read as JSON when they parse, else as strings."""
+    import json
+
+    out: dict = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep or not key:
+            raise SystemExit(f"error: --set needs KEY=VALUE, got {item!r}")
+        try:
+            value = json.loads(text)
+        except json.JSONDecodeError:
+            value = text
+        *parents, leaf = key.split(".")
+        node = out
+        for p in parents:
+            node = node.setdefault(p, {})
+        node[leaf] = value
+    return out
+
+
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from ria_core.sweep import sweep
 
     try:
         rows = sweep(
+            overrides=_parse_overrides(args.set),
             envs=_split(args.envs),
             methods=_split(args.methods),
             seeds=[int(s) for s in _split(args.seeds)],
@@ -202,6 +225,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--jobs", type=int, default=1, help="runs in parallel (joblib)")
     p.add_argument("--force", action="store_true", help="redo runs whose config differs")
     p.add_argument("--no-analyse", action="store_true", help="skip `ria analyse` of each run")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a Config field in every run (repeatable; nested: model.z_dim=5)",
+    )
     p.set_defaults(func=_cmd_sweep)
     return parser
 

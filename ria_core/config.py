@@ -3,8 +3,9 @@
 The problem size is set by the ``RIA_SCALE`` environment variable, read only by
 :func:`current_scale`: ``smoke`` (CI, seconds), ``book`` (the built book, minutes), ``study``
 (the paper's model learning without its planner: minutes per run, the stored study of
-``results/study``) or ``paper`` (the paper's protocol, hours). Notebooks and scripts ask for their configuration with
-``Config.for_scale()`` and never hard-code sizes, so one variable rescales everything.
+``results/study``) or ``paper`` (the paper's protocol, hours). Notebooks and scripts ask for
+their configuration with ``Config.for_scale()`` and never hard-code sizes, so one variable
+rescales everything.
 
 Example::
 

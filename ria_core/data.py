@@ -4,7 +4,9 @@ A sample is one transition ``(obs, act, next_obs)`` at time t of a trajectory, t
 *history window* tau_{t-k:t-1}: the k raw transitions before t, each row ``[obs, act, next_obs]``,
 zero rows before the episode start, and the *future segment* tau_{t:t+M-1}: the M transitions
 from t on (Algorithm 1's tau_{t:M}; M = ``future_length``). The one context encoded from the
-window must predict all M of them, so it cannot lean on what is local to the window. The sampler builds batches of several samples from each of
+window must predict all M of them, so it cannot lean on what is local to the window.
+
+The sampler builds batches of several samples from each of
 a few trajectories, so every sample has same-trajectory positives for the relation loss (the
 authors' code formed positives only by chance).
 

@@ -43,10 +43,13 @@ def sweep(
     jobs: int = 1,
     force: bool = False,
     analyse: bool = True,
+    overrides: dict | None = None,
 ) -> list[dict]:
     """Run every (env, method, seed) not yet complete; return one status row per run.
 
     With ``analyse``, runs of methods that learn a context also get ``ria analyse``'s files.
+    ``overrides`` are applied to every run's config (``Config.replace`` keywords, e.g.
+    ``{"future_length": 1}`` for an ablation of the whole sweep).
     """
     from ria_core.runs import is_complete, stored_config_matches
 
@@ -54,7 +57,9 @@ def sweep(
     for env in envs:
         for method in methods:
             for seed in seeds:
-                config = Config.for_scale(scale, env=env, method=method, seed=seed)
+                config = Config.for_scale(
+                    scale, env=env, method=method, seed=seed, **(overrides or {})
+                )
                 run_dir = run_dir_for(out, env, method, seed)
                 if is_complete(run_dir, config):
                     rows.append({"run_dir": str(run_dir), "status": "skipped"})
