@@ -40,8 +40,12 @@ from ria_core.planning.mpc import MPCAgent
 from ria_core.rollout import RandomPolicy, collect
 from ria_core.tmcl import tmcl_loss
 
-LOSS_TERMS = ("total", "nll", "relation", "dist", "backward", "reg")
-"""Columns of ``losses.csv`` besides iteration/epoch (terms a method does not use are 0)."""
+LOSS_TERMS = ("total", "nll", "relation", "dist", "backward", "reg", "acde_all")
+"""Columns of ``losses.csv`` besides iteration/epoch (terms a method does not use are 0).
+``acde_all`` is a diagnostic, not a loss: the mean ACDE over all pairs i != j of the batch
+(methods with the intervention only), the scale against which the dist loss is small or large:
+f starts out almost blind to z, so every ACDE, the dist loss included, grows as f learns to
+use z."""
 
 
 @dataclass
@@ -193,6 +197,9 @@ def compute_losses(
         "backward": method.backward_weight,
     }
     terms["total"] = sum(weights[k] * v for k, v in terms.items())
+    if d_w is not None:
+        off = ~torch.eye(len(d_w), dtype=torch.bool, device=d_w.device)
+        terms["acde_all"] = d_w[off].mean()  # diagnostic only: not in the total
     return terms
 
 
@@ -322,7 +329,7 @@ def train(
         model.train()
         t1 = time.perf_counter()
         for epoch in range(config.epochs_per_iteration):
-            sums = dict.fromkeys(LOSS_TERMS, 0.0)
+            sums = dict.fromkeys(LOSS_TERMS, 0.0)  # a term a method lacks stays 0
             steps = 0
             for index in sampler.epoch(config.max_steps_per_epoch, config.steps_per_epoch):
                 batch = dataset.batch(index, device=device, future_length=config.future_length)

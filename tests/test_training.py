@@ -166,3 +166,12 @@ def test_dist_loss_and_weights_match_the_full_acde_matrix(method):
             assert g_fast is None or torch.all(g_fast == 0)
         else:
             torch.testing.assert_close(g_fast, g_slow, rtol=1e-4, atol=1e-6)
+
+
+def test_acde_all_is_logged_as_a_diagnostic_outside_the_total():
+    result = train(_cfg("ria", epochs_per_iteration=2), progress=False)
+    for row in result.losses:
+        assert row["acde_all"] > 0
+        parts = row["nll"] + row["reg"] + row["relation"] + row["dist"]
+        assert row["total"] == pytest.approx(parts, rel=1e-5)  # acde_all is not in it
+    assert all(r["acde_all"] == 0 for r in train(_cfg("pets"), progress=False).losses)
