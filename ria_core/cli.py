@@ -6,6 +6,7 @@
     ria evaluate runs/NAME                     re-evaluate a saved run
     ria sweep --envs pendulum --methods ria,no_intervention --seeds 0,1,2 --out results/X
     ria analyse runs/NAME                      clustering scores, probes and figures
+    ria report results/X                       tables, paired comparisons, learning curves
 
 Every command prints ``--help``. Output folders are never overwritten without ``--force``.
 """
@@ -180,6 +181,22 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_report(args: argparse.Namespace) -> int:
+    from ria_core.report import format_report, write_curves
+
+    try:
+        text = format_report(args.folder)
+    except ValueError as err:
+        raise SystemExit(f"error: {err}") from None
+    print(text)
+    paths = write_curves(args.folder)
+    for path in paths:
+        print(f"wrote {path}")
+    if not paths:
+        print("no learning curves to plot (runs record them with curve_points > 0)")
+    return 0
+
+
 def _add_run_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--env", default="pendulum", help="dynamics family (see `ria envs`)")
     p.add_argument("--method", default="ria", help="method (ria, no_intervention, true_label, ...)")
@@ -233,6 +250,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="override a Config field in every run (repeatable; nested: model.z_dim=5)",
     )
     p.set_defaults(func=_cmd_sweep)
+    p = sub.add_parser("report", help="tables beside the paper's, paired comparisons, curves")
+    p.add_argument("folder", help="results folder of `ria sweep` (ENV/METHOD/seedN/ runs)")
+    p.set_defaults(func=_cmd_report)
     return parser
 
 

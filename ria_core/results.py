@@ -16,10 +16,20 @@ import pandas as pd
 from ria_core import paper
 
 
+def _metrics_files(folder: str | Path) -> list[Path]:
+    return sorted(Path(folder).glob("*/*/seed*/metrics.json"))
+
+
 def load_results(folder: str | Path) -> pd.DataFrame:
-    """One row per run: env, method, seed, scale, test return, prediction errors, clustering."""
+    """One row per run: env, method, seed, scale, test return, prediction errors, clustering.
+
+    Clustering columns come from ``analysis.json`` (absent for methods without a context, so
+    NaN there): ``cluster_<metric>`` for the pooled train and test settings,
+    ``cluster_train_<metric>`` and ``cluster_test_<metric>`` for each alone. Empty DataFrame
+    when the folder holds no run.
+    """
     rows = []
-    for metrics_path in sorted(Path(folder).glob("*/*/seed*/metrics.json")):
+    for metrics_path in _metrics_files(folder):
         m = json.loads(metrics_path.read_text())
         ret = m["test_return"] or {"mean": np.nan, "std": np.nan}
         row = {
@@ -31,8 +41,8 @@ def load_results(folder: str | Path) -> pd.DataFrame:
             "test_return_std": ret["std"],
             "pred_error_test": m["prediction_error"]["test"],
             "pred_error_train": m["prediction_error"]["train"],
-            "train_seconds": m["wall_time"]["train"],
-            "code_version": m["code_version"],
+            "train_seconds": m.get("wall_time", {}).get("train", np.nan),
+            "code_version": m.get("code_version"),
         }
         analysis = metrics_path.parent / "analysis.json"
         if analysis.exists():
@@ -43,6 +53,22 @@ def load_results(folder: str | Path) -> pd.DataFrame:
                 for k, v in a["clustering"].get(split, {}).items():
                     row[f"cluster_{split}_{k}"] = v
         rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def load_curves(folder: str | Path) -> pd.DataFrame:
+    """One row per learning-curve point of every run: ``env``, ``method``, ``seed``, then the
+    curve's columns (``steps``, ``ari_train``, ``ari_test``, ``ari_both``, ``pred_error_train``,
+    ``pred_error_test``; see ``ria_core.curve``).
+
+    Runs without a curve (written before curves were recorded, or with ``curve_points=0``)
+    contribute no rows; empty DataFrame when no run has one.
+    """
+    rows = []
+    for metrics_path in _metrics_files(folder):
+        m = json.loads(metrics_path.read_text())
+        for point in m.get("curve") or []:
+            rows.append({"env": m["env"], "method": m["method"], "seed": m["seed"], **point})
     return pd.DataFrame(rows)
 
 
@@ -85,3 +111,26 @@ def paired_difference(
     out = sub[[method, baseline]].dropna()
     out["difference"] = out[method] - out[baseline]
     return out.reset_index()[cols]
+
+
+def bootstrap_ci(
+    values: np.ndarray | list[float] | pd.Series,
+    n_resamples: int = 10_000,
+    level: float = 0.95,
+    seed: int = 0,
+) -> tuple[float, float]:
+    """Percentile bootstrap interval ``(low, high)`` of the mean of ``values``.
+
+    Draws ``n_resamples`` resamples of ``values`` with replacement from a generator seeded with
+    ``seed`` (so the same input always gives the same interval) and returns the
+    ``(1 - level) / 2`` and ``(1 + level) / 2`` quantiles of their means. With the 3-5 seeds of
+    a sweep the interval is coarse: it can take only a few distinct values and it is narrower
+    than the true uncertainty. ``(nan, nan)`` for no values.
+    """
+    x = np.asarray(values, dtype=float)
+    if x.size == 0:
+        return (np.nan, np.nan)
+    rng = np.random.default_rng(seed)
+    means = x[rng.integers(0, x.size, size=(n_resamples, x.size))].mean(axis=1)
+    low, high = np.quantile(means, [(1 - level) / 2, (1 + level) / 2])
+    return (float(low), float(high))

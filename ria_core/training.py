@@ -3,15 +3,22 @@
 One trainer serves every method; :class:`ria_core.methods.MethodSpec` switches loss terms on and
 off. Per gradient step (the inner loop of Algorithm 1), for a batch of B samples:
 
-1. contexts ``z = g(tau)`` from each sample's history window;
-2. prediction loss (eq. 1): Gaussian NLL of the ensemble on the normalised state difference;
+1. contexts ``z = g(tau)`` from each sample's history window tau_{t-k:t-1};
+2. prediction loss (eq. 1): Gaussian NLL of the ensemble on the normalised state difference,
+   over the sample's future segment: the M = ``config.future_length`` transitions t ... t+M-1,
+   each predicted one step from its true state with the one z of the window;
 3. for ``ria``: the ACDE matrix ``d [B, B]`` (eq. 5) from the model's predicted means under every
-   (state, context) pair, similarity ``w = exp(-d / beta)`` (no gradient), the intervention
-   relation loss (eq. 6) and the dist loss (mean ``d`` over same-trajectory pairs);
+   (state, context) pair, the states drawn from the B*M future transitions, similarity
+   ``w = exp(-d / beta)`` (no gradient), the intervention relation loss (eq. 6) and the dist
+   loss (mean ``d`` over same-trajectory pairs);
 4. one Adam step on the sum.
 
+With ``config.curve_points``, the run also records a learning curve (``ria_core.curve``):
+clustering and prediction errors after evenly spaced epochs, in ``curve.csv``.
+
 The run folder (when given) holds ``config.json``, ``losses.csv`` (one row per epoch, written as
-training goes), ``model.pt`` (after every iteration), ``data.npz`` and ``train.json``.
+training goes), ``curve.csv`` (when a curve is recorded), ``model.pt`` (after every iteration),
+``data.npz`` and ``train.json``.
 """
 
 from __future__ import annotations
