@@ -1,0 +1,264 @@
+"""`ria report`: tables, bootstrap intervals, verdicts and curves from hand-written results."""
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ria_core.cli import main
+from ria_core.report import (
+    as_text,
+    clustering_table,
+    format_report,
+    paired_comparisons,
+    plot_curves,
+    prediction_table,
+    verdict,
+)
+from ria_core.results import bootstrap_ci, load_curves, load_results
+
+BOOK_RESULTS = Path(__file__).resolve().parents[1] / "results" / "book"
+
+
+def _scores(ari: float) -> dict[str, float]:
+    # The other scores are tied to the ARI so each one's mean is easy to compute by hand.
+    return {
+        "homogeneity": ari + 0.1,
+        "completeness": ari + 0.2,
+        "v_measure": ari + 0.3,
+        "ari": ari,
+        "ami": ari + 0.4,
+    }
+
+
+def _splits(train: float, test: float) -> dict[str, float]:
+    return {"train": train, "test": test, "both": (train + test) / 2}
+
+
+def _write_run(
+    folder: Path,
+    method: str,
+    seed: int,
+    *,
+    test: float = 0.1,
+    train: float = 0.01,
+    ari: dict[str, float] | None = None,
+    curve: list[dict[str, float]] | None = None,
+    env: str = "pendulum",
+) -> None:
+    """A run folder with its metrics.json and, when ``ari`` (split -> ARI) is given, its
+    analysis.json; ``curve=None`` leaves the key out, as in runs from before curves."""
+    d = folder / env / method / f"seed{seed}"
+    d.mkdir(parents=True)
+    metrics = {
+        "env": env,
+        "method": method,
+        "seed": seed,
+        "scale": "smoke",
+        "test_return": None,
+        "prediction_error": {"test": test, "train": train},
+        "config": {},
+    }
+    if curve is not None:
+        metrics["curve"] = curve
+    (d / "metrics.json").write_text(json.dumps(metrics))
+    if ari is not None:
+        analysis = {
+            "clustering": {split: _scores(value) for split, value in ari.items()},
+            "head_auroc": None,
+            "w_auroc": 0.5,
+        }
+        (d / "analysis.json").write_text(json.dumps(analysis))
+
+
+def _curve(method_offset: float, with_ari: bool = True) -> list[dict[str, float]]:
+    return [
+        {
+            "steps": steps,
+            "ari_train": (0.1 * i + method_offset) if with_ari else math.nan,
+            "ari_test": 0.0,
+            "ari_both": 0.0,
+            "pred_error_train": 0.01 / (i + 1),
+            "pred_error_test": 0.1 / (i + 1),
+        }
+        for i, steps in enumerate((0, 100, 200))
+    ]
+
+
+def test_clustering_table_mean_std_and_paper(tmp_path):
+    _write_run(tmp_path, "ria", 0, ari={"train": 0.2, "test": 0.5, "both": 0.3})
+    _write_run(tmp_path, "ria", 1, ari={"train": 0.6, "test": 0.5, "both": 0.5})
+    _write_run(tmp_path, "true_label", 0, ari={"train": 0.9, "test": 0.9, "both": 0.9})
+    _write_run(tmp_path, "pets", 0)
+    df = load_results(tmp_path)
+
+    train = clustering_table(df, "pendulum", "train")
+    assert list(train.index) == ["ria", "true_label"]  # pets learns no context
+    assert train.loc["ria", "seeds"] == 2
+    assert train.loc["ria", "ari_mean"] == pytest.approx(0.4)
+    assert train.loc["ria", "ari_std"] == pytest.approx(0.2)  # ddof=0
+    assert train.loc["ria", "ami_mean"] == pytest.approx(0.8)
+    assert train.loc["ria", "ari_paper"] == pytest.approx(0.937)
+    assert math.isnan(train.loc["true_label", "ari_paper"])  # not in the paper's tables
+
+    test = clustering_table(df, "pendulum", "test")
+    assert test.loc["ria", "ari_mean"] == pytest.approx(0.5)
+    assert test.loc["ria", "ari_std"] == pytest.approx(0.0)
+    both = clustering_table(df, "pendulum", "both")
+    assert both.loc["ria", "v_measure_mean"] == pytest.approx(0.7)
+    assert both.loc["ria", "v_measure_std"] == pytest.approx(0.1)
+
+    text = as_text(train)
+    assert list(text.index) == ["ria", "  paper", "true_label"]
+    assert text.loc["ria", "ari"] == "0.400 ± 0.200"
+    assert text.iloc[1]["ari"] == "0.937"
+
+    with pytest.raises(ValueError, match="unknown split 'pooled'"):
+        clustering_table(df, "pendulum", "pooled")
+
+
+def test_prediction_table_mean_std_and_paper(tmp_path):
+    _write_run(tmp_path, "ria", 0, test=0.1, train=0.01)
+    _write_run(tmp_path, "ria", 1, test=0.3, train=0.03)
+    _write_run(tmp_path, "pets", 0, test=0.5, train=0.05)
+    table = prediction_table(load_results(tmp_path), "pendulum")
+    assert list(table.index) == ["ria", "pets"]
+    assert table.loc["ria", "test_mean"] == pytest.approx(0.2)
+    assert table.loc["ria", "test_std"] == pytest.approx(0.1)
+    assert table.loc["ria", "train_mean"] == pytest.approx(0.02)
+    assert table.loc["ria", "train_std"] == pytest.approx(0.01)
+    assert table.loc["ria", "test_paper"] == pytest.approx(0.003)
+    assert math.isnan(table.loc["ria", "train_paper"])  # the paper has no training error
+    assert math.isnan(table.loc["pets", "test_paper"])
+    assert prediction_table(load_results(tmp_path), "hopper").empty
+
+
+def test_bootstrap_ci_on_known_inputs():
+    assert bootstrap_ci([0.25, 0.25, 0.25]) == (0.25, 0.25)
+    values = [0.1, -0.2, 0.5, 0.3]
+    low, high = bootstrap_ci(values)
+    assert bootstrap_ci(values) == (low, high)  # deterministic under its seed
+    assert min(values) <= low <= np.mean(values) <= high <= max(values)
+    # With three values the extreme resamples (each 1/27) pass the 2.5% quantiles.
+    assert bootstrap_ci([0.1, 0.2, 0.6]) == pytest.approx((0.1, 0.6))
+    assert all(math.isnan(x) for x in bootstrap_ci([]))
+
+
+@pytest.mark.parametrize(
+    ("low", "high", "higher_is_better", "paper_ranks", "expected"),
+    [
+        (0.1, 0.3, True, True, "agrees"),
+        (-0.3, -0.1, True, True, "contradicts"),
+        (-0.1, 0.2, True, True, "undecided"),
+        # Errors are lower-is-better: a negative difference favours the first method.
+        (-0.3, -0.1, False, True, "agrees"),
+        (0.1, 0.3, False, True, "contradicts"),
+        (-0.1, 0.2, False, True, "undecided"),
+        (0.1, 0.3, True, False, "first better"),
+        (0.1, 0.3, False, False, "second better"),
+        (0.0, 0.0, True, False, "undecided"),
+        (math.nan, math.nan, True, True, "undecided"),
+    ],
+)
+def test_verdict(low, high, higher_is_better, paper_ranks, expected):
+    assert verdict(low, high, higher_is_better, paper_ranks) == expected
+
+
+def test_paired_comparisons_verdicts_and_skipped_pairs(tmp_path):
+    # ria beats no_intervention on training-settings ARI on every seed (agrees), has a higher
+    # test error on every seed (contradicts: error is lower-is-better) and mixed test ARI.
+    for seed, (gain, test_ari) in enumerate([(0.1, 0.1), (0.2, -0.1), (0.3, 0.05)]):
+        _write_run(tmp_path, "no_intervention", seed, test=0.1, ari=_splits(0.3, 0.3))
+        _write_run(tmp_path, "ria", seed, test=0.1 + gain, ari=_splits(0.3 + gain, 0.3 + test_ari))
+        _write_run(tmp_path, "ria_symmetric", seed, test=0.05, ari=_splits(0.3 + gain, 0.0))
+    _write_run(tmp_path, "no_intervention", 7, test=9.0, ari=_splits(0.0, 0.0))  # unpaired seed
+    table = paired_comparisons(load_results(tmp_path), "pendulum")
+
+    pairs = set(zip(table["method"], table["baseline"], strict=True))
+    assert pairs == {("ria", "no_intervention"), ("ria_symmetric", "ria")}  # no cadm, tmcl...
+    rows = table.set_index(["method", "baseline", "metric"])
+    ours = rows.loc[("ria", "no_intervention")]
+    assert ours.loc["ari_train", "n_seeds"] == 3
+    assert ours.loc["ari_train", "seeds"] == (0, 1, 2)
+    assert ours.loc["ari_train", "differences"] == pytest.approx((0.1, 0.2, 0.3))
+    assert ours.loc["ari_train", "mean_diff"] == pytest.approx(0.2)
+    assert (ours.loc["ari_train", "ci_low"], ours.loc["ari_train", "ci_high"]) == pytest.approx(
+        (0.1, 0.3)
+    )
+    assert ours.loc["ari_train", "verdict"] == "agrees"
+    assert ours.loc["ari_test", "verdict"] == "undecided"
+    assert ours.loc["pred_error_test", "verdict"] == "contradicts"
+    assert ours.loc["pred_error_train", "verdict"] == "undecided"  # all differences are 0
+    symmetric = rows.loc[("ria_symmetric", "ria")]
+    assert symmetric.loc["pred_error_test", "verdict"] == "first better"
+    assert symmetric.loc["ari_test", "verdict"] == "second better"
+    assert symmetric.loc["ari_train", "verdict"] == "undecided"
+
+
+def test_one_shared_seed_gives_no_verdict(tmp_path):
+    _write_run(tmp_path, "ria", 0, ari=_splits(0.9, 0.9))
+    _write_run(tmp_path, "tmcl", 0, ari=_splits(0.1, 0.1))
+    table = paired_comparisons(load_results(tmp_path), "pendulum")
+    assert set(table["n_seeds"]) == {1}
+    assert set(table["verdict"]) == {"undecided"}
+
+
+def test_cli_report_prints_tables_and_writes_curves(tmp_path, capsys):
+    for seed in (0, 1):
+        ari = _splits(0.5, 0.4)
+        _write_run(tmp_path, "ria", seed, test=0.1, ari=ari, curve=_curve(0.2 + 0.1 * seed))
+        ari = _splits(0.2, 0.1)
+        _write_run(tmp_path, "tmcl", seed, test=0.2, ari=ari, curve=_curve(0.0))
+        _write_run(tmp_path, "pets", seed, test=0.3, curve=_curve(0.0, with_ari=False))
+    _write_run(tmp_path, "ria", 0, env="hopper", ari=_splits(0.1, 0.1))  # an old run, no curve
+
+    assert main(["report", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    for text in (
+        "=== pendulum: 6 runs",
+        "=== hopper: 1 run,",
+        "does not state which settings it clustered",
+        "Clustering, training settings only",
+        "Clustering, test settings only",
+        "Clustering, training and test settings pooled",
+        "0.500 ± 0.000",
+        "  paper",
+        "One-step prediction error",
+        "agrees",
+        "(no compared pair has both its methods here)",
+    ):
+        assert text in out
+    curves = tmp_path / "pendulum" / "curves.png"
+    assert curves.stat().st_size > 0
+    assert f"wrote {curves}" in out
+    assert not (tmp_path / "hopper" / "curves.png").exists()
+
+
+def test_plot_curves_panels(tmp_path):
+    _write_run(tmp_path, "ria", 0, curve=_curve(0.2))
+    _write_run(tmp_path, "pets", 0, curve=_curve(0.0, with_ari=False))
+    _write_run(tmp_path, "tmcl", 0, curve=[])  # curve_points=0
+    assert len(load_curves(tmp_path)) == 6
+    fig = plot_curves(tmp_path, "pendulum")
+    ari_ax, err_ax = fig.axes
+    assert err_ax.get_yscale() == "log"
+    assert [line.get_label() for line in ari_ax.get_lines()] == ["ria"]  # pets has no ARI
+    assert [line.get_label() for line in err_ax.get_lines()] == ["ria", "pets"]
+    with pytest.raises(ValueError, match="no learning curve for 'hopper'"):
+        plot_curves(tmp_path, "hopper")
+
+
+def test_empty_folder_is_a_clear_error(tmp_path):
+    with pytest.raises(SystemExit, match=r"no runs in .*ENV/METHOD/seedN/metrics\.json"):
+        main(["report", str(tmp_path)])
+    with pytest.raises(SystemExit, match="no runs in .*missing"):
+        main(["report", str(tmp_path / "missing")])
+
+
+@pytest.mark.skipif(not BOOK_RESULTS.exists(), reason="no stored book results")
+def test_format_report_on_the_book_results():
+    text = format_report(BOOK_RESULTS)
+    assert "=== pendulum" in text
+    assert "Paired comparisons" in text and "ria_backward" in text
