@@ -279,16 +279,19 @@ def _smoke() -> Config:
 
 
 def _book() -> Config:
-    # Minutes per run on a 2-core laptop: the paper's networks, fewer iterations and epochs,
-    # a lighter planner. Chosen so that `make book` stays under 20 minutes.
+    # About a minute of training per run on a 2-core laptop: the paper's networks and future
+    # segment, fewer iterations and epochs, a lighter planner. 1,540 gradient steps: the
+    # learning curves of the study (chapter 5) show the contexts clustering by environment by
+    # then, and `make book` stays under 20 minutes.
     return Config(
         iterations=4,
         episodes_per_iteration=10,
         collect="random",
-        epochs_per_iteration=5,
+        epochs_per_iteration=10,
         max_steps_per_epoch=100,
         batch_size=128,
         segments_per_trajectory=8,
+        future_length=5,
         # The intervention from 32 states and one random member per step: an unbiased estimate
         # of the full ACDE at about a twentieth of its cost (chapter 3 measures the error).
         acde_states=32,

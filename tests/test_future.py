@@ -120,9 +120,9 @@ def test_nll_with_m_is_the_mean_over_the_segment_with_one_z(trained):
     assert float(terms["nll"]) == pytest.approx(float(torch.stack(per_m).mean()), rel=1e-5)
 
 
-def test_study_and_paper_presets_use_the_papers_segment():
-    assert Config.for_scale("study").future_length == 5
-    assert Config.for_scale("paper").future_length == 5
-    assert Config.for_scale("book").future_length == 1
+def test_study_book_and_paper_presets_use_the_papers_segment():
+    for scale in ("book", "study", "paper"):
+        assert Config.for_scale(scale).future_length == 5, scale
+    assert Config.for_scale("smoke").future_length == 1
     with pytest.raises(ValueError, match="future_length must be >= 1, got 0"):
         Config.for_scale("smoke", future_length=0)
