@@ -8,7 +8,7 @@
 #       extension: .py
 #       format_name: percent
 #       format_version: '1.3'
-#       jupytext_version: 1.19.7
+#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3
 #     language: python
@@ -22,8 +22,9 @@
 #
 # - the paper's training procedure (Algorithm 1 of its appendix), line by line, next to the
 #   library's `ria_core.training.train`;
-# - which fields of `Config` set the size of a run, and how far this book's scale is from the
-#   paper's protocol;
+# - which fields of `Config` set the size of a run, how far this book's scale is from the
+#   paper's protocol, and how the study's budget was chosen from measured learning curves;
+# - the future segment of Algorithm 1: one context must predict the next $M$ transitions;
 # - how a mini-batch is built so that every sample has *positives*: several samples per
 #   trajectory;
 # - how RIA, its ablation without the intervention, and the true-label oracle compare after
@@ -37,6 +38,8 @@
 # %%
 # %matplotlib inline
 import dataclasses
+import json
+from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -44,11 +47,12 @@ import pandas as pd
 import torch
 
 from ria_core import Config
-from ria_core.config import current_scale
+from ria_core.config import STUDY_EPOCHS, current_scale
 from ria_core.data import SegmentSampler
 from ria_core.envs import get_family
 from ria_core.methods import get_method
 from ria_core.paper import PREDICTION_ERROR
+from ria_core.results import load_losses
 from ria_core.runs import cached_run
 from ria_core.training import compute_losses
 
@@ -56,6 +60,7 @@ SCALE = current_scale()
 METHODS = ("ria", "no_intervention", "true_label")
 cfg = Config.for_scale()  # this build's preset: RIA on the pendulum, seed 0
 paper_cfg = Config.for_scale("paper")  # the paper's protocol, for comparison only
+study_cfg = Config.for_scale("study")  # the stored study of chapter 8
 spec = get_family(cfg.env)
 print("scale:", SCALE, "| env:", cfg.env, "| method:", cfg.method, "| seed:", cfg.seed)
 
@@ -153,6 +158,8 @@ FIELDS = [
     ("max_steps_per_epoch", "cap on gradient steps per epoch"),
     ("batch_size", "samples per gradient step B"),
     ("segments_per_trajectory", "samples per trajectory in a batch"),
+    ("future_length", "future segment M: transitions each context predicts"),
+    ("steps_per_epoch", "fixed gradient steps per epoch (None: one pass)"),
     ("lr", "Adam learning rate"),
     ("beta", "similarity temperature beta"),
     ("acde_states", "states in the ACDE (None: whole batch)"),
@@ -181,6 +188,7 @@ config_table = pd.DataFrame(
     {
         "meaning": [meaning for _, meaning in FIELDS],
         f"this build ({SCALE})": [str(field_value(cfg, f)) for f, _ in FIELDS],
+        "study": [str(field_value(study_cfg, f)) for f, _ in FIELDS],
         "paper": [str(field_value(paper_cfg, f)) for f, _ in FIELDS],
     },
     index=[f for f, _ in FIELDS],
@@ -222,7 +230,68 @@ print(f"ratio:      {paper_data / ours_data:7.1f} x data, {paper_steps / ours_st
 # estimate from a subset of states and one ensemble member per step (`acde_states`,
 # `acde_members`), which is cheaper but noisier than the full average.
 # :::
+
+# %% [markdown]
+# ## How long to train: the learning curves behind the study's budget
 #
+# The book's runs are short, and the paper's take hours. For chapter 8's study we need runs
+# long enough that what they show is no longer changing, and no longer. We measured it: two
+# pilot pendulum runs (`ria` and `ria_symmetric`, the study preset run for twice its budget)
+# recorded a learning curve: the K-means ARI of the contexts of the training settings, and the
+# one-step prediction error on the unseen test settings, after every few epochs. Made by
+# `python bench/study_budget.py --methods ria,ria_symmetric --jobs 2` and stored in
+# `bench/results/study_budget.json`:
+
+# %%
+pilot = json.loads((Path("..") / "bench" / "results" / "study_budget.json").read_text())
+budget_steps = STUDY_EPOCHS * study_cfg.steps_per_epoch
+fig, axes = plt.subplots(1, 2, figsize=(11, 3.6))
+for run in pilot["runs"]:
+    curve = pd.DataFrame(run["curve"])
+    axes[0].plot(curve["steps"], curve["ari_train"], marker=".", label=run["method"])
+    axes[1].plot(curve["steps"], curve["pred_error_test"], marker=".", label=run["method"])
+for ax, title in zip(axes, ("ARI, training settings", "test prediction error"), strict=True):
+    ax.axvline(budget_steps, color="grey", ls="--", lw=0.8)
+    ax.set(title=title, xlabel="gradient steps")
+axes[1].set_yscale("log")
+axes[0].legend()
+fig.tight_layout()
+plt.show()
+changes = {}
+for run in pilot["runs"]:
+    curve = pd.DataFrame(run["curve"])
+    at = curve[curve["steps"] <= budget_steps + 100].iloc[-1]  # the point at the budget
+    later = curve[curve["steps"] > at["steps"]]
+    changes[run["method"]] = {
+        "steps at the budget": int(at["steps"]),
+        "last step": int(curve["steps"].iloc[-1]),
+        "ARI at step 0": float(curve["ari_train"].iloc[0]),
+        "ARI at the budget": float(at["ari_train"]),
+        "largest later change in ARI": float((later["ari_train"] - at["ari_train"]).abs().max()),
+        "largest later change in test error (relative)": float(
+            ((later["pred_error_test"] - at["pred_error_test"]) / at["pred_error_test"]).abs().max()
+        ),
+    }
+pd.DataFrame(changes).T.round(3)
+
+# %% tags=["remove-cell"]
+for method, c in changes.items():
+    assert c["largest later change in ARI"] < 0.05, (method, c)
+    assert c["largest later change in test error (relative)"] < 0.15, (method, c)
+    assert c["ARI at step 0"] < 0.2 < c["ARI at the budget"], (method, c)
+
+# %% [markdown]
+# Both curves rise (ARI) and fall (error) steeply in the first thousand steps and are flat
+# after the dashed line: training on to twice the budget moves the training-settings ARI by
+# less than 0.05 and the test error by less than 15% (the table above). So the study stops at
+# `STUDY_EPOCHS` x `steps_per_epoch` gradient steps, about 2% of the paper's protocol but past
+# the point where more steps change the answer. Its data are 40 random-action episodes
+# (8,000 transitions on the pendulum): random actions reach every setting's dynamics with no
+# planner in the loop, and what the study measures (contexts and one-step predictions) needs
+# data that cover the settings, not a good controller. The study has no planner at all: no
+# returns, which are chapter 6's subject.
+
+# %% [markdown]
 # ## How a batch is built
 #
 # Eqs. 2 and 6 need *positive* pairs: two contexts from the same trajectory. A batch of $B$
@@ -250,11 +319,16 @@ for name in METHODS:
 # %%
 ria_result = runs["ria"][0]
 sampler = SegmentSampler(
-    ria_result.dataset, cfg.batch_size, cfg.segments_per_trajectory, np.random.default_rng(0)
+    ria_result.dataset,
+    cfg.batch_size,
+    cfg.segments_per_trajectory,
+    np.random.default_rng(0),
+    future_length=cfg.future_length,
 )
-batch = ria_result.dataset.batch(sampler.sample_index())
+batch = ria_result.dataset.batch(sampler.sample_index(), future_length=cfg.future_length)
 print("obs", tuple(batch.obs.shape), "act", tuple(batch.act.shape))
 print("history", tuple(batch.history.shape), "= [B, k, 2 ds + da]")
+print("future_obs", tuple(batch.future_obs.shape), "= [B, M, ds]")
 print("distinct trajectories in the batch:", len(np.unique(batch.traj.numpy())))
 print("distinct settings in the batch:    ", len(np.unique(batch.env_id.numpy())))
 shared = batch.same_environment() & ~batch.same_trajectory()
@@ -271,6 +345,17 @@ fig.tight_layout()
 plt.show()
 
 # %% [markdown]
+# Each sample carries its **future segment**: the $M$ = `future_length` transitions
+# $t, \dots, t+M-1$ right after its history window (Algorithm 1's $\tau_{t:M}$). The one
+# context $\hat z = g(\tau_{t-k:t-1})$ is used for all $M$ of them, each predicted one step
+# from its true state (not an open-loop rollout), and the prediction loss, the backward loss
+# and the ACDE's states average over all $B \cdot M$ transitions. The authors' code does this
+# with $M = 5$. A context that must serve five later steps cannot lean on what is particular
+# to its own window (a momentary velocity, a torque just applied): that is the redundant
+# information the paper wants $\hat z$ to drop. With $M = 1$ (`smoke`, and the book before
+# this version) each context predicts only its own next transition; chapter 8 measures the
+# difference.
+#
 # The left matrix is block-diagonal: each block is one trajectory's samples, the positives of
 # eq. 2. The right one marks pairs from the same physical setting. With many train settings
 # and few trajectories per batch, two trajectories rarely share a setting, so the two matrices
@@ -324,9 +409,79 @@ plt.show()
 #   other labels. A binary cross-entropy near $\log 2 \approx 0.69$ means the head is no better
 #   than a coin.
 # - The dist loss is the mean ACDE between same-trajectory contexts, for `ria` (pairs from one
-#   trajectory) and `true_label` (pairs from one setting). It falls as contexts from one
-#   trajectory come to have the same effect on $\hat f$; the model can also make it small by
-#   making $\hat f$ ignore $\hat z$, which the prediction loss works against.
+#   trajectory) and `true_label` (pairs from one setting). Its raw value is not a good gauge of
+#   progress, and it can *rise* while the contexts get better: the next cells show why.
+#
+# ### Why the dist loss can rise
+#
+# An ACDE is a difference between two predictions of $\hat f$ that differ only in $\hat z$.
+# At initialisation $\hat f$ barely depends on $\hat z$, so *every* ACDE is close to 0, the
+# dist loss included. As $\hat f$ learns to use the context (the prediction loss asks for
+# it), all ACDEs grow, those between contexts of one trajectory too. The fair gauge is the
+# dist loss *relative to* the ACDE between all pairs of the batch, which `train` logs beside
+# it as `acde_all` (a diagnostic, not a loss term): the dist loss asks for same-trajectory
+# pairs to be close compared with the rest.
+
+# %%
+log = pd.DataFrame(ria_result.losses)
+fig, axes = plt.subplots(1, 2, figsize=(11, 3.4))
+axes[0].plot(log.index, log["dist"], marker=".", label="dist loss (same trajectory)")
+axes[0].plot(log.index, log["acde_all"], marker=".", label="mean ACDE, all pairs")
+axes[0].set(title="ria: raw ACDEs", xlabel="epoch (all iterations)", yscale="log")
+axes[0].legend()
+ratio_log = log["dist"] / log["acde_all"]
+axes[1].plot(log.index, ratio_log, marker=".", color="C2")
+axes[1].set(title="dist loss / mean ACDE of all pairs", xlabel="epoch (all iterations)")
+fig.tight_layout()
+plt.show()
+first_epoch, last_epoch = log.iloc[0], log.iloc[-1]
+display_text = (
+    f"From the first epoch to the last, the dist loss went from {first_epoch['dist']:.4g} to "
+    f"{last_epoch['dist']:.4g} ({'up' if last_epoch['dist'] > first_epoch['dist'] else 'down'}"
+    f"), the mean ACDE of all pairs from {first_epoch['acde_all']:.4g} to "
+    f"{last_epoch['acde_all']:.4g}, and their ratio from {ratio_log.iloc[0]:.3f} to "
+    f"{ratio_log.iloc[-1]:.3f} ({'down' if ratio_log.iloc[-1] < ratio_log.iloc[0] else 'up'})."
+)
+print(display_text)
+
+# %% tags=["remove-cell"]
+if SCALE != "smoke":  # a smoke run takes a few dozen steps: too short to learn anything
+    assert ratio_log.iloc[-1] < ratio_log.iloc[0], ratio_log.tolist()
+
+# %% [markdown]
+# The printed line gives this build's numbers. In a run long enough to learn (book scale and
+# above), the ratio falls while the raw dist loss need not: contexts of one trajectory end up
+# far closer, *relative to the spread of all contexts*, than they started, even when the raw
+# number grows with the model's use of $\hat z$. The stored study runs (chapter 8) show it
+# over 3,000 steps:
+
+# %%
+study_losses = load_losses(Path("..") / "results" / "study")
+logged = study_losses[(study_losses["method"] == "ria") & study_losses["acde_all"].notna()]
+ends = []
+for seed, run_log in logged.groupby("seed"):
+    first, last = run_log.iloc[0], run_log.iloc[-1]
+    ends.append(
+        {
+            "seed": seed,
+            "dist, first epoch": first["dist"],
+            "dist, last epoch": last["dist"],
+            "ratio, first epoch": first["dist"] / first["acde_all"],
+            "ratio, last epoch": last["dist"] / last["acde_all"],
+        }
+    )
+study_ends = pd.DataFrame(ends).set_index("seed")
+study_ends.round(4)
+
+# %% tags=["remove-cell"]
+assert len(study_ends) >= 1
+assert (study_ends["dist, last epoch"] > study_ends["dist, first epoch"]).all(), study_ends
+assert (study_ends["ratio, last epoch"] < study_ends["ratio, first epoch"]).all(), study_ends
+
+# %% [markdown]
+# In every stored study run of `ria` above, the dist loss at the last epoch is *higher* than
+# at the first, and its ratio to the mean ACDE of all pairs is *lower*: the rise is the model
+# learning to use $\hat z$, not the contexts of a trajectory drifting apart.
 
 # %%
 final = {name: runs[name][0].losses[-1] for name in METHODS}

@@ -8,7 +8,7 @@
 #       extension: .py
 #       format_name: percent
 #       format_version: '1.3'
-#       jupytext_version: 1.19.7
+#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3
 #     language: python
@@ -70,7 +70,7 @@ from ria_core.runs import cached_run
 SCALE = current_scale()
 # Every method that learns a context z_hat, in the order of the paper's tables. A method that
 # is not (yet) in ria_core.methods is skipped, so adding one to the analysis is one edit here.
-CANDIDATES = ["cadm", "tmcl", "no_intervention", "ria", "true_label"]
+CANDIDATES = ["cadm", "tmcl", "no_intervention", "ria", "ria_symmetric", "true_label"]
 ANALYSED = [m for m in CANDIDATES if m in METHODS and METHODS[m].uses_context]
 # Contexts per episode: fewer in the smoke test, where t-SNE would otherwise dominate the time.
 STEPS_PER_EPISODE = 8 if SCALE == "smoke" else 20
@@ -381,16 +381,44 @@ for metric in ("v_measure", "ari", "ami"):
     )
 
 # %% [markdown]
-# The lines above say plainly how our numbers compare: at the book scale our scores are
-# computed from models trained on a small fraction of the paper's gradient steps, on
-# random-action data only (`collect="random"`), so expect them to fall short of the paper's
-# table, and expect the ranking of the methods to be noisy: with one seed and a few hundred
-# contexts, differences of a few hundredths are not meaningful. The settings analysed also
-# differ from the paper's (which it does not state), and so may the number of contexts, the
-# policy that generated the histories, and the standardisation of $\hat z$ before K-means
-# (`cluster_scores(..., standardize=True)` tries the alternative). Run the paper scale
-# (`RIA_SCALE=paper`, hours) for the closest comparison.
+# The lines above say plainly how our numbers compare at this build's scale, from models
+# trained on a small fraction of the paper's gradient steps, on random-action data only
+# (`collect="random"`), with one seed: differences of a few hundredths are not meaningful
+# here. The settings analysed also differ from the paper's (which it does not state), and so
+# may the number of contexts, the policy that generated the histories, and the
+# standardisation of $\hat z$ before K-means (`cluster_scores(..., standardize=True)` tries
+# the alternative).
 #
+# Chapter 8 answers the question with the stored **study**: the same analysis on models
+# trained until their learning curves are flat, 3-5 seeds per method, with intervals. Its
+# pooled, train-only and test-only scores for `ria`, read from the stored runs:
+
+# %%
+from pathlib import Path
+
+from ria_core.report import clustering_table as study_clustering_table
+from ria_core.results import load_results
+
+study = load_results(Path("..") / "results" / "study")
+for split in ("train", "test", "both"):
+    t = study_clustering_table(study, "pendulum", split)
+    print(
+        f"{split:5s}: ria ARI {t.loc['ria', 'ari_mean']:.3f} ± {t.loc['ria', 'ari_std']:.3f} "
+        f"over {int(t.loc['ria', 'seeds'])} seeds (paper {t.loc['ria', 'ari_paper']:.3f})"
+    )
+
+# %% [markdown]
+# Pooling the training settings with the far-out test settings costs a lot of ARI: K-means
+# with K = 9 must split contexts whose test settings lie far outside the training range, and
+# the pooled score sits well below both the train-only and the test-only scores.
+
+# %% tags=["remove-cell"]
+_pooled = study_clustering_table(study, "pendulum", "both").loc["ria", "ari_mean"]
+_train = study_clustering_table(study, "pendulum", "train").loc["ria", "ari_mean"]
+_test = study_clustering_table(study, "pendulum", "test").loc["ria", "ari_mean"]
+assert _pooled < min(_train, _test) - 0.1, (_pooled, _train, _test)
+
+# %% [markdown]
 # ## The same analysis on a saved run
 #
 # Everything in this chapter is one call for a run folder written by `ria train` or `ria run`:

@@ -8,7 +8,7 @@
 #       extension: .py
 #       format_name: percent
 #       format_version: '1.3'
-#       jupytext_version: 1.19.7
+#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3
 #     language: python
@@ -20,18 +20,27 @@
 #
 # **You will learn**
 #
-# - how the paper's three tables (zero-shot test returns, test prediction error, clustering of
-#   $\hat z$) compare with what this code measures on pendulum;
-# - how to produce such a table yourself with one resumable command;
-# - where ours and the paper's disagree, and why a disagreement is not automatically a failure
-#   of either.
+# - whether RIA's contexts cluster by environment better than its ablations and baselines
+#   when the models are trained long enough (the **study**), with seeds and intervals;
+# - how the paper's tables (clustering of $\hat z$, test prediction error, zero-shot returns)
+#   compare with what this code measures;
+# - why the short book-scale runs could not show the effect, in four measured root causes;
+# - how to produce such tables yourself with one resumable command and `ria report`.
 #
 # **You need** chapters 5-7 (training, planning, cluster analysis).
 #
 # ## Where the numbers come from
 #
-# The stored results in `results/book/` were produced by this command (book scale, three seeds
-# per method; every run folder holds its `config.json`, seed and code version):
+# Two stored result folders, each made by `ria sweep` (every run folder holds its
+# `config.json`, seed, code version and metrics; rerunning a stored config gives its metrics):
+#
+# - `results/study/` and `results/study_m1/`: the **study** (`--scale study`): the paper's
+#   networks, losses, $\beta$, batch and future segment ($M = 5$), 3,000 gradient steps on
+#   random-action data, no planner, so no returns; 3-5 seeds per method. Made by
+#   `results/study.sh` (a list of `ria sweep` commands; about 3 hours on 2 cores) and read by
+#   `ria report results/study`.
+# - `results/book/`: an older sweep at the former book scale (770 gradient steps, one-step
+#   targets), with zero-shot returns:
 #
 # ```bash
 # ria sweep --envs pendulum \
@@ -39,10 +48,9 @@
 #     --seeds 0,1,2 --scale book --out results/book
 # ```
 #
-# `ria sweep` skips runs that are already complete, so it can be stopped and resumed. The same
-# command with `--scale paper` runs the paper's protocol (hours per run on a CPU). Below, the
-# stored results are read as they are; the last section recomputes the current scale's numbers
-# live from the cached runs of chapters 5-7.
+# `ria sweep` skips runs that are already complete, so it can be stopped and resumed. Below,
+# the stored results are read as they are; the last section recomputes the current scale's
+# numbers live from the cached runs of chapters 5-7.
 
 # %%
 # %matplotlib inline
@@ -50,17 +58,37 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 import pandas as pd
+from IPython.display import display
 
 from ria_core import Config, paper
 from ria_core.methods import METHODS
-from ria_core.results import load_results, mean_std_table, paired_difference, with_paper
+from ria_core.report import (
+    Pair,
+    as_text,
+    clustering_table,
+    paired_comparisons,
+    plot_curves,
+    prediction_table,
+)
+from ria_core.results import (
+    load_results,
+    mean_std_table,
+    paired_difference,
+    with_paper,
+)
 from ria_core.runs import cached_run
 
 RESULTS = Path("..") / "results" / "book"
+STUDY = Path("..") / "results" / "study"
+STUDY_M1 = Path("..") / "results" / "study_m1"
 df = load_results(RESULTS) if RESULTS.exists() else pd.DataFrame()
-print(f"{len(df)} stored runs in {RESULTS}")
-if not df.empty:
-    print("scales:", sorted(df["scale"].unique()), "| methods:", sorted(df["method"].unique()))
+study = load_results(STUDY)
+study_m1 = load_results(STUDY_M1) if STUDY_M1.exists() else pd.DataFrame()
+print(f"{len(df)} stored book-scale runs in {RESULTS}")
+print(f"{len(study)} stored study runs in {STUDY}, {len(study_m1)} in {STUDY_M1}")
+for env, runs in study.groupby("env"):
+    counts = runs.groupby("method")["seed"].count()
+    print(f"  {env}: " + ", ".join(f"{m} x{n}" for m, n in counts.items()))
 
 # %% [markdown]
 # ## The methods: one trainer, different switches
@@ -87,7 +115,214 @@ pd.DataFrame(
 ).set_index("method")
 
 # %% [markdown]
-# ## Zero-shot returns on the unseen test settings (the paper's Table 1)
+# ## The study: does RIA cluster the environments better?
+#
+# The study trains every model long enough for its losses and its learning curves to
+# flatten (chapter 5 shows the curves the budget was chosen from) and then measures what the
+# paper's clustering and prediction-error tables measure. Its preset, from the library:
+
+# %%
+study_cfg = Config.for_scale("study")
+print(
+    f"study: {study_cfg.iterations} x {study_cfg.episodes_per_iteration} random-action episodes, "
+    f"{study_cfg.epochs_per_iteration} epochs x {study_cfg.steps_per_epoch} steps = "
+    f"{study_cfg.epochs_per_iteration * study_cfg.steps_per_epoch} gradient steps, batch "
+    f"{study_cfg.batch_size}, beta {study_cfg.beta}, future segment M = "
+    f"{study_cfg.future_length}, returns evaluated: {study_cfg.eval_returns}"
+)
+
+# %% [markdown]
+# ### Clustering, three ways
+#
+# The paper's clustering table does not say which settings it clustered. We give three
+# answers: the contexts of the training settings only, of the test settings only, and both
+# pooled (5 training settings and one setting per test group, so K = 9 for the pendulum).
+# Each cell is the mean ± std over seeds; the row `paper` under a method is the paper's
+# figure. The paper's homogeneity column holds only 0 or 1 and is unreliable (chapter 7).
+
+# %%
+for split in ("train", "test", "both"):
+    print(f"pendulum, clustering of z_hat, {split} settings")
+    display(as_text(clustering_table(study, "pendulum", split)))
+
+# %% [markdown]
+# ### Prediction error
+#
+# One-step MSE on held-out random-action transitions of the training and the (unseen) test
+# settings. The paper reports only the test error, in a space it does not define: compare the
+# order of methods, not the scale.
+
+# %%
+display(as_text(prediction_table(study, "pendulum"), fmt=".2e"))
+
+# %% [markdown]
+# ### Paired differences with intervals
+#
+# Runs with the same seed share their data and initial draws, so each pair of methods is
+# compared seed by seed: the mean of the per-seed differences (first method minus second)
+# and its 95% percentile bootstrap interval over seeds. For ARI higher is better, for errors
+# lower. Where the paper ranks the pair (RIA above its no-intervention ablation, CaDM and
+# TMCL), the verdict says whether our interval *agrees*, *contradicts* or leaves it
+# *undecided* (the interval contains 0); for our own pairs it says which is better. With 3 to
+# 5 seeds the interval is coarse (with 3 it is just the range of the differences): read an
+# "undecided" as "not shown at this many seeds", not as "equal".
+
+# %%
+comparisons = paired_comparisons(study, "pendulum")
+shown = comparisons[["method", "baseline", "metric", "n_seeds", "mean_diff", "ci_low", "ci_high"]]
+display(shown.assign(verdict=comparisons["verdict"]).round(4))
+ranked = comparisons[comparisons["paper_ranks"]]
+tally = ranked["verdict"].value_counts()
+print(
+    f"pairs the paper ranks: {len(ranked)} comparisons; "
+    + ", ".join(f"{v}: {n}" for v, n in tally.items())
+)
+
+
+def comparison(method, baseline, metric, table=comparisons):
+    """The row of ``table`` for one pair and metric."""
+    rows = table[
+        (table["method"] == method) & (table["baseline"] == baseline) & (table["metric"] == metric)
+    ]
+    assert len(rows) == 1, (method, baseline, metric)
+    return rows.iloc[0]
+
+
+# %% [markdown]
+# ### Learning curves
+#
+# Every study run records its learning curve (`Config.curve_points`): the ARI of the
+# training settings' contexts and the test prediction error after evenly spaced epochs. One
+# line per method, the mean over seeds, the band spanning min to max:
+
+# %%
+fig = plot_curves(STUDY, "pendulum")
+display(fig)
+
+# %% [markdown]
+# ### What each term does: the ablations
+#
+# If RIA's ordering does not reproduce, which term of the loss does what? Three switches,
+# each compared seed by seed with the full method: the **relational head** (the paper's
+# concat head vs a symmetric one that can express similarity), the **dist loss**
+# (`ria_no_dist`), and the **future segment** (the same methods with $M = 1$, stored in
+# `results/study_m1`).
+
+# %%
+m1 = study_m1.assign(method=study_m1["method"] + "_m1") if not study_m1.empty else study_m1
+with_m1 = pd.concat([study, m1], ignore_index=True)
+ablation_pairs = (
+    Pair("ria_symmetric", "ria", False),
+    Pair("no_intervention_symmetric", "no_intervention", False),
+    Pair("true_label_symmetric", "true_label", False),
+    Pair("ria", "ria_no_dist", False),
+    Pair("ria", "ria_m1", False),
+    Pair("ria_symmetric", "ria_symmetric_m1", False),
+    Pair("no_intervention", "no_intervention_m1", False),
+)
+ablations = paired_comparisons(with_m1, "pendulum", pairs=ablation_pairs)
+ablations = ablations[ablations["metric"].isin(["ari_train", "ari_test", "pred_error_test"])]
+display(
+    ablations[["method", "baseline", "metric", "n_seeds", "mean_diff", "ci_low", "ci_high"]]
+    .assign(verdict=ablations["verdict"])
+    .round(4)
+)
+
+# %% [markdown]
+# ## Why the book-scale runs could not show it: four root causes
+#
+# The first versions of this book trained every model for 770 gradient steps with one-step
+# targets ($M = 1$) and the paper's concat head, and their outputs contradicted the paper:
+# the true-label oracle clustered worst, the head's logits did not separate pair types, the
+# ACDE ranked two trajectories of one setting as farther apart than trajectories of
+# different settings, and the dist loss rose. Each has a measured cause. The table below puts
+# the older book-scale sweep (`results/book`) beside the study, mean over seeds:
+
+# %%
+probe_columns = {
+    "cluster_ari": "ARI, pooled",
+    "cluster_train_ari": "ARI, train settings",
+    "w_auroc": "AUROC of w",
+    "head_auroc": "AUROC of the head",
+}
+side_by_side = {}
+for name, frame in (("book (770 steps, M=1)", df), ("study (3,000 steps, M=5)", study)):
+    if frame.empty:
+        continue
+    sub = frame[frame["env"] == "pendulum"]
+    means = sub.groupby("method")[list(probe_columns)].mean().rename(columns=probe_columns)
+    side_by_side[name] = means
+causes = pd.concat(side_by_side, axis=1)
+causes = causes.loc[[m for m in METHODS if m in causes.index]]
+display(causes.round(3))
+
+
+def mean_of(frame, method, column):
+    """Mean over the pendulum seeds of ``method`` of one column of a results frame."""
+    sub = frame[(frame["env"] == "pendulum") & (frame["method"] == method)]
+    return float(sub[column].mean())
+
+
+# %% [markdown]
+# **1. The relational head cannot express similarity.** The paper's head is one linear
+# layer on $[\hat z_i; \hat z_j]$, so its logit is $u(\hat z_i) + v(\hat z_j) + c$: additive.
+# For any two contexts $a, b$, $\text{logit}(a,a) + \text{logit}(b,b) = \text{logit}(a,b) +
+# \text{logit}(b,a)$, so it can never score both "same" pairs above both "different" pairs.
+# On balanced, perfectly clustered contexts its best fit is the base rate: $u = v = 0$, and the
+# relation loss then gives $\hat z$ no gradient at all (`tests/test_head_gradient.py`: the
+# gradient to $\hat z$ is about $10^{-14}$ for the concat head, about $0.1$ for the symmetric
+# head, whose logit falls with $\|P\hat z_i - P\hat z_j\|^2$). That is why the head's logits
+# did not separate pair types (chapter 4) and why its AUROC sits near chance in both sweeps
+# (the last column), while the symmetric head's is far above it.
+
+# %% tags=["remove-cell"]
+for m in ("ria", "no_intervention", "true_label"):
+    assert mean_of(study, m, "head_auroc") < 0.7, (m, mean_of(study, m, "head_auroc"))
+    assert mean_of(df, m, "head_auroc") < 0.7, m
+    sym = f"{m}_symmetric"
+    assert mean_of(study, sym, "head_auroc") > mean_of(study, m, "head_auroc") + 0.1, m
+
+# %% [markdown]
+# **2. Why the oracle was worst.** `true_label` is told which samples share an environment,
+# but it learns from that label only through the same concat head (cause 1), which cannot
+# use it, and through its dist loss; at 770 steps that was not enough to beat the others
+# (book column). With the symmetric head the oracle can use its labels (the study rows
+# `true_label` vs `true_label_symmetric`, and the ablation table above).
+#
+# **3. Why the ACDE ranked one batch the wrong way round.** Chapter 3's batch is one draw. The
+# AUROC of $w$ says how often a same-environment pair is more similar than a
+# different-environment pair over *all* pairs: well above chance but far from 1 in the
+# short runs, so single batches can invert; it rises with training (study column). The
+# ablations' rows show it rises for methods without any intervention too: the separation of
+# environments by the ACDE comes from the model learning to use $\hat z$, not from the
+# intervention term.
+
+# %% tags=["remove-cell"]
+for m in ("ria", "no_intervention"):
+    assert mean_of(df, m, "w_auroc") < mean_of(study, m, "w_auroc"), m
+assert 0.5 < mean_of(df, "ria", "w_auroc") < 0.8
+
+# %% [markdown]
+# **4. Why the dist loss rose.** Every ACDE starts near 0, because an untrained $\hat f$
+# ignores $\hat z$, and grows as $\hat f$ learns to use it; the dist loss is one of them.
+# Relative to the mean ACDE of all pairs it falls (chapter 5 measures both, live and in the
+# stored study runs). It was never a bug, but the book's text said the raw value falls.
+#
+# None of the four was a coding error. Cause 1 is a property of the paper's head, which the
+# `ria` method keeps because it is the paper's (`ria_symmetric` is the alternative). What was
+# missing was Algorithm 1's future segment ($M = 1$ instead of the authors' $M = 5$), now the
+# `future_length` knob with its tests (`tests/test_future.py`: a hand-built batch shows the
+# alignment, and $M = 1$ reproduces the earlier losses bit for bit); its effect is the
+# $M = 1$ ablation above.
+
+# %% [markdown]
+# ## The older book-scale sweep: returns and the same tables
+#
+# The study evaluates no returns (it has no planner). The older sweep of `results/book`
+# (770 gradient steps, $M = 1$, the book's small planner) did, and its tables follow; its
+# clustering and prediction errors are superseded by the study above.
+#
+# ### Zero-shot returns on the unseen test settings (the paper's Table 1)
 #
 # Mean return over the test episodes of a run, then mean and standard deviation over seeds.
 # The paper's PETS, ReBAL and GrBAL numbers are copied by the paper from CaDM's paper; ReBAL
@@ -112,7 +347,7 @@ if not returns.empty:
     plt.show()
 
 # %% [markdown]
-# ## One-step prediction error on the test settings
+# ### One-step prediction error on the test settings
 #
 # Our metric (chapter 5): the mean squared error, in raw observation space, of the
 # ensemble-mean next-state prediction on held-out random-action transitions. The paper's
@@ -126,7 +361,7 @@ pred = with_paper(
 pred
 
 # %% [markdown]
-# ## Clustering of $\hat z$ (the paper's appendix table)
+# ### Clustering of $\hat z$ (the paper's appendix table)
 #
 # K-means with as many clusters as environments, on contexts from the settings of
 # `analysis_settings` (chapter 7), scored against the true environment. We show the adjusted
@@ -143,7 +378,7 @@ for metric in ("ari", "v_measure"):
 pd.concat(clusters, axis=1) if not df.empty else pd.DataFrame()
 
 # %% [markdown]
-# ## Does the backward model help RIA?
+# ### Does the backward model help RIA?
 #
 # The authors' released code trains a backward model $b(s', a, \hat z) \to s - s'$ beside $f$
 # and averages its ACDE with the forward one before turning distances into the weights $w$
@@ -165,7 +400,7 @@ for column in ("test_return", "pred_error_test", "cluster_ari"):
     )
 
 # %% [markdown]
-# ## Where we disagree with the paper
+# ### Where the book-scale sweep disagrees with the paper
 #
 # The stored tables above are at **book scale**, far shorter than the paper's protocol; the
 # first lines below print both budgets from the library's presets. Then the gap for RIA, so the

@@ -25,8 +25,10 @@ def load_results(folder: str | Path) -> pd.DataFrame:
 
     Clustering columns come from ``analysis.json`` (absent for methods without a context, so
     NaN there): ``cluster_<metric>`` for the pooled train and test settings,
-    ``cluster_train_<metric>`` and ``cluster_test_<metric>`` for each alone. Empty DataFrame
-    when the folder holds no run.
+    ``cluster_train_<metric>`` and ``cluster_test_<metric>`` for each alone; ``w_auroc`` and
+    ``head_auroc``, how well the similarity w and the relational head tell same-environment
+    pairs from different ones (NaN without a head). Empty DataFrame when the folder holds no
+    run.
     """
     rows = []
     for metrics_path in _metrics_files(folder):
@@ -49,6 +51,10 @@ def load_results(folder: str | Path) -> pd.DataFrame:
             a = json.loads(analysis.read_text())
             for k, v in a["clustering"]["both"].items():
                 row[f"cluster_{k}"] = v
+            # AUROCs of the similarity w and of the relational head for same- vs
+            # different-environment pairs (None in analysis.json when there is no head).
+            row["w_auroc"] = a.get("w_auroc", np.nan)
+            row["head_auroc"] = np.nan if a.get("head_auroc") is None else a["head_auroc"]
             for split in ("train", "test"):
                 for k, v in a["clustering"].get(split, {}).items():
                     row[f"cluster_{split}_{k}"] = v
@@ -134,3 +140,18 @@ def bootstrap_ci(
     means = x[rng.integers(0, x.size, size=(n_resamples, x.size))].mean(axis=1)
     low, high = np.quantile(means, [(1 - level) / 2, (1 + level) / 2])
     return (float(low), float(high))
+
+
+def load_losses(folder: str | Path) -> pd.DataFrame:
+    """Every run's loss log (``losses.csv``): one row per run and epoch, with the run's ``env``,
+    ``method`` and ``seed`` beside the log's columns (``iteration``, ``epoch``, ``steps`` and
+    the loss terms of ``ria_core.training.LOSS_TERMS``; a term a run did not log is NaN).
+    Only complete runs (with a ``metrics.json``) are read: a running one is still writing."""
+    frames = []
+    for path in sorted(Path(folder).glob("*/*/seed*/losses.csv")):
+        if not (path.parent / "metrics.json").exists():
+            continue
+        log = pd.read_csv(path)
+        env, method, seed = path.parts[-4], path.parts[-3], int(path.parts[-2][len("seed") :])
+        frames.append(log.assign(env=env, method=method, seed=seed))
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()

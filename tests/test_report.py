@@ -262,3 +262,32 @@ def test_format_report_on_the_book_results():
     text = format_report(BOOK_RESULTS)
     assert "=== pendulum" in text
     assert "Paired comparisons" in text and "ria_backward" in text
+
+
+def test_load_losses_reads_complete_runs_only_and_tags_them(tmp_path):
+    _write_run(tmp_path, "ria", 0, ari=_splits(0.5, 0.4))
+    _write_run(tmp_path, "ria", 1, ari=_splits(0.5, 0.4))
+    done = tmp_path / "pendulum" / "ria" / "seed0" / "losses.csv"
+    done.write_text(
+        "iteration,epoch,steps,total,dist,acde_all\n0,0,10,1.5,0.01,0.1\n0,1,10,1.2,0.02,0.4\n"
+    )
+    running = tmp_path / "pendulum" / "ria" / "seed1" / "losses.csv"
+    (running.parent / "metrics.json").unlink()  # a run still training: no metrics.json yet
+    running.write_text("")
+    from ria_core.results import load_losses
+
+    log = load_losses(tmp_path)
+    assert len(log) == 2 and set(log["seed"]) == {0}
+    assert log["method"].unique().tolist() == ["ria"] and log["env"].unique().tolist() == [
+        "pendulum"
+    ]
+    assert (log["dist"] / log["acde_all"]).round(3).tolist() == [0.1, 0.05]
+
+
+def test_load_results_reads_the_pair_aurocs(tmp_path):
+    _write_run(tmp_path, "ria", 0, ari=_splits(0.5, 0.4))
+    _write_run(tmp_path, "pets", 0)
+    df = load_results(tmp_path).set_index("method")
+    assert df.loc["ria", "w_auroc"] == 0.5
+    assert math.isnan(df.loc["ria", "head_auroc"])  # null in analysis.json: no head
+    assert math.isnan(df.loc["pets", "w_auroc"])  # no analysis.json at all
