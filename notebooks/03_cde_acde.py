@@ -8,7 +8,7 @@
 #       extension: .py
 #       format_name: percent
 #       format_version: '1.3'
-#       jupytext_version: 1.19.7
+#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3
 #     language: python
@@ -27,6 +27,8 @@
 # - what the ACDE matrix of a trained RIA model looks like on a mini-batch of pendulum data;
 # - how the $B \times B$ matrix is computed in one vectorised call, why late injection of $z$
 #   makes it cheap, and what it costs as the batch grows;
+# - why one batch can show two trajectories of one setting *farther* apart than trajectories of
+#   different settings, and how often that happens;
 # - how accurate the cheaper estimate from a subset of the states (`n_states`) is;
 # - how distances become the similarities $w$ of eq. 6 (`similarity_weights`).
 #
@@ -36,11 +38,15 @@
 
 # %%
 # %matplotlib inline
+import json
 import time
+from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
+import pandas as pd
 import torch
+from IPython.display import Markdown, display
 
 from ria_core import Config
 from ria_core.analysis import distance_rank_correlation, pair_auroc
@@ -375,6 +381,123 @@ print(f"Spearman rank correlation of block ACDE with the settings' distance: {rh
 # with it; the paper reports no ACDE matrix to compare with.
 
 # %% [markdown]
+# ### One batch can invert the order
+#
+# Eq. 6 (next chapter) needs one property of the ACDE: two trajectories of the *same* setting
+# should be closer, by direct effect, than trajectories of different settings, so that they get
+# a high similarity $w$ and are pulled together. The batch above is one sample of pairs, with
+# few pairs of trajectories that share a setting, if any. What it shows:
+
+# %%
+shared_pairs = same_env & ~same_traj  # same setting, other trajectory
+if shared_pairs.any():
+    d_shared, d_other = d_np[shared_pairs].mean(), d_np[~same_env].mean()
+    verdict = "farther apart than" if d_shared > d_other else "closer than"
+    text = (
+        f"On this batch, the trajectories that share a setting are **{verdict}** trajectories of "
+        f"different settings: mean ACDE {d_shared:.4f} against {d_other:.4f}."
+    )
+    if d_shared > d_other:
+        text += " That is the opposite of what eq. 6 needs."
+else:
+    text = "This batch holds no two trajectories of one setting, so it cannot show the order."
+display(Markdown(text))
+
+# %% [markdown]
+# One batch is an anecdote. To see how often the order is inverted we draw 50 more batches the
+# same way (with their own random generator, so that the rest of the chapter sees the same
+# batches as before) and, in each batch that holds two trajectories of one setting, compare the
+# mean ACDE of those pairs with the mean ACDE of the pairs of different settings.
+
+# %%
+N_CHECK = 50
+check_sampler = SegmentSampler(
+    dataset, cfg.batch_size, cfg.segments_per_trajectory, np.random.default_rng(1)
+)
+n_comparable = n_inverted = 0
+with torch.no_grad():
+    for _ in range(N_CHECK):
+        b = dataset.batch(check_sampler.sample_index())
+        b_same_env = b.same_environment().numpy()
+        b_shared = b_same_env & ~b.same_trajectory().numpy()
+        if not b_shared.any():
+            continue  # no two trajectories of one setting: nothing to compare
+        d_b = acde(model.mean_fn, b.obs, b.act, model.encode(b.history)).numpy()
+        n_comparable += 1
+        n_inverted += int(d_b[b_shared].mean() > d_b[~b_same_env].mean())
+n_settings = len({t.env_id for t in dataset.trajectories})
+if n_comparable:
+    text = (
+        f"Of the {N_CHECK} batches, {n_comparable} hold two trajectories of one setting. In "
+        f"**{n_inverted} of these {n_comparable}** ({n_inverted / n_comparable:.0%}) the "
+        "trajectories of one setting are farther apart by ACDE than trajectories of different "
+        "settings."
+    )
+else:
+    text = (
+        f"None of the {N_CHECK} batches holds two trajectories of one setting: at this scale "
+        f"the {dataset.n_trajectories} training trajectories come from {n_settings} distinct "
+        "settings, so there is nothing to compare."
+    )
+display(Markdown(text))
+
+# %% [markdown]
+# Why can the order invert at all? Because in a short run the ACDE separates settings only
+# weakly. The analysis of chapter 7 measures it on many contexts: the AUROC of the similarity
+# $w$ for telling same-environment pairs from different-environment pairs (0.5 is chance, 1 a
+# perfect separation). The stored runs of `ria` under `results/` give it for two budgets: the
+# book scale as it was when those runs were made (an older, shorter preset) and the longer
+# `study` scale of chapter 8.
+
+# %%
+STORED = Path("..") / "results"
+rows = []
+for stored_scale in ("book", "study"):
+    for analysis_file in sorted(
+        (STORED / stored_scale / "pendulum" / "ria").glob("seed*/analysis.json")
+    ):
+        run = analysis_file.parent
+        run_config = json.loads((run / "metrics.json").read_text())["config"]
+        rows.append(
+            {
+                "stored runs": stored_scale,
+                # Runs made before future_length existed predicted one transition (M = 1).
+                "M (future transitions)": run_config.get("future_length", 1),
+                "gradient steps": int(pd.read_csv(run / "losses.csv")["steps"].sum()),
+                "w AUROC": json.loads(analysis_file.read_text())["w_auroc"],
+            }
+        )
+stored_w = pd.DataFrame(rows)
+w_table = stored_w.groupby("stored runs").agg(
+    **{
+        "M (future transitions)": ("M (future transitions)", "max"),
+        "gradient steps": ("gradient steps", "max"),
+        "w AUROC, mean": ("w AUROC", "mean"),
+        "w AUROC, std": ("w AUROC", lambda x: x.std(ddof=0)),
+        "seeds": ("w AUROC", "count"),
+    }
+)
+w_table.round(3)
+
+# %% tags=["remove-cell"]
+assert set(w_table.index) == {"book", "study"}, w_table
+assert w_table.loc["book", "M (future transitions)"] == 1, w_table
+assert w_table.loc["study", "M (future transitions)"] > 1, w_table
+assert w_table.loc["book", "gradient steps"] < w_table.loc["study", "gradient steps"], w_table
+assert w_table.loc["book", "w AUROC, mean"] < 0.8, w_table
+assert w_table.loc["study", "w AUROC, mean"] > w_table.loc["book", "w AUROC, mean"], w_table
+
+# %% [markdown]
+# At the older book scale, with one-step targets and fewer gradient steps, the AUROC of $w$ is
+# far from 1: many same-setting pairs are farther apart than many different-setting pairs, so a
+# batch with one or two same-setting pairs can easily show the order inverted. A short run
+# leaves the ACDE dominated by what is local to each window (the states it visits, the actions
+# taken in it) more than by the setting. The study's runs, longer and predicting the
+# $M$ transitions after each window, separate settings better (higher mean AUROC in the table).
+# Which of the two changes matters, the longer training or the future segment, is measured in
+# chapter 8.
+
+# %% [markdown]
 # ## How the $B \times B$ matrix is computed
 #
 # The ACDE needs the mean $\mu(s^i, a^i, \hat z^j)$ for every state $i$ and every context $j$:
@@ -654,8 +777,9 @@ for beta in (0.2, 0.6, 2.0):
 # get a *higher* $w$ than trajectories of different settings, so that the relation loss pulls
 # them together. Compare the mean $w$ of the three groups printed above. A batch holds only as
 # many such pairs as the printout of the heatmap section counts (often none or one pair of
-# trajectories), so on one batch this is an anecdote, not a measurement; the cluster-analysis
-# chapter measures the separation of settings on many contexts.
+# trajectories), so on one batch this is an anecdote, not a measurement (the subsection "One
+# batch can invert the order" above counts how often a batch shows the wrong order); the
+# cluster-analysis chapter measures the separation of settings on many contexts.
 #
 # $w$ is a monotone function of $d$, so its AUROC equals that of $-d$ above: the mapping
 # changes how *strongly* the relation loss treats a pair as positive, not which pairs look
@@ -698,6 +822,9 @@ print("Exercise 3: correct")
 # - The matrix is computed in one call on $S \cdot B$ rows, or, with late injection, by
 #   `model.pairwise_mean` (trunk on S rows, a broadcast for the context) and `pairwise_l1`; a
 #   per-pair loop is much slower. With $S = B$ the cost grows as $B^2$.
+# - In a short run the ACDE separates settings only weakly (AUROC of $w$ well below 1), so one
+#   batch can put two trajectories of one setting farther apart than different settings; the
+#   stored longer `study` runs separate them better.
 # - Averaging over a random subset of `n_states` states is unbiased, with a relative error
 #   that shrinks like $\sqrt{(S - n) / (n (S - 1))}$.
 # - `similarity_weights` turns distances into $w = \exp(-d / (\beta\,\mathrm{std}(d)))$, a

@@ -8,7 +8,7 @@
 #       extension: .py
 #       format_name: percent
 #       format_version: '1.3'
-#       jupytext_version: 1.19.7
+#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3
 #     language: python
@@ -27,6 +27,9 @@
 #   product pairs estimates $I(X; Y)$ (Tsai et al., 2020);
 # - how well that estimator works, checked on correlated Gaussians whose MI is known exactly,
 #   and where it is biased.
+# - why the paper's relational head, additive in its two inputs, cannot express similarity,
+#   why at its optimum it leaves the encoder without a gradient, and what a distance-based head
+#   changes.
 #
 # **You need** binary cross-entropy and logits, the ACDE distance of eq. 5 (previous chapters),
 # and the definition of mutual information, $I(X; Y) = \mathbb{E}_{p(x, y)}
@@ -384,50 +387,275 @@ print(f"Exercise 3: correct, r = {answer_3} negatives per positive, log r = {np.
 # The relational head of RIA is trained exactly like the classifier of this chapter: its
 # "joint" pairs are two contexts $\hat z^i, \hat z^j$ from the same trajectory, its "product"
 # pairs are contexts from different trajectories, and its loss is the BCE of eq. 2 (or eq. 6,
-# where the soft target moves same-environment pairs towards the joint side). The logits of a
-# trained head, averaged over held-out same-trajectory pairs and shifted by $\log r$, therefore
-# estimate the mutual information between contexts of one trajectory, and the comparison above
-# tells us what to expect from the paper's linear `"concat"` head and from the alternatives.
-
-# %% [markdown]
-# Below we read that estimate off the trained pendulum models of this book (the same cached runs
-# that chapters 5-7 use). The head was trained on batches of `batch_size` samples with
-# `segments_per_trajectory` from each trajectory, so each sample had $m - 1$ positives and
-# $B - m$ negatives: the prior ratio is $r = (B - m)/(m - 1)$. We evaluate the head on contexts
-# from fresh episodes (never seen in training). For `ria`, eq. 6 moved same-environment pairs
-# towards the positive side, so its logits also rise on different-trajectory pairs of the same
-# environment: the same-trajectory estimate then no longer reads as a clean MI.
+# where the soft target moves same-environment pairs towards the joint side). So the lesson of
+# the Gaussians carries over: what the relation loss can teach depends on what the head can
+# express. And the head matters twice here, because the encoder learns from the relation loss
+# only through the head: if the head cannot use a difference between contexts, the loss gives
+# the encoder no reason to make one.
+#
+# ### What an additive head cannot say
+#
+# The paper's head is one linear layer on $[\hat z^i, \hat z^j]$. Split its weight into the
+# half that multiplies $\hat z^i$ and the half that multiplies $\hat z^j$: the logit is
+#
+# $$
+# \operatorname{logit}(\hat z^i, \hat z^j) = u(\hat z^i) + v(\hat z^j) + c,
+# \qquad u(z) = w_1^\top z, \quad v(z) = w_2^\top z,
+# $$
+#
+# the additive form that saw no dependence in the Gaussians above. For any two contexts $a$
+# and $b$,
+#
+# $$
+# \operatorname{logit}(a, a) + \operatorname{logit}(b, b) = u(a) + v(a) + u(b) + v(b)
+#   = \operatorname{logit}(a, b) + \operatorname{logit}(b, a).
+# $$
+#
+# The two "same" pairs and the two "different" pairs always have the same total score, so if
+# both same pairs score above some threshold, at least one different pair does too. The head
+# cannot express "close means same"; it can only rank contexts along one direction. When every
+# context has as many positives as every other (a batch takes the same number of windows from
+# each trajectory), no direction helps, and the best additive head predicts the *base rate*,
+# the share of positive pairs, for every pair. At that optimum the loss no longer changes with
+# $\hat z$: the relation loss leaves the encoder with no gradient.
+#
+# `ria_core` also has a head that can express similarity,
+# $\operatorname{logit} = b - \operatorname{softplus}(s)\,\lVert P \hat z^i - P \hat z^j \rVert^2$
+# (`SymmetricRelationalHead`, used by the methods whose name ends in `_symmetric`). We compare
+# the two on fixed contexts, no trained model needed: 4 clusters of 8 contexts in 10
+# dimensions that overlap a little, the label "same cluster". Only the head's own parameters
+# are fitted, to the optimum of eq. 2; then we measure the loss, against the base-rate loss of
+# a constant prediction, the pair AUROC of the head (0.5 is chance), and the size of the
+# gradient of the loss with respect to the contexts. The same measurement is a test of the
+# library, `tests/test_head_gradient.py`.
 
 # %%
-import pandas as pd
+import json
+import math
+from pathlib import Path
 
+import pandas as pd
+from IPython.display import Markdown, display
+
+from ria_core.analysis import pair_auroc
+from ria_core.models.heads import make_relational_head
+
+N_CLUSTERS, PER_CLUSTER, Z_DIM = 4, 8, 10
+gen = torch.Generator().manual_seed(0)
+centres = torch.randn(N_CLUSTERS, Z_DIM, generator=gen)
+cluster = torch.arange(N_CLUSTERS).repeat_interleave(PER_CLUSTER)
+z_fixed = centres[cluster] + torch.randn(len(cluster), Z_DIM, generator=gen)
+same_cluster = cluster[:, None] == cluster[None, :]
+n_fixed = len(cluster)
+p_pos = (PER_CLUSTER - 1) / (n_fixed - 1)  # share of positive pairs i != j
+base_logits = torch.full((n_fixed, n_fixed), math.log(p_pos / (1 - p_pos)))
+base_rate_loss = float(relation_loss(base_logits, same_cluster))
+
+
+def fit_head_and_measure(kind, steps=1500):
+    """Fit a fresh head of ``kind`` to eq. 2 on the fixed contexts (the contexts stay fixed),
+    then return its loss, its pair AUROC and the norm of the loss's gradient to the contexts."""
+    torch.manual_seed(0)
+    head = make_relational_head(kind, Z_DIM)
+    opt = torch.optim.Adam(head.parameters(), lr=0.02)
+    for _ in range(steps):
+        opt.zero_grad()
+        relation_loss(head(z_fixed), same_cluster).backward()
+        opt.step()
+    z = z_fixed.clone().requires_grad_(True)
+    loss = relation_loss(head(z), same_cluster)
+    (grad_z,) = torch.autograd.grad(loss, z)
+    return {
+        "loss": loss.item(),
+        "base-rate loss": base_rate_loss,
+        "pair AUROC": pair_auroc(head(z_fixed).detach().numpy(), same_cluster.numpy()),
+        "gradient norm to z": grad_z.norm().item(),
+    }
+
+
+head_fit = pd.DataFrame({kind: fit_head_and_measure(kind) for kind in ("concat", "symmetric")}).T
+head_fit.style.format("{:.3g}")
+
+# %% tags=["remove-cell"]
+concat_fit, symmetric_fit = head_fit.loc["concat"], head_fit.loc["symmetric"]
+assert abs(concat_fit["loss"] - base_rate_loss) < 1e-3, concat_fit
+assert abs(concat_fit["pair AUROC"] - 0.5) < 0.1, concat_fit
+assert concat_fit["gradient norm to z"] < 1e-4, concat_fit
+assert symmetric_fit["loss"] < 0.5 * base_rate_loss, symmetric_fit
+assert symmetric_fit["pair AUROC"] > 0.95, symmetric_fit
+assert symmetric_fit["gradient norm to z"] > 1e-2, symmetric_fit
+
+# %% [markdown]
+# The concat head ends at the base-rate loss, with a pair AUROC at chance, and the gradient it
+# leaves for the contexts is practically zero: however the encoder moved the contexts, this
+# loss would not notice. The symmetric head separates the pairs (AUROC near 1,
+# loss well below the base rate) and keeps a clear gradient, which points towards tighter
+# clusters (the test checks that a step along it makes them tighter).
+#
+# ### The heads of the trained pendulum models
+#
+# Now the heads of trained pendulum models (the cached runs that chapters 5-7 use): `ria` and
+# `no_intervention` with the paper's head, and `ria_symmetric`, which is `ria` with the
+# symmetric head. We evaluate each head on contexts from fresh episodes (never seen in
+# training) and report, for three kinds of pairs, the mean logit, then the head's pair AUROC
+# for same-environment pairs (including pairs of one trajectory, as in chapter 7's analysis).
+#
+# We also read the MI estimate off the logits, as this chapter did for the Gaussians. The head
+# was trained on batches of `batch_size` samples with `segments_per_trajectory` from each
+# trajectory, so each sample had $m - 1$ positives and $B - m$ negatives: the prior ratio is
+# $r = (B - m)/(m - 1)$, and the estimate is $\log r$ plus the mean logit over same-trajectory
+# pairs. As a control, the same formula over pairs of *different* environments, whose contexts
+# share nothing: a head that has learned anything scores joint pairs above product pairs, so
+# the estimate must exceed the control. (For `ria` and `ria_symmetric` eq. 6 also moved
+# same-environment pairs towards the positive side, so even a good head's estimate is not a
+# clean MI between windows of one trajectory.)
+
+# %%
 from ria_core import Config
 from ria_core.analysis import collect_contexts
 from ria_core.mi import mi_from_logits
 from ria_core.runs import cached_run
 
-rows = []
-for method in ["ria", "no_intervention"]:
+LIVE_METHODS = ("ria", "no_intervention", "ria_symmetric")
+rows, balanced = [], []
+for method in LIVE_METHODS:
     cfg = Config.for_scale(method=method)
     result, _ = cached_run(cfg, evaluate=False, progress=False)
     ctx = collect_contexts(result, "train", episodes_per_setting=2, seed=1)
     with torch.no_grad():
         head_logits = result.model.head.pairwise_logits(torch.as_tensor(ctx.Z)).numpy()
     off_diagonal = ~np.eye(len(ctx.Z), dtype=bool)
+    same_env_all = ctx.labels[:, None] == ctx.labels[None, :]
     same_traj = (ctx.traj_ids[:, None] == ctx.traj_ids[None, :]) & off_diagonal
-    same_env = (ctx.labels[:, None] == ctx.labels[None, :]) & off_diagonal & ~same_traj
-    different = ~same_traj & ~same_env & off_diagonal
+    same_env = same_env_all & off_diagonal & ~same_traj
+    different = ~same_env_all
+    # Does every context have as many partners of each kind as every other?
+    balanced.append(all(len(set(mask.sum(1))) == 1 for mask in (same_traj, same_env, different)))
     m, B = cfg.segments_per_trajectory, cfg.batch_size
     rows.append(
         {
             "method": method,
+            "head": type(result.model.head).__name__.removesuffix("RelationalHead").lower(),
+            "gradient steps": int(sum(epoch["steps"] for epoch in result.losses)),
             "mean logit, same trajectory": head_logits[same_traj].mean(),
             "mean logit, same env, other trajectory": head_logits[same_env].mean(),
             "mean logit, different env": head_logits[different].mean(),
+            "pair AUROC, same env": pair_auroc(head_logits, same_env_all),
             "MI estimate (nats)": mi_from_logits(head_logits[same_traj], (B - m) / (m - 1)),
+            "control: different env": mi_from_logits(head_logits[different], (B - m) / (m - 1)),
         }
     )
-pd.DataFrame(rows).set_index("method").round(3)
+live_heads = pd.DataFrame(rows).set_index("method")
+live_heads.round(3)
+
+# %%
+logit_columns = [c for c in live_heads if c.startswith("mean logit")]
+notes = []
+for method, row in live_heads.iterrows():
+    logits_by_kind = row[logit_columns].to_numpy(dtype=float)
+    estimate, control = row["MI estimate (nats)"], row["control: different env"]
+    auroc = row["pair AUROC, same env"]
+    if np.ptp(logits_by_kind) < 1e-3:
+        notes.append(
+            f"- `{method}` ({row['head']} head): all three kinds of pairs get the same mean "
+            f"logit, {logits_by_kind[0]:.3f}, and the pair AUROC is {auroc:.2f}. "
+            f"The estimate, {estimate:.2f} nats, equals the control ({control:.2f}): the formula "
+            "returns the same number over pairs of one trajectory and over pairs of different "
+            "environments. It is the head's offset, not information: read off this head, the MI "
+            "estimate is not meaningful."
+        )
+    else:
+        notes.append(
+            f"- `{method}` ({row['head']} head): the mean logits differ by kind of pair "
+            f"({', '.join(f'{x:.2f}' for x in logits_by_kind)}), the pair AUROC is "
+            f"{auroc:.2f}, and the estimate, {estimate:.2f} nats, is "
+            f"{'above' if estimate > control else 'not above'} the control ({control:.2f})."
+        )
+display(Markdown("\n".join(notes)))
+
+# %% tags=["remove-cell"]
+assert all(balanced), balanced
+for method, row in live_heads.iterrows():
+    if row["head"] == "concat":
+        assert np.ptp(row[logit_columns].to_numpy(dtype=float)) < 1e-3, (method, row)
+        assert abs(row["MI estimate (nats)"] - row["control: different env"]) < 1e-3, row
+
+# %% [markdown]
+# For the paper's head the three mean logits are equal at every scale and after any amount of
+# training, and this is the additive form at work, not chance. `collect_contexts` takes the
+# same number of windows from every episode and the same number of episodes from every
+# setting, so every context has as many partners of each kind as every other. The mean of
+# $u(\hat z^i) + v(\hat z^j) + c$ over such a set of pairs is $\bar u + \bar v + c$, whichever
+# kind of pair it is. The mean logit cannot tell the kinds apart, and the MI estimate built on
+# it is the same number for joint and for product pairs. Whether the head sits at the base
+# rate or not, its mean logits do not measure the dependence between contexts. The pair AUROC,
+# which looks at each pair rather than at the means, is the honest summary of what the head
+# separates.
+#
+# ### The same heads in the stored study runs
+#
+# Would more training help the paper's head? The stored `study` runs of chapter 8 were trained
+# with the study scale's budget (the printout below compares their gradient steps with those
+# of the live models above) and analysed the same way: each run's `analysis.json` holds the
+# head's pair AUROC for same-environment pairs (`head_auroc`). Below, the mean and standard
+# deviation over the stored seeds, for each method with the paper's head next to its
+# `_symmetric` twin, where both are stored.
+
+# %%
+STUDY = Path("..") / "results" / "study" / "pendulum"
+stored = pd.DataFrame(
+    [
+        {
+            "method": f.parent.parent.name,
+            "seed": f.parent.name,
+            "head AUROC": json.loads(f.read_text())["head_auroc"],
+            "gradient steps": int(pd.read_csv(f.parent / "losses.csv")["steps"].sum()),
+        }
+        for f in sorted(STUDY.glob("*/seed*/analysis.json"))
+    ]
+)
+print(
+    f"gradient steps: {stored['gradient steps'].min()} to {stored['gradient steps'].max()} per "
+    f"stored study run, {live_heads['gradient steps'].max()} for the live models above"
+)
+twins = [
+    (base, f"{base}_symmetric")
+    for base in ("ria", "no_intervention", "true_label")
+    if {base, f"{base}_symmetric"} <= set(stored["method"])
+]
+stored_heads = (
+    stored[stored["method"].isin([m for pair in twins for m in pair])]
+    .groupby("method")["head AUROC"]
+    .agg(mean="mean", std=lambda x: x.std(ddof=0), seeds="count")
+    .reindex([m for pair in twins for m in pair])
+)
+stored_heads.round(3)
+
+# %%
+lines = []
+for base, sym in twins:
+    b_row, s_row = stored_heads.loc[base], stored_heads.loc[sym]
+    lines.append(
+        f"- `{base}`: {b_row['mean']:.2f} ± {b_row['std']:.2f} with the paper's head "
+        f"({int(b_row['seeds'])} seeds), {s_row['mean']:.2f} ± {s_row['std']:.2f} with the "
+        f"symmetric head (`{sym}`, {int(s_row['seeds'])} seeds)."
+    )
+display(Markdown("\n".join(lines)))
+
+# %% tags=["remove-cell"]
+assert ("ria", "ria_symmetric") in twins, twins
+assert stored_heads.loc["ria_symmetric", "mean"] > 0.75, stored_heads
+assert stored_heads.loc["ria", "mean"] < 0.7, stored_heads
+assert stored_heads.loc["ria_symmetric", "mean"] > stored_heads.loc["ria", "mean"] + 0.1, (
+    stored_heads
+)
+
+# %% [markdown]
+# The study's budget does not rescue the paper's head: in the study runs the head of `ria` stays
+# much closer to chance than the head of `ria_symmetric`, which learned to score most
+# same-environment pairs above the others. What this does to the contexts themselves (their
+# clustering, their prediction error) is measured in chapter 8.
+
 
 # %% [markdown]
 # ## Summary
@@ -441,6 +669,13 @@ pd.DataFrame(rows).set_index("method").round(3)
 #   information: $\hat I = \mathbb{E}_{\text{joint}}[\log r + \text{logit}]$. On correlated
 #   Gaussians an MLP head recovers the exact MI; an additive head (the paper's linear head on
 #   $[x, y]$) cannot see any dependence.
+# - The paper's relational head is additive, $u(\hat z^i) + v(\hat z^j) + c$, so
+#   $\operatorname{logit}(a, a) + \operatorname{logit}(b, b) = \operatorname{logit}(a, b) +
+#   \operatorname{logit}(b, a)$: it cannot express similarity. On balanced clustered contexts its
+#   optimum is the base rate, where the relation loss gives the contexts no gradient; the
+#   symmetric head separates the pairs and keeps a gradient. An MI estimate read off the
+#   additive head's logits is its offset, not a measurement; its pair AUROC is the honest
+#   summary, and in the stored study runs it stays far below the symmetric head's.
 # - The estimate is biased when the head is too weak, when it is miscalibrated, and when the MI
 #   is large compared with what the negatives can reveal.
 #
