@@ -55,11 +55,11 @@ def test_head_optimum_and_the_gradient_it_leaves_for_z(kind):
     p = 7 / 31
     base = -(p * torch.log(torch.tensor(p)) + (1 - p) * torch.log(torch.tensor(1 - p)))
     if kind == "concat":
-        assert float(loss) == pytest.approx(float(base), abs=1e-4)
+        assert float(loss.detach()) == pytest.approx(float(base), abs=1e-4)
         assert 0.4 < auroc < 0.6  # no better than chance
         assert grad.norm() < 1e-4, float(grad.norm())
     else:
-        assert float(loss) < 0.5 * float(base)
+        assert float(loss.detach()) < 0.5 * float(base)
         assert auroc > 0.95
         assert grad.norm() > 1e-2, float(grad.norm())
         stepped = z.detach() - 0.5 * grad / grad.norm()
