@@ -15,7 +15,7 @@ export PYDEVD_DISABLE_FILE_VALIDATION := 1
 NBMAKE_TIMEOUT ?= 900
 BOOK_FLAGS := -W -n --keep-going
 
-.PHONY: install test lint unit pairs notebooks book book-smoke sync clean
+.PHONY: install test lint unit pairs notebooks book book-smoke book-offline sync clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -26,13 +26,15 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
-## make test: lint, unit tests, notebook pairs in sync, every notebook and the book at smoke scale.
+## make test: lint, unit tests, notebook pairs in sync, every notebook and the book at smoke scale
+## (then the offline check of that book).
 test: $(STAMP)
 	$(MAKE) --no-print-directory lint
 	$(MAKE) --no-print-directory unit
 	$(MAKE) --no-print-directory pairs
 	$(MAKE) --no-print-directory notebooks
 	$(MAKE) --no-print-directory book-smoke
+	$(MAKE) --no-print-directory book-offline
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
@@ -50,6 +52,10 @@ notebooks: $(STAMP)
 book-smoke: $(STAMP)
 	rm -rf book/_build/smoke
 	RIA_SCALE=smoke $(BIN)/jupyter-book build book $(BOOK_FLAGS) --path-output book/_build/smoke
+
+## make book-offline: the smoke build loads no script, style sheet or font from outside the book.
+book-offline: $(STAMP)
+	RIA_BOOK_HTML=book/_build/smoke/_build/html $(BIN)/pytest -q tests/test_book_offline.py
 
 ## make book: execute every notebook at book scale and build the HTML into book/_build/html.
 book: $(STAMP)

@@ -32,7 +32,41 @@ launch_buttons:
   colab_url: ""
 
 sphinx:
+  extra_extensions:
+    - sphinx.ext.autodoc
+    - sphinx.ext.napoleon
+  # book/_ext/ria_book.py: MathJax 3 served from the book itself (the package
+  # django-static-mathjax, copied into _static/mathjax; it sets mathjax_path to
+  # mathjax/tex-chtml.js), no outside assets, API names that resolve where they are imported.
+  local_extensions:
+    ria_book: _ext
   config:
+    # API reference (book/api/): Google-style docstrings, members in source order, no
+    # docstrings inherited from torch or gymnasium.
+    autodoc_member_order: bysource
+    autodoc_inherit_docstrings: false
+    napoleon_google_docstring: true
+    napoleon_numpy_docstring: false
+    # Third-party types in signatures: no intersphinx offline, so they cannot link.
+    nitpick_ignore:
+      - [py:class, torch.Tensor]
+      - [py:class, Tensor]
+      - [py:class, torch.device]
+      - [py:class, torch._C.Generator]
+      - [py:class, torch.nn.modules.module.Module]
+      - [py:class, numpy.ndarray]
+      - [py:class, np.ndarray]
+      - [py:class, numpy.random._generator.Generator]
+      - [py:class, pandas.DataFrame]
+      - [py:class, pandas.Series]
+      - [py:class, matplotlib.figure.Figure]
+      - [py:class, matplotlib.axes._axes.Axes]
+      - [py:class, gymnasium.core.Env]
+      - [py:class, pathlib.Path]
+      - [py:class, collections.abc.Callable]
+      - [py:class, collections.abc.Iterator]
+      - [py:class, collections.abc.Mapping]
+      - [py:class, collections.abc.Sequence]
     html_show_copyright: false
     suppress_warnings: ["mystnb.unknown_mime_type"]
     nb_merge_streams: true

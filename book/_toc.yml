@@ -10,6 +10,9 @@ parts:
       - file: notebooks/03_cde_acde
       - file: notebooks/04_relation_loss_and_mi
       - file: notebooks/05_training
+      # After training (its loss and loop), before chapters 6-8, which plan with, cluster and
+      # compare the baselines it explains.
+      - file: baselines
       - file: notebooks/06_planning
   - caption: Analysis and results
     chapters:
@@ -21,3 +24,23 @@ parts:
       - file: notation
       - file: references
       - file: execution
+  - caption: API reference
+    chapters:
+      - file: api/index
+        sections:
+          - file: api/config
+          - file: api/envs
+          - file: api/data
+          - file: api/models
+          - file: api/model
+          - file: api/intervention
+          - file: api/losses
+          - file: api/methods
+          - file: api/training
+          - file: api/curve
+          - file: api/planning
+          - file: api/evaluation
+          - file: api/analysis
+          - file: api/results
+          - file: api/runs
+          - file: api/cli

@@ -223,6 +223,7 @@ class Config:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> Config:
+        """Rebuild and validate a config from :meth:`to_dict`'s output (e.g. ``config.json``)."""
         d = dict(d)
         model = ModelConfig(**{**d.pop("model", {})})
         model.encoder_hidden = tuple(model.encoder_hidden)

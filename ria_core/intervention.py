@@ -3,7 +3,7 @@
 For a batch of S states (with actions) and B contexts, the average controlled direct effect
 (ACDE, eq. 5) of switching the context from z_j to z_k is, with f's predicted mean mu,
 
-    d[j, k] = mean_i mean_dims |mu(s_i, a_i, z_j) - mu(s_i, a_i, z_k)|,
+    ``d[j, k] = mean_i mean_dims |mu(s_i, a_i, z_j) - mu(s_i, a_i, z_k)|``,
 
 an L1 distance in the model's (normalised) output space. It is symmetric with a zero diagonal.
 Minimised over same-trajectory pairs it is the dist loss; mapped through

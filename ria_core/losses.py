@@ -53,7 +53,7 @@ def relation_loss(logits: Tensor, same: Tensor, w: Tensor | None = None) -> Tens
     A binary cross-entropy on ``sigmoid(logits)`` with the soft target ``t = y + (1 - y) w``,
     y = 1 for same-trajectory pairs. Eq. 6's weight on ``log(1 - h)`` is ``(1 - y)(1 - w)``,
     which is exactly ``1 - t``, so eq. 6 is a plain BCE with target t. Computed with
-    ``binary_cross_entropy_with_logits`` (stable for large |logits|) and averaged over the
+    ``binary_cross_entropy_with_logits`` (stable for large ``|logits|``) and averaged over the
     N(N - 1) ordered pairs i != j.
 
     The diagonal (a context paired with itself) is EXCLUDED, as the paper's N(N - 1) normaliser

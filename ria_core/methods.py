@@ -4,19 +4,19 @@ Each :class:`MethodSpec` says which parts of the model exist and which loss term
 trainer (``ria_core.training``) reads only these flags, so RIA, its ablations and the baselines
 share the data pipeline, the networks, the optimiser and the planner.
 
-======================  =========  ==============  ==========================  ===========
-method                  context    z injection     relation loss               dist loss
-======================  =========  ==============  ==========================  ===========
-``ria``                 yes        late            eq. 6, trajectory + ACDE w  trajectory
-``no_intervention``     yes        late            eq. 2, trajectory labels    off
-``true_label``          yes        late            eq. 2, TRUE environment ids environment
-``pets``                no         none            off                         off
-``cadm``                yes        input           off (+ backward model)      off
-``tmcl``                yes        3 heads         off (winner-take-all heads) off
-``tmcl_no_adapt``       yes        3 heads         as tmcl; mean over heads    off
-``ria_backward``        yes        late            eq. 6, w from fwd + bwd     trajectory
-``ria_no_dist``         yes        late            eq. 6, trajectory + ACDE w  off
-======================  =========  ==============  ==========================  ===========
+======================  =========  ==============  ===========================  ===========
+method                  context    z injection     relation loss                dist loss
+======================  =========  ==============  ===========================  ===========
+``ria``                 yes        late            eq. 6, trajectory + ACDE w   trajectory
+``no_intervention``     yes        late            eq. 2, trajectory labels     off
+``true_label``          yes        late            eq. 2, TRUE environment ids  environment
+``pets``                no         none            off                          off
+``cadm``                yes        input           off (+ backward model)       off
+``tmcl``                yes        3 heads         off (winner-take-all heads)  off
+``tmcl_no_adapt``       yes        3 heads         as tmcl; mean over heads     off
+``ria_backward``        yes        late            eq. 6, w from fwd + bwd      trajectory
+``ria_no_dist``         yes        late            eq. 6, trajectory + ACDE w   off
+======================  =========  ==============  ===========================  ===========
 
 Every method with a relation loss uses the paper's relational head (one linear layer on
 ``[z_i; z_j]``) unless its name ends in ``_symmetric``: ``ria_symmetric``,

@@ -296,12 +296,12 @@ def no_adaptation_heads(n: int, device: torch.device | str | None = None) -> Ten
     """TMCL without adaptation (``tmcl_no_adapt``): :data:`MEAN_HEAD` for every episode.
 
     The fixed rule is the mean over heads (the moment-matched mixture of
-    :meth:`MultiHeadGaussianEnsemble.forward`, whose mean is the heads' average mean), not a
-    fixed head such as head 0: which head specialises on which environments is decided by the
-    random initialisation, so "head 0" would be an arbitrary specialist and the result would
-    depend on the seed's luck. The average treats the heads symmetrically, uses every head's
-    knowledge, and its mean is the prediction with the least expected squared error when each
-    head is equally likely to be the right one.
+    :meth:`~ria_core.models.multihead.MultiHeadGaussianEnsemble.forward`, whose mean is the
+    heads' average mean), not a fixed head such as head 0: which head specialises on which
+    environments is decided by the random initialisation, so "head 0" would be an arbitrary
+    specialist and the result would depend on the seed's luck. The average treats the heads
+    symmetrically, uses every head's knowledge, and its mean is the prediction with the least
+    expected squared error when each head is equally likely to be the right one.
 
     Returns:
         ``[n]`` long, all -1.

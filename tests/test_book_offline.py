@@ -6,8 +6,9 @@ Scans a built HTML folder: every page's ``<script src>``, ``<link href>``, ``<im
 fails naming the page and the address of anything that points to ``http(s)://`` or ``//``.
 Links a reader clicks (``<a href>``) are not loads and are not checked.
 
-Which build: ``RIA_BOOK_HTML`` when set, else ``book/_build/smoke/html`` (``make book-smoke``),
-else ``book/_build/html`` (``make book``). ``make test`` runs this file after ``book-smoke``
+Which build: ``RIA_BOOK_HTML`` when set, else ``book/_build/smoke/_build/html`` (``make
+book-smoke``, whose ``--path-output book/_build/smoke`` gets a ``_build/html`` of its own), else
+``book/_build/html`` (``make book``). ``make test`` runs this file after ``book-smoke``
 (target ``book-offline``); without a build the scan is skipped and says why.
 """
 
@@ -21,7 +22,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-CANDIDATES = (ROOT / "book/_build/smoke/html", ROOT / "book/_build/html")
+CANDIDATES = (ROOT / "book/_build/smoke/_build/html", ROOT / "book/_build/html")
 EXTERNAL = re.compile(r"^\s*(?:https?:)?//", re.IGNORECASE)
 CSS_URL = re.compile(r"""url\(\s*(['"]?)([^'")]+)\1\s*\)|@import\s+(['"])([^'"]+)\3""", re.I)
 
@@ -151,7 +152,7 @@ def test_built_book_loads_nothing_from_outside() -> None:
     html_dir = built_book()
     if html_dir is None:
         pytest.skip(
-            "no built book to scan: run `make book-smoke` (book/_build/smoke/html) or "
+            "no built book to scan: run `make book-smoke` (book/_build/smoke/_build/html) or "
             "`make book`, or set RIA_BOOK_HTML to a built HTML folder"
         )
     assert (html_dir / "index.html").is_file(), f"{html_dir} holds no built book (no index.html)"

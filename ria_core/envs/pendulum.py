@@ -1,6 +1,6 @@
 """Pendulum family: gymnasium's Pendulum-v1 with its mass ``m`` and length ``l`` changed.
 
-Dynamics (gymnasium's, g = 10, dt = 0.05, |u| <= 2, |theta_dot| <= 8), theta = 0 upright:
+Dynamics (gymnasium's, g = 10, dt = 0.05, ``|u| <= 2``, ``|theta_dot| <= 8``), theta = 0 upright:
 ``theta_ddot = 3 g / (2 l) sin(theta) + 3 / (m l^2) u``. So the length sets the free swing's
 frequency, and mass times length squared sets how strongly a torque accelerates it.
 """

@@ -1,0 +1,77 @@
+"""The baselines chapter (book/baselines.md) states what the code does.
+
+Its ``MethodSpec`` table must match ``ria_core.methods.METHODS``, and its architecture table's
+parameter counts must be those of the models built from the ``ModelConfig`` defaults for the
+pendulum (ds = 3, da = 1).
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+from ria_core.config import ModelConfig
+from ria_core.methods import get_method
+from ria_core.model import ContextualDynamics
+
+CHAPTER = Path(__file__).resolve().parents[1] / "book" / "baselines.md"
+SPEC_COLUMNS = (
+    "uses_context",
+    "z_injection",
+    "relation",
+    "dist",
+    "backward_weight",
+    "n_heads",
+    "adapt_heads",
+)
+
+
+def _rows(text: str, first_cell: str) -> list[list[str]]:
+    """Cells of the markdown table rows whose first cell matches ``first_cell`` (a regex)."""
+    rows = []
+    for line in text.splitlines():
+        if not line.startswith("|"):
+            continue
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if re.fullmatch(first_cell, cells[0]):
+            rows.append(cells)
+    return rows
+
+
+def _cell_value(cell: str) -> str:
+    """``"`late`"`` -> ``late``; ``"None (`late`)"`` -> ``None``."""
+    return cell.split(" (")[0].strip("`")
+
+
+def test_methodspec_table_matches_the_code() -> None:
+    rows = _rows(CHAPTER.read_text(encoding="utf-8"), r"`[a-z_]+`")
+    names = [_cell_value(r[0]) for r in rows]
+    assert {"pets", "cadm", "tmcl", "tmcl_no_adapt", "ria"} <= set(names)
+    for row in rows:
+        spec = get_method(_cell_value(row[0]))
+        for column, cell in zip(SPEC_COLUMNS, row[1:], strict=True):
+            assert _cell_value(cell) == str(getattr(spec, column)), (spec.name, column, cell)
+
+
+@pytest.mark.parametrize(
+    ("network", "method", "part"),
+    [
+        ("$g$, context encoder", "ria", "encoder"),
+        ("$f$, PETS", "pets", "dynamics"),
+        ("$f$, CaDM (`input`)", "cadm", "dynamics"),
+        ("$f$, RIA (`late`)", "ria", "dynamics"),
+        ("$f$, TMCL", "tmcl", "dynamics"),
+        ("$b$, CaDM's backward model", "cadm", "backward_model"),
+        ("$h$, relational head (`concat`, the paper's)", "ria", "head"),
+        ("$h$, `symmetric` (this book's variant)", "ria_symmetric", "head"),
+    ],
+)
+def test_architecture_table_parameter_counts(network: str, method: str, part: str) -> None:
+    rows = _rows(CHAPTER.read_text(encoding="utf-8"), re.escape(network))
+    assert len(rows) == 1, f"no single row {network!r} in {CHAPTER.name}"
+    stated = int(rows[0][-1].replace(",", ""))
+    model = ContextualDynamics(3, 1, ModelConfig(), get_method(method))
+    actual = sum(p.numel() for p in getattr(model, part).parameters())
+    assert stated == actual, f"{network}: the chapter says {stated}, the model has {actual}"
