@@ -24,6 +24,8 @@ import numpy as np
 import torch
 from torch import Tensor
 
+from ria_core.files import DamagedRunError, atomic_write, check_zip
+
 
 @dataclass
 class Trajectory:
@@ -205,7 +207,11 @@ class TransitionDataset:
 
     # ------------------------------------------------------------------ persistence
     def save(self, path: str | Path) -> None:
-        """Write every trajectory to one ``.npz`` file."""
+        """Write every trajectory to one ``.npz`` file (atomically; ``.npz`` is appended to a
+        name without it, as :func:`numpy.savez` does)."""
+        path = Path(path)
+        if path.suffix != ".npz":
+            path = path.with_name(path.name + ".npz")
         arrays: dict[str, np.ndarray] = {}
         for i, t in enumerate(self.trajectories):
             for name in ("obs", "act", "next_obs", "rew"):
@@ -214,19 +220,28 @@ class TransitionDataset:
             {"params": t.params, "env_id": int(t.env_id), "split": t.split}
             for t in self.trajectories
         ]
+        # A string (read back with ast.literal_eval), not an object array: loading then needs
+        # no pickle.
         arrays["meta"] = np.array(repr(meta))
         arrays["history_len"] = np.array(self.history_len)
-        np.savez_compressed(path, **arrays)
+        with atomic_write(path, "wb") as fh:
+            np.savez_compressed(fh, **arrays)
 
     @classmethod
     def load(cls, path: str | Path) -> TransitionDataset:
+        """Read a file written by :meth:`save`, running no code from it (``allow_pickle=False``;
+        the metadata is parsed with :func:`ast.literal_eval`, which only reads literals).
+
+        Raises :class:`DamagedRunError` (one line) for a truncated or corrupted file.
+        """
         import ast
 
-        with np.load(path) as z:
-            meta = ast.literal_eval(str(z["meta"]))
-            ds = cls(history_len=int(z["history_len"]))
-            ds.add(
-                [
+        path = Path(path)
+        check_zip(path)
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                meta = ast.literal_eval(str(z["meta"]))
+                trajectories = [
                     Trajectory(
                         obs=z[f"{i}/obs"],
                         act=z[f"{i}/act"],
@@ -238,7 +253,11 @@ class TransitionDataset:
                     )
                     for i, m in enumerate(meta)
                 ]
-            )
+                ds = cls(history_len=int(z["history_len"]))
+            ds.add(trajectories)
+        except (KeyError, TypeError, ValueError, SyntaxError, OSError, EOFError) as err:
+            # ValueError covers a pickled array, which allow_pickle=False refuses to load.
+            raise DamagedRunError(path, f"truncated or corrupted data file ({err})") from None
         return ds
 
 

@@ -12,6 +12,8 @@ dimension counts on the same scale.
 
 from __future__ import annotations
 
+import pickle
+import re
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +23,7 @@ from torch import Tensor, nn
 from ria_core import tmcl
 from ria_core.config import ModelConfig
 from ria_core.data import TransitionDataset
+from ria_core.files import DamagedRunError, atomic_write, check_zip
 from ria_core.methods import MethodSpec
 from ria_core.models import ContextEncoder, GaussianEnsemble, Normalizer, make_relational_head
 from ria_core.models.multihead import MultiHeadGaussianEnsemble
@@ -235,16 +238,43 @@ class ContextualDynamics(nn.Module):
         }
 
     def save(self, path: str | Path) -> None:
-        """Write the weights, normalisers and constructor arguments to ``path``."""
-        torch.save({"args": self.constructor_args(), "state": self.state_dict()}, path)
+        """Write the weights, normalisers and constructor arguments to ``path`` (atomically:
+        ``path`` holds the old checkpoint or the new one, never part of one)."""
+        with atomic_write(path, "wb") as fh:
+            torch.save({"args": self.constructor_args(), "state": self.state_dict()}, fh)
 
     @classmethod
     def load(cls, path: str | Path, map_location: str | torch.device = "cpu") -> ContextualDynamics:
+        """Rebuild the model saved at ``path``, running no code from the file.
+
+        The checkpoint holds only dicts of numbers, strings and tensors, so it is read with
+        ``weights_only=True``: a pickle that names any other object (a function to call on
+        load, say) is refused before anything in it runs. Raises :class:`DamagedRunError` (one
+        line) for such a file and for a truncated or corrupted one.
+        """
         from ria_core.methods import get_method
 
-        blob = torch.load(path, map_location=map_location, weights_only=False)
-        args = blob["args"]
-        cfg = ModelConfig(**{**args["cfg"], "encoder_hidden": tuple(args["cfg"]["encoder_hidden"])})
-        model = cls(args["obs_dim"], args["act_dim"], cfg, get_method(args["method"]))
-        model.load_state_dict(blob["state"])
+        path = Path(path)
+        check_zip(path)  # torch.load does not check the checksums of the tensors
+        try:
+            blob = torch.load(path, map_location=map_location, weights_only=True)
+        except pickle.UnpicklingError as err:
+            found = re.search(r"Unsupported global: GLOBAL (\S+)", str(err))
+            what = f" ({found.group(1)})" if found else ""
+            raise DamagedRunError(
+                path,
+                f"refused: its pickle holds code or objects{what}, not only tensors, numbers "
+                "and strings, and nothing in it was run",
+            ) from None
+        except (RuntimeError, OSError, EOFError, ValueError) as err:
+            raise DamagedRunError(path, f"truncated or corrupted checkpoint ({err})") from None
+        try:
+            args = blob["args"]
+            cfg = dict(args["cfg"], encoder_hidden=tuple(args["cfg"]["encoder_hidden"]))
+            model = cls(
+                args["obs_dim"], args["act_dim"], ModelConfig(**cfg), get_method(args["method"])
+            )
+            model.load_state_dict(blob["state"])
+        except (KeyError, TypeError, ValueError, RuntimeError) as err:
+            raise DamagedRunError(path, f"not a ria_core checkpoint ({err})") from None
         return model
