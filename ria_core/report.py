@@ -27,6 +27,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from ria_core import paper
+from ria_core.files import atomic_write
 from ria_core.methods import METHODS
 from ria_core.results import bootstrap_ci, load_curves, load_results, paired_difference
 
@@ -328,7 +329,8 @@ def write_curves(folder: str | Path) -> list[Path]:
     paths = []
     for env in sorted(curves["env"].unique()) if not curves.empty else []:
         path = Path(folder) / env / "curves.png"
-        _curves_figure(_family(curves, env), env).savefig(path, dpi=120)
+        with atomic_write(path, "wb") as fh:  # a reader never sees half a figure
+            _curves_figure(_family(curves, env), env).savefig(fh, format="png", dpi=120)
         paths.append(path)
     return paths
 

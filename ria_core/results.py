@@ -7,13 +7,13 @@ checkpoints (``model.pt``, ``data.npz``), which ``git`` ignores there.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from ria_core import paper
+from ria_core.files import read_json
 
 
 def _metrics_files(folder: str | Path) -> list[Path]:
@@ -28,11 +28,12 @@ def load_results(folder: str | Path) -> pd.DataFrame:
     ``cluster_train_<metric>`` and ``cluster_test_<metric>`` for each alone; ``w_auroc`` and
     ``head_auroc``, how well the similarity w and the relational head tell same-environment
     pairs from different ones (NaN without a head). Empty DataFrame when the folder holds no
-    run.
+    run; :class:`ria_core.files.DamagedRunError` (one line naming the file) when a run's JSON
+    is truncated or corrupted.
     """
     rows = []
     for metrics_path in _metrics_files(folder):
-        m = json.loads(metrics_path.read_text())
+        m = read_json(metrics_path)
         ret = m["test_return"] or {"mean": np.nan, "std": np.nan}
         row = {
             "env": m["env"],
@@ -48,7 +49,7 @@ def load_results(folder: str | Path) -> pd.DataFrame:
         }
         analysis = metrics_path.parent / "analysis.json"
         if analysis.exists():
-            a = json.loads(analysis.read_text())
+            a = read_json(analysis)
             for k, v in a["clustering"]["both"].items():
                 row[f"cluster_{k}"] = v
             # AUROCs of the similarity w and of the relational head for same- vs
@@ -72,7 +73,7 @@ def load_curves(folder: str | Path) -> pd.DataFrame:
     """
     rows = []
     for metrics_path in _metrics_files(folder):
-        m = json.loads(metrics_path.read_text())
+        m = read_json(metrics_path)
         for point in m.get("curve") or []:
             rows.append({"env": m["env"], "method": m["method"], "seed": m["seed"], **point})
     return pd.DataFrame(rows)

@@ -18,13 +18,13 @@ clustering and prediction errors after evenly spaced epochs, in ``curve.csv``.
 
 The run folder (when given) holds ``config.json``, ``losses.csv`` (one row per epoch, written as
 training goes), ``curve.csv`` (when a curve is recorded), ``model.pt`` (after every iteration),
-``data.npz`` and ``train.json``.
+``data.npz`` and ``train.json``, each written whole to a temporary name and then moved into
+place (``ria_core.files``), so no reader ever sees part of one.
 """
 
 from __future__ import annotations
 
 import csv
-import json
 import math
 import time
 from dataclasses import dataclass, field
@@ -39,6 +39,13 @@ from tqdm.auto import tqdm
 from ria_core.config import Config
 from ria_core.data import Batch, SegmentSampler, TransitionDataset
 from ria_core.envs import get_family, make
+from ria_core.files import (
+    DamagedRunError,
+    atomic_write,
+    read_json,
+    read_table,
+    write_json_atomic,
+)
 from ria_core.intervention import pairwise_l1, pairwise_l1_at, similarity_weights
 from ria_core.losses import dist_loss, gaussian_nll, relation_loss
 from ria_core.methods import MethodSpec, get_method
@@ -222,50 +229,48 @@ def _check_finite(terms: dict[str, Tensor], where: str) -> None:
 
 # ---------------------------------------------------------------------- the run folder
 class _RunWriter:
-    """Writes a run folder as training goes, so a crash loses at most one iteration."""
+    """Writes a run folder as training goes, so a crash loses at most one iteration.
+
+    Every file is written whole to a temporary name and moved into place
+    (:func:`ria_core.files.atomic_write`): ``losses.csv`` and ``curve.csv`` are rewritten after
+    each row rather than appended to, so no reader ever sees half a row.
+    """
 
     def __init__(self, run_dir: Path | None, config: Config) -> None:
         self.run_dir = run_dir
+        self._losses: list[dict[str, float]] = []
         if run_dir is None:
             return
         run_dir.mkdir(parents=True, exist_ok=True)
-        (run_dir / "config.json").write_text(json.dumps(config.to_dict(), indent=2))
-        self._csv = open(run_dir / "losses.csv", "w", newline="")  # noqa: SIM115
-        self._writer = csv.DictWriter(
-            self._csv, fieldnames=["iteration", "epoch", "steps", *LOSS_TERMS]
-        )
-        self._writer.writeheader()
+        write_json_atomic(run_dir / "config.json", config.to_dict())
 
     def curve(self, rows: list[dict[str, float]]) -> None:
         if self.run_dir is not None and rows:
             from ria_core.curve import CURVE_COLUMNS
 
-            tmp = self.run_dir / "curve.csv.tmp"
-            with open(tmp, "w", newline="") as fh:
-                w = csv.DictWriter(fh, fieldnames=list(CURVE_COLUMNS))
-                w.writeheader()
-                w.writerows(rows)
-            tmp.replace(self.run_dir / "curve.csv")
+            _write_csv(self.run_dir / "curve.csv", list(CURVE_COLUMNS), rows)
 
     def epoch(self, row: dict[str, float]) -> None:
         if self.run_dir is not None:
-            self._writer.writerow(row)
-            self._csv.flush()
+            self._losses.append(row)
+            columns = ["iteration", "epoch", "steps", *LOSS_TERMS]
+            _write_csv(self.run_dir / "losses.csv", columns, self._losses)
 
     def checkpoint(self, model: ContextualDynamics, dataset: TransitionDataset) -> None:
-        if self.run_dir is None:
-            return
-        tmp = self.run_dir / "model.pt.tmp"
-        model.save(tmp)
-        tmp.replace(self.run_dir / "model.pt")
-        tmp = self.run_dir / "data.tmp.npz"
-        dataset.save(tmp)
-        tmp.replace(self.run_dir / "data.npz")
+        if self.run_dir is not None:
+            model.save(self.run_dir / "model.pt")  # both saves are atomic
+            dataset.save(self.run_dir / "data.npz")
 
     def finish(self, info: dict[str, Any]) -> None:
         if self.run_dir is not None:
-            self._csv.close()
-            (self.run_dir / "train.json").write_text(json.dumps(info, indent=2))
+            write_json_atomic(self.run_dir / "train.json", info)
+
+
+def _write_csv(path: Path, columns: list[str], rows: list[dict[str, float]]) -> None:
+    with atomic_write(path, "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=columns)
+        writer.writeheader()
+        writer.writerows(rows)
 
 
 # ---------------------------------------------------------------------- Algorithm 1
@@ -382,12 +387,16 @@ def train(
 
 
 def load_run(run_dir: str | Path) -> TrainResult:
-    """Reload a run folder written by :func:`train` (model, data, config, loss log)."""
+    """Reload a run folder written by :func:`train` (model, data, config, loss log).
+
+    Runs no code from the folder's files. A missing file raises :class:`FileNotFoundError`, a
+    truncated or corrupted one :class:`ria_core.files.DamagedRunError`; both say which file.
+    """
     run_dir = Path(run_dir)
     missing = [n for n in ("config.json", "model.pt", "data.npz") if not (run_dir / n).exists()]
     if missing:
         raise FileNotFoundError(f"{run_dir} is not a complete run folder: missing {missing}")
-    config = Config.from_dict(json.loads((run_dir / "config.json").read_text()))
+    config = read_config(run_dir / "config.json")
     model = ContextualDynamics.load(run_dir / "model.pt")
     model.eval()
     if model.method.name != config.method:
@@ -403,26 +412,28 @@ def load_run(run_dir: str | Path) -> TrainResult:
             f"{spec.act_dim})"
         )
     dataset = TransitionDataset.load(run_dir / "data.npz")
-    losses = []
-    if (run_dir / "losses.csv").exists():
-        with open(run_dir / "losses.csv") as fh:
-            losses = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(fh)]
-    info = (
-        json.loads((run_dir / "train.json").read_text())
-        if (run_dir / "train.json").exists()
-        else {}
-    )
-    curve = []
-    if (run_dir / "curve.csv").exists():
-        with open(run_dir / "curve.csv") as fh:
-            curve = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(fh)]
+    info = read_json(run_dir / "train.json") if (run_dir / "train.json").exists() else {}
+    if not isinstance(info, dict):
+        raise DamagedRunError(run_dir / "train.json", "not a train.json (no JSON object)")
     return TrainResult(
         model=model,
         dataset=dataset,
         config=config,
         run_dir=run_dir,
-        losses=losses,
+        losses=read_table(run_dir / "losses.csv"),
         iterations=info.get("iterations", []),
         wall_time=info.get("wall_time", 0.0),
-        curve=curve,
+        curve=read_table(run_dir / "curve.csv"),
     )
+
+
+def read_config(path: str | Path) -> Config:
+    """The :class:`Config` stored in a run's ``config.json``.
+
+    :class:`ria_core.files.DamagedRunError` when the file is not whole JSON or not a config.
+    """
+    data = read_json(path)
+    try:
+        return Config.from_dict(data)
+    except (TypeError, ValueError, AttributeError) as err:
+        raise DamagedRunError(path, f"not a run config ({err})") from None

@@ -9,11 +9,13 @@ Files written into the run folder (or ``out_dir``):
 * ``pca.png``, ``tsne.png``: 2-D embeddings of z_hat coloured by environment;
 * ``similarity.png``: the paper's appendix box plot (w between an anchor and every setting);
 * ``pair_scores.png``: the relational head's score on same- vs different-environment pairs.
+
+Each file is written atomically (:mod:`ria_core.files`), and ``analysis.json`` last, after the
+figures: a run folder with an ``analysis.json`` has every file of the analysis.
 """
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +31,7 @@ from ria_core.analysis.probes import (
     probe_r2,
     variance_decomposition,
 )
+from ria_core.files import atomic_write, write_json_atomic
 from ria_core.intervention import pairwise_l1, similarity_weights
 
 FILES = ("analysis.json", "pca.png", "tsne.png", "similarity.png", "pair_scores.png")
@@ -102,7 +105,11 @@ def analyse_run(
     report = context_report(result, contexts, seed=seed)
     report["method"] = result.config.method
     report["env"] = result.config.env
-    (out_dir / "analysis.json").write_text(json.dumps(report, indent=2, default=float))
+
+    def save(fig, name: str) -> None:
+        with atomic_write(out_dir / name, "wb") as fh:
+            fig.savefig(fh, format="png", dpi=110, bbox_inches="tight")
+        plt.close(fig)
 
     Z, labels, _ = contexts
     for method in ("pca", "tsne"):
@@ -115,8 +122,7 @@ def analyse_run(
             seed=seed,
             title=f"{result.config.method}: {method.upper()} of z_hat",
         )
-        fig.savefig(out_dir / f"{method}.png", dpi=110, bbox_inches="tight")
-        plt.close(fig)
+        save(fig, f"{method}.png")
     anchor = anchor_label(contexts)
     d = context_distances(result, Z, seed=seed)
     w = similarity_weights(torch.as_tensor(d)).numpy()
@@ -129,8 +135,7 @@ def analyse_run(
         label_names=contexts.names,
         title=f"{result.config.method}: similarity w to an anchor ({contexts.names[anchor]})",
     )
-    fig.savefig(out_dir / "similarity.png", dpi=110, bbox_inches="tight")
-    plt.close(fig)
+    save(fig, "similarity.png")
     scores = head_scores(result, Z)
     same_env = labels[:, None] == labels[None, :]
     fig = plot_pair_scores(
@@ -139,6 +144,6 @@ def analyse_run(
         score_name="similarity w" if scores is None else "relational head score",
         title=f"{result.config.method}: pair scores",
     )
-    fig.savefig(out_dir / "pair_scores.png", dpi=110, bbox_inches="tight")
-    plt.close(fig)
+    save(fig, "pair_scores.png")
+    write_json_atomic(out_dir / "analysis.json", report, default=float)  # last: see above
     return report
