@@ -9,12 +9,16 @@
     ria report results/X                       tables, paired comparisons, learning curves
 
 Every command prints ``--help``. Output folders are never overwritten without ``--force``.
+A damaged file of a run folder gives one line, ``error: FILE: PROBLEM; REMEDY``, not a
+traceback; ``ria sweep`` redoes such a run.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 from ria_core.config import SCALES, Config
@@ -62,13 +66,25 @@ def _config_from_args(args: argparse.Namespace) -> Config:
         raise SystemExit(f"error: {err}") from None
 
 
+@contextmanager
+def _locked(out: Path) -> Iterator[None]:
+    """Hold the run folder's lock (see ``ria_core.runs.run_lock``), or exit with an error."""
+    from ria_core.runs import run_lock
+
+    with run_lock(out, wait=False) as held:
+        if not held:
+            raise SystemExit(f"error: another process is writing {out}; wait for it to finish")
+        yield
+
+
 def _cmd_train(args: argparse.Namespace) -> int:
     from ria_core.training import train
 
     config = _config_from_args(args)
     out = Path(args.out)
-    _prepare_out(out, config, args.force)
-    result = train(config, run_dir=out, progress=not args.quiet)
+    with _locked(out):
+        _prepare_out(out, config, args.force)
+        result = train(config, run_dir=out, progress=not args.quiet)
     print(f"trained {config.method} on {config.env} in {result.wall_time:.1f} s -> {out}")
     return 0
 
@@ -79,9 +95,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     config = _config_from_args(args)
     out = Path(args.out)
-    _prepare_out(out, config, args.force)
-    result = train(config, run_dir=out, progress=not args.quiet)
-    metrics = evaluate_run(result, progress=not args.quiet)
+    with _locked(out):
+        _prepare_out(out, config, args.force)
+        result = train(config, run_dir=out, progress=not args.quiet)
+        metrics = evaluate_run(result, progress=not args.quiet)  # metrics.json last
     _print_metrics(metrics)
     print(f"-> {out / 'metrics.json'}")
     return 0
@@ -178,6 +195,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         raise SystemExit(f"error: {err}") from None
     for row in rows:
         print(f"{row['status']:>8}  {row['run_dir']}")
+        if "damaged" in row:
+            print(f"          (redone: {row['damaged']})")
     return 0
 
 

@@ -1,8 +1,32 @@
 """Run folders: train + evaluate into ``metrics.json``, a cache shared by the notebooks, sweeps.
 
-A *run folder* holds ``config.json``, ``losses.csv``, ``model.pt``, ``data.npz``,
-``train.json`` (written by :func:`ria_core.training.train`) and ``metrics.json`` (written by
-:func:`evaluate_run`). A run is *complete* when ``metrics.json`` exists.
+A *run folder* holds ``config.json``, ``losses.csv``, ``curve.csv`` (when a learning curve is
+recorded), ``model.pt``, ``data.npz``, ``train.json`` (written by
+:func:`ria_core.training.train`), in a sweep ``analysis.json`` and its figures for methods with a
+context (:func:`ria_core.analysis.report.analyse_run`), and ``metrics.json`` (:func:`evaluate_run`).
+
+What a user can trust about a run folder, whoever made it and however it was stopped:
+
+* **No file is ever half-written.** Each is written whole to a temporary name in the folder and
+  moved into place (:mod:`ria_core.files`).
+* **``metrics.json`` marks a run complete, and it is written last**: :func:`run` (behind
+  ``ria run`` and ``ria sweep``) writes it after every other file, the analysis included. A
+  crash at any instant leaves either a complete run or a folder without ``metrics.json``,
+  which is incomplete and which ``ria sweep`` does again. There is no separate marker file, so
+  result folders written before these guarantees (``metrics.json`` and ``analysis.json``, the
+  checkpoints not committed) read and count as complete as they always did.
+* **Complete means whole.** :func:`is_complete`: ``config.json`` and ``metrics.json`` (and
+  ``analysis.json`` when asked for) are there, and every file present is whole: its JSON parses
+  into what it should, its tables parse, ``model.pt`` and ``data.npz`` load and pass their
+  checksums. The checkpoints may be absent (result folders are committed without them). A
+  damaged file makes the run incomplete; :func:`find_damage` names it in one line.
+* **Loading runs no code**: ``model.pt`` is read with ``weights_only=True``, ``data.npz`` with
+  ``allow_pickle=False``.
+* **One writer per run folder.** :func:`run_lock` holds an ``fcntl`` lock on ``NAME.lock``
+  beside the folder ``NAME`` (beside it, because redoing a run deletes the folder). ``ria
+  sweep``, ``ria run`` and ``ria train`` take it, so two sweeps into one folder share the work.
+  Lock files stay behind: deleting one would race with a process about to lock it. ``fcntl``
+  locks hold on local file systems; on a network one, give each machine its own folder.
 """
 
 from __future__ import annotations
@@ -10,16 +34,18 @@ from __future__ import annotations
 import fcntl
 import functools
 import hashlib
-import json
 import shutil
 import subprocess
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 from ria_core.config import Config, cache_dir
+from ria_core.files import DamagedRunError, read_json, read_table, write_json_atomic
 from ria_core.planning import resolve_precision
-from ria_core.training import TrainResult, load_run, train
+from ria_core.training import TrainResult, load_run, read_config, train
 
 
 def code_version() -> str:
@@ -63,9 +89,12 @@ def code_digest() -> str:
     return h.hexdigest()[:12]
 
 
-def evaluate_run(result: TrainResult, progress: bool = False) -> dict[str, Any]:
+def evaluate_run(result: TrainResult, progress: bool = False, write: bool = True) -> dict[str, Any]:
     """Evaluate a trained run (returns, prediction errors, open-loop curve) and, when it has a
-    run folder, write ``metrics.json`` there."""
+    run folder and ``write``, write ``metrics.json`` there (atomically).
+
+    ``write=False`` leaves the writing to the caller, which :func:`run` does to write
+    ``metrics.json`` after the analysis: it is the file that marks a run complete."""
     from ria_core.evaluation import (
         evaluate_returns,
         heldout_data,
@@ -110,20 +139,44 @@ def evaluate_run(result: TrainResult, progress: bool = False) -> dict[str, Any]:
         ),
         "config": config.to_dict(),
     }
-    if result.run_dir is not None:
-        (result.run_dir / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    if write and result.run_dir is not None:
+        write_json_atomic(result.run_dir / "metrics.json", metrics)
     return metrics
 
 
-def run(config: Config, out: str | Path, force: bool = False, progress: bool = True) -> dict:
+def run(
+    config: Config,
+    out: str | Path,
+    force: bool = False,
+    progress: bool = True,
+    analyse: bool = False,
+) -> dict:
     """Train (Algorithm 1 with MPC collection) and evaluate into the run folder ``out``.
 
-    Refuses to touch a folder that holds another run unless ``force``.
+    With ``analyse``, a method that learns a context also gets ``ria analyse``'s files. Then
+    ``metrics.json`` is written, last, so that the folder counts as complete only once
+    everything is in it. Refuses to touch a folder that holds another run unless ``force``.
+    The caller holds :func:`run_lock` when other processes may write ``out`` too.
     """
+    from ria_core.methods import get_method
+
     out = Path(out)
     prepare_run_dir(out, config, force)
     result = train(config, run_dir=out, progress=progress)
-    return evaluate_run(result, progress=progress)
+    metrics = evaluate_run(result, progress=progress, write=False)
+    if analyse and get_method(config.method).uses_context:
+        analyse_folder(out)
+    write_json_atomic(out / "metrics.json", metrics)
+    return metrics
+
+
+def analyse_folder(run_dir: Path) -> None:
+    """``ria analyse`` of the run saved in ``run_dir`` (its figures, then ``analysis.json``)."""
+    from ria_core.analysis.report import analyse_run
+
+    # From the saved checkpoint, so the analysis is the same whether the run was just trained
+    # or is reloaded later.
+    analyse_run(load_run(run_dir))
 
 
 def prepare_run_dir(out: Path, config: Config, force: bool) -> None:
@@ -142,7 +195,8 @@ def prepare_run_dir(out: Path, config: Config, force: bool) -> None:
 
 
 def stored_config_matches(path: Path, config: Config) -> bool:
-    """Whether the ``config.json`` at ``path`` describes ``config``.
+    """Whether the ``config.json`` at ``path`` describes ``config`` (False when it is missing or
+    damaged).
 
     The stored dict is read back through :meth:`Config.from_dict`, so a knob added to the
     library later, whose default reproduces the old behaviour, does not make old runs look
@@ -150,17 +204,112 @@ def stored_config_matches(path: Path, config: Config) -> bool:
     fast a run went (``ria sweep --jobs`` sets it), not what the run was.
     """
     try:
-        stored = Config.from_dict(json.loads(path.read_text()))
-    except (TypeError, ValueError):
+        stored = read_config(path)
+    except (FileNotFoundError, DamagedRunError):
         return False
     return stored.replace(threads=None).to_dict() == config.replace(threads=None).to_dict()
 
 
-def is_complete(run_dir: Path, config: Config | None = None) -> bool:
-    """Whether ``run_dir`` holds a finished, evaluated run (of ``config``, when given)."""
-    if not (run_dir / "metrics.json").exists() or not (run_dir / "config.json").exists():
+# Keys that every whole JSON file of a run folder holds (what the readers of results rely on).
+_JSON_KEYS = {
+    "train.json": ("wall_time", "iterations"),
+    "metrics.json": ("env", "method", "seed", "scale", "test_return", "prediction_error"),
+    "analysis.json": ("clustering",),
+}
+
+
+def check_run_files(run_dir: Path, skip: tuple[str, ...] = ()) -> None:
+    """Raise :class:`DamagedRunError` for the first file of ``run_dir`` that is there but not
+    whole; files that are absent, or named in ``skip``, are not checked (a missing one is for
+    the caller to judge).
+
+    Loads the checkpoint and the data in full, which at every scale takes well under a second.
+    """
+    from ria_core.data import TransitionDataset
+    from ria_core.model import ContextualDynamics
+
+    run_dir = Path(run_dir)
+    if (run_dir / "config.json").exists():
+        read_config(run_dir / "config.json")
+    for name, keys in _JSON_KEYS.items():
+        path = run_dir / name
+        if name in skip or not path.exists():
+            continue
+        data = read_json(path)
+        missing = [k for k in keys if not isinstance(data, dict) or k not in data]
+        if missing:
+            raise DamagedRunError(path, f"not a whole {name}: no {', '.join(missing)}")
+    for name in ("losses.csv", "curve.csv"):
+        read_table(run_dir / name)
+    if (run_dir / "model.pt").exists():
+        ContextualDynamics.load(run_dir / "model.pt")
+    if (run_dir / "data.npz").exists():
+        TransitionDataset.load(run_dir / "data.npz")
+
+
+def find_damage(run_dir: Path) -> DamagedRunError | None:
+    """The error naming the first damaged file of ``run_dir``, or None when every file there is
+    whole (or the folder is being rewritten by another process as we look)."""
+    try:
+        check_run_files(run_dir)
+    except DamagedRunError as err:
+        return err
+    except FileNotFoundError:
+        pass
+    return None
+
+
+def is_complete(run_dir: Path, config: Config | None = None, analysis: bool = False) -> bool:
+    """Whether ``run_dir`` holds a finished, evaluated run (of ``config``, when given) whose
+    files are all whole; with ``analysis``, one that has its ``analysis.json`` too.
+
+    A folder that vanishes or changes while it is checked (another process redoing the run)
+    is not complete.
+    """
+    needed = ("config.json", "metrics.json", *(("analysis.json",) if analysis else ()))
+    return _whole(Path(run_dir), needed) and (
+        config is None or stored_config_matches(Path(run_dir) / "config.json", config)
+    )
+
+
+def complete_but_for_analysis(run_dir: Path, config: Config) -> bool:
+    """Whether ``run_dir`` holds a complete run of ``config``, its ``analysis.json`` (missing or
+    damaged) aside, with the checkpoint and data to analyse it."""
+    needed = ("config.json", "metrics.json", "model.pt", "data.npz")
+    return _whole(Path(run_dir), needed, skip=("analysis.json",)) and stored_config_matches(
+        Path(run_dir) / "config.json", config
+    )
+
+
+def _whole(run_dir: Path, needed: tuple[str, ...], skip: tuple[str, ...] = ()) -> bool:
+    """Whether the files ``needed`` are in ``run_dir`` and every file there is whole."""
+    if not all((run_dir / name).exists() for name in needed):
         return False
-    return config is None or stored_config_matches(run_dir / "config.json", config)
+    try:
+        check_run_files(run_dir, skip)
+    except (DamagedRunError, FileNotFoundError):
+        return False
+    return True
+
+
+@contextmanager
+def run_lock(run_dir: Path, wait: bool = True) -> Iterator[bool]:
+    """Hold the lock of the run folder ``run_dir`` for the ``with`` block.
+
+    Yields True once the lock is held (after waiting for another holder, with ``wait``), or
+    False at once when ``wait`` is False and another process holds it. The lock is released
+    when the block ends, and by the operating system when the process dies, however it dies.
+    """
+    run_dir = Path(run_dir)
+    run_dir.parent.mkdir(parents=True, exist_ok=True)
+    with open(run_dir.parent / f"{run_dir.name}.lock", "a") as lock:
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX if wait else fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            held = False
+        else:
+            held = True
+        yield held
 
 
 def cached_run(
@@ -169,32 +318,43 @@ def cached_run(
     """Train (and evaluate) ``config`` once per code version; later calls reload the result.
 
     The notebooks of one book build share their trained models through this cache, which lives
-    in ``RIA_CACHE_DIR`` (``make`` sets it to ``.ria_cache/`` in the repository).
+    in ``RIA_CACHE_DIR`` (``make`` sets it to ``.ria_cache/`` in the repository). A cached run
+    whose files are damaged is trained again.
     """
     key = f"{config.env}-{config.method}-seed{config.seed}-{config.digest()}-{code_digest()}"
     run_dir = cache_dir() / key
     run_dir.parent.mkdir(parents=True, exist_ok=True)
-    if (run_dir / ("metrics.json" if evaluate else "train.json")).exists():
-        return _cached_run_locked(config, run_dir, evaluate, progress)  # finished: no waiting
+    loaded = _load_cached(run_dir, evaluate)
+    if loaded is not None:
+        return loaded  # finished: no waiting
     # One process trains a given run; others (parallel notebooks) wait for it, then reload.
     with open(run_dir.parent / f"{key}.lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
-        return _cached_run_locked(config, run_dir, evaluate, progress)
-
-
-def _cached_run_locked(
-    config: Config, run_dir: Path, evaluate: bool, progress: bool
-) -> tuple[TrainResult, dict | None]:
-    done = run_dir / ("metrics.json" if evaluate else "train.json")
-    if done.exists():
-        result = load_run(run_dir)
-        metrics = json.loads((run_dir / "metrics.json").read_text()) if evaluate else None
+        loaded = _load_cached(run_dir, evaluate)
+        if loaded is not None:
+            return loaded
+        result = None
+        if (run_dir / "train.json").exists():  # trained, not yet evaluated
+            try:
+                result = load_run(run_dir)
+            except DamagedRunError:
+                result = None
+        if result is None:
+            if run_dir.exists():
+                shutil.rmtree(run_dir)  # a run that died half-way, or a damaged one: again
+            result = train(config, run_dir=run_dir, progress=progress)
+        metrics = evaluate_run(result) if evaluate else None
         return result, metrics
-    if (run_dir / "train.json").exists():
+
+
+def _load_cached(run_dir: Path, evaluate: bool) -> tuple[TrainResult, dict | None] | None:
+    """The finished cached run in ``run_dir``, or None when it is not there or is damaged."""
+    done = run_dir / ("metrics.json" if evaluate else "train.json")
+    if not done.exists():
+        return None
+    try:
         result = load_run(run_dir)
-    else:
-        if run_dir.exists():
-            shutil.rmtree(run_dir)  # a run that died half-way: start it again
-        result = train(config, run_dir=run_dir, progress=progress)
-    metrics = evaluate_run(result) if evaluate else None
+        metrics = read_json(run_dir / "metrics.json") if evaluate else None
+    except (DamagedRunError, FileNotFoundError):
+        return None
     return result, metrics
