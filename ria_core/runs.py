@@ -223,7 +223,8 @@ def check_run_files(run_dir: Path, skip: tuple[str, ...] = ()) -> None:
     whole; files that are absent, or named in ``skip``, are not checked (a missing one is for
     the caller to judge).
 
-    Loads the checkpoint and the data in full, which at every scale takes well under a second.
+    Loads the checkpoint and the data in full: a fraction of a second at the smoke and book
+    scales, small beside a run's time at any.
     """
     from ria_core.data import TransitionDataset
     from ria_core.model import ContextualDynamics
