@@ -14,6 +14,9 @@ export RIA_CACHE_DIR ?= $(CURDIR)/.ria_cache
 export PYDEVD_DISABLE_FILE_VALIDATION := 1
 NBMAKE_TIMEOUT ?= 900
 BOOK_FLAGS := -W -n --keep-going
+# The exercises' solution cells run only with RIA_SOLUTIONS=1 (ria_core.exercises): the
+# notebooks, book-smoke and book targets set it, so CI and the built book check and show them;
+# a reader's Run All leaves the exercises to the reader.
 
 .PHONY: install test lint unit pairs notebooks book book-smoke book-offline sync clean
 
@@ -47,11 +50,11 @@ pairs: $(STAMP)
 	$(BIN)/python -m ria_core.notebook_pairs notebooks
 
 notebooks: $(STAMP)
-	RIA_SCALE=smoke $(BIN)/pytest --nbmake --nbmake-timeout=$(NBMAKE_TIMEOUT) -q notebooks
+	RIA_SCALE=smoke RIA_SOLUTIONS=1 $(BIN)/pytest --nbmake --nbmake-timeout=$(NBMAKE_TIMEOUT) -q notebooks
 
 book-smoke: $(STAMP)
 	rm -rf book/_build/smoke
-	RIA_SCALE=smoke $(BIN)/jupyter-book build book $(BOOK_FLAGS) --path-output book/_build/smoke
+	RIA_SCALE=smoke RIA_SOLUTIONS=1 $(BIN)/jupyter-book build book $(BOOK_FLAGS) --path-output book/_build/smoke
 
 ## make book-offline: the smoke build loads no script, style sheet or font from outside the book.
 book-offline: $(STAMP)
@@ -60,7 +63,7 @@ book-offline: $(STAMP)
 ## make book: execute every notebook at book scale and build the HTML into book/_build/html.
 book: $(STAMP)
 	rm -rf book/_build/html book/_build/jupyter_execute book/_build/.doctrees
-	RIA_SCALE=book $(BIN)/jupyter-book build book $(BOOK_FLAGS)
+	RIA_SCALE=book RIA_SOLUTIONS=1 $(BIN)/jupyter-book build book $(BOOK_FLAGS)
 
 ## make sync: after editing a notebook's .py (or .ipynb), update its twin and strip outputs.
 sync: $(STAMP)

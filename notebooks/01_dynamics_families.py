@@ -8,7 +8,7 @@
 #       extension: .py
 #       format_name: percent
 #       format_version: '1.3'
-#       jupytext_version: 1.19.7
+#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3
 #     language: python
@@ -263,17 +263,19 @@ plt.show()
 # is smaller than every **train** mass. Store the count in `answer_1`.
 
 # %%
+from ria_core.exercises import check, solutions_enabled
+
 answer_1 = None  # your code here
 
 # %% tags=["hide-cell"]
-# Solution
-smallest_train_mass = min(s["mass"] for s in spec.settings("train"))
-answer_1 = sum(s["mass"] < smallest_train_mass for s in spec.settings("test"))
+# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
+if solutions_enabled():
+    smallest_train_mass = min(s["mass"] for s in spec.settings("train"))
+    answer_1 = sum(s["mass"] < smallest_train_mass for s in spec.settings("test"))
 
 # %%
-assert answer_1 is not None, "fill in answer_1 above"
-assert answer_1 == 8, f"{answer_1} is not right: look at the masses of test groups 0 and 1"
-print("Exercise 1: correct")
+if check("answer_1", answer_1, 8, hint="look at the masses of test groups 0 and 1"):
+    print(f"{answer_1} test settings are lighter than every train setting")
 
 # %% [markdown]
 # ### Exercise 2: the length in the free swing
@@ -288,17 +290,18 @@ print("Exercise 1: correct")
 answer_2 = None  # your code here
 
 # %% tags=["hide-cell"]
-# Solution
-obs = rollout(pendulum, free, seed=1, params={"mass": 1.0, "length": 1.8})
-angle = angle_from_bottom(obs)
-sign_changes = np.flatnonzero(np.sign(angle[1:]) != np.sign(angle[:-1]))
-answer_2 = 2 * np.mean(np.diff(sign_changes)) * dt
+# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
+if solutions_enabled():
+    obs = rollout(pendulum, free, seed=1, params={"mass": 1.0, "length": 1.8})
+    angle = angle_from_bottom(obs)
+    sign_changes = np.flatnonzero(np.sign(angle[1:]) != np.sign(angle[:-1]))
+    answer_2 = 2 * np.mean(np.diff(sign_changes)) * dt
 
 # %%
-assert answer_2 is not None, "fill in answer_2 above"
 expected = 2 * np.pi / np.sqrt(3 * 10 / (2 * 1.8))
-assert abs(answer_2 - expected) < 0.1, f"T = {answer_2:.2f} s, expected about {expected:.2f} s"
-print(f"Exercise 2: correct, T = {answer_2:.2f} s (small-angle theory {expected:.2f} s)")
+hint_2 = "two sign changes per period; steps times dt gives seconds"
+if check("answer_2", answer_2, expected, tol=0.1, hint=hint_2):
+    print(f"T = {answer_2:.2f} s (small-angle theory {expected:.2f} s)")
 
 # %% [markdown]
 # ### Exercise 3: find the broken joint by experiment
@@ -328,16 +331,17 @@ def observe_after(joint, seed=3):
 answer_3 = None  # your code here
 
 # %% tags=["hide-cell"]
-# Solution
-baseline = observe_after(None)
-effect = [np.abs(observe_after(j) - baseline).max() for j in range(6)]
-answer_3 = int(np.argmin(effect))
-print("largest change of the observation per joint:", np.round(effect, 4))
+# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
+if solutions_enabled():
+    baseline = observe_after(None)
+    effect = [np.abs(observe_after(j) - baseline).max() for j in range(6)]
+    answer_3 = int(np.argmin(effect))
+    print("largest change of the observation per joint:", np.round(effect, 4))
 
 # %%
-assert answer_3 is not None, "fill in answer_3 above"
-assert answer_3 == hidden_info["params"]["crippled_joint"], f"joint {answer_3} still works"
-print(f"Exercise 3: correct, joint {answer_3} is crippled")
+hint_3 = "that joint still works: the crippled one changes the observation least"
+if check("answer_3", answer_3, hidden_info["params"]["crippled_joint"], hint=hint_3):
+    print(f"joint {answer_3} is crippled")
 
 # %% [markdown]
 # ## Summary

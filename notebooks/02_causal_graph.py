@@ -8,7 +8,7 @@
 #       extension: .py
 #       format_name: percent
 #       format_version: '1.3'
-#       jupytext_version: 1.19.7
+#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3
 #     language: python
@@ -359,17 +359,20 @@ plt.show()
 # fields `scm.next_z` ($b_z$) and `scm.next_sz` ($b_{sz}$). Store it in `answer_1`.
 
 # %%
+from ria_core.exercises import check, solutions_enabled
+
 answer_1 = None  # your code here
 
 # %% tags=["hide-cell"]
-# Only the Z terms of S_{t+1} change when S_t and A_t are held fixed.
-answer_1 = (scm.next_z + scm.next_sz * -1.0) * (1.0 - 0.5)
+# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
+if solutions_enabled():
+    # Only the Z terms of S_{t+1} change when S_t and A_t are held fixed.
+    answer_1 = (scm.next_z + scm.next_sz * -1.0) * (1.0 - 0.5)
 
 # %%
-assert answer_1 is not None, "fill in answer_1 above"
 expected_1 = cde_closed_form(scm, -1.0, 0.0, 1.0, 0.5)
-assert abs(answer_1 - expected_1) < 1e-9, f"{answer_1} != {expected_1}: which terms contain Z?"
-print(f"Exercise 1: correct, CDE = {answer_1:.3f}")
+if check("answer_1", answer_1, expected_1, hint="which terms of S_{t+1} contain Z?"):
+    print(f"CDE = {answer_1:.3f}")
 
 # %% [markdown]
 # ### Exercise 2: the total effect
@@ -384,17 +387,19 @@ print(f"Exercise 1: correct, CDE = {answer_1:.3f}")
 answer_2 = None  # your code here
 
 # %% tags=["hide-cell"]
-world_j = scm.sample(100_000, rng, do={"Z": 1.0})["S_next"]
-world_k = scm.sample(100_000, rng, do={"Z": -1.0})["S_next"]
-answer_2 = world_j.mean() - world_k.mean()
-# Larger: Z -> S_t -> S_{t+1} adds next_s * state_z per unit of Z; the policy's two routes into
-# A_t cancel in this SCM (policy_s * state_z + policy_z = 0).
+# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
+if solutions_enabled():
+    world_j = scm.sample(100_000, rng, do={"Z": 1.0})["S_next"]
+    world_k = scm.sample(100_000, rng, do={"Z": -1.0})["S_next"]
+    answer_2 = world_j.mean() - world_k.mean()
+    # Larger: Z -> S_t -> S_{t+1} adds next_s * state_z per unit of Z; the policy's two routes into
+    # A_t cancel in this SCM (policy_s * state_z + policy_z = 0).
 
 # %%
-assert answer_2 is not None, "fill in answer_2 above"
 expected_2 = total_effect_closed_form(scm, 1.0, -1.0)
-assert abs(answer_2 - expected_2) < 0.05, f"{answer_2:.3f}, expected about {expected_2:.3f}"
-print(f"Exercise 2: correct, total effect {answer_2:.3f} vs direct effect 1.4 at s = 0")
+hint_2 = 'the mean of S_next under do={"Z": 1.0} minus its mean under do={"Z": -1.0}'
+if check("answer_2", answer_2, expected_2, tol=0.05, hint=hint_2):
+    print(f"total effect {answer_2:.3f} vs direct effect 1.4 at s = 0")
 
 # %% [markdown]
 # ### Exercise 3: close the collider path
@@ -408,14 +413,16 @@ print(f"Exercise 2: correct, total effect {answer_2:.3f} vs direct effect 1.4 at
 answer_3 = None  # your code here
 
 # %% tags=["hide-cell"]
-no_collider = dataclasses.replace(scm_u, state_z=0.0)
-answer_3 = cde_by_conditioning(no_collider, s0, a0, zj, zk, N_OBS, rng)
+# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
+if solutions_enabled():
+    no_collider = dataclasses.replace(scm_u, state_z=0.0)
+    answer_3 = cde_by_conditioning(no_collider, s0, a0, zj, zk, N_OBS, rng)
 
 # %%
-assert answer_3 is not None, "fill in answer_3 above"
 expected_3 = cde_closed_form(dataclasses.replace(scm_u, state_z=0.0), s0, a0, zj, zk)
-assert abs(answer_3 - expected_3) < 0.05, f"{answer_3:.3f}, expected about {expected_3:.3f}"
-print(f"Exercise 3: correct, eq. 4 = {answer_3:.3f} = eq. 3 once Z no longer acts on S_t")
+hint_3 = "cde_by_conditioning on the SCM with state_z=0.0, at (s0, a0, zj, zk), N_OBS samples"
+if check("answer_3", answer_3, expected_3, tol=0.05, hint=hint_3):
+    print(f"eq. 4 = {answer_3:.3f} = eq. 3 once Z no longer acts on S_t")
 
 # %% [markdown]
 # ## Summary

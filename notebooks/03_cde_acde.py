@@ -228,18 +228,21 @@ print(f"ACDE(+1, -1) on the states of z = +1: {acde_by_env[1.0]:.3f}")
 # from the matrix `C_toy` alone (no call to `acde`), and store it as a float in `answer_1`.
 
 # %%
+from ria_core.exercises import check, solutions_enabled
+
 answer_1 = None  # your code here
 
 # %% tags=["hide-cell"]
-# The CDE is C (z_j - z_k) at every state; eq. 5 then takes the mean absolute value over dims.
-answer_1 = float((C_toy[:, 0] - C_toy[:, 1]).abs().mean())
+# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
+if solutions_enabled():
+    # The CDE is C (z_j - z_k) at every state; eq. 5 then takes the mean absolute value over dims.
+    answer_1 = float((C_toy[:, 0] - C_toy[:, 1]).abs().mean())
 
 # %%
-assert answer_1 is not None, "fill in answer_1 above"
 pair = torch.tensor([[1.0, 0.0], [0.0, 1.0]], dtype=torch.float64)
 expected_1 = float(acde(linear_mean_fn, obs_toy, act_toy, pair)[0, 1])
-assert abs(answer_1 - expected_1) < 1e-9, f"{answer_1:.4f} != {expected_1:.4f}: abs, then mean"
-print(f"Exercise 1: correct, ACDE = {answer_1:.4f}")
+if check("answer_1", answer_1, expected_1, hint="the CDE is C (z_j - z_k): abs, then mean"):
+    print(f"ACDE = {answer_1:.4f}")
 
 # %% [markdown]
 # ### Exercise 2: where two environments act alike
@@ -253,16 +256,22 @@ print(f"Exercise 1: correct, ACDE = {answer_1:.4f}")
 answer_2 = None  # your code here
 
 # %% tags=["hide-cell"]
-# CDE(s) = (next_z + next_sz * s) (z_j - z_k) vanishes at s = -next_z / next_sz, for any pair.
-answer_2 = -scm.next_z / scm.next_sz
-near = (s_obs[:, 0] - answer_2).abs() < 0.05
-d_near = acde(scm.as_mean_fn(), s_obs[near], a_obs[near], z_lv)
-print(f"ACDE(+0.5, -0.5) on {int(near.sum())} states near s*: {d_near[2, 1]:.4f}")
+# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
+if solutions_enabled():
+    # CDE(s) = (next_z + next_sz * s) (z_j - z_k) vanishes at s = -next_z / next_sz, for any pair.
+    answer_2 = -scm.next_z / scm.next_sz
+    near = (s_obs[:, 0] - answer_2).abs() < 0.05
+    d_near = acde(scm.as_mean_fn(), s_obs[near], a_obs[near], z_lv)
+    print(f"ACDE(+0.5, -0.5) on {int(near.sum())} states near s*: {d_near[2, 1]:.4f}")
 
 # %%
-assert answer_2 is not None, "fill in answer_2 above"
-assert abs(cde_closed_form(scm, answer_2, 0.0, 0.5, -0.5)) < 1e-9, f"CDE({answer_2}) is not 0"
-print(f"Exercise 2: correct, s* = {answer_2:.4f}")
+if check(
+    "answer_2",
+    answer_2,
+    predicate=lambda s: abs(cde_closed_form(scm, s, 0.0, 0.5, -0.5)) < 1e-9,
+    hint="the CDE at this state is not 0: where does next_z + next_sz * s vanish?",
+):
+    print(f"s* = {answer_2:.4f}")
 
 # %% [markdown]
 # ## The ACDE of a trained RIA model
@@ -799,15 +808,15 @@ for beta in (0.2, 0.6, 2.0):
 answer_3 = None  # your code here
 
 # %% tags=["hide-cell"]
-answer_3 = torch.exp(-d / (0.3 * d.std(correction=0)))
+# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
+if solutions_enabled():
+    answer_3 = torch.exp(-d / (0.3 * d.std(correction=0)))
 
 # %%
-assert answer_3 is not None, "fill in answer_3 above"
 expected_3 = similarity_weights(d, beta=0.3)
-assert answer_3.shape == expected_3.shape, f"shape {tuple(answer_3.shape)}, expected [B, B]"
-gap = float((answer_3 - expected_3).abs().max())
-assert gap < 1e-4, f"largest difference {gap:.2e}: population std (correction=0), all entries?"
-print("Exercise 3: correct")
+hint_3 = "the population std (correction=0) over all B^2 entries of d"
+if check("answer_3", answer_3, expected_3, tol=1e-4, hint=hint_3):
+    print(f"w from {float(answer_3.min()):.3f} to {float(answer_3.max()):.3f}")
 
 # %% [markdown]
 # ## Summary

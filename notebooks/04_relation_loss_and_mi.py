@@ -324,22 +324,27 @@ plt.show()
 # $N(N-1)$. Store the value (a float) in `answer_1`; it is compared with `relation_loss`.
 
 # %%
+from ria_core.exercises import check, solutions_enabled
+
 logits_ex = torch.randn(n_ctx, n_ctx, generator=torch.Generator().manual_seed(0))
 answer_1 = None  # your code here
 
 # %% tags=["hide-cell"]
-h_ex = torch.sigmoid(logits_ex)
-y_ex = same.float()
-w_ex = w.float()
-terms = (y_ex + (1 - y_ex) * w_ex) * torch.log(h_ex) + (1 - y_ex) * (1 - w_ex) * torch.log(1 - h_ex)
-off_diagonal = ~torch.eye(n_ctx, dtype=torch.bool)
-answer_1 = float(-terms[off_diagonal].sum() / (n_ctx * (n_ctx - 1)))
+# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
+if solutions_enabled():
+    h_ex = torch.sigmoid(logits_ex)
+    y_ex = same.float()
+    w_ex = w.float()
+    target = y_ex + (1 - y_ex) * w_ex  # the soft target t; its complement is (1 - y)(1 - w)
+    terms = target * torch.log(h_ex) + (1 - target) * torch.log(1 - h_ex)
+    off_diagonal = ~torch.eye(n_ctx, dtype=torch.bool)
+    answer_1 = float(-terms[off_diagonal].sum() / (n_ctx * (n_ctx - 1)))
 
 # %%
-assert answer_1 is not None, "fill in answer_1 above"
 expected_1 = float(relation_loss(logits_ex, same, w.float()))
-assert abs(answer_1 - expected_1) < 1e-4, f"{answer_1:.5f} != {expected_1:.5f} (pairs i != j?)"
-print(f"Exercise 1: correct, eq. 6 = {answer_1:.4f}")
+hint_1 = "only the pairs i != j, summed, divided by N(N-1), with a minus sign"
+if check("answer_1", answer_1, expected_1, tol=1e-4, hint=hint_1):
+    print(f"eq. 6 = {answer_1:.4f}")
 
 # %% [markdown]
 # ### Exercise 2: what the head should output
@@ -352,13 +357,14 @@ print(f"Exercise 1: correct, eq. 6 = {answer_1:.4f}")
 answer_2 = None  # your code here
 
 # %% tags=["hide-cell"]
-# y = 0, so t = w: the BCE with target t is minimal at h = t.
-answer_2 = 0.3
+# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
+if solutions_enabled():
+    # y = 0, so t = w: the BCE with target t is minimal at h = t.
+    answer_2 = 0.3
 
 # %%
-assert answer_2 is not None, "fill in answer_2 above"
-assert abs(answer_2 - 0.3) < 0.01, f"h = {answer_2} is not the minimiser: compute t first"
-print("Exercise 2: correct, h* = t = y + (1 - y) w = 0.3")
+if check("answer_2", answer_2, 0.3, tol=0.01, hint="not the minimiser: compute t first"):
+    print("h* = t = y + (1 - y) w = 0.3")
 
 # %% [markdown]
 # ### Exercise 3: the prior ratio hidden in eq. 2
@@ -371,15 +377,16 @@ print("Exercise 2: correct, h* = t = y + (1 - y) w = 0.3")
 answer_3 = None  # your code here
 
 # %% tags=["hide-cell"]
-off_diagonal = ~torch.eye(n_ctx, dtype=torch.bool)
-answer_3 = float((~same & off_diagonal).sum() / (same & off_diagonal).sum())
-# With T trajectories of m contexts: r = (N - m) / (m - 1) = m (T - 1) / (m - 1), linear in T.
+# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
+if solutions_enabled():
+    off_diagonal = ~torch.eye(n_ctx, dtype=torch.bool)
+    answer_3 = float((~same & off_diagonal).sum() / (same & off_diagonal).sum())
+    # With T trajectories of m contexts: r = (N - m) / (m - 1) = m (T - 1) / (m - 1), linear in T.
 
 # %%
-assert answer_3 is not None, "fill in answer_3 above"
 expected_3 = (n_ctx - PER_TRAJ) / (PER_TRAJ - 1)
-assert abs(answer_3 - expected_3) < 1e-9, f"r = {answer_3}, count only the pairs i != j"
-print(f"Exercise 3: correct, r = {answer_3} negatives per positive, log r = {np.log(answer_3):.3f}")
+if check("answer_3", answer_3, expected_3, hint="count only the pairs i != j"):
+    print(f"r = {answer_3} negatives per positive, log r = {np.log(answer_3):.3f}")
 
 # %% [markdown]
 # ## The relational head as that classifier

@@ -620,20 +620,23 @@ for name in METHODS:
 # store it in `answer_1`.
 
 # %%
+from ria_core.exercises import check, solutions_enabled
+
 answer_1 = None  # your code here
 
 # %% tags=["hide-cell"]
-# Solution: each sample has S - 1 partners in its trajectory among B - 1 others.
-B, S = cfg.batch_size, cfg.segments_per_trajectory
-answer_1 = (S - 1) / (B - 1)
+# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
+if solutions_enabled():
+    # Each sample has S - 1 partners in its trajectory among B - 1 others.
+    B, S = cfg.batch_size, cfg.segments_per_trajectory
+    answer_1 = (S - 1) / (B - 1)
 
 # %%
-assert answer_1 is not None, "fill in answer_1 above"
 same = batch.same_trajectory().numpy()
 off_diagonal = ~np.eye(len(same), dtype=bool)
 measured_1 = same[off_diagonal].mean()
-assert abs(answer_1 - measured_1) < 1e-9, f"{answer_1:.4f} != {measured_1:.4f} (count i != j)"
-print(f"Exercise 1: correct, {answer_1:.4f} of the pairs are positives")
+if check("answer_1", answer_1, measured_1, hint="count only the pairs i != j"):
+    print(f"{answer_1:.4f} of the pairs are positives")
 
 # %% [markdown]
 # ### Exercise 2: how many gradient steps?
@@ -648,19 +651,21 @@ print(f"Exercise 1: correct, {answer_1:.4f} of the pairs are positives")
 answer_2 = None  # your code here
 
 # %% tags=["hide-cell"]
-# Solution: the last iteration trains on all data collected so far.
-n_data = cfg.iterations * cfg.episodes_per_iteration * spec.episode_length
-per_epoch = max(1, n_data // cfg.batch_size)
-if cfg.max_steps_per_epoch is not None:
-    per_epoch = min(per_epoch, cfg.max_steps_per_epoch)
-answer_2 = per_epoch * cfg.epochs_per_iteration
+# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
+if solutions_enabled():
+    # The last iteration trains on all data collected so far.
+    n_data = cfg.iterations * cfg.episodes_per_iteration * spec.episode_length
+    per_epoch = max(1, n_data // cfg.batch_size)
+    if cfg.max_steps_per_epoch is not None:
+        per_epoch = min(per_epoch, cfg.max_steps_per_epoch)
+    answer_2 = per_epoch * cfg.epochs_per_iteration
 
 # %%
-assert answer_2 is not None, "fill in answer_2 above"
 logged = pd.DataFrame(ria_result.losses)
 logged_2 = int(logged.loc[logged["iteration"] == cfg.iterations - 1, "steps"].sum())
-assert answer_2 == logged_2, f"{answer_2} != {logged_2}: did you cap the steps per epoch?"
-print(f"Exercise 2: correct, {answer_2} gradient steps in the last iteration")
+hint_2 = "the last iteration trains on all the data so far; did you cap the steps per epoch?"
+if check("answer_2", answer_2, logged_2, hint=hint_2):
+    print(f"{answer_2} gradient steps in the last iteration")
 
 # %% [markdown]
 # ### Exercise 3: a config for a longer run
@@ -673,24 +678,20 @@ print(f"Exercise 2: correct, {answer_2} gradient steps in the last iteration")
 answer_3 = None  # your code here
 
 # %% tags=["hide-cell"]
-# Solution
-answer_3 = Config.for_scale(
-    epochs_per_iteration=paper_cfg.epochs_per_iteration, max_steps_per_epoch=None
-)
+# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
+if solutions_enabled():
+    answer_3 = Config.for_scale(
+        epochs_per_iteration=paper_cfg.epochs_per_iteration, max_steps_per_epoch=None
+    )
 
 # %%
-assert answer_3 is not None, "fill in answer_3 above"
-assert answer_3.epochs_per_iteration == paper_cfg.epochs_per_iteration, "epochs: see paper_cfg"
-assert answer_3.max_steps_per_epoch is None, "remove the cap on the steps per epoch"
-assert (
-    dataclasses.replace(
-        answer_3,
-        epochs_per_iteration=cfg.epochs_per_iteration,
-        max_steps_per_epoch=cfg.max_steps_per_epoch,
-    )
-    == cfg
-), "change nothing else"
-print(f"Exercise 3: correct, {budget(answer_3)[1]} gradient steps instead of {ours_steps}")
+# This build's preset with the two changes the exercise asks for, and nothing else.
+expected_3 = dataclasses.replace(
+    cfg, epochs_per_iteration=paper_cfg.epochs_per_iteration, max_steps_per_epoch=None
+)
+hint_3 = "Config.for_scale(...) with two overrides: the epochs of paper_cfg, no step cap"
+if check("answer_3", answer_3, expected_3, hint=hint_3):
+    print(f"{budget(answer_3)[1]} gradient steps instead of {ours_steps}")
 
 # %% [markdown]
 # ## Summary

@@ -8,7 +8,7 @@
 #       extension: .py
 #       format_name: percent
 #       format_version: '1.3'
-#       jupytext_version: 1.19.7
+#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3
 #     language: python
@@ -453,17 +453,20 @@ for col, setting in enumerate(pair):
 # toy configuration `toy_cfg` (and `min_var = 0`, so no early stop)? Store it in `answer_1`.
 
 # %%
+from ria_core.exercises import check, solutions_enabled
+
 answer_1 = None  # your code here
 
 # %% tags=["hide-cell"]
-# Solution: one population per iteration.
-answer_1 = toy_cfg.population * toy_cfg.iterations
+# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
+if solutions_enabled():
+    # One population per iteration.
+    answer_1 = toy_cfg.population * toy_cfg.iterations
 
 # %%
-assert answer_1 is not None, "fill in answer_1 above"
 scored = sum(len(pop) for pop in populations)
-assert answer_1 == scored, f"{answer_1} != {scored}: one population per iteration"
-print(f"Exercise 1: correct, {answer_1} candidates per call")
+if check("answer_1", answer_1, scored, hint="one population per iteration"):
+    print(f"{answer_1} candidates per call")
 
 # %% [markdown]
 # ### Exercise 2: model rows per real step
@@ -478,20 +481,22 @@ print(f"Exercise 1: correct, {answer_1} candidates per call")
 answer_2 = None  # your code here
 
 # %% tags=["hide-cell"]
-# Solution: H model steps per CEM iteration, each on E x n x population rows.
-E, n = cfg.model.ensemble_size, 2
-answer_2 = cfg.planner.horizon * cfg.planner.cem.iterations * E * n * cfg.planner.cem.population
+# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
+if solutions_enabled():
+    # H model steps per CEM iteration, each on E x n x population rows.
+    E, n = cfg.model.ensemble_size, 2
+    answer_2 = cfg.planner.horizon * cfg.planner.cem.iterations * E * n * cfg.planner.cem.population
 
 # %%
-assert answer_2 is not None, "fill in answer_2 above"
 E_2 = cfg.model.ensemble_size
 counter_2 = CountingModel(TruePendulumModel(ensemble_size=E_2))
 agent_2 = MPCAgent(counter_2, spec.reward_fn, low, high, cfg.planner, seed=0)
 agent_2.reset(2)
 agent_2.act(obs[:2], history[:2])
 counted = sum(int(np.prod(rows)) for rows in counter_2.predict_rows)
-assert answer_2 == counted, f"{answer_2} != {counted} rows: every candidate, every member"
-print(f"Exercise 2: correct, {counted} rows per real step for E = {E_2}, n = 2")
+hint_2 = "every step of the horizon, every CEM iteration, every candidate, every member"
+if check("answer_2", answer_2, counted, hint=hint_2):
+    print(f"{counted} rows per real step for E = {E_2}, n = 2")
 
 # %% [markdown]
 # ### Exercise 3: how good is the exact-model planner?
@@ -506,18 +511,19 @@ print(f"Exercise 2: correct, {counted} rows per real step for E = {E_2}, n = 2")
 answer_3 = None  # your code here
 
 # %% tags=["hide-cell"]
-# Solution
-answer_3 = 1 - returns["true physics"]["mean"] / returns["zero torque"]["mean"]
+# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
+if solutions_enabled():
+    answer_3 = 1 - returns["true physics"]["mean"] / returns["zero torque"]["mean"]
 
 # %%
-assert answer_3 is not None, "fill in answer_3 above"
 expected_3 = 1 - oracle_returns["mean"] / returns["zero torque"]["mean"]
-assert abs(answer_3 - expected_3) < 1e-9, f"{answer_3:.3f} != {expected_3:.3f}"
-hang = -(np.pi**2) * spec.episode_length
-print(
-    f"Exercise 3: correct, {answer_3:.2f} (zero torque: {returns['zero torque']['mean']:.0f},"
-    f" hanging still exactly: {hang:.0f})"
-)
+hint_3 = 'the "mean" of the two returns, in 1 - R_true / R_zero'
+if check("answer_3", answer_3, expected_3, hint=hint_3):
+    hang = -(np.pi**2) * spec.episode_length
+    print(
+        f"{answer_3:.2f} (zero torque: {returns['zero torque']['mean']:.0f},"
+        f" hanging still exactly: {hang:.0f})"
+    )
 
 # %% [markdown]
 # ## Summary

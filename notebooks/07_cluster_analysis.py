@@ -442,17 +442,20 @@ assert _pooled < min(_train, _test) - 0.1, (_pooled, _train, _test)
 # method names) and store it in `answer_1`.
 
 # %%
+from ria_core.exercises import check, solutions_enabled
+
 answer_1 = None  # your code here
 
 # %% tags=["hide-cell"]
-# Solution
-h, c_ = scores[ria_name]["homogeneity"], scores[ria_name]["completeness"]
-answer_1 = 2 * h * c_ / (h + c_)
+# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
+if solutions_enabled():
+    h, c_ = scores[ria_name]["homogeneity"], scores[ria_name]["completeness"]
+    answer_1 = 2 * h * c_ / (h + c_)
 
 # %%
-assert answer_1 is not None, "fill in answer_1 above"
-assert abs(answer_1 - scores[ria_name]["v_measure"]) < 1e-9, f"{answer_1} is not the v-measure"
-print(f"Exercise 1: correct, v = {answer_1:.3f}")
+hint_1 = "h and c from our RIA row of scores, in 2hc / (h + c)"
+if check("answer_1", answer_1, scores[ria_name]["v_measure"], hint=hint_1):
+    print(f"v = {answer_1:.3f}")
 
 # %% [markdown]
 # ### Exercise 2: the environment's share of the variance, by hand
@@ -466,19 +469,21 @@ print(f"Exercise 1: correct, v = {answer_1:.3f}")
 answer_2 = None  # your code here
 
 # %% tags=["hide-cell"]
-# Solution
-Z, labels = contexts["ria"].Z, contexts["ria"].labels
-grand = Z.mean(axis=0)
-between = sum(
-    (labels == e).sum() * np.sum((Z[labels == e].mean(axis=0) - grand) ** 2) for e in set(labels)
-)
-answer_2 = between / np.sum((Z - grand) ** 2)
+# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
+if solutions_enabled():
+    Z, labels = contexts["ria"].Z, contexts["ria"].labels
+    grand = Z.mean(axis=0)
+    between = sum(
+        (labels == e).sum() * np.sum((Z[labels == e].mean(axis=0) - grand) ** 2)
+        for e in set(labels)
+    )
+    answer_2 = between / np.sum((Z - grand) ** 2)
 
 # %%
-assert answer_2 is not None, "fill in answer_2 above"
 expected = probes.loc["ria", "env share"]
-assert abs(answer_2 - expected) < 1e-6, f"{answer_2:.4f}, expected {expected:.4f}"
-print(f"Exercise 2: correct, the environment explains {answer_2:.1%} of RIA's z_hat variance")
+hint_2 = "the between-setting sum of squares divided by the total sum of squares"
+if check("answer_2", answer_2, expected, tol=1e-6, hint=hint_2):
+    print(f"the environment explains {answer_2:.1%} of RIA's z_hat variance")
 
 # %% [markdown]
 # ### Exercise 3: AUROC as a probability
@@ -493,22 +498,23 @@ print(f"Exercise 2: correct, the environment explains {answer_2:.1%} of RIA's z_
 answer_3 = None  # your code here
 
 # %% tags=["hide-cell"]
-# Solution
-c = contexts["ria"]
-i = int(np.flatnonzero(c.labels == anchor)[0])
-w = weights["ria"][i]
-same = (c.labels == anchor) & (np.arange(len(c)) != i)
-pos, neg = w[same], w[c.labels != anchor]
-answer_3 = np.mean((pos[:, None] > neg[None, :]) + 0.5 * (pos[:, None] == neg[None, :]))
+# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
+if solutions_enabled():
+    c = contexts["ria"]
+    i = int(np.flatnonzero(c.labels == anchor)[0])
+    w = weights["ria"][i]
+    same = (c.labels == anchor) & (np.arange(len(c)) != i)
+    pos, neg = w[same], w[c.labels != anchor]
+    answer_3 = np.mean((pos[:, None] > neg[None, :]) + 0.5 * (pos[:, None] == neg[None, :]))
 
 # %%
-assert answer_3 is not None, "fill in answer_3 above"
 ria_labels = contexts["ria"].labels
 i_anchor = int(np.flatnonzero(ria_labels == anchor)[0])
 keep = np.arange(len(ria_labels)) != i_anchor
 expected = roc_auc_score(ria_labels[keep] == anchor, weights["ria"][i_anchor][keep])
-assert abs(answer_3 - expected) < 1e-9, f"{answer_3:.4f}, expected {expected:.4f}"
-print(f"Exercise 3: correct, AUROC of w to the anchor = {answer_3:.3f}")
+hint_3 = "leave the anchor itself out, and count ties one half"
+if check("answer_3", answer_3, expected, hint=hint_3):
+    print(f"AUROC of w to the anchor = {answer_3:.3f}")
 
 # %% [markdown]
 # ## Summary

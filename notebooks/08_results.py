@@ -179,6 +179,12 @@ print(
 )
 
 
+def mean_of(frame, method, column):
+    """Mean over the pendulum seeds of ``method`` of one column of a results frame."""
+    sub = frame[(frame["env"] == "pendulum") & (frame["method"] == method)]
+    return float(sub[column].mean())
+
+
 def comparison(method, baseline, metric, table=comparisons):
     """The row of ``table`` for one pair and metric."""
     rows = table[
@@ -219,14 +225,73 @@ ablation_pairs = (
     Pair("ria", "ria_m1", False),
     Pair("ria_symmetric", "ria_symmetric_m1", False),
     Pair("no_intervention", "no_intervention_m1", False),
+    Pair("ria_m1", "no_intervention_m1", False),
 )
 ablations = paired_comparisons(with_m1, "pendulum", pairs=ablation_pairs)
-ablations = ablations[ablations["metric"].isin(["ari_train", "ari_test", "pred_error_test"])]
+shown = ablations[ablations["metric"].isin(["ari_train", "ari_test", "pred_error_test"])]
 display(
-    ablations[["method", "baseline", "metric", "n_seeds", "mean_diff", "ci_low", "ci_high"]]
-    .assign(verdict=ablations["verdict"])
+    shown[["method", "baseline", "metric", "n_seeds", "mean_diff", "ci_low", "ci_high"]]
+    .assign(verdict=shown["verdict"])
     .round(4)
 )
+
+# %% [markdown]
+# ### What the study says
+#
+# The tables above, read together (each claim below is checked by a hidden assertion on the
+# stored runs, so it cannot drift from them):
+#
+# - **Trained until their curves are flat, the contexts do cluster by environment**, for
+#   every method: `ria`'s training-settings ARI is far above what the short book-scale runs
+#   reached, yet well below the paper's 0.937.
+# - **Most of it comes from the future segment, not from the intervention.** With $M = 1$
+#   (each context predicts only its own next transition) the training-settings ARI drops for
+#   `ria` and collapses for `no_intervention`; with $M = 5$ the two are close.
+# - **The intervention helps where the context can carry redundant information.** At
+#   $M = 1$, `ria` clusters the training settings better than `no_intervention` and predicts
+#   better, on every seed; at $M = 5$ its lead on clustering the training settings is not
+#   shown at this many seeds, while its lower prediction errors remain.
+# - **Against the baselines,** the paper's ranking of RIA above TMCL holds on the clustering
+#   of training and test settings and on both prediction errors; above CaDM it holds on the
+#   clustering of training and test settings but not on the prediction errors.
+# - **The pooled clustering,** which mixes training settings with far-out test settings,
+#   orders nothing: no ranking of the paper is shown there.
+# - **The symmetric head** does not change `ria`'s clustering measurably at this many seeds,
+#   although it is the only head that can express similarity (causes below): the encoder
+#   learns to cluster from the prediction loss over the future segment, not from the head.
+
+# %% tags=["remove-cell"]
+book_train_ari = mean_of(df, "ria", "cluster_train_ari")
+study_train_ari = mean_of(study, "ria", "cluster_train_ari")
+assert study_train_ari > book_train_ari + 0.3, (book_train_ari, study_train_ari)
+assert study_train_ari < 0.937 - 0.1, study_train_ari
+for m in ("ria", "no_intervention", "true_label", "cadm", "tmcl"):
+    assert mean_of(study, m, "cluster_train_ari") > 0.5, m
+
+
+def verdict_of(method, baseline, metric, table=ablations):
+    return comparison(method, baseline, metric, table)["verdict"]
+
+
+assert verdict_of("ria", "ria_m1", "ari_train") == "first better"
+assert verdict_of("no_intervention", "no_intervention_m1", "ari_train") == "first better"
+drop_ria = comparison("ria", "ria_m1", "ari_train", ablations)["mean_diff"]
+drop_none = comparison("no_intervention", "no_intervention_m1", "ari_train", ablations)["mean_diff"]
+assert drop_none > drop_ria > 0.1, (drop_ria, drop_none)
+for metric in ("ari_train", "pred_error_test", "pred_error_train"):
+    assert verdict_of("ria_m1", "no_intervention_m1", metric) == "first better", metric
+assert comparison("ria", "no_intervention", "ari_train")["verdict"] == "undecided"
+for metric in ("pred_error_test", "pred_error_train"):
+    assert comparison("ria", "no_intervention", metric)["verdict"] == "agrees", metric
+for metric in ("ari_train", "ari_test", "pred_error_test", "pred_error_train"):
+    assert comparison("ria", "tmcl", metric)["verdict"] == "agrees", metric
+for metric in ("ari_train", "ari_test"):
+    assert comparison("ria", "cadm", metric)["verdict"] == "agrees", metric
+for metric in ("pred_error_test", "pred_error_train"):
+    assert comparison("ria", "cadm", metric)["verdict"] != "agrees", metric
+assert (ranked.loc[ranked["metric"] == "ari_both", "verdict"] != "agrees").all()
+for metric in ("ari_train", "ari_test", "ari_both"):
+    assert comparison("ria_symmetric", "ria", metric)["verdict"] == "undecided", metric
 
 # %% [markdown]
 # ## Why the book-scale runs could not show it: four root causes
@@ -255,12 +320,6 @@ for name, frame in (("book (770 steps, M=1)", df), ("study (3,000 steps, M=5)", 
 causes = pd.concat(side_by_side, axis=1)
 causes = causes.loc[[m for m in METHODS if m in causes.index]]
 display(causes.round(3))
-
-
-def mean_of(frame, method, column):
-    """Mean over the pendulum seeds of ``method`` of one column of a results frame."""
-    sub = frame[(frame["env"] == "pendulum") & (frame["method"] == method)]
-    return float(sub[column].mean())
 
 
 # %% [markdown]
@@ -455,16 +514,21 @@ pd.DataFrame(live).set_index("method").round(4)
 # `paper.TEST_RETURNS["pendulum"]`, where the best baseline is the highest of CaDM and TMCL.
 
 # %%
+from ria_core.exercises import check, solutions_enabled
+
 ratio = None  # your code
 
 # %% tags=["hide-cell"]
-p = paper.TEST_RETURNS["pendulum"]
-best = max(p["CaDM"], p["TMCL"])
-ratio = (p["RIA"] - best) / abs(best)
+# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
+if solutions_enabled():
+    p = paper.TEST_RETURNS["pendulum"]
+    best = max(p["CaDM"], p["TMCL"])
+    ratio = (p["RIA"] - best) / abs(best)
 
 # %%
-assert ratio is not None and abs(ratio - 0.15) < 0.005, ratio
-print(f"improvement ratio: {ratio:.1%} (the paper prints 15.0%)")
+hint_1 = "(R_RIA - R_best) / |R_best|, with R_best the higher of CaDM and TMCL"
+if check("ratio", ratio, 0.15, tol=0.005, hint=hint_1):
+    print(f"improvement ratio: {ratio:.1%} (the paper prints 15.0%)")
 
 # %% [markdown]
 # ### Exercise 2: is the difference bigger than the spread?
@@ -478,15 +542,25 @@ print(f"improvement ratio: {ratio:.1%} (the paper prints 15.0%)")
 clear_win = "?"  # your code
 
 # %% tags=["hide-cell"]
-if {"ria", "no_intervention"} <= set(returns.index):
-    gap = returns.loc["ria", "mean"] - returns.loc["no_intervention", "mean"]
-    clear_win = bool(gap > max(returns.loc["ria", "std"], returns.loc["no_intervention", "std"]))
-else:
-    clear_win = None
+# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
+if solutions_enabled():
+    if {"ria", "no_intervention"} <= set(returns.index):
+        gap = returns.loc["ria", "mean"] - returns.loc["no_intervention", "mean"]
+        spread = max(returns.loc["ria", "std"], returns.loc["no_intervention", "std"])
+        clear_win = bool(gap > spread)
+    else:
+        clear_win = None
 
 # %%
-assert clear_win in (True, False, None)
-print("RIA beats no_intervention by more than the seed spread:", clear_win)
+expected_win = None
+if {"ria", "no_intervention"} <= set(returns.index):
+    spread = max(returns.loc["ria", "std"], returns.loc["no_intervention", "std"])
+    expected_win = bool(
+        returns.loc["ria", "mean"] - returns.loc["no_intervention", "mean"] > spread
+    )
+hint_2 = "compare the gap of the two means with the larger of their two standard deviations"
+if check("clear_win", clear_win, expected_win, allow_none=True, hint=hint_2):
+    print("RIA beats no_intervention by more than the seed spread:", clear_win)
 
 # %% [markdown]
 # ## Summary

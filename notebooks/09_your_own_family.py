@@ -8,7 +8,7 @@
 #       extension: .py
 #       format_name: percent
 #       format_version: '1.3'
-#       jupytext_version: 1.19.7
+#       jupytext_version: 1.19.8
 #   kernelspec:
 #     display_name: Python 3
 #     language: python
@@ -394,21 +394,28 @@ display(table.round(1))
 # environment's rewards in `answer_1`.
 
 # %%
+from ria_core.exercises import check, solutions_enabled
+
 low, high = env.action_space.low, env.action_space.high
 answer_1 = None  # your code here
 
 # %% tags=["hide-cell"]
-# Solution
-traj = collect(FAMILY, "train", 1, RandomPolicy(low, high, seed=0), seed=0)[0]
-predicted = get_family(FAMILY).reward_fn(
-    torch.as_tensor(traj.obs), torch.as_tensor(traj.act), torch.as_tensor(traj.next_obs)
-)
-answer_1 = float(np.abs(predicted.numpy() - traj.rew).max())
+# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
+if solutions_enabled():
+    traj = collect(FAMILY, "train", 1, RandomPolicy(low, high, seed=0), seed=0)[0]
+    predicted = get_family(FAMILY).reward_fn(
+        torch.as_tensor(traj.obs), torch.as_tensor(traj.act), torch.as_tensor(traj.next_obs)
+    )
+    answer_1 = float(np.abs(predicted.numpy() - traj.rew).max())
 
 # %%
-assert answer_1 is not None, "fill in answer_1 above"
-assert answer_1 < 1e-4, f"reward_fn differs from the env's reward by up to {answer_1}"
-print(f"Exercise 1: correct, largest difference {answer_1:.1e}")
+if check(
+    "answer_1",
+    answer_1,
+    predicate=lambda gap: 0 <= gap < 1e-4,
+    hint="the largest |reward_fn(obs, act, next_obs) - traj.rew| should be below 1e-4",
+):
+    print(f"largest difference {answer_1:.1e}")
 
 # %% [markdown]
 # ### Exercise 2: the action that holds the target
@@ -425,22 +432,23 @@ answer_2 = None  # your code here
 
 
 # %% tags=["hide-cell"]
-# Solution
-def settle(a, steps=1000):
-    """Position after ``steps`` steps of the constant action ``a`` in the heavy, soft setting."""
-    env.reset(seed=0, options={"params": {"mass": 1.6, "stiffness": 0.6}})
-    for _ in range(steps):
-        obs = env.step(np.array([a], np.float32))[0]
-    return float(obs[0])
+# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
+if solutions_enabled():
 
+    def settle(a, steps=1000):
+        """Position after ``steps`` steps of the constant action ``a`` (heavy, soft setting)."""
+        env.reset(seed=0, options={"params": {"mass": 1.6, "stiffness": 0.6}})
+        for _ in range(steps):
+            obs = env.step(np.array([a], np.float32))[0]
+        return float(obs[0])
 
-answer_2 = 0.5 * TARGET / settle(0.5)  # the settled position is proportional to the force
+    answer_2 = 0.5 * TARGET / settle(0.5)  # the settled position is proportional to the force
 
 # %%
-assert answer_2 is not None, "fill in answer_2 above"
 expected = K0 * 0.6 * TARGET / MAX_FORCE
-assert abs(answer_2 - expected) < 0.01, f"a = {answer_2:.3f}; the block does not settle at 1"
-print(f"Exercise 2: correct, a = {answer_2:.3f} (formula K0 k x* / F_max = {expected:.3f})")
+hint_2 = "with this action the block does not settle at 1; its final position is proportional to a"
+if check("answer_2", answer_2, expected, tol=0.01, hint=hint_2):
+    print(f"a = {answer_2:.3f} (formula K0 k x* / F_max = {expected:.3f})")
 
 # %% [markdown]
 # ## Summary

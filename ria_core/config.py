@@ -15,9 +15,14 @@ Example::
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import json
+import math
+import numbers
 import os
+import types
+import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -29,6 +34,11 @@ SCALES = ("smoke", "book", "study", "paper")
 """Allowed problem sizes: ``smoke`` for CI (seconds), ``book`` for the built book (minutes),
 ``study`` for the model-learning study (the paper's networks and losses, many gradient steps,
 random-action data, no planner; minutes per run), ``paper`` for the paper's protocol (hours)."""
+
+
+MAX_SEED = 2**32 - 1
+"""The largest seed: numpy's legacy seeding and scikit-learn's ``random_state`` take seeds in
+``[0, 2**32 - 1]``."""
 
 
 def current_scale() -> str:
@@ -175,7 +185,9 @@ class Config:
         for key, value in overrides.items():
             current = getattr(self, key)
             if dataclasses.is_dataclass(current) and isinstance(value, dict):
-                value = _replace_nested(current, value)
+                value = _replace_nested(current, value, f"{key}.")
+            else:
+                value = _checked(type(self), key, value)
             new[key] = value
         out = dataclasses.replace(self, **new)
         out.validate()
@@ -186,6 +198,9 @@ class Config:
         from ria_core.envs import families
         from ria_core.methods import METHODS
 
+        _check_fields(self)
+        if not 0 <= self.seed <= MAX_SEED:
+            raise ValueError(f"seed must be a whole number from 0 to {MAX_SEED}, got {self.seed}")
         if self.env not in families():
             raise ValueError(f"unknown env {self.env!r}; allowed: {', '.join(sorted(families()))}")
         if self.method not in METHODS:
@@ -240,7 +255,7 @@ class Config:
         return hashlib.sha256(text.encode()).hexdigest()[:12]
 
 
-def _replace_nested(obj: Any, values: dict[str, Any]) -> Any:
+def _replace_nested(obj: Any, values: dict[str, Any], prefix: str = "") -> Any:
     names = {f.name for f in dataclasses.fields(obj)}
     unknown = sorted(set(values) - names)
     if unknown:
@@ -251,9 +266,99 @@ def _replace_nested(obj: Any, values: dict[str, Any]) -> Any:
     for key, value in values.items():
         current = getattr(obj, key)
         if dataclasses.is_dataclass(current) and isinstance(value, dict):
-            value = _replace_nested(current, value)
+            value = _replace_nested(current, value, f"{prefix}{key}.")
+        else:
+            value = _checked(type(obj), key, value, prefix)
         new[key] = value
     return dataclasses.replace(obj, **new)
+
+
+# ---------------------------------------------------------------------- kinds of field values
+@functools.cache
+def _hints(cls: type) -> dict[str, Any]:
+    return typing.get_type_hints(cls)
+
+
+def _checked(cls: type, name: str, value: Any, prefix: str = "") -> Any:
+    """``value`` for the field ``name`` of ``cls`` (a list becomes a tuple where the field is
+    a tuple), or ValueError saying what kind of value the field takes."""
+    hint = _hints(cls).get(name)
+    if hint is None:
+        return value
+    if isinstance(value, list) and _accepts(tuple(value), hint):
+        value = tuple(value)
+    if not _accepts(value, hint):
+        kind = _kind(hint)
+        if dataclasses.is_dataclass(hint):
+            kind += f" or a dict of its fields (on the command line: {prefix}{name}.FIELD=VALUE)"
+        raise ValueError(f"{prefix}{name} must be {kind}, got {value!r}")
+    return value
+
+
+def _check_fields(obj: Any, prefix: str = "") -> None:
+    """ValueError naming the first field of ``obj`` (nested dataclasses too) whose value is not
+    of the field's kind."""
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        _checked(type(obj), f.name, value, prefix)
+        if dataclasses.is_dataclass(value):
+            _check_fields(value, f"{prefix}{f.name}.")
+
+
+def _accepts(value: Any, hint: Any) -> bool:
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if hint is Any:
+        return True
+    if origin in (typing.Union, types.UnionType):
+        return any(_accepts(value, h) for h in args)
+    if origin is typing.Literal:
+        return any(type(value) is type(a) and value == a for a in args)
+    if hint is type(None):
+        return value is None
+    if hint is bool:
+        return isinstance(value, bool)
+    if hint is int:
+        return isinstance(value, numbers.Integral) and not isinstance(value, bool)
+    if hint is float:
+        return (
+            isinstance(value, numbers.Real)
+            and not isinstance(value, bool)
+            and math.isfinite(float(value))
+        )
+    if origin is tuple:
+        if not isinstance(value, tuple):
+            return False
+        if len(args) == 2 and args[1] is Ellipsis:
+            return all(_accepts(v, args[0]) for v in value)
+        return len(value) == len(args) and all(
+            _accepts(v, a) for v, a in zip(value, args, strict=True)
+        )
+    if isinstance(hint, type):
+        return isinstance(value, hint)
+    return True  # a kind of hint not checked here
+
+
+def _kind(hint: Any) -> str:
+    """What a value of ``hint`` looks like, in words (JSON spelling, as ``ria sweep --set``
+    reads values as JSON)."""
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if origin in (typing.Union, types.UnionType):
+        return " or ".join(_kind(h) for h in args)
+    if origin is typing.Literal:
+        return "one of " + ", ".join(repr(a) for a in args)
+    if origin is tuple:
+        inner = _kind(args[0]).removeprefix("a ").removeprefix("an ")
+        return f"a list of {inner}s" if len(args) == 2 and args[1] is Ellipsis else str(hint)
+    names = {
+        type(None): "null (None)",
+        bool: "true or false",
+        int: "a whole number",
+        float: "a finite number",
+        str: "a string",
+    }
+    if hint in names:
+        return names[hint]
+    return f"a {hint.__name__}" if isinstance(hint, type) else str(hint)
 
 
 def _smoke() -> Config:

@@ -68,7 +68,15 @@ def code_version() -> str:
 
 
 # Modules that cannot change what a trained and evaluated run holds; editing them keeps the cache.
-_NOT_IN_DIGEST = {"cli.py", "sweep.py", "notebook_pairs.py", "paper.py", "causal.py", "mi.py"}
+_NOT_IN_DIGEST = {
+    "cli.py",
+    "sweep.py",
+    "notebook_pairs.py",
+    "exercises.py",
+    "paper.py",
+    "causal.py",
+    "mi.py",
+}
 
 
 @functools.cache

@@ -1,0 +1,232 @@
+"""Bad input on the ``ria`` command line: one line on stderr naming the value, no traceback,
+and no work started (no run folder written)."""
+
+import pytest
+import torch
+
+from ria_core.cli import _parse_overrides, build_parser, main
+from ria_core.config import MAX_SEED
+
+SMOKE = ["--scale", "smoke", "--quiet"]
+
+
+def _refused(argv, capsys) -> tuple[int, str]:
+    """Run ``ria ARGV``; it must end in SystemExit (any other exception fails the test) with
+    one line on stderr, no traceback. Returns the exit status and that line."""
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as exit_:
+        main(argv)
+    captured = capsys.readouterr()
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1, captured.err
+    assert "Traceback" not in captured.err + captured.out
+    assert str(exit_.value) == lines[0]  # the SystemExit carries the same line
+    return exit_.value.code, lines[0]
+
+
+def _a_file(tmp_path):
+    path = tmp_path / "notes.txt"
+    path.write_text("not a folder\n")
+    return path
+
+
+# Each case: the arguments after `ria`, then the text the message must contain.
+RUN_CASES = [
+    (["--seed", "-1"], "'-1' is not a seed; allowed: a whole number from 0 to 4294967295"),
+    (["--seed", "a"], "'a' is not a seed"),
+    (["--seed", "1.5"], "'1.5' is not a seed"),
+    (["--seed", str(MAX_SEED + 1)], f"'{MAX_SEED + 1}' is not a seed"),
+    (["--env", "mars"], "unknown env 'mars'; allowed: ant, cripple_halfcheetah"),
+    (["--method", "nope"], "unknown method 'nope'; allowed: ria, "),
+    (["--scale", "huge"], "'huge'"),
+    (["--device", "tpu"], "'tpu'"),
+]
+
+
+@pytest.mark.parametrize("command", ["train", "run"])
+@pytest.mark.parametrize(("args", "message"), RUN_CASES)
+def test_train_and_run_refuse_bad_arguments(tmp_path, capsys, command, args, message):
+    out = tmp_path / "run"
+    status, line = _refused([command, *SMOKE, "--out", str(out), *args], capsys)
+    assert status == 2 and line.startswith(f"ria {command}: error: argument ")
+    assert message in line
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_train_refuses_an_out_that_is_a_file_or_empty(tmp_path, capsys):
+    path = _a_file(tmp_path)
+    _, line = _refused(["train", *SMOKE, "--out", str(path)], capsys)
+    assert f"'{path}' is a file, not a folder" in line
+    _, line = _refused(["train", *SMOKE, "--out", str(path / "run")], capsys)
+    assert f"'{path / 'run'}' lies inside '{path}', a file" in line
+    _, line = _refused(["train", *SMOKE, "--out", ""], capsys)
+    assert "'' is not a folder" in line
+
+
+def test_a_bad_scale_from_the_environment_is_named(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("RIA_SCALE", "huge")
+    status, line = _refused(["train", "--out", str(tmp_path / "run")], capsys)
+    assert status == 1 and line.startswith("error: RIA_SCALE='huge' is not a known scale")
+    assert not (tmp_path / "run").exists()
+
+
+@pytest.mark.skipif(torch.cuda.is_available(), reason="a GPU is there")
+def test_cuda_without_a_gpu_is_refused_before_work_starts(tmp_path, capsys):
+    out = tmp_path / "run"
+    _, line = _refused(["train", *SMOKE, "--device", "cuda", "--out", str(out)], capsys)
+    assert "device='cuda'" in line and "no CUDA GPU" in line
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("command", ["evaluate", "analyse"])
+def test_a_missing_run_folder_is_named(tmp_path, capsys, command):
+    missing = tmp_path / "nope"
+    status, line = _refused([command, str(missing)], capsys)
+    assert status == 2 and f"no run folder '{missing}'" in line
+    path = _a_file(tmp_path)
+    _, line = _refused([command, str(path)], capsys)
+    assert f"'{path}' is a file, not a run folder" in line
+    _, line = _refused([command, str(tmp_path)], capsys)  # a folder without a run
+    assert line.startswith(f"error: {tmp_path} is not a complete run folder")
+
+
+@pytest.mark.parametrize("seed", ["-1", "x"])
+def test_analyse_refuses_a_bad_seed(tmp_path, capsys, seed):
+    _, line = _refused(["analyse", str(tmp_path), "--seed", seed], capsys)
+    assert f"argument --seed: '{seed}' is not a seed" in line
+
+
+SWEEP_CASES = [
+    (["--envs", "pendulum,mars"], "argument --envs: unknown env 'mars'; allowed: ant"),
+    (["--envs", ","], "argument --envs: ',' names no env"),
+    (["--envs", "pendulum,pendulum"], "env 'pendulum' appears twice in 'pendulum,pendulum'"),
+    (["--methods", "ria,nope"], "argument --methods: unknown method 'nope'; allowed: ria"),
+    (["--seeds", "a,b"], "argument --seeds: 'a' is not a seed"),
+    (["--seeds", "0,-1"], "argument --seeds: '-1' is not a seed"),
+    (["--seeds", ""], "argument --seeds: '' names no seed"),
+    (["--seeds", "1,1"], "seed 1 appears twice in '1,1'"),
+    (["--jobs", "0"], "argument --jobs: '0' is not a number of jobs; allowed: a whole number >= 1"),
+    (["--jobs", "two"], "argument --jobs: 'two' is not a number of jobs"),
+    (["--scale", "huge"], "argument --scale: invalid choice: 'huge'"),
+    (["--set", "future_length"], "argument --set: 'future_length' is not KEY=VALUE"),
+    (["--set", "=3"], "argument --set: '=3' is not KEY=VALUE"),
+    (["--set", "model..z_dim=3"], "argument --set: 'model..z_dim=3' is not KEY=VALUE"),
+]
+
+
+@pytest.mark.parametrize(("args", "message"), SWEEP_CASES)
+def test_sweep_refuses_bad_arguments(tmp_path, capsys, args, message):
+    out = tmp_path / "out"
+    status, line = _refused(["sweep", "--scale", "smoke", "--out", str(out), *args], capsys)
+    assert status == 2 and line.startswith("ria sweep: error: ")
+    assert message in line
+    assert not out.exists()
+
+
+SET_CASES = [
+    ("nope=1", "unknown Config field(s) ['nope']"),
+    ("model.nope=1", "unknown ModelConfig field(s) ['nope']"),
+    ("batch_size=abc", "batch_size must be a whole number, got 'abc'"),
+    ("future_length=0", "future_length must be >= 1, got 0"),
+    ("beta=NaN", "beta must be a finite number, got nan"),
+    ("eval_returns=maybe", "eval_returns must be true or false, got 'maybe'"),
+    ("model=3", "model must be a ModelConfig or a dict of its fields"),
+    ("planner.precision=fp8", "planner.precision must be one of 'float32', 'bfloat16', 'auto'"),
+    ('model.encoder_hidden=[64,"x"]', "model.encoder_hidden must be a list of whole numbers"),
+    ("device=tpu", "device must be 'cpu', 'cuda' or 'auto', got 'tpu'"),
+]
+
+
+@pytest.mark.parametrize(("item", "message"), SET_CASES)
+def test_sweep_refuses_a_bad_set_before_any_run(tmp_path, capsys, item, message):
+    out = tmp_path / "out"
+    argv = ["sweep", "--scale", "smoke", "--methods", "pets", "--seeds", "0"]
+    status, line = _refused([*argv, "--out", str(out), "--set", item], capsys)
+    assert status == 1 and line.startswith("error: --set: ")
+    assert message in line
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("items", "message"),
+    [
+        (["env=hopper"], "--set env=...: a sweep sets env with --envs"),
+        (["seed=-1"], "--set seed=...: a sweep sets seed with --seeds"),
+        (["method=ria"], "--set method=...: a sweep sets method with --methods"),
+        (["scale=paper"], "--set scale=...: a sweep sets scale with --scale"),
+        (["model=3", "model.z_dim=5"], "--set model.z_dim=... conflicts with --set model=..."),
+        (["model.z_dim=5", "model=3"], "--set model=... conflicts with --set model.FIELD=..."),
+    ],
+)
+def test_sweep_refuses_a_set_of_what_it_sets_itself(tmp_path, capsys, items, message):
+    out = tmp_path / "out"
+    sets = [a for item in items for a in ("--set", item)]
+    _, line = _refused(["sweep", "--scale", "smoke", "--out", str(out), *sets], capsys)
+    assert message in line
+    assert not out.exists()
+
+
+def test_sweep_refuses_an_out_that_is_a_file(tmp_path, capsys):
+    path = _a_file(tmp_path)
+    _, line = _refused(["sweep", "--scale", "smoke", "--out", str(path)], capsys)
+    assert f"argument --out: '{path}' is a file, not a folder" in line
+
+
+def test_report_names_a_bad_folder(tmp_path, capsys):
+    path = _a_file(tmp_path)
+    _, line = _refused(["report", str(path)], capsys)
+    assert f"'{path}' is a file, not a results folder" in line
+    missing = tmp_path / "missing"
+    _, line = _refused(["report", str(missing)], capsys)
+    assert line.startswith(f"error: no runs in {missing}")
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        ([], "the following arguments are required: command"),
+        (["fly"], "argument command: invalid choice: 'fly'"),
+        (["envs", "--all"], "unrecognized arguments: --all"),
+        (["train"], "the following arguments are required: --out"),
+    ],
+)
+def test_a_bad_command_line_is_one_line(capsys, argv, message):
+    status, line = _refused(argv, capsys)
+    assert status == 2 and message in line
+
+
+# ---------------------------------------------------------------------- what stays allowed
+def test_good_arguments_still_parse():
+    parser = build_parser()
+    args = parser.parse_args(["sweep", "--out", "results/x"])
+    assert (args.envs, args.seeds, args.jobs) == (["pendulum"], [0, 1, 2], 1)
+    assert args.methods == ["ria", "no_intervention", "true_label"]
+    args = parser.parse_args(
+        [
+            *("sweep", "--scale", "study", "--jobs", "2", "--envs", "halfcheetah, hopper"),
+            *("--methods", "ria,ria_no_dist", "--seeds", "3,4", "--out", "results/x"),
+            *(
+                "--set",
+                "future_length=1",
+                "--set",
+                "model.z_dim=5",
+                "--set",
+                "model.head=symmetric",
+            ),
+        ]
+    )
+    assert args.envs == ["halfcheetah", "hopper"] and args.seeds == [3, 4]
+    assert _parse_overrides(args.set) == {
+        "future_length": 1,
+        "model": {"z_dim": 5, "head": "symmetric"},
+    }
+    args = parser.parse_args(["train", "--seed", str(MAX_SEED), "--out", "runs/x"])
+    assert args.seed == MAX_SEED and args.env == "pendulum" and args.method == "ria"
+
+
+def test_help_still_exits_with_status_0(capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(["sweep", "--help"])
+    assert exit_.value.code == 0
+    captured = capsys.readouterr()
+    assert "--jobs" in captured.out and captured.err == ""
