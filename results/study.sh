@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # The study of results/study and results/study_m1 (chapter 8): every run through `ria sweep`,
-# resumable (rerun this script after a stop and it redoes only what is missing). About 4 hours
+# resumable (rerun this script after a stop and it redoes only what is missing). About 5 hours
 # on 2 cores in all. The order puts what the book needs first (the pendulum with 3 seeds, the
-# ablations, 5 seeds of the central pair, one seed of each MuJoCo family), so a stop leaves
-# usable tables; the closing note of each session says where it stopped.
+# ablations, 5 seeds of the central pair, the MuJoCo families), so a stop leaves usable tables.
+# The stored results hold everything up to the line marked "stored up to here".
 set -euo pipefail
 cd "$(dirname "$0")/.."
 RIA=${RIA:-.venv/bin/ria}
@@ -16,12 +16,13 @@ study --envs pendulum --methods $PENDULUM --seeds 0,1,2 --out results/study
 study --envs pendulum --methods ria_no_dist --seeds 0,1,2 --out results/study
 study --envs pendulum --methods ria,no_intervention --seeds 0,1,2 \
     --out results/study_m1 --set future_length=1
-# Seeds 3 and 4 of the central pair, then one seed of each MuJoCo family.
+# Seeds 3 and 4 of the central pair, then the MuJoCo families.
 study --envs pendulum --methods ria,no_intervention --seeds 3,4 --out results/study
 study --envs $FAMILIES --methods $CHEETAH --seeds 0 --out results/study
+study --envs $FAMILIES --methods ria,no_intervention --seeds 1 --out results/study
+# ---- stored up to here (2026-12-15); the rest did not fit that session's budget ----
 study --envs pendulum --methods ria_symmetric,cadm,tmcl --seeds 3,4 --out results/study
-study --envs $FAMILIES --methods $CHEETAH --seeds 1 --out results/study
 study --envs pendulum --methods $PENDULUM,ria_no_dist --seeds 3,4 --out results/study
-study --envs $FAMILIES --methods $CHEETAH --seeds 2 --out results/study
+study --envs $FAMILIES --methods $CHEETAH --seeds 1,2 --out results/study
 study --envs pendulum --methods ria,no_intervention --seeds 3,4 \
     --out results/study_m1 --set future_length=1
