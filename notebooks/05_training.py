@@ -457,7 +457,8 @@ if SCALE != "smoke":  # a smoke run takes a few dozen steps: too short to learn 
 
 # %%
 study_losses = load_losses(Path("..") / "results" / "study")
-logged = study_losses[(study_losses["method"] == "ria") & study_losses["acde_all"].notna()]
+pendulum_ria = (study_losses["env"] == "pendulum") & (study_losses["method"] == "ria")
+logged = study_losses[pendulum_ria & study_losses["acde_all"].notna()]
 ends = []
 for seed, run_log in logged.groupby("seed"):
     first, last = run_log.iloc[0], run_log.iloc[-1]

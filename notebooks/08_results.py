@@ -236,6 +236,65 @@ display(
 )
 
 # %% [markdown]
+# What the ARIs mean, seen: the contexts of the five **training** settings of one seed,
+# projected by PCA, for `ria` and its no-intervention ablation, with the paper's future
+# segment ($M = 5$, top) and without it ($M = 1$, bottom). Each colour is one setting. The
+# contexts were stored by `ria analyse` with each run (`contexts.npz`), so no model is needed
+# here; the ARI in each title is that run's stored training-settings ARI.
+
+# %%
+from ria_core.analysis import load_contexts, plot_embedding
+
+FIGURE_SEED = 0
+panels = [
+    (STUDY, "ria", "M = 5"),
+    (STUDY, "no_intervention", "M = 5"),
+    (STUDY_M1, "ria", "M = 1"),
+    (STUDY_M1, "no_intervention", "M = 1"),
+]
+available = [
+    p for p in panels if (p[0] / "pendulum" / p[1] / f"seed{FIGURE_SEED}" / "contexts.npz").exists()
+]
+fig, axes = plt.subplots(2, 2, figsize=(10, 8.5), layout="constrained", squeeze=False)
+panel_ari = {}
+for ax, (root, method, segment) in zip(axes.flat, available, strict=False):
+    run = root / "pendulum" / method / f"seed{FIGURE_SEED}"
+    c = load_contexts(run / "contexts.npz")
+    train = ~c.is_test
+    frame = study if root == STUDY else study_m1
+    pick = (frame["env"] == "pendulum") & (frame["method"] == method)
+    row = frame[pick & (frame["seed"] == FIGURE_SEED)].iloc[0]
+    panel_ari[(method, segment)] = float(row["cluster_train_ari"])
+    plot_embedding(
+        c.Z[train],
+        c.labels[train],
+        method="pca",
+        label_names=c.names,
+        seed=FIGURE_SEED,
+        ax=ax,
+        title=f"{method}, {segment}: ARI {panel_ari[(method, segment)]:.2f}",
+    )
+for ax in list(axes.flat)[len(available) :]:
+    ax.set_visible(False)
+for ax in list(axes.flat)[1 : len(available)]:
+    if ax.get_legend() is not None:
+        ax.get_legend().remove()
+plt.show()
+
+# %% [markdown]
+# With $M = 5$ both methods place the contexts of each training setting together; with
+# $M = 1$ the clusters smear, and far more for `no_intervention` than for `ria`: the
+# intervention holds the settings apart when the context is free to carry what is local to
+# its window.
+
+# %% tags=["remove-cell"]
+assert len(available) == 4, available
+assert panel_ari[("ria", "M = 5")] > panel_ari[("ria", "M = 1")]
+assert panel_ari[("no_intervention", "M = 5")] > panel_ari[("no_intervention", "M = 1")]
+assert panel_ari[("ria", "M = 1")] > panel_ari[("no_intervention", "M = 1")] + 0.1
+assert min(panel_ari[("ria", "M = 5")], panel_ari[("no_intervention", "M = 5")]) > 0.6
+
+# %% [markdown]
 # ### What the study says
 #
 # The tables above, read together (each claim below is checked by a hidden assertion on the
@@ -249,8 +308,9 @@ display(
 #   `ria` and collapses for `no_intervention`; with $M = 5$ the two are close.
 # - **The intervention helps where the context can carry redundant information.** At
 #   $M = 1$, `ria` clusters the training settings better than `no_intervention` and predicts
-#   better, on every seed; at $M = 5$ its lead on clustering the training settings is not
-#   shown at this many seeds, while its lower prediction errors remain.
+#   better, on every seed. At $M = 5$ the lead on clustering the training settings shrinks to
+#   a few hundredths of ARI (the interval excludes 0, but only just), the lead on the test
+#   settings is not shown, and the lower prediction errors remain, on every seed.
 # - **Against the baselines,** the paper's ranking of RIA above TMCL holds on the clustering
 #   of training and test settings and on both prediction errors; above CaDM it holds on the
 #   clustering of training and test settings but not on the prediction errors.
@@ -280,9 +340,12 @@ drop_none = comparison("no_intervention", "no_intervention_m1", "ari_train", abl
 assert drop_none > drop_ria > 0.1, (drop_ria, drop_none)
 for metric in ("ari_train", "pred_error_test", "pred_error_train"):
     assert verdict_of("ria_m1", "no_intervention_m1", metric) == "first better", metric
-assert comparison("ria", "no_intervention", "ari_train")["verdict"] == "undecided"
+lead = comparison("ria", "no_intervention", "ari_train")
+assert lead["verdict"] == "agrees" and lead["mean_diff"] < 0.1 and lead["ci_low"] < 0.02, lead
+assert comparison("ria", "no_intervention", "ari_test")["verdict"] == "undecided"
 for metric in ("pred_error_test", "pred_error_train"):
     assert comparison("ria", "no_intervention", metric)["verdict"] == "agrees", metric
+    assert max(comparison("ria", "no_intervention", metric)["differences"]) < 0, metric
 for metric in ("ari_train", "ari_test", "pred_error_test", "pred_error_train"):
     assert comparison("ria", "tmcl", metric)["verdict"] == "agrees", metric
 for metric in ("ari_train", "ari_test"):

@@ -258,3 +258,22 @@ def test_plot_scores_bar():
         assert len(fig.axes[0].patches) == 2 * len(METRICS)
     finally:
         plt.close(fig)
+
+
+def test_contexts_round_trip_through_npz_without_pickles(tmp_path):
+    from ria_core.analysis import Contexts, load_contexts, save_contexts
+
+    c = Contexts(
+        Z=np.arange(12, dtype=np.float32).reshape(4, 3),
+        labels=np.array([0, 0, 5, 5]),
+        params=np.array([[1.0, 2.0]] * 4),
+        traj_ids=np.array([0, 0, 1, 1]),
+        is_test=np.array([False, False, True, True]),
+        param_names=("mass", "length"),
+        names={0: "train mass=1 length=2", 5: "test mass=1 length=2"},
+    )
+    save_contexts(c, tmp_path / "contexts.npz")
+    back = load_contexts(tmp_path / "contexts.npz")
+    for field in ("Z", "labels", "params", "traj_ids", "is_test"):
+        assert np.array_equal(getattr(back, field), getattr(c, field)), field
+    assert back.param_names == c.param_names and back.names == c.names

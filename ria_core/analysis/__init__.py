@@ -5,7 +5,7 @@ Everything here takes plain numpy arrays (``Z`` ``[N, dz]``, ``labels`` / ``env_
 """
 
 from .clustering import METRICS, cluster_scores, clustering_table, kmeans_labels
-from .contexts import Contexts, analysis_settings, collect_contexts
+from .contexts import Contexts, analysis_settings, collect_contexts, load_contexts, save_contexts
 from .plots import (
     embed_2d,
     plot_embedding,
@@ -19,6 +19,8 @@ __all__ = [
     "Contexts",
     "analysis_settings",
     "collect_contexts",
+    "load_contexts",
+    "save_contexts",
     "METRICS",
     "cluster_scores",
     "clustering_table",

@@ -172,3 +172,36 @@ def collect_contexts(
         result.config, split, episodes_per_setting, seed, settings=settings, policy=policy
     )
     return encode_contexts(result.model, result.config.env, episodes, steps_per_episode)
+
+
+def save_contexts(contexts: Contexts, file) -> None:
+    """Write ``contexts`` to ``file`` (a path or a binary file object) as an ``.npz`` of plain
+    arrays: no pickled objects, so :func:`load_contexts` can refuse pickles."""
+    import json
+
+    np.savez_compressed(
+        file,
+        Z=contexts.Z,
+        labels=contexts.labels,
+        params=contexts.params,
+        traj_ids=contexts.traj_ids,
+        is_test=contexts.is_test,
+        param_names=np.array(contexts.param_names, dtype=str),
+        names=np.array(json.dumps({str(k): v for k, v in contexts.names.items()})),
+    )
+
+
+def load_contexts(path) -> Contexts:
+    """Read a ``contexts.npz`` written by ``ria analyse`` (:func:`save_contexts`)."""
+    import json
+
+    with np.load(path, allow_pickle=False) as z:
+        return Contexts(
+            Z=z["Z"],
+            labels=z["labels"],
+            params=z["params"],
+            traj_ids=z["traj_ids"],
+            is_test=z["is_test"],
+            param_names=tuple(str(p) for p in z["param_names"]),
+            names={int(k): v for k, v in json.loads(str(z["names"])).items()},
+        )

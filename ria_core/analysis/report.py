@@ -24,7 +24,7 @@ import numpy as np
 import torch
 
 from ria_core.analysis.clustering import cluster_scores
-from ria_core.analysis.contexts import Contexts, collect_contexts
+from ria_core.analysis.contexts import Contexts, collect_contexts, save_contexts
 from ria_core.analysis.probes import (
     distance_rank_correlation,
     pair_auroc,
@@ -34,7 +34,14 @@ from ria_core.analysis.probes import (
 from ria_core.files import atomic_write, write_json_atomic
 from ria_core.intervention import pairwise_l1, similarity_weights
 
-FILES = ("analysis.json", "pca.png", "tsne.png", "similarity.png", "pair_scores.png")
+FILES = (
+    "analysis.json",
+    "contexts.npz",
+    "pca.png",
+    "tsne.png",
+    "similarity.png",
+    "pair_scores.png",
+)
 """Everything :func:`analyse_run` writes."""
 
 
@@ -111,6 +118,10 @@ def analyse_run(
             fig.savefig(fh, format="png", dpi=110, bbox_inches="tight")
         plt.close(fig)
 
+    # The contexts themselves (small: a few hundred rows of z_hat), so that figures and new
+    # analyses of a stored run need no checkpoint.
+    with atomic_write(out_dir / "contexts.npz", "wb") as fh:
+        save_contexts(contexts, fh)
     Z, labels, _ = contexts
     for method in ("pca", "tsne"):
         fig = plot_embedding(
