@@ -58,7 +58,7 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 import pandas as pd
-from IPython.display import display
+from IPython.display import Markdown, display
 
 from ria_core import Config, paper
 from ria_core.methods import METHODS
@@ -195,6 +195,38 @@ def comparison(method, baseline, metric, table=comparisons):
 
 
 # %% [markdown]
+# The same verdicts as sentences, generated from the table above (so they cannot disagree
+# with it):
+
+# %%
+METRIC_NAMES = {
+    "ari_train": "ARI on the training settings",
+    "ari_test": "ARI on the test settings",
+    "ari_both": "pooled ARI",
+    "pred_error_test": "test prediction error",
+    "pred_error_train": "train prediction error",
+}
+
+
+def verdict_sentences(table):
+    """One Markdown line per pair the paper ranks: which metrics agree, contradict, or neither."""
+    lines = []
+    for (method, baseline), rows in table[table["paper_ranks"]].groupby(
+        ["method", "baseline"], sort=False
+    ):
+        parts = []
+        for verdict in ("agrees", "contradicts", "undecided"):
+            names = [METRIC_NAMES[m] for m in rows.loc[rows["verdict"] == verdict, "metric"]]
+            if names:
+                parts.append(f"*{verdict}* on {', '.join(names)}")
+        n = int(rows["n_seeds"].max())
+        lines.append(f"- `{method}` vs `{baseline}` ({n} seeds): " + "; ".join(parts) + ".")
+    return "\n".join(lines)
+
+
+display(Markdown(verdict_sentences(comparisons)))
+
+# %% [markdown]
 # ### Learning curves
 #
 # Every study run records its learning curve (`Config.curve_points`): the ARI of the
@@ -204,6 +236,59 @@ def comparison(method, baseline, metric, table=comparisons):
 # %%
 fig = plot_curves(STUDY, "pendulum")
 display(fig)
+
+# %% [markdown]
+# ### HalfCheetah and Cripple HalfCheetah
+#
+# The same tables for the two MuJoCo families of the study, with fewer methods and seeds (a
+# run costs about twice a pendulum run; the counts are printed at the top of this chapter,
+# and a pair with fewer than two shared seeds is "undecided" by construction).
+# `ria report results/study` prints them in full, with all three clustering splits.
+
+# %%
+other_families = [env for env in sorted(study["env"].unique()) if env != "pendulum"]
+family_comparisons = {}
+for env in other_families:
+    print(f"{env}: clustering of z_hat, training settings")
+    display(as_text(clustering_table(study, env, "train")))
+    print(f"{env}: clustering of z_hat, test settings")
+    display(as_text(clustering_table(study, env, "test")))
+    print(f"{env}: one-step prediction error")
+    display(as_text(prediction_table(study, env), fmt=".3g"))
+    family_comparisons[env] = paired_comparisons(study, env)
+    display(Markdown(f"**{env}**\n\n" + verdict_sentences(family_comparisons[env])))
+if not other_families:
+    print("no other family stored yet")
+
+# %% [markdown]
+# On both MuJoCo families the one-step test error is orders of magnitude above the train
+# error, for every method. The held-out test transitions there are two episodes of 1,000
+# steps (`eval_transitions` = 2,000), in the first two test settings, which lie outside the
+# training settings (HalfCheetah: a mass and damping far below the training range; Cripple
+# HalfCheetah: joints never crippled in training); the lines below print them and the ratio.
+
+# %%
+from ria_core.envs import get_family
+from ria_core.evaluation import pick_settings
+
+for env in other_families:
+    fam, cfg_env = get_family(env), Config.for_scale("study", env=env)
+    n_episodes = -(-cfg_env.eval_transitions // fam.episode_length)  # ceil
+    ids = pick_settings(cfg_env, "test")[:n_episodes]
+    ratio = (
+        study[study["env"] == env]["pred_error_test"]
+        / study[study["env"] == env]["pred_error_train"]
+    ).min()
+    print(
+        f"{env}: test transitions from settings {[fam.settings('test')[i] for i in ids]}; "
+        f"training range {fam.settings('train')[0]} ... {fam.settings('train')[-1]}; "
+        f"test / train error at least {ratio:.0f}x"
+    )
+
+# %% tags=["remove-cell"]
+for env in other_families:
+    sub = study[study["env"] == env]
+    assert (sub["pred_error_test"] > 100 * sub["pred_error_train"]).all(), env
 
 # %% [markdown]
 # ### What each term does: the ablations
@@ -311,6 +396,9 @@ assert min(panel_ari[("ria", "M = 5")], panel_ari[("no_intervention", "M = 5")])
 #   better, on every seed. At $M = 5$ the lead on clustering the training settings shrinks to
 #   a few hundredths of ARI (the interval excludes 0, but only just), the lead on the test
 #   settings is not shown, and the lower prediction errors remain, on every seed.
+# - **The dist loss** makes no measurable difference to the clustering of the training
+#   settings (`ria` vs `ria_no_dist`), lifts the pooled ARI a little and costs a little test
+#   prediction error.
 # - **Against the baselines,** the paper's ranking of RIA above TMCL holds on the clustering
 #   of training and test settings and on both prediction errors; above CaDM it holds on the
 #   clustering of training and test settings but not on the prediction errors.
@@ -355,6 +443,9 @@ for metric in ("pred_error_test", "pred_error_train"):
 assert (ranked.loc[ranked["metric"] == "ari_both", "verdict"] != "agrees").all()
 for metric in ("ari_train", "ari_test", "ari_both"):
     assert comparison("ria_symmetric", "ria", metric)["verdict"] == "undecided", metric
+assert verdict_of("ria", "ria_no_dist", "ari_train") == "undecided"
+assert verdict_of("ria", "ria_no_dist", "ari_both") == "first better"
+assert verdict_of("ria", "ria_no_dist", "pred_error_test") == "second better"
 
 # %% [markdown]
 # ## Why the book-scale runs could not show it: four root causes
