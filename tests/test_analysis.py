@@ -277,3 +277,18 @@ def test_contexts_round_trip_through_npz_without_pickles(tmp_path):
     for field in ("Z", "labels", "params", "traj_ids", "is_test"):
         assert np.array_equal(getattr(back, field), getattr(c, field)), field
     assert back.param_names == c.param_names and back.names == c.names
+
+
+def test_analysis_of_a_family_with_a_zero_parameter(tmp_path):
+    # cripple_halfcheetah's parameter is a joint index, 0 included: `ria analyse` (run by every
+    # sweep) crashed on it once, in the ACDE-vs-parameter rank correlation's log distances.
+    from ria_core import Config, train
+    from ria_core.analysis.report import analyse_run
+
+    cfg = Config.for_scale(
+        "smoke", env="cripple_halfcheetah", iterations=1, episodes_per_iteration=2
+    )
+    result = train(cfg, run_dir=tmp_path / "run", progress=False)
+    report = analyse_run(result, episodes_per_setting=1)
+    assert np.isfinite(report["acde_param_spearman"])
+    assert (tmp_path / "run" / "analysis.json").exists()

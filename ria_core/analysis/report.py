@@ -86,7 +86,9 @@ def context_report(result, contexts: Contexts, seed: int = 0) -> dict[str, Any]:
         out["clustering"]["test"] = cluster_scores(Z[test], labels[test], seed)
     out["probe_r2"] = probe_r2(Z, params, contexts.param_names, groups=contexts.traj_ids, seed=seed)
     d = context_distances(result, Z, seed=seed)
-    out["acde_param_spearman"] = distance_rank_correlation(d, params)
+    # Log distances suit scale parameters (mass, length); a family with a zero-valued parameter
+    # (cripple_halfcheetah's joint index) is compared unlogged.
+    out["acde_param_spearman"] = distance_rank_correlation(d, params, log=bool((params > 0).all()))
     out["variance"] = variance_decomposition(Z, labels, contexts.traj_ids)
     same_env = labels[:, None] == labels[None, :]
     out["w_auroc"] = pair_auroc(similarity_weights(torch.as_tensor(d)).numpy(), same_env)
