@@ -390,7 +390,7 @@ for metric in ("v_measure", "ari", "ami"):
 # the alternative).
 #
 # Chapter 8 answers the question with the stored **study**: the same analysis on models
-# trained until their learning curves are flat, 3-5 seeds per method, with intervals. Its
+# trained until their learning curves are flat, 3-5 seeds per pendulum method, with intervals. Its
 # pooled, train-only and test-only scores for `ria`, read from the stored runs:
 
 # %%

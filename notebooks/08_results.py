@@ -36,7 +36,8 @@
 #
 # - `results/study/` and `results/study_m1/`: the **study** (`--scale study`): the paper's
 #   networks, losses, $\beta$, batch and future segment ($M = 5$), 3,000 gradient steps on
-#   random-action data, no planner, so no returns; 3-5 seeds per method. Made by
+#   random-action data, no planner, so no returns; 3-5 seeds per method on
+#   the pendulum, fewer on the MuJoCo families (the counts are printed below). Made by
 #   `results/study.sh` (a list of `ria sweep` commands; about 3 hours on 2 cores) and read by
 #   `ria report results/study`.
 # - `results/book/`: an older sweep at the former book scale (770 gradient steps, one-step
