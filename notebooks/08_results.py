@@ -262,11 +262,12 @@ if not other_families:
     print("no other family stored yet")
 
 # %% [markdown]
-# On both MuJoCo families the one-step test error is orders of magnitude above the train
-# error, for every method. The held-out test transitions there are two episodes of 1,000
-# steps (`eval_transitions` = 2,000), in the first two test settings, which lie outside the
-# training settings (HalfCheetah: a mass and damping far below the training range; Cripple
-# HalfCheetah: joints never crippled in training); the lines below print them and the ratio.
+# On both MuJoCo families the one-step test error is several times the train error for
+# every method, and on HalfCheetah tens to thousands of times. The held-out test transitions
+# there are two episodes of 1,000 steps (`eval_transitions` = 2,000), in the first two test
+# settings, which lie outside the training settings (HalfCheetah: a mass and damping far
+# below the training range; Cripple HalfCheetah: joints never crippled in training); the
+# lines below print them and the smallest ratio.
 
 # %%
 from ria_core.envs import get_family
@@ -289,7 +290,10 @@ for env in other_families:
 # %% tags=["remove-cell"]
 for env in other_families:
     sub = study[study["env"] == env]
-    assert (sub["pred_error_test"] > 100 * sub["pred_error_train"]).all(), env
+    assert (sub["pred_error_test"] > 2 * sub["pred_error_train"]).all(), env
+    if env == "halfcheetah":
+        assert (sub["pred_error_test"] > 10 * sub["pred_error_train"]).all()
+        assert (sub["pred_error_test"] > 1000 * sub["pred_error_train"]).any()
 
 # %% [markdown]
 # ### What each term does: the ablations
