@@ -67,6 +67,12 @@ sphinx:
       - [py:class, collections.abc.Iterator]
       - [py:class, collections.abc.Mapping]
       - [py:class, collections.abc.Sequence]
+      - [py:class, DamagedRunError]
+      - [py:func, numpy.savez]
+      - [py:func, ast.literal_eval]
+      - [py:func, _one]
+      - [py:func, os.replace]
+      - [py:func, json.dumps]
     html_show_copyright: false
     suppress_warnings: ["mystnb.unknown_mime_type"]
     nb_merge_streams: true
