@@ -504,8 +504,16 @@ for m in ("ria", "no_intervention", "true_label"):
 # **2. Why the oracle was worst.** `true_label` is told which samples share an environment,
 # but it learns from that label only through the same concat head (cause 1), which cannot
 # use it, and through its dist loss; at 770 steps that was not enough to beat the others
-# (book column). With the symmetric head the oracle can use its labels (the study rows
-# `true_label` vs `true_label_symmetric`, and the ablation table above).
+# (book column). In the study, trained long enough, `true_label` clusters the training
+# settings about as well as the others, and with the symmetric head it predicts better on
+# every seed (the ablation table above).
+
+# %% tags=["remove-cell"]
+assert mean_of(df, "true_label", "cluster_ari") < mean_of(df, "ria", "cluster_ari")
+assert mean_of(study, "true_label", "cluster_train_ari") > 0.6
+assert verdict_of("true_label_symmetric", "true_label", "pred_error_test") == "first better"
+
+# %% [markdown]
 #
 # **3. Why the ACDE ranked one batch the wrong way round.** Chapter 3's batch is one draw. The
 # AUROC of $w$ says how often a same-environment pair is more similar than a
