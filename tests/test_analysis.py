@@ -13,6 +13,7 @@ from ria_core.analysis import (
     cluster_scores,
     clustering_table,
     distance_rank_correlation,
+    method_colors,
     pair_auroc,
     plot_embedding,
     plot_pair_scores,
@@ -292,3 +293,37 @@ def test_analysis_of_a_family_with_a_zero_parameter(tmp_path):
     report = analyse_run(result, episodes_per_setting=1)
     assert np.isfinite(report["acde_param_spearman"])
     assert (tmp_path / "run" / "analysis.json").exists()
+
+
+# --- method colours ---------------------------------------------------------------------------
+
+
+def test_method_colors_one_distinct_colour_per_method():
+    from ria_core.methods import METHODS
+
+    colours = method_colors(METHODS)
+    assert set(colours) == set(METHODS)
+    assert len(set(colours.values())) == len(METHODS)
+
+
+def test_method_colors_same_in_every_call_and_case_insensitive():
+    a = method_colors(["ria", "no_intervention", "true_label"])
+    b = method_colors(["true_label", "RIA"])
+    assert b["RIA"] == a["ria"]
+    assert b["true_label"] == a["true_label"]
+    # The colour of a method does not depend on which others share the figure.
+    assert method_colors(["no_intervention"])["no_intervention"] == a["no_intervention"]
+
+
+def test_method_colors_non_methods_get_colours_no_method_has():
+    from ria_core.methods import METHODS
+
+    colours = method_colors(["paper", "ria", "ours"])
+    method_palette = set(method_colors(METHODS).values())
+    assert colours["paper"] != colours["ours"]
+    assert not {colours["paper"], colours["ours"]} & method_palette
+
+
+def test_method_colors_too_many_other_names_is_an_error():
+    with pytest.raises(ValueError, match="not methods"):
+        method_colors([f"x{i}" for i in range(20)])

@@ -8,6 +8,7 @@ from .clustering import METRICS, cluster_scores, clustering_table, kmeans_labels
 from .contexts import Contexts, analysis_settings, collect_contexts, load_contexts, save_contexts
 from .plots import (
     embed_2d,
+    method_colors,
     plot_embedding,
     plot_pair_scores,
     plot_scores_bar,
@@ -27,6 +28,7 @@ __all__ = [
     "distance_rank_correlation",
     "embed_2d",
     "kmeans_labels",
+    "method_colors",
     "pair_auroc",
     "plot_embedding",
     "plot_pair_scores",

@@ -7,7 +7,7 @@ Close figures you no longer need (``plt.close(fig)``): pyplot keeps every open f
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from typing import Literal
 
 import matplotlib.pyplot as plt
@@ -358,3 +358,57 @@ def plot_scores_bar(
     if title is not None:
         ax.set_title(title)
     return fig
+
+
+# --- helpers shared by the chapters -------------------------------------------------------------
+
+_METHOD_PALETTE: dict[str, str] = {
+    # The three methods a chapter compares most often get the three most distinct colours;
+    # each ``*_symmetric`` variant is the light shade of its parent, so a reader sees the pair.
+    "ria": "#1f77b4",
+    "no_intervention": "#ff7f0e",
+    "true_label": "#2ca02c",
+    "pets": "#d62728",
+    "cadm": "#9467bd",
+    "tmcl": "#8c564b",
+    "tmcl_no_adapt": "#e377c2",
+    "ria_backward": "#bcbd22",
+    "ria_no_dist": "#17becf",
+    "ria_symmetric": "#aec7e8",
+    "no_intervention_symmetric": "#ffbb78",
+    "true_label_symmetric": "#98df8a",
+}
+"""The book's one method -> colour mapping (matplotlib's tab10/tab20 colours)."""
+
+_EXTRA_COLOURS: tuple[str, ...] = ("#7f7f7f", "#393b79", "#637939", "#8c6d31", "#843c39")
+"""Colours for names that are not methods (e.g. "paper"), handed out in the order asked."""
+
+
+def method_colors(methods: Iterable[str]) -> dict[str, str]:
+    """The colour of each method, the same in every figure of the book.
+
+    Names are matched case-insensitively against the method names of ``ria_core.methods``
+    (``"RIA"`` and ``"ria"`` get the same colour). A name that is no method gets one of a few
+    reserved colours in the order given, so its colour is stable only within one call.
+
+    Args:
+        methods: method names, e.g. ``["ria", "no_intervention", "true_label"]``.
+
+    Returns:
+        ``{name: hex colour}`` for every name given, keys spelled as given.
+
+    Raises:
+        ValueError: more non-method names than reserved colours (the list says which).
+    """
+    names = list(dict.fromkeys(methods))
+    colours: dict[str, str] = {}
+    others = [n for n in names if n.lower() not in _METHOD_PALETTE]
+    if len(others) > len(_EXTRA_COLOURS):
+        raise ValueError(
+            f"at most {len(_EXTRA_COLOURS)} names that are not methods get a colour, got "
+            f"{others}; methods are {', '.join(_METHOD_PALETTE)}"
+        )
+    spare = iter(_EXTRA_COLOURS)
+    for name in names:
+        colours[name] = _METHOD_PALETTE.get(name.lower()) or next(spare)
+    return colours
