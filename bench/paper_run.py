@@ -67,11 +67,7 @@ def validate(paper: Config, step_s: dict, plan_s: dict, ep_len: int) -> dict:
 
     cut = paper.replace(iterations=2, eval_settings=10, eval_episodes_per_setting=1)
     precision = resolve_precision(cut.planner.precision, torch.device("cpu"))
-    per_iter = cut.episodes_per_iteration * ep_len
-    steps = sum(
-        cut.epochs_per_iteration * max(1, (it + 1) * per_iter // cut.batch_size)
-        for it in range(cut.iterations)
-    )
+    steps = cut.gradient_steps(ep_len)
     collect_s = plan_s[precision]["collect (10 envs)"]
     projected = {
         "training": steps * step_s["ria, exact ACDE (paper preset)"],
@@ -105,7 +101,6 @@ def main() -> None:
     paper = Config.for_scale("paper", env="pendulum", method="ria")
     spec = get_family("pendulum")
     ep_len = spec.episode_length
-    per_iter = paper.episodes_per_iteration * ep_len
     low, high = action_bounds("pendulum")
     # The dataset of the last iteration: what training and memory face at the end of a run.
     data = TransitionDataset(history_len=paper.model.history_len)
@@ -128,10 +123,7 @@ def main() -> None:
         "prediction only": (paper, PREDICTION_ONLY),
     }
     step_s = {name: time_steps(c, m, data, args.repeats) for name, (c, m) in step_cases.items()}
-    grad_steps = sum(
-        paper.epochs_per_iteration * max(1, (it + 1) * per_iter // paper.batch_size)
-        for it in range(paper.iterations)
-    )
+    grad_steps = paper.gradient_steps(ep_len)
 
     n_eval = len(pick_settings(paper, "test")) * paper.eval_episodes_per_setting
     plan_s: dict[str, dict[str, float]] = {}

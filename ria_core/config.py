@@ -231,6 +231,31 @@ class Config:
         if self.device not in ("cpu", "cuda", "auto"):
             raise ValueError(f"device must be 'cpu', 'cuda' or 'auto', got {self.device!r}")
 
+    # ------------------------------------------------------------------ budget
+    def gradient_steps(self, episode_length: int) -> int:
+        """Gradient steps a run of this config takes, when every episode lasts ``episode_length``.
+
+        The trainer's schedule: after collection ``i`` (1-based) the data hold
+        ``i * episodes_per_iteration * episode_length`` transitions, and each of the
+        ``epochs_per_iteration`` epochs takes one pass over them (at least one step), capped at
+        ``max_steps_per_epoch``, or exactly ``steps_per_epoch`` steps when that is set.
+
+        Args:
+            episode_length: steps per episode, ``FamilySpec.episode_length`` of ``self.env``.
+        """
+        if episode_length < 1:
+            raise ValueError(f"episode_length must be a positive integer, got {episode_length!r}")
+        per_iteration = self.episodes_per_iteration * episode_length
+        total = 0
+        for i in range(1, self.iterations + 1):
+            per_epoch = max(1, i * per_iteration // self.batch_size)
+            if self.max_steps_per_epoch is not None:
+                per_epoch = min(per_epoch, self.max_steps_per_epoch)
+            if self.steps_per_epoch is not None:
+                per_epoch = self.steps_per_epoch
+            total += per_epoch * self.epochs_per_iteration
+        return total
+
     # ------------------------------------------------------------------ serialisation
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON types (tuples become lists), so it compares equal to a reloaded file."""

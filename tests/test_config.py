@@ -50,3 +50,24 @@ def test_overrides_nested_and_errors():
         Config.for_scale("smoke", env="mars")
     with pytest.raises(ValueError, match="multiple of segments_per_trajectory"):
         Config.for_scale("smoke", batch_size=30, segments_per_trajectory=8)
+
+
+def test_gradient_steps_by_hand_for_smoke_book_and_paper():
+    # Pendulum episodes last 200 steps.
+    # smoke: 4 episodes x 200 = 800 transitions per iteration, batch 32: 25 then 50 steps a
+    # pass, both capped at 10; 2 iterations x 2 epochs x 10 = 40.
+    assert Config.for_scale("smoke").gradient_steps(200) == 40
+    # book: 2000 transitions per iteration, batch 128: passes of 15, 31, 46, 62 steps (cap 100
+    # not reached), 10 epochs each: 10 x 154 = 1540.
+    assert Config.for_scale("book").gradient_steps(200) == 1540
+    # paper: floor(2000 i / 128) = floor(15.625 i) for i = 1..20 sums to 3272; 50 epochs each.
+    assert Config.for_scale("paper").gradient_steps(200) == 50 * 3272
+
+
+def test_gradient_steps_fixed_per_epoch_and_bad_length():
+    cfg = Config.for_scale("smoke", steps_per_epoch=7)
+    assert cfg.gradient_steps(200) == 2 * 2 * 7  # iterations x epochs x steps, whatever the data
+    # Fewer transitions than a batch still give one step per epoch.
+    assert Config.for_scale("smoke", max_steps_per_epoch=None).gradient_steps(1) == 2 * 2
+    with pytest.raises(ValueError, match="episode_length"):
+        cfg.gradient_steps(0)
