@@ -482,9 +482,9 @@ def _paper() -> Config:
         batch_size=128,
         future_length=5,
         model=ModelConfig(),
-        # bfloat16 model matmuls where the hardware has them natively (batched planning 1.9x
-        # faster on a 2-core AMX CPU, bench/README.md; candidate returns within 0.3%,
-        # tests/test_planning.py), else float32.
+        # bfloat16 model matmuls where the hardware has them natively (faster batched planning,
+        # measured in bench/README.md; candidate returns within 0.3%, tests/test_planning.py),
+        # else float32.
         planner=PlannerConfig(
             horizon=30,
             particles=20,

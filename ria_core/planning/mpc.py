@@ -84,18 +84,19 @@ class PlannerConfig:
     one member coincide and ensemble disagreement alone carries the model uncertainty."""
     precision: Literal["float32", "bfloat16", "auto"] = "float32"
     """Number format of the model's matrix products during planning (states, rewards and the
-    CEM stay float32). ``"bfloat16"`` runs them under ``torch.autocast``: 3-7x faster matmuls on
-    CPUs with AMX or AVX512-BF16 and on recent GPUs, at about 3 significant digits per product
-    (tests/test_planning.py bounds the effect on candidate returns). ``"auto"``: bfloat16 where
+    CEM stay float32). ``"bfloat16"`` runs them under ``torch.autocast``, which is faster on
+    CPUs with AMX or AVX512-BF16 and on recent GPUs (measured in ``bench/README.md``), at about
+    3 significant digits per product (tests/test_planning.py bounds the effect on candidate
+    returns). ``"auto"``: bfloat16 where
     the hardware does it natively (see :func:`resolve_precision`), float32 elsewhere, where
     bfloat16 would be emulated and slower."""
 
     max_rows: int | Literal["auto"] | None = "auto"
     """Most model rows per ensemble member in one forward pass; environments beyond that are
     scored in consecutive chunks (the same numbers, computed in pieces). On a CPU in float32
-    the activations of ~1000 rows stay in cache, and 10 environments x 200 candidates in one
-    pass run about 1.5x slower than in chunks (``bench/planning_batched.py``); bfloat16 and
-    GPUs gain from large passes. ``"auto"``: 1024 for float32 on a CPU, no limit otherwise;
+    the activations of ~1000 rows stay in cache, so chunks of that size beat one large pass
+    (``bench/planning_batched.py``, figures in ``bench/README.md``); bfloat16 and GPUs gain
+    from large passes. ``"auto"``: 1024 for float32 on a CPU, no limit otherwise;
     None: no limit."""
 
     def __post_init__(self) -> None:
