@@ -122,23 +122,38 @@ free = np.zeros((steps, 1), np.float32)
 push = np.zeros((steps, 1), np.float32)
 push[:15] = 2.0  # a full-torque push, then let go
 
-fig, axes = plt.subplots(1, 2, figsize=(11, 3.6))
-for length in (0.5, 1.0, 1.5):
+# Lengths in blues, masses in oranges: the two panels vary different parameters, so their
+# curves must not share colours; one legend below the figure names all six.
+fig, axes = plt.subplots(1, 2, figsize=(11, 4.0), layout="constrained")
+free_angles, push_angles = {}, {}
+for length, colour in zip((0.5, 1.0, 1.5), plt.cm.Blues([0.45, 0.7, 0.95]), strict=True):
     obs = rollout(pendulum, free, seed=1, params={"mass": 1.0, "length": length})
-    angle = angle_from_bottom(obs)
-    axes[0].plot(seconds, angle, label=f"l = {length}")
-for mass in (0.5, 1.0, 1.5):
+    free_angles[length] = angle_from_bottom(obs)
+    axes[0].plot(seconds, free_angles[length], color=colour, label=f"l = {length} (left)")
+for mass, colour in zip((0.5, 1.0, 1.5), plt.cm.Oranges([0.45, 0.7, 0.95]), strict=True):
     obs = rollout(pendulum, push, seed=1, params={"mass": mass, "length": 1.0})
-    angle = angle_from_bottom(obs)
-    axes[1].plot(seconds, angle, label=f"m = {mass}")
+    push_angles[mass] = angle_from_bottom(obs)
+    axes[1].plot(seconds, push_angles[mass], color=colour, label=f"m = {mass} (right)")
 axes[0].set(title="no torque, m = 1: length sets the period", xlabel="time (s)")
 for ax in axes:
     ax.set_ylabel("angle from the bottom (rad)")
 axes[1].set(title="same push, l = 1: mass sets the response", xlabel="time (s)")
-for ax in axes:
-    ax.legend()
-fig.tight_layout()
+fig.legend(loc="outside lower center", ncols=6, fontsize=8)
 plt.show()
+
+
+def half_periods(angle):
+    """Number of sign changes of the angle from the bottom: two per period of the swing."""
+    return int(np.sum(np.sign(angle[1:]) != np.sign(angle[:-1])))
+
+
+# %% tags=["remove-cell"]
+# The titles' claims: a longer pendulum swings more slowly (fewer sign changes in the same
+# time); the same push moves a lighter pendulum further.
+assert half_periods(free_angles[0.5]) > half_periods(free_angles[1.0])
+assert half_periods(free_angles[1.0]) > half_periods(free_angles[1.5])
+peaks = [np.abs(push_angles[m]).max() for m in (0.5, 1.0, 1.5)]
+assert peaks[0] > peaks[1] > peaks[2], peaks
 
 # %% [markdown]
 # The MuJoCo families behave the same way, in more dimensions. Below, one open-loop gait (the
@@ -152,16 +167,23 @@ cheetah_time = np.arange(CHEETAH_STEPS) * 0.05
 wave = np.sin(2 * np.pi * 1.5 * cheetah_time)[:, None]
 gait = np.concatenate([np.repeat(wave, 3, 1), np.repeat(-wave, 3, 1)], 1).astype(np.float32)
 fig, axes = plt.subplots(1, 2, figsize=(11, 3.4))
-for mass in (0.5, 1.0, 1.5):
+distance = {}
+for mass, colour in zip((0.5, 1.0, 1.5), plt.cm.Oranges([0.45, 0.7, 0.95]), strict=True):
     obs = rollout(cheetah, gait, seed=0, params={"mass": mass, "damping": 1.0})
     velocity = obs[1:, 8]
-    axes[0].plot(cheetah_time, velocity, label=f"mass x {mass}")
-    axes[1].plot(cheetah_time, np.cumsum(velocity) * 0.05, label=f"mass x {mass}")
+    distance[mass] = np.cumsum(velocity) * 0.05
+    axes[0].plot(cheetah_time, velocity, color=colour, label=f"mass x {mass}")
+    axes[1].plot(cheetah_time, distance[mass], color=colour, label=f"mass x {mass}")
 axes[0].set(xlabel="time (s)", ylabel="forward velocity (m/s)", title="HalfCheetah, same gait")
 axes[1].set(xlabel="time (s)", ylabel="distance (m)", title="distance covered")
 axes[1].legend()
 fig.tight_layout()
 plt.show()
+
+# %% tags=["remove-cell"]
+# "The distance it covers soon differs": apart by more than 5 cm at the end, for every pair.
+ends = sorted(d[-1] for d in distance.values())
+assert min(np.diff(ends)) > 0.05, ends
 
 # %% [markdown]
 # A single model trained on all these curves at once, without knowing which setting produced
@@ -232,13 +254,19 @@ def frequency(params, g=10.0):
 
 
 train_gain = [measured_gain(s) for s in train]
+train_freq = [frequency(s) for s in train]
 print(f"train: b in [{min(train_gain):.2f}, {max(train_gain):.2f}]")
+print(f"train: free-swing frequency in [{min(train_freq):.2f}, {max(train_freq):.2f}] rad/s")
+test_gain = {g: [measured_gain(test[i]) for i in group] for g, group in enumerate(spec.test_groups)}
+test_freq = {g: [frequency(test[i]) for i in group] for g, group in enumerate(spec.test_groups)}
 fig, ax = plt.subplots(figsize=(6.5, 4.2))
 ax.scatter([frequency(s) for s in train], train_gain, s=12, c="k", label="train")
-for g, group in enumerate(spec.test_groups):
-    gains = [measured_gain(test[i]) for i in group]
-    print(f"test group {g}: b in [{min(gains):.2f}, {max(gains):.2f}]")
-    ax.scatter([frequency(test[i]) for i in group], gains, s=45, marker="x", label=f"test {g}")
+for g in test_gain:
+    print(
+        f"test group {g}: b in [{min(test_gain[g]):.2f}, {max(test_gain[g]):.2f}], "
+        f"frequency in [{min(test_freq[g]):.2f}, {max(test_freq[g]):.2f}] rad/s"
+    )
+    ax.scatter(test_freq[g], test_gain[g], s=45, marker="x", label=f"test group {g}")
 ax.set(xscale="log", yscale="log", xlabel="free-swing frequency (rad/s), log scale")
 ax.minorticks_off()
 ax.set_xticks([3, 4, 5, 6, 8], labels=["3", "4", "5", "6", "8"])
@@ -249,13 +277,37 @@ ax.legend(fontsize=8)
 fig.tight_layout()
 plt.show()
 
+# %%
+gain_factor = max(test_gain[3]) / max(train_gain)
+print(f"largest torque gain of group 3 / largest of the train settings: {gain_factor:.1f}")
+
+# %% tags=["remove-cell"]
+# The paragraph below, checked on the settings (they do not depend on the scale).
+low_m, high_m = min(s["mass"] for s in train), max(s["mass"] for s in train)
+low_l, high_l = min(s["length"] for s in train), max(s["length"] for s in train)
+for s in test:
+    assert not low_m <= s["mass"] <= high_m and not low_l <= s["length"] <= high_l, s
+for g in (0, 1):
+    assert min(train_gain) <= min(test_gain[g]) and max(test_gain[g]) <= max(train_gain), g
+    assert max(test_freq[g]) < min(train_freq), g
+for g in (2, 3):
+    assert min(test_freq[g]) > max(train_freq), g
+assert any(b <= max(train_gain) for b in test_gain[2])  # group 2: partly inside
+assert any(b > max(train_gain) for b in test_gain[2])
+assert min(test_gain[3]) > max(train_gain)
+assert 6.5 < gain_factor < 6.7, gain_factor
+
 # %% [markdown]
-# Out of distribution does not mean "new in every respect". In test groups 0 and 1 (light and
-# long) the small mass and the long arm cancel: their torque gain lies *inside* the train
-# range, but they swing more slowly than any train pendulum. Groups 2 and 3 (heavy and short)
-# swing faster than anything seen in training, and group 3 also reacts to torque up to 6.6 times
-# more strongly. A model that has simply memorised the train settings is wrong on all of them;
-# one that has learned how a context $\hat z$ shapes the dynamics has a chance.
+# Out of distribution does not mean "new in every respect". Every test mass and every test
+# length lies outside the train range, but the dynamics feel only the two coefficients. In test
+# groups 0 and 1 (light and long) the small mass and the long arm cancel: their torque gain lies
+# *inside* the train range, but they swing more slowly than any train pendulum. Groups 2 and 3
+# (heavy and short) swing faster than anything seen in training; group 2's torque gain is partly
+# inside the train range, and group 3 reacts to torque more strongly than any train setting, up
+# to the factor printed above (6.6). So every test setting leaves the train range in at least
+# one of the two coefficients, and none is a mere interpolation. A model that has simply
+# memorised the train settings is wrong on all of them; one that has learned how a context
+# $\hat z$ shapes the dynamics has a chance.
 #
 # ### Exercise 1: how far out are the test masses?
 #
@@ -354,7 +406,9 @@ if check("answer_3", answer_3, hidden_info["params"]["crippled_joint"], hint=hin
 # - Each family's `reward_fn(obs, act, next_obs)` is the environment's own reward as a batched
 #   torch function, which the planner uses.
 # - The test settings lie outside the train range, and pair extremes (light with long, heavy
-#   with short), so the effective dynamics, e.g. the pendulum's torque gain, fall far outside
-#   anything seen in training.
+#   with short). What the dynamics feel is a pair of coefficients: every pendulum test setting
+#   leaves the train range in at least one of them (groups 0 and 1 swing more slowly than any
+#   train pendulum, with a torque gain inside the train range; groups 2 and 3 swing faster, and
+#   group 3's torque gain is up to 6.6 times the largest seen in training).
 # - The hidden $Z$ can be inferred from how the system responds to actions, which is what the
 #   context encoder of the next chapters learns to do without labels.
