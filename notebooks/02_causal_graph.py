@@ -73,7 +73,7 @@ print("scale:", SCALE)
 # Two things are *not* available: the value of $Z$ and the environment label of a trajectory.
 # So $Z$ is replaced by an estimate $\hat z = g(\tau_{t-k:t-1})$ computed by the relational
 # encoder from the $k$ transitions before $t$. What the method needs to know, without labels, is
-# which estimates $\hat z^j, \hat z^k$ describe *the same dynamics*. The paper's answer is
+# which estimates $\hat z^i, \hat z^j$ describe *the same dynamics*. The paper's answer is
 # causal: two estimates belong to the same environment when they have the same **direct causal
 # effect** on the next state.
 
@@ -107,20 +107,21 @@ plt.show()
 # where the trajectory happens to be and what the policy does, both of which vary within one
 # environment; a mediator can amplify or cancel the effect of $Z$. The paper therefore blocks
 # them by fixing the mediators and measures only the direct path, with Pearl's **controlled
-# direct effect** of switching the environment factor from $\hat z^j$ to $\hat z^k$ at a state
-# $s_t$ and action $a_t$:
+# direct effect** of switching the environment factor from $\hat z^i$ to $\hat z^j$ at a state
+# $s_t$ and action $a_t$ (the paper writes the pair as $\hat z^j, \hat z^k$; the book keeps $k$
+# for the history length, see the notation page):
 #
 # $$
-# \mathrm{CDE}_{\hat z^j, \hat z^k}(s_t, a_t)
-#   = \mathbb{E}[S_{t+1} \mid do(S_t = s_t, A_t = a_t), do(Z = \hat z^j)]
-#   - \mathbb{E}[S_{t+1} \mid do(S_t = s_t, A_t = a_t), do(Z = \hat z^k)]
+# \mathrm{CDE}_{\hat z^i, \hat z^j}(s_t, a_t)
+#   = \mathbb{E}[S_{t+1} \mid do(S_t = s_t, A_t = a_t), do(Z = \hat z^i)]
+#   - \mathbb{E}[S_{t+1} \mid do(S_t = s_t, A_t = a_t), do(Z = \hat z^j)]
 # \tag{3}
 # $$
 #
 # $$
-# \phantom{\mathrm{CDE}_{\hat z^j, \hat z^k}(s_t, a_t)}
-#   = \mathbb{E}[S_{t+1} \mid S_t = s_t, A_t = a_t, Z = \hat z^j]
-#   - \mathbb{E}[S_{t+1} \mid S_t = s_t, A_t = a_t, Z = \hat z^k].
+# \phantom{\mathrm{CDE}_{\hat z^i, \hat z^j}(s_t, a_t)}
+#   = \mathbb{E}[S_{t+1} \mid S_t = s_t, A_t = a_t, Z = \hat z^i]
+#   - \mathbb{E}[S_{t+1} \mid S_t = s_t, A_t = a_t, Z = \hat z^j].
 # \tag{4}
 # $$
 #
@@ -137,7 +138,7 @@ plt.show()
 # 1. **Nothing points into $Z$ (or into $\hat z$ as the model sees it).** $Z$ is drawn once per
 #    environment, before anything else happens, so observing $Z = z$ and setting $Z = z$ select
 #    the same worlds. In the learned model $\hat f(s, a, \hat z)$, $\hat z$ is simply an input
-#    that the code sets to any value it likes: feeding $\hat z^j$ *is* an intervention.
+#    that the code sets to any value it likes: feeding $\hat z^i$ *is* an intervention.
 # 2. **No confounder between the mediators $(S_t, A_t)$ and $S_{t+1}$.** $S_t$ and $S_{t+1}$ do
 #    share a cause, $Z$ (the back-door path $S_t \leftarrow Z \to S_{t+1}$), but $Z$ is in the
 #    conditioning set, which blocks it. If no *other* common cause exists, then conditioning on
@@ -164,7 +165,7 @@ plt.show()
 #
 # with the hidden confounder $U \sim \mathcal{N}(0, 1)$ active only when `confounded=True`. The
 # product $b_{sz} S_t Z$ makes the direct effect of $Z$ depend on the state:
-# $\mathrm{CDE}(s) = (b_z + b_{sz} s)(z^j - z^k)$. $Z$ takes one of four values, one per
+# $\mathrm{CDE}(s) = (b_z + b_{sz} s)(z^i - z^j)$. $Z$ takes one of four values, one per
 # environment, as in the paper's finite set of dynamics functions.
 #
 # Observationally, the environments visit different states ($Z \to S_t$) and act differently
@@ -186,10 +187,15 @@ axes[0].legend(fontsize=8)
 fig.tight_layout()
 plt.show()
 
+# %% tags=["remove-cell"]
+# "Environments visit different states": the mean state moves by more than 0.2 between levels.
+state_means = [obs["S"][obs["Z"] == z].mean() for z in LEVELS]
+assert min(np.abs(np.diff(state_means))) > 0.2, state_means
+
 # %% [markdown]
 # ## Intervening versus conditioning
 #
-# Take the environments $z^j = 1$ and $z^k = -1$ and the point $(s_t, a_t) = (0.5, -0.3)$.
+# Take the environments $z^i = 1$ and $z^j = -1$ and the point $(s_t, a_t) = (0.5, -0.3)$.
 # Three numbers should agree when there is no confounder:
 #
 # - `cde_by_intervention`: eq. 3 literally, by sampling the two worlds
@@ -203,31 +209,42 @@ plt.show()
 # - `cde_closed_form`: the exact value.
 
 # %%
-s0, a0, zj, zk = 0.5, -0.3, 1.0, -1.0
+s0, a0, zi, zj = 0.5, -0.3, 1.0, -1.0
 
 
-def report(model: TransitionSCM) -> None:
-    """Print eq. 3 and eq. 4 for ``model`` at (s0, a0), with standard errors."""
-    do_est, do_se = cde_by_intervention(model, s0, a0, zj, zk, N_DO, rng, return_se=True)
+def report(model: TransitionSCM) -> dict[str, tuple[float, float]]:
+    """Print eq. 3 and eq. 4 for ``model`` at (s0, a0), with standard errors; return them as
+    ``{estimator: (value, standard error)}``."""
+    do_est, do_se = cde_by_intervention(model, s0, a0, zi, zj, N_DO, rng, return_se=True)
     data = model.sample(N_OBS, rng)
-    reg, reg_se = cde_by_conditioning(model, s0, a0, zj, zk, data=data, return_se=True)
+    reg, reg_se = cde_by_conditioning(model, s0, a0, zi, zj, data=data, return_se=True)
     knn, knn_se = cde_by_conditioning(
-        model, s0, a0, zj, zk, data=data, method="knn", return_se=True
+        model, s0, a0, zi, zj, data=data, method="knn", return_se=True
     )
-    print(f"  closed form, eq. 3    {cde_closed_form(model, s0, a0, zj, zk):+.3f}")
+    print(f"  closed form, eq. 3    {cde_closed_form(model, s0, a0, zi, zj):+.3f}")
     print(f"  by intervention       {do_est:+.3f} +- {do_se:.3f}")
     print(f"  by conditioning (OLS) {reg:+.3f} +- {reg_se:.3f}")
     print(f"  by conditioning (kNN) {knn:+.3f} +- {knn_se:.3f}")
+    return {"do": (do_est, do_se), "ols": (reg, reg_se), "knn": (knn, knn_se)}
 
 
 print("no confounder:")
-report(scm)
+plain = report(scm)
+
+# %% tags=["remove-cell"]
+exact = cde_closed_form(scm, s0, a0, zi, zj)
+for name in ("do", "ols"):
+    value, se = plain[name]
+    assert abs(value - exact) < 4 * se + 1e-3, (name, value, se, exact)
+# kNN: the noisiest, and off by at most its small smoothing bias (a few per cent).
+assert plain["knn"][1] > max(plain["do"][1], plain["ols"][1]), plain
+assert abs(plain["knn"][0] - exact) < 0.1 * abs(exact), plain
 
 # %% [markdown]
 # The estimates agree within a few standard errors (the "$\pm$" values; the kNN one is the
 # noisiest, and its $\pm$ ignores its small smoothing bias). The same holds at
 # every state: below, eq. 3 by intervention (points with two-standard-error bars) and eq. 4 by
-# conditioning (crosses) trace the same line $(b_z + b_{sz} s)(z^j - z^k)$. The right panel
+# conditioning (crosses) trace the same line $(b_z + b_{sz} s)(z^i - z^j)$. The right panel
 # adds the confounder $U$, which we turn to next.
 #
 # Eq. 4 also needs data near each query point (*positivity*): at $s_t = 1.5$ there are few
@@ -241,15 +258,16 @@ scm_u = dataclasses.replace(scm, confounded=True)
 grid = np.linspace(-1.5, 1.5, N_GRID)
 
 fig, axes = plt.subplots(1, 2, figsize=(11, 3.8), sharey=True)
+curves = {}
 for ax, model, title in ((axes[0], scm, "no confounder"), (axes[1], scm_u, "hidden U")):
     data = model.sample(N_OBS, rng)
-    do_pts = [cde_by_intervention(model, s, a0, zj, zk, N_DO, rng, return_se=True) for s in grid]
-    cond = [cde_by_conditioning(model, s, a0, zj, zk, data=data) for s in grid]
+    do_pts = [cde_by_intervention(model, s, a0, zi, zj, N_DO, rng, return_se=True) for s in grid]
+    cond = [cde_by_conditioning(model, s, a0, zi, zj, data=data) for s in grid]
     dense = np.linspace(grid[0], grid[-1], 100)
-    ax.plot(dense, cde_closed_form(model, dense, a0, zj, zk), "k-", label="eq. 3, exact")
+    ax.plot(dense, cde_closed_form(model, dense, a0, zi, zj), "k-", label="eq. 3, exact")
     ax.plot(
         dense,
-        cde_closed_form(model, dense, a0, zj, zk, kind="observational"),
+        cde_closed_form(model, dense, a0, zi, zj, kind="observational"),
         "--",
         color="tab:orange",
         label="eq. 4, exact",
@@ -264,10 +282,29 @@ for ax, model, title in ((axes[0], scm, "no confounder"), (axes[1], scm_u, "hidd
     )
     ax.plot(grid, cond, "x", color="tab:orange", ms=9, mew=2, label="by conditioning")
     ax.set(title=title, xlabel="state $s_t$")
-axes[0].set_ylabel(r"CDE$_{z^j, z^k}(s_t, a_t)$")
+    curves[title] = (model, do_pts, np.array(cond))
+axes[0].set_ylabel(r"CDE$_{z^i, z^j}(s_t, a_t)$")
 axes[0].legend(fontsize=8)
 fig.tight_layout()
 plt.show()
+
+# %% tags=["remove-cell"]
+# Both panels: intervention on eq. 3 (within 4 standard errors), conditioning on eq. 4 (within
+# 0.05); without U the two lines coincide, with U they are far apart.
+for title, (model, do_pts, cond) in curves.items():
+    line = cde_closed_form(model, grid, a0, zi, zj)
+    observational = cde_closed_form(model, grid, a0, zi, zj, kind="observational")
+    for (value, se), exact_value in zip(do_pts, line, strict=True):
+        assert abs(value - exact_value) < 4 * se + 1e-3, (title, value, se, exact_value)
+    assert np.abs(cond - observational).max() < 0.05, (title, cond, observational)
+assert np.abs(curves["no confounder"][2] - cde_closed_form(scm, grid, a0, zi, zj)).max() < 0.05
+assert np.abs(curves["hidden U"][2] - cde_closed_form(scm_u, grid, a0, zi, zj)).min() > 0.3
+
+# Positivity: the environment z = -1 lives around s = -0.8, with few states near s = 1.5.
+# Its own generator, so that the cells after this one draw what they drew before it existed.
+states_minus = scm.sample(N_OBS, np.random.default_rng(1), do={"Z": -1.0})["S"]
+assert abs(np.mean(states_minus) + 0.8) < 0.1, np.mean(states_minus)
+assert np.mean(np.abs(states_minus - 1.5) < 0.1) < 0.01
 
 # %% [markdown]
 # ## When a hidden confounder breaks the equality
@@ -283,18 +320,25 @@ plt.show()
 # For this SCM the bias is exact:
 # $\mathbb{E}[U \mid s, a, z] = \kappa (s - c_{sz} z)$ with
 # $\kappa = c_{su} / (c_{su}^2 + \sigma_s^2)$, so eq. 4 falls short of eq. 3 by
-# $b_u \kappa\, c_{sz} (z^j - z^k)$: zero when there is no confounder ($b_u = 0$ or $c_{su} = 0$)
+# $b_u \kappa\, c_{sz} (z^i - z^j)$: zero when there is no confounder ($b_u = 0$ or $c_{su} = 0$)
 # and also when $Z$ does not act on $S_t$ ($c_{sz} = 0$), as Exercise 3 checks.
 
 # %%
 fig = draw_causal_graph(confounded=True)
 plt.show()
 print("with the hidden confounder U:")
-report(scm_u)
-bias = cde_closed_form(scm_u, s0, a0, zj, zk, kind="observational") - cde_closed_form(
-    scm_u, s0, a0, zj, zk
+confounded = report(scm_u)
+bias = cde_closed_form(scm_u, s0, a0, zi, zj, kind="observational") - cde_closed_form(
+    scm_u, s0, a0, zi, zj
 )
 print(f"  exact bias of eq. 4   {bias:+.3f}")
+
+# %% tags=["remove-cell"]
+# Intervening still finds eq. 3; conditioning (OLS) lands on eq. 3 plus the exact bias.
+exact_u = cde_closed_form(scm_u, s0, a0, zi, zj)
+assert abs(confounded["do"][0] - exact_u) < 4 * confounded["do"][1] + 1e-3, confounded
+assert abs(confounded["ols"][0] - (exact_u + bias)) < 4 * confounded["ols"][1] + 1e-3
+assert abs(bias) > 100 * confounded["ols"][1], (bias, confounded)
 
 # %% [markdown]
 # :::{note}
@@ -309,11 +353,14 @@ print(f"  exact bias of eq. 4   {bias:+.3f}")
 #
 # The direct effect depends on the state (the slope of the lines above), so the paper averages
 # its magnitude over states. To stay close to the training distribution it does not sample
-# states uniformly but takes the $N$ states and actions of the current mini-batch:
+# states uniformly but takes $n_{\mathrm{acde}}$ states and actions of the current mini-batch
+# (the paper takes all $N$ of them; the notation page says why the book writes
+# $n_{\mathrm{acde}}$, and $n$ for the state index):
 #
 # $$
-# \mathrm{ACDE}_{\hat z^j, \hat z^k}
-#   = \frac{1}{N} \sum_{i=1}^{N} \left| \mathrm{CDE}_{\hat z^j, \hat z^k}(s_t^i, a_t^i) \right|.
+# \mathrm{ACDE}_{\hat z^i, \hat z^j}
+#   = \frac{1}{n_{\mathrm{acde}}} \sum_{n=1}^{n_{\mathrm{acde}}}
+#     \left| \mathrm{CDE}_{\hat z^i, \hat z^j}(s_t^n, a_t^n) \right|.
 # \tag{5}
 # $$
 #
@@ -334,17 +381,28 @@ fig, ax = plt.subplots(figsize=(4.2, 3.6))
 im = ax.imshow(d.numpy(), cmap="viridis")
 labels = [f"{z:+.1f}" for z in LEVELS]
 ax.set(xticks=range(4), yticks=range(4), xticklabels=labels, yticklabels=labels)
-ax.set(xlabel="$z^k$", ylabel="$z^j$", title="ACDE between environments (eq. 5)")
-for j in range(4):
-    for k in range(4):
-        color = "w" if d[j, k] < 0.6 * d.max() else "k"  # legible on dark and light cells
-        ax.text(k, j, f"{d[j, k]:.2f}", ha="center", va="center", color=color, fontsize=8)
+ax.set(xlabel="$z^j$", ylabel="$z^i$", title="ACDE between environments (eq. 5)")
+for i in range(4):
+    for j in range(4):
+        color = "w" if d[i, j] < 0.6 * d.max() else "k"  # legible on dark and light cells
+        ax.text(j, i, f"{d[i, j]:.2f}", ha="center", va="center", color=color, fontsize=8)
 fig.colorbar(im, ax=ax)
 fig.tight_layout()
 plt.show()
 
+# %% tags=["remove-cell"]
+# Zero diagonal, symmetric, and larger for every larger gap |z^i - z^j| within a row.
+d_np = d.numpy()
+assert np.abs(np.diag(d_np)).max() < 1e-9 and np.allclose(d_np, d_np.T)
+gaps = np.abs(np.subtract.outer(LEVELS, LEVELS))
+for row, gap in zip(d_np, gaps, strict=True):
+    for a in range(4):
+        for b in range(4):
+            if gap[a] < gap[b]:
+                assert row[a] < row[b], (row, gap)
+
 # %% [markdown]
-# The ACDE is zero on the diagonal (same environment), symmetric, and grows with $|z^j - z^k|$:
+# The ACDE is zero on the diagonal (same environment), symmetric, and grows with $|z^i - z^j|$:
 # a distance between environments that looks only at the direct path. In the method, the
 # contexts are estimates $\hat z$ from single trajectories; two trajectories of one environment
 # should then be at ACDE close to 0, however different their states and actions were.
@@ -355,7 +413,7 @@ plt.show()
 # ### Exercise 1: the CDE by hand
 #
 # From the structural equation of $S_{t+1}$, compute the direct effect of switching from
-# $z^k = 0.5$ to $z^j = 1.0$ at $s_t = -1$, $a_t = 0$, for the unconfounded `scm`. Use the
+# $z^j = 0.5$ to $z^i = 1.0$ at $s_t = -1$, $a_t = 0$, for the unconfounded `scm`. Use the
 # fields `scm.next_z` ($b_z$) and `scm.next_sz` ($b_{sz}$). Store it in `answer_1`.
 
 # %%
@@ -406,7 +464,7 @@ if check("answer_2", answer_2, expected_2, tol=0.05, hint=hint_2):
 #
 # The confounded bias needs the path $Z \to S_t \leftarrow U \to S_{t+1}$. Build a confounded
 # SCM in which $Z$ does not act on $S_t$ (`dataclasses.replace(scm_u, state_z=0.0)`), estimate
-# eq. 4 at $(s_0, a_0, z^j, z^k)$ with `cde_by_conditioning` (use `N_OBS` samples) and store it
+# eq. 4 at $(s_0, a_0, z^i, z^j)$ with `cde_by_conditioning` (use `N_OBS` samples) and store it
 # in `answer_3`. It should now match the interventional value, although $U$ is still there.
 
 # %%
@@ -416,11 +474,11 @@ answer_3 = None  # your code here
 # Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
 if solutions_enabled():
     no_collider = dataclasses.replace(scm_u, state_z=0.0)
-    answer_3 = cde_by_conditioning(no_collider, s0, a0, zj, zk, N_OBS, rng)
+    answer_3 = cde_by_conditioning(no_collider, s0, a0, zi, zj, N_OBS, rng)
 
 # %%
-expected_3 = cde_closed_form(dataclasses.replace(scm_u, state_z=0.0), s0, a0, zj, zk)
-hint_3 = "cde_by_conditioning on the SCM with state_z=0.0, at (s0, a0, zj, zk), N_OBS samples"
+expected_3 = cde_closed_form(dataclasses.replace(scm_u, state_z=0.0), s0, a0, zi, zj)
+hint_3 = "cde_by_conditioning on the SCM with state_z=0.0, at (s0, a0, zi, zj), N_OBS samples"
 if check("answer_3", answer_3, expected_3, tol=0.05, hint=hint_3):
     print(f"eq. 4 = {answer_3:.3f} = eq. 3 once Z no longer acts on S_t")
 
