@@ -61,6 +61,8 @@ sphinx:
       - [py:class, pandas.Series]
       - [py:class, matplotlib.figure.Figure]
       - [py:class, matplotlib.axes._axes.Axes]
+      - [py:class, plotly.graph_objs._figure.Figure]
+      - [py:class, go.Figure]
       - [py:class, gymnasium.core.Env]
       - [py:class, pathlib.Path]
       - [py:class, collections.abc.Callable]

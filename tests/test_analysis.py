@@ -327,3 +327,119 @@ def test_method_colors_non_methods_get_colours_no_method_has():
 def test_method_colors_too_many_other_names_is_an_error():
     with pytest.raises(ValueError, match="not methods"):
         method_colors([f"x{i}" for i in range(20)])
+
+
+# --- readable embeddings: train-fitted PCA, a frame on the training settings, setting colours --
+
+
+def _far_setting_contexts(rng):
+    """Four tight training settings near the origin and one test setting 1000x farther away."""
+    from ria_core.analysis import Contexts
+
+    centres = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [1000, 1000, 0]], float)
+    labels = np.repeat([0, 1, 2, 3, 7], 10)
+    Z = centres[np.repeat(np.arange(5), 10)] + 0.01 * rng.normal(size=(50, 3))
+    params = np.repeat([[1.0, 1.0], [0.8, 1.2], [1.2, 0.8], [1.0, 1.2], [1.6, 0.2]], 10, axis=0)
+    return Contexts(
+        Z=Z,
+        labels=labels,
+        params=params,
+        traj_ids=np.repeat(np.arange(10), 5),
+        is_test=labels == 7,
+        param_names=("mass", "length"),
+        names={0: "train a", 1: "train b", 2: "train c", 3: "train d", 7: "test far"},
+    )
+
+
+def test_embed_2d_fitted_on_train_rows_keeps_their_axes(rng):
+    from ria_core.analysis import embed_2d
+
+    c = _far_setting_contexts(rng)
+    pooled, _ = embed_2d(c.Z, "pca")
+    fitted, labels = embed_2d(c.Z, "pca", fit_rows=~c.is_test)
+    train = ~c.is_test
+    # Pooled, the far setting takes PC 1 and the four training settings share one point of it.
+    assert np.ptp(pooled[train, 0]) < 0.01 * np.ptp(pooled[:, 0])
+    # Fitted on the training rows, their three directions span both axes at unit scale.
+    assert np.ptp(fitted[train, 0]) > 0.9 and np.ptp(fitted[train, 1]) > 0.9
+    assert "of the fitted rows" in labels[0]
+    with pytest.raises(ValueError, match="fit_rows"):
+        embed_2d(c.Z, "pca", fit_rows=np.ones(3, bool))
+    with pytest.raises(ValueError, match="PCA only"):
+        embed_2d(c.Z, "tsne", fit_rows=train)
+
+
+def test_plot_embedding_train_view_frames_the_training_settings(rng):
+    c = _far_setting_contexts(rng)
+    fig = plot_embedding(
+        c.Z, c.labels, "pca", is_test=c.is_test, label_names=c.names, train_view=True
+    )
+    try:
+        ax = fig.axes[0]
+        assert _n_points(ax) == 50  # nothing is dropped: the far rows sit on the frame's edge
+        (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+        assert x1 - x0 < 10 and y1 - y0 < 10  # the frame is the training settings' (unit) scale
+        for coll in ax.collections:
+            xy = coll.get_offsets()
+            assert (xy[:, 0] >= x0 - 1e-9).all() and (xy[:, 0] <= x1 + 1e-9).all()
+        notes = [t.get_text() for t in ax.texts]
+        assert any("10 contexts beyond the frame" in t and "test far" in t for t in notes)
+    finally:
+        plt.close(fig)
+
+
+def test_setting_colors_keep_train_and_test_hues_apart():
+    from ria_core.analysis import setting_colors, setting_legend_handles
+
+    labels = np.array([0, 30, 60, 90, 120, 121, 125, 129, 133])
+    is_test = labels > 120
+    colours = setting_colors(labels, is_test)
+    assert list(colours) == labels.tolist()
+    assert len(set(colours.values())) == 9
+    train_hues = {colours[u] for u in labels[~is_test]}
+    assert not train_hues & {colours[u] for u in labels[is_test]}
+    handles = setting_legend_handles(labels, is_test, {0: "nominal"})
+    assert [h.get_label() for h in handles][:2] == ["nominal", "30"]
+    assert [h.get_label() for h in handles][-2:] == ["train setting", "test setting"]
+    assert handles[5].get_marker() == "X" and handles[0].get_marker() == "o"
+    many = setting_colors(np.arange(20))
+    assert len(set(many.values())) == 20
+
+
+def test_context_explorer_hover_names_setting_parameters_and_trajectory(rng):
+    from ria_core.analysis.interactive import context_explorer, figure_html
+
+    c = _far_setting_contexts(rng)
+    other = _far_setting_contexts(np.random.default_rng(1))
+    fig = context_explorer({"ria": c, "cadm": other})
+    assert len(fig.data) == 2 * 5  # one trace per setting and method
+    assert [t.visible for t in fig.data] == [True] * 5 + [False] * 5
+    assert sum(len(t.x) for t in fig.data[:5]) == 50
+    far = fig.data[4]
+    assert far.marker.symbol == "x" and fig.data[0].marker.symbol == "circle"
+    assert far.text[0] == "<b>test setting 7</b><br>mass = 1.6, length = 0.2<br>trajectory 8"
+    buttons = fig.layout.updatemenus[0].buttons
+    assert [b.label for b in buttons] == ["ria", "cadm"]
+    assert buttons[1].args[0]["visible"] == [False] * 5 + [True] * 5
+    html = figure_html(fig)
+    assert "<html" not in html and "Plotly.newPlot" in html
+    assert 'src="http' not in html and "cdn.plot.ly/plotly" not in html
+    assert len(html) > 1_000_000  # plotly.js itself is in the fragment
+    assert len(figure_html(fig, include_plotlyjs=False)) < 200_000
+    with pytest.raises(ValueError, match="same settings"):
+        context_explorer({"ria": c, "few": _subset(c, c.labels != 7)})
+    with pytest.raises(ValueError, match="empty"):
+        context_explorer({})
+
+
+def _subset(c, rows):
+    from dataclasses import replace
+
+    return replace(
+        c,
+        Z=c.Z[rows],
+        labels=c.labels[rows],
+        params=c.params[rows],
+        traj_ids=c.traj_ids[rows],
+        is_test=c.is_test[rows],
+    )

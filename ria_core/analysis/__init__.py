@@ -13,6 +13,8 @@ from .plots import (
     plot_pair_scores,
     plot_scores_bar,
     plot_similarity_boxes,
+    setting_colors,
+    setting_legend_handles,
 )
 from .probes import distance_rank_correlation, pair_auroc, probe_r2, variance_decomposition
 
@@ -35,5 +37,7 @@ __all__ = [
     "plot_scores_bar",
     "plot_similarity_boxes",
     "probe_r2",
+    "setting_colors",
+    "setting_legend_handles",
     "variance_decomposition",
 ]

@@ -26,9 +26,64 @@ from .probes import pair_auroc
 MAX_LEGEND_LABELS = 12
 """Up to this many environments get a legend entry each; more get a colorbar instead."""
 
+TRAIN_COLOURS: tuple[str, ...] = (
+    "#1f77b4",  # blue
+    "#ff7f0e",  # orange
+    "#2ca02c",  # green
+    "#d62728",  # red
+    "#9467bd",  # purple
+    "#17becf",  # cyan
+)
+"""Colours of up to six training settings (matplotlib's most distinct tab10 hues)."""
+
+TEST_COLOURS: tuple[str, ...] = (
+    "#000000",  # black
+    "#e377c2",  # pink
+    "#8c564b",  # brown
+    "#bcbd22",  # olive
+    "#393b79",  # dark indigo
+    "#005f5f",  # dark teal
+)
+"""Colours of up to six test settings: hues none of the training colours is close to."""
+
+FRAME_PAD = 0.5
+"""``train_view`` frames the axes on the training contexts, padded by this share of their span
+on each side."""
+
+
+def setting_colors(labels: np.ndarray, is_test: np.ndarray | None = None) -> dict:
+    """One colour per setting, training and test settings drawn from two separate sets.
+
+    Up to six training and six test settings get a colour of :data:`TRAIN_COLOURS` /
+    :data:`TEST_COLOURS` each, in sorted label order, so that no test setting shares a hue
+    with a training setting; more settings than that get the ``husl`` circle of hues instead.
+
+    Args:
+        labels: ``[N]`` setting of every row (repeats allowed).
+        is_test: ``[N]`` boolean, ``True`` for rows of test settings; ``None``: all train.
+
+    Returns:
+        ``{label: hex colour}`` for every distinct label.
+    """
+    labels = np.asarray(labels)
+    is_test = np.zeros(len(labels), bool) if is_test is None else np.asarray(is_test, bool)
+    uniq = np.unique(labels)
+    test_labels = {u for u in uniq if is_test[labels == u].any()}
+    train_uniq = [u for u in uniq if u not in test_labels]
+    test_uniq = [u for u in uniq if u in test_labels]
+    if len(train_uniq) <= len(TRAIN_COLOURS) and len(test_uniq) <= len(TEST_COLOURS):
+        colours = dict(zip(train_uniq, TRAIN_COLOURS, strict=False))
+        colours.update(zip(test_uniq, TEST_COLOURS, strict=False))
+        return {u: colours[u] for u in uniq}
+    palette = sns.color_palette("husl", len(uniq)).as_hex()
+    return dict(zip(uniq, palette, strict=True))
+
 
 def embed_2d(
-    Z: np.ndarray, method: Literal["pca", "tsne"] = "pca", seed: int = 0
+    Z: np.ndarray,
+    method: Literal["pca", "tsne"] = "pca",
+    seed: int = 0,
+    fit_rows: np.ndarray | None = None,
 ) -> tuple[np.ndarray, tuple[str, str]]:
     """Project ẑ to 2-D with PCA or t-SNE.
 
@@ -38,9 +93,12 @@ def embed_2d(
     faster there than the Barnes-Hut approximation (whose set-up dominates on small sets).
 
     Args:
-        Z: ``[N, dz]`` contexts; ``dz == 1`` is padded with a zero column.
+        Z: ``[N, D_z]`` contexts; ``D_z == 1`` is padded with a zero column.
         method: ``"pca"`` or ``"tsne"``.
         seed: ``random_state`` of the projection.
+        fit_rows: PCA only: ``[N]`` boolean, fit the axes on these rows alone and project every
+            row onto them (e.g. the training settings, so that one far test setting cannot take
+            over both axes). The axis labels then give the share of *these rows'* variance.
 
     Returns:
         ``[N, 2]`` coordinates and the two axis labels.
@@ -51,11 +109,22 @@ def embed_2d(
     if Z.shape[1] < 2:
         Z = np.hstack([Z, np.zeros((len(Z), 2 - Z.shape[1]))])
     if method == "pca":
-        pca = PCA(n_components=2, random_state=seed)
-        Y = pca.fit_transform(Z)
+        fit = Z
+        if fit_rows is not None:
+            fit_rows = np.asarray(fit_rows, dtype=bool)
+            if fit_rows.shape != (len(Z),) or fit_rows.sum() < 2:
+                raise ValueError(
+                    f"fit_rows must be a boolean [N = {len(Z)}] mask selecting at least 2 rows, "
+                    f"got shape {fit_rows.shape} with {int(fit_rows.sum())} selected"
+                )
+            fit = Z[fit_rows]
+        pca = PCA(n_components=2, random_state=seed).fit(fit)
         ev = pca.explained_variance_ratio_
-        return Y, (f"PC 1 ({ev[0]:.0%})", f"PC 2 ({ev[1]:.0%})")
+        of = "" if fit_rows is None else " of the fitted rows"
+        return pca.transform(Z), (f"PC 1 ({ev[0]:.0%}{of})", f"PC 2 ({ev[1]:.0%}{of})")
     if method == "tsne":
+        if fit_rows is not None:
+            raise ValueError("fit_rows applies to PCA only: t-SNE has no projection to reuse")
         perplexity = float(min(30.0, max(1.0, (len(Z) - 1) / 3)))
         tsne = TSNE(
             n_components=2,
@@ -69,6 +138,49 @@ def embed_2d(
     raise ValueError(f"method must be 'pca' or 'tsne', got {method!r}")
 
 
+def setting_legend_handles(
+    labels: np.ndarray, is_test: np.ndarray | None = None, label_names: Mapping | None = None
+) -> list[Line2D]:
+    """Legend entries for :func:`plot_embedding`: one per setting, in its colour and marker.
+
+    Pass them to ``fig.legend(handles=...)`` to give a grid of embeddings one shared legend.
+
+    Args:
+        labels: ``[N]`` setting of every row.
+        is_test: ``[N]`` boolean, ``True`` for rows of test settings; ``None``: all train.
+        label_names: ``{label: display name}``; default ``str(label)``.
+
+    Returns:
+        One ``Line2D`` per distinct label, in sorted order, then (when there are test rows) two
+        grey entries "train setting" (dot) and "test setting" (cross) for the marker shapes.
+    """
+    labels = np.asarray(labels)
+    is_test = np.zeros(len(labels), bool) if is_test is None else np.asarray(is_test, bool)
+    colours = setting_colors(labels, is_test)
+    handles = []
+    for u, colour in colours.items():
+        test = bool(is_test[labels == u].any())
+        handles.append(
+            Line2D(
+                [],
+                [],
+                ls="",
+                marker="X" if test else "o",
+                markersize=8 if test else 6,
+                markerfacecolor=colour,
+                markeredgecolor="white",
+                color=colour,
+                label=str(label_names.get(u, u)) if label_names else str(u),
+            )
+        )
+    if is_test.any():
+        handles += [
+            Line2D([], [], ls="", marker="o", color="0.55", label="train setting"),
+            Line2D([], [], ls="", marker="X", markersize=8, color="0.55", label="test setting"),
+        ]
+    return handles
+
+
 def plot_embedding(
     Z: np.ndarray,
     labels: np.ndarray,
@@ -78,16 +190,23 @@ def plot_embedding(
     seed: int = 0,
     ax: Axes | None = None,
     title: str | None = None,
+    train_view: bool = False,
+    legend: bool = True,
 ) -> Figure:
-    """Scatter a 2-D PCA / t-SNE of ẑ, coloured by environment, test settings marked apart.
+    """Scatter a 2-D PCA / t-SNE of ẑ, coloured by setting, test settings marked apart.
 
-    Train rows are drawn as dots and test rows as crosses (as in the paper's figures, where some
-    settings are test environments). At most ``MAX_LEGEND_LABELS`` environments get a legend
-    entry each; with more, colours follow the sorted label order and a colorbar names them.
-    The scatter is two collections at most (train, test), holding ``N`` points together.
+    Train rows are dots and test rows filled crosses (as in the paper's figures, where some
+    settings are test environments), coloured by :func:`setting_colors`. At most
+    ``MAX_LEGEND_LABELS`` settings get a legend entry each; with more, colours follow the sorted
+    label order and a colorbar names them.
+
+    With ``train_view`` a far-away test setting cannot squeeze the rest into a blob: the PCA is
+    fitted on the training rows only (t-SNE is fitted on all rows, as always), the axes frame
+    the training rows padded by :data:`FRAME_PAD` of their span, and rows beyond the frame are
+    drawn on its edge as hollow markers and counted in a note at the bottom of the axes.
 
     Args:
-        Z: ``[N, dz]`` contexts.
+        Z: ``[N, D_z]`` contexts.
         labels: ``[N]`` environment of every row (sorted order fixes the colours).
         method: ``"pca"`` or ``"tsne"`` (see :func:`embed_2d`).
         is_test: ``[N]`` boolean, ``True`` for rows from test settings; ``None``: all train.
@@ -95,6 +214,9 @@ def plot_embedding(
         seed: ``random_state`` of the projection.
         ax: axes to draw on; default a new figure.
         title: axes title; default the method's name.
+        train_view: fit (PCA) and frame the axes on the training rows, as described above.
+        legend: draw the legend (or colorbar) on these axes; ``False`` for a grid of panels
+            with one shared legend (:func:`setting_legend_handles`).
 
     Returns:
         The figure holding ``ax``.
@@ -104,7 +226,13 @@ def plot_embedding(
     is_test = np.zeros(n, bool) if is_test is None else np.asarray(is_test, dtype=bool)
     if is_test.shape != (n,) or len(Z) != n:
         raise ValueError("Z, labels and is_test must have the same length")
-    Y, (xlabel, ylabel) = embed_2d(Z, method=method, seed=seed)
+    train = ~is_test
+    use_train_view = train_view and train.sum() >= 2
+    fit_rows = train if use_train_view and method == "pca" else None
+    Y, (xlabel, ylabel) = embed_2d(Z, method=method, seed=seed, fit_rows=fit_rows)
+    if fit_rows is not None:
+        xlabel = xlabel.replace("of the fitted rows", "of train")
+        ylabel = ylabel.replace("of the fitted rows", "of train")
     uniq, code = np.unique(labels, return_inverse=True)
     code = code.ravel()
     names = [str(label_names.get(u, u)) if label_names else str(u) for u in uniq]
@@ -114,40 +242,59 @@ def plot_embedding(
     fig = ax.figure
     few = len(uniq) <= MAX_LEGEND_LABELS
     if few:
-        # tab20 would pair light/dark shades of one hue; husl keeps 11-12 hues apart.
-        palette = sns.color_palette("tab10" if len(uniq) <= 10 else "husl", len(uniq))
-        cmap = ListedColormap(palette)
+        cmap = ListedColormap(list(setting_colors(labels, is_test).values()))
     else:
         cmap = plt.get_cmap("viridis", len(uniq))
     norm = BoundaryNorm(np.arange(len(uniq) + 1) - 0.5, len(uniq))
 
+    outside = np.zeros(n, bool)
+    if use_train_view:
+        lo, hi = Y[train].min(axis=0), Y[train].max(axis=0)
+        pad = FRAME_PAD * np.maximum(hi - lo, 1e-9)
+        lo, hi = lo - pad, hi + pad
+        outside = ((Y < lo) | (Y > hi)).any(axis=1)
+        # Rows beyond the frame sit on its edge, hollow, so the reader sees where they went.
+        Y = np.clip(Y, lo, hi)
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[1], hi[1])
+
     sc = None
-    for test, marker, size in ((False, "o", 14), (True, "x", 26)):
-        m = is_test == test
-        if not m.any():
-            continue
-        sc = ax.scatter(
-            Y[m, 0],
-            Y[m, 1],
-            c=code[m],
-            cmap=cmap,
-            norm=norm,
-            marker=marker,
-            s=size,
-            alpha=0.8,
-            linewidths=0 if marker == "o" else 1.0,
+    for test, marker, size in ((False, "o", 22), (True, "X", 46)):
+        for beyond in (False, True):
+            m = (is_test == test) & (outside == beyond)
+            if not m.any():
+                continue
+            colours = cmap(norm(code[m]))
+            sc = ax.scatter(
+                Y[m, 0],
+                Y[m, 1],
+                c=code[m] if not beyond else None,
+                cmap=cmap if not beyond else None,
+                norm=norm if not beyond else None,
+                facecolors="none" if beyond else None,
+                edgecolors=colours if beyond else "white",
+                marker=marker,
+                s=size,
+                alpha=0.85,
+                linewidths=1.2 if beyond else 0.4,
+                clip_on=False,
+            )
+    if outside.any():
+        beyond_names = [names[i] for i in np.unique(code[outside])]
+        ax.text(
+            0.01,
+            0.01,
+            f"{int(outside.sum())} contexts beyond the frame, hollow on its edge:\n"
+            + ", ".join(beyond_names),
+            transform=ax.transAxes,
+            fontsize="x-small",
+            va="bottom",
+            ha="left",
+            color="0.25",
         )
 
-    if few:
-        handles = [
-            Line2D([], [], ls="", marker="o", color=cmap(i), label=name)
-            for i, name in enumerate(names)
-        ]
-        if is_test.any():
-            handles += [
-                Line2D([], [], ls="", marker="o", color="0.4", label="train setting"),
-                Line2D([], [], ls="", marker="x", color="0.4", label="test setting"),
-            ]
+    if legend and few:
+        handles = setting_legend_handles(labels, is_test, label_names)
         ax.legend(
             handles=handles,
             loc="upper left",
@@ -155,15 +302,15 @@ def plot_embedding(
             fontsize="small",
             frameon=False,
         )
-    elif sc is not None:
-        cbar = fig.colorbar(sc, ax=ax, label="environment")
+    elif legend and sc is not None:
+        cbar = fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap=cmap), ax=ax, label="environment")
         ticks = np.unique(np.linspace(0, len(uniq) - 1, min(len(uniq), 8)).round().astype(int))
         cbar.set_ticks(ticks, labels=[names[i] for i in ticks])
         if is_test.any():
             ax.legend(
                 handles=[
                     Line2D([], [], ls="", marker="o", color="0.4", label="train setting"),
-                    Line2D([], [], ls="", marker="x", color="0.4", label="test setting"),
+                    Line2D([], [], ls="", marker="X", color="0.4", label="test setting"),
                 ],
                 fontsize="small",
             )
@@ -331,10 +478,11 @@ def plot_scores_bar(
     ax: Axes | None = None,
     title: str | None = None,
 ) -> Figure:
-    """Grouped bars of the five clustering scores, one colour per method.
+    """Grouped bars of the five clustering scores, one colour per method (:func:`method_colors`).
 
     Args:
-        scores_by_method: ``{method: cluster_scores(...)}``.
+        scores_by_method: ``{method: cluster_scores(...)}``, keyed by method names
+            (``"ria"``, ``"cadm"``, ...) so that each method has its colour of every figure.
         ax: axes to draw on; default a new figure.
         title: axes title.
 
@@ -347,10 +495,10 @@ def plot_scores_bar(
     fig = ax.figure
     x = np.arange(len(METRICS))
     width = 0.8 / max(1, len(methods))
-    palette = sns.color_palette("tab10", len(methods))
+    colours = method_colors(methods)
     for i, m in enumerate(methods):
         vals = [float(scores_by_method[m].get(k, np.nan)) for k in METRICS]
-        ax.bar(x + (i - (len(methods) - 1) / 2) * width, vals, width, label=m, color=palette[i])
+        ax.bar(x + (i - (len(methods) - 1) / 2) * width, vals, width, label=m, color=colours[m])
     ax.set_xticks(x, ["homo", "compl", "v-meas", "ARI", "AMI"])
     ax.set_ylabel("score")
     ax.axhline(0, color="0.3", lw=0.8)
