@@ -47,6 +47,7 @@ import pandas as pd
 import torch
 
 from ria_core import Config
+from ria_core.analysis import method_colors
 from ria_core.config import STUDY_EPOCHS, current_scale
 from ria_core.data import SegmentSampler
 from ria_core.envs import get_family
@@ -58,6 +59,7 @@ from ria_core.training import compute_losses
 
 SCALE = current_scale()
 METHODS = ("ria", "no_intervention", "true_label")
+COLOURS = method_colors(METHODS)  # the book's one colour per method, in every figure
 cfg = Config.for_scale()  # this build's preset: RIA on the pendulum, seed 0
 paper_cfg = Config.for_scale("paper")  # the paper's protocol, for comparison only
 study_cfg = Config.for_scale("study")  # the stored study of chapter 8
@@ -95,10 +97,11 @@ print("scale:", SCALE, "| env:", cfg.env, "| method:", cfg.method, "| seed:", cf
 # > \mathcal{L}^{tot}$ (Adam)
 #
 # The three loss terms are the ones derived in the previous chapters: the Gaussian negative
-# log-likelihood of the next state,
+# log-likelihood of the next state, averaged over the $B$ samples of a mini-batch (the paper
+# writes $N$ for the batch size in eqs. 1, 2, 5 and 6; this book writes $B$),
 #
 # $$
-# \mathcal{L}^{pred}_{\theta,\phi} = -\frac{1}{N} \sum_{i=1}^{N}
+# \mathcal{L}^{pred}_{\theta,\phi} = -\frac{1}{B} \sum_{i=1}^{B}
 #   \log \hat f\big(s^i_{t+1} \mid s^i_t, a^i_t, g(\tau^i_{t-k:t-1}; \phi); \theta\big),
 # \tag{1}
 # $$
@@ -107,7 +110,7 @@ print("scale:", SCALE, "| env:", cfg.env, "| method:", cfg.method, "| seed:", cf
 # trajectories is the causal-effect similarity $w^{i,j} = \exp(-d^{i,j} / \beta)$,
 #
 # $$
-# \mathcal{L}^{i\text{-}relation}_{\varphi,\phi} = -\frac{1}{N(N-1)} \sum_{i,j}
+# \mathcal{L}^{i\text{-}relation}_{\varphi,\phi} = -\frac{1}{B(B-1)} \sum_{i,j}
 #   \Big[\big(y^{i,j} + (1 - y^{i,j}) w^{i,j}\big) \log h([\hat z^i, \hat z^j])
 #   + (1 - y^{i,j})(1 - w^{i,j}) \log\big(1 - h([\hat z^i, \hat z^j])\big)\Big],
 # \tag{6}
@@ -157,7 +160,7 @@ FIELDS = [
     ("epochs_per_iteration", "training epochs per iteration"),
     ("max_steps_per_epoch", "cap on gradient steps per epoch"),
     ("batch_size", "samples per gradient step B"),
-    ("segments_per_trajectory", "samples per trajectory in a batch"),
+    ("segments_per_trajectory", "samples per trajectory in a batch n_seg"),
     ("future_length", "future segment M: transitions each context predicts"),
     ("steps_per_epoch", "fixed gradient steps per epoch (None: one pass)"),
     ("lr", "Adam learning rate"),
@@ -165,13 +168,13 @@ FIELDS = [
     ("acde_states", "states in the ACDE (None: whole batch)"),
     ("acde_members", "ensemble members in the ACDE (None: all)"),
     ("model.history_len", "history length k"),
-    ("model.z_dim", "context dimension"),
+    ("model.z_dim", "context dimension D_z"),
     ("model.ensemble_size", "ensemble members E"),
     ("model.hidden_dim", "width of f"),
     ("model.n_hidden", "hidden layers of f"),
     ("planner.horizon", "MPC horizon H"),
     ("planner.particles", "particles per candidate"),
-    ("planner.cem.population", "CEM candidates"),
+    ("planner.cem.population", "CEM candidates n_cand"),
     ("planner.cem.iterations", "CEM iterations"),
 ]
 
@@ -198,24 +201,18 @@ config_table
 # %% [markdown]
 # The total amount of data and of optimisation follows from these numbers. An epoch is one
 # pass over the data so far ($|\mathcal{B}| / B$ steps), so with no cap the number of steps
-# per epoch grows with every iteration.
+# per epoch grows with every iteration. `Config.gradient_steps(episode_length)` adds them up
+# (chapter 7 and `bench/paper_run.py` use the same method).
 
 
 # %%
-def budget(config):
-    """Transitions collected and gradient steps taken by a run of ``config``."""
-    per_iter = config.episodes_per_iteration * spec.episode_length
-    steps = 0
-    for it in range(config.iterations):
-        per_epoch = max(1, per_iter * (it + 1) // config.batch_size)
-        if config.max_steps_per_epoch is not None:
-            per_epoch = min(per_epoch, config.max_steps_per_epoch)
-        steps += per_epoch * config.epochs_per_iteration
-    return per_iter * config.iterations, steps
+def transitions(config):
+    """Transitions a run of ``config`` collects, every episode lasting its full length."""
+    return config.iterations * config.episodes_per_iteration * spec.episode_length
 
 
-ours_data, ours_steps = budget(cfg)
-paper_data, paper_steps = budget(paper_cfg)
+ours_data, ours_steps = transitions(cfg), cfg.gradient_steps(spec.episode_length)
+paper_data, paper_steps = transitions(paper_cfg), paper_cfg.gradient_steps(spec.episode_length)
 print(f"this build: {ours_data:7d} transitions, {ours_steps:6d} gradient steps")
 print(f"paper:      {paper_data:7d} transitions, {paper_steps:6d} gradient steps")
 print(f"ratio:      {paper_data / ours_data:7.1f} x data, {paper_steps / ours_steps:6.1f} x steps")
@@ -237,10 +234,10 @@ print(f"ratio:      {paper_data / ours_data:7.1f} x data, {paper_steps / ours_st
 # The book's runs are short, and the paper's take hours. For chapter 8's study we need runs
 # long enough that what they show is no longer changing, and no longer. We measured it: two
 # pilot pendulum runs (`ria` and `ria_symmetric`, the study preset run for twice its budget)
-# recorded a learning curve: the K-means ARI of the contexts of the training settings, and the
-# one-step prediction error on the unseen test settings, after every few epochs. Made by
-# `python bench/study_budget.py --methods ria,ria_symmetric --jobs 2` and stored in
-# `bench/results/study_budget.json`:
+# recorded a learning curve: the k-means ARI (as many clusters as settings) of the contexts of
+# the training settings, and the one-step prediction error on the unseen test settings, after
+# every few epochs. Made by `python bench/study_budget.py --methods ria,ria_symmetric --jobs 2`
+# and stored in `bench/results/study_budget.json`:
 
 # %%
 pilot = json.loads((Path("..") / "bench" / "results" / "study_budget.json").read_text())
@@ -248,10 +245,11 @@ budget_steps = STUDY_EPOCHS * study_cfg.steps_per_epoch
 fig, axes = plt.subplots(1, 2, figsize=(11, 3.6))
 for run in pilot["runs"]:
     curve = pd.DataFrame(run["curve"])
-    axes[0].plot(curve["steps"], curve["ari_train"], marker=".", label=run["method"])
-    axes[1].plot(curve["steps"], curve["pred_error_test"], marker=".", label=run["method"])
+    colour = method_colors([run["method"]])[run["method"]]
+    axes[0].plot(curve["steps"], curve["ari_train"], marker=".", color=colour, label=run["method"])
+    axes[1].plot(curve["steps"], curve["pred_error_test"], marker=".", color=colour)
 for ax, title in zip(axes, ("ARI, training settings", "test prediction error"), strict=True):
-    ax.axvline(budget_steps, color="grey", ls="--", lw=0.8)
+    ax.axvline(budget_steps, color="grey", ls="--", lw=0.8, label="_budget")
     ax.set(title=title, xlabel="gradient steps")
 axes[1].set_yscale("log")
 axes[0].legend()
@@ -275,6 +273,12 @@ for run in pilot["runs"]:
 pd.DataFrame(changes).T.round(3)
 
 # %% tags=["remove-cell"]
+# The paragraph below: 2% of the paper's gradient steps, 40 episodes, 8,000 transitions.
+study_share = budget_steps / paper_steps
+assert 0.015 < study_share < 0.025, study_share
+assert study_cfg.gradient_steps(spec.episode_length) == budget_steps
+assert transitions(study_cfg) == 8000 and study_cfg.episodes_per_iteration == 40
+assert study_cfg.collect == "random"
 for method, c in changes.items():
     assert c["largest later change in ARI"] < 0.05, (method, c)
     assert c["largest later change in test error (relative)"] < 0.15, (method, c)
@@ -296,10 +300,10 @@ for method, c in changes.items():
 #
 # Eqs. 2 and 6 need *positive* pairs: two contexts from the same trajectory. A batch of $B$
 # samples drawn uniformly from $|\mathcal{B}|$ transitions would almost never contain two from
-# one trajectory. `SegmentSampler` therefore draws $B / S$ distinct trajectories and $S$ =
-# `segments_per_trajectory` time steps from each, every sample with its own history window
-# $\tau_{t-k:t-1}$. The paper's implementation section says the same: "the trajectory segments
-# are randomly sampled from the same trajectory".
+# one trajectory. `SegmentSampler` therefore draws $B / n_{\mathrm{seg}}$ distinct trajectories
+# and $n_{\mathrm{seg}}$ = `segments_per_trajectory` time steps from each, every sample with
+# its own history window $\tau_{t-k:t-1}$. The paper's implementation section says the same:
+# "the trajectory segments are randomly sampled from the same trajectory".
 #
 # We train the three methods now (or reload them: `cached_run` trains each configuration once
 # per version of the code and shares it with the other chapters), then draw one batch from the
@@ -344,6 +348,12 @@ for ax, mask, title in [
 fig.tight_layout()
 plt.show()
 
+# %% tags=["remove-cell"]
+# "Two trajectories rarely share a setting, so the two matrices are nearly the same": fewer
+# than 5% of the pairs of different trajectories share a setting.
+different_traj = ~batch.same_trajectory()
+assert int(shared.sum()) <= 0.05 * int(different_traj.sum()), int(shared.sum())
+
 # %% [markdown]
 # Each sample carries its **future segment**: the $M$ = `future_length` transitions
 # $t, \dots, t+M-1$ right after its history window (Algorithm 1's $\tau_{t:M}$). The one
@@ -377,12 +387,14 @@ print({k: round(float(v), 4) for k, v in terms.items()})
 # The dashed lines mark the start of each iteration, where new data arrive.
 
 # %%
-fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
+fig, axes = plt.subplots(1, 3, figsize=(13, 4.0), layout="constrained")
 for name in METHODS:
     losses = pd.DataFrame(runs[name][0].losses)
     for ax, term in zip(axes, ("nll", "relation", "dist"), strict=True):
         if losses[term].abs().sum() > 0:  # a term the method does not use is logged as 0
-            ax.plot(np.arange(len(losses)), losses[term], marker=".", label=name)
+            ax.plot(
+                np.arange(len(losses)), losses[term], marker=".", color=COLOURS[name], label=name
+            )
 starts = pd.DataFrame(ria_result.losses).query("epoch == 0").index
 for ax, title in zip(
     axes, ("prediction loss (eq. 1)", "relation loss (eq. 2 / 6)", "dist loss"), strict=True
@@ -392,8 +404,9 @@ for ax, title in zip(
     ax.set(title=title, xlabel="epoch (all iterations)")
 axes[0].set_ylabel("mean over the epoch")
 axes[2].set_yscale("log")
-axes[1].legend()
-fig.tight_layout()
+# One legend for the three panels: every method appears in the relation panel.
+handles, labels = axes[1].get_legend_handles_labels()
+fig.legend(handles, labels, loc="outside lower center", ncols=len(METHODS))
 plt.show()
 
 # %% [markdown]
@@ -424,15 +437,35 @@ plt.show()
 
 # %%
 log = pd.DataFrame(ria_result.losses)
-fig, axes = plt.subplots(1, 2, figsize=(11, 3.4))
-axes[0].plot(log.index, log["dist"], marker=".", label="dist loss (same trajectory)")
-axes[0].plot(log.index, log["acde_all"], marker=".", label="mean ACDE, all pairs")
+# Every line here is ria's, so all take ria's colour; line styles tell the quantities apart
+# (other colours would read as other methods, as in the figure above).
+ria_colour = COLOURS["ria"]
+fig, axes = plt.subplots(1, 2, figsize=(11, 3.8), layout="constrained")
+axes[0].plot(
+    log.index, log["dist"], "-", marker=".", color=ria_colour, label="dist loss (same trajectory)"
+)
+axes[0].plot(
+    log.index,
+    log["acde_all"],
+    "--",
+    marker="s",
+    ms=3,
+    color=ria_colour,
+    label="mean ACDE, all pairs",
+)
 axes[0].set(title="ria: raw ACDEs", xlabel="epoch (all iterations)", yscale="log")
-axes[0].legend()
 ratio_log = log["dist"] / log["acde_all"]
-axes[1].plot(log.index, ratio_log, marker=".", color="C2")
+axes[1].plot(
+    log.index,
+    ratio_log,
+    ":",
+    marker="^",
+    ms=4,
+    color=ria_colour,
+    label="dist loss / mean ACDE, all pairs",
+)
 axes[1].set(title="dist loss / mean ACDE of all pairs", xlabel="epoch (all iterations)")
-fig.tight_layout()
+fig.legend(loc="outside lower center", ncols=3)
 plt.show()
 first_epoch, last_epoch = log.iloc[0], log.iloc[-1]
 display_text = (
@@ -522,13 +555,28 @@ table = pd.DataFrame(rows).set_index("method")
 table.style.format("{:.4g}")
 
 # %%
+# Colour = method (as in every figure); the hatch marks the unseen test settings.
 fig, ax = plt.subplots(figsize=(6.5, 3.6))
 x = np.arange(len(METHODS))
-ax.bar(x - 0.2, table["pred. error train"], 0.4, label="train settings")
-ax.bar(x + 0.2, table["pred. error test"], 0.4, label="test settings (unseen)")
+bar_colours = [COLOURS[name] for name in METHODS]
+ax.bar(x - 0.2, table.loc[list(METHODS), "pred. error train"], 0.4, color=bar_colours)
+ax.bar(
+    x + 0.2,
+    table.loc[list(METHODS), "pred. error test"],
+    0.4,
+    color=bar_colours,
+    hatch="//",
+    edgecolor="white",
+)
 ax.set_xticks(x, METHODS)
 ax.set(yscale="log", ylabel="one-step MSE (log scale)", title="one-step prediction error")
-ax.legend()
+split_keys = [
+    plt.Rectangle((0, 0), 1, 1, color="0.5", label="train settings"),
+    plt.Rectangle(
+        (0, 0), 1, 1, color="0.5", hatch="//", ec="white", label="test settings (unseen)"
+    ),
+]
+ax.legend(handles=split_keys)
 fig.tight_layout()
 plt.show()
 
@@ -542,12 +590,27 @@ print(
 print(f"lowest test error: {best_test}")
 print(f"no_intervention / ria test error: {ratio:.2f}")
 print(f"paper, pendulum test prediction error: {PREDICTION_ERROR['pendulum']}")
+worse_on_test = [name for name in METHODS if table.loc[name, "test / train"] > 1]
+if len(worse_on_test) == len(METHODS):
+    print("every model predicts the unseen test settings worse than the train settings")
+else:
+    print(
+        f"only {', '.join(worse_on_test) or 'none'} of {', '.join(METHODS)} predict the test "
+        "settings worse than the train settings: the others have learned the train settings "
+        "too little for the difference to show"
+    )
+
+# %% tags=["remove-cell"]
+# The paper's pendulum prediction error is lowest for RIA (the paragraph below).
+assert min(PREDICTION_ERROR["pendulum"], key=PREDICTION_ERROR["pendulum"].get) == "RIA"
 
 # %% [markdown]
-# The "test / train" column (its range printed above) says how much worse each model predicts
-# the unseen settings than the train settings: the test pendulums swing and respond to torque
-# outside anything in the data (chapter 1), so this is extrapolation, and a mean squared error
-# is dominated by the few settings furthest out. The printed lines also say which method is
+# The "test / train" column (its range printed above) compares each model's error on the unseen
+# settings with its error on the train settings, and the last printed line says which models
+# do worse on the unseen ones. The test pendulums swing and respond to torque outside anything
+# in the data (chapter 1), so predicting them is extrapolation, and a mean squared error is
+# dominated by the few settings furthest out; a model that has learned the train settings well
+# is the one that shows the gap. The printed lines also say which method is
 # best here and by how much; one seed of a short run cannot tell such differences from chance,
 # so read them as a first look, not as a result. The paper reports test prediction errors for
 # the pendulum (printed above, with RIA lowest), but it does not fully define its metric (the
@@ -569,7 +632,8 @@ fig, axes = plt.subplots(1, 2, figsize=(11, 3.8), sharey=True)
 steps_ahead = np.arange(1, cfg.open_loop_horizon + 1)
 for ax, split in zip(axes, ("train", "test"), strict=True):
     for name in METHODS:
-        ax.plot(steps_ahead, runs[name][1]["open_loop_error"][split], marker=".", label=name)
+        curve = runs[name][1]["open_loop_error"][split]
+        ax.plot(steps_ahead, curve, marker=".", color=COLOURS[name], label=name)
     ax.set(title=f"{split} settings", xlabel="steps ahead j", yscale="log")
 axes[0].set_ylabel("MSE (log scale)")
 axes[0].legend()
@@ -591,6 +655,15 @@ for name in METHODS:
         f"  test {curve['test'][h - 1]:.4g}"
         f"  (x{curve['test'][h - 1] / curve['test'][0]:.0f} the one-step test error)"
     )
+
+# %% tags=["remove-cell"]
+# Errors compound (the error h steps ahead exceeds the one-step error on both splits), and the
+# curve on the unseen settings starts higher than on the train settings.
+for name in METHODS:
+    curve = runs[name][1]["open_loop_error"]
+    for split in ("train", "test"):
+        assert curve[split][h - 1] > curve[split][0], (name, split, curve[split])
+    assert curve["test"][0] > curve["train"][0], (name, curve)
 
 # %% [markdown]
 # ## Running the paper's protocol
@@ -615,9 +688,10 @@ for name in METHODS:
 #
 # ### Exercise 1: positives in a batch
 #
-# In a batch of $B$ = `cfg.batch_size` samples, $S$ = `cfg.segments_per_trajectory` from each
-# trajectory, what fraction of the ordered pairs $(i, j)$, $i \ne j$, are positives of eq. 2
-# (same trajectory)? Give a formula in $B$ and $S$, evaluate it for this build's config and
+# In a batch of $B$ = `cfg.batch_size` samples, $n_{\mathrm{seg}}$ =
+# `cfg.segments_per_trajectory` from each trajectory, what fraction of the ordered pairs
+# $(i, j)$, $i \ne j$, are positives of eq. 2 (same trajectory)? Give a formula in $B$ and
+# $n_{\mathrm{seg}}$, evaluate it for this build's config and
 # store it in `answer_1`.
 
 # %%
@@ -628,9 +702,9 @@ answer_1 = None  # your code here
 # %% tags=["hide-cell"]
 # Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
 if solutions_enabled():
-    # Each sample has S - 1 partners in its trajectory among B - 1 others.
-    B, S = cfg.batch_size, cfg.segments_per_trajectory
-    answer_1 = (S - 1) / (B - 1)
+    # Each sample has n_seg - 1 partners in its trajectory among B - 1 others.
+    B, n_seg = cfg.batch_size, cfg.segments_per_trajectory
+    answer_1 = (n_seg - 1) / (B - 1)
 
 # %%
 same = batch.same_trajectory().numpy()
@@ -645,7 +719,7 @@ if check("answer_1", answer_1, measured_1, hint="count only the pairs i != j"):
 # From the configuration alone (`cfg.iterations`, `cfg.episodes_per_iteration`,
 # `spec.episode_length`, `cfg.batch_size`, `cfg.epochs_per_iteration`,
 # `cfg.max_steps_per_epoch`), compute how many gradient steps the RIA run took *in its last
-# iteration*, without the `budget` function above. Store it in `answer_2`; the check compares it
+# iteration*, without `Config.gradient_steps`. Store it in `answer_2`; the check compares it
 # with the steps logged in `result.losses`.
 
 # %%
@@ -692,7 +766,7 @@ expected_3 = dataclasses.replace(
 )
 hint_3 = "Config.for_scale(...) with two overrides: the epochs of paper_cfg, no step cap"
 if check("answer_3", answer_3, expected_3, hint=hint_3):
-    print(f"{budget(answer_3)[1]} gradient steps instead of {ours_steps}")
+    print(f"{answer_3.gradient_steps(spec.episode_length)} gradient steps instead of {ours_steps}")
 
 # %% [markdown]
 # ## Summary
@@ -705,8 +779,9 @@ if check("answer_3", answer_3, expected_3, hint=hint_3):
 # - `result.losses` logs the prediction, relation and dist losses per epoch;
 #   `cached_run(..., evaluate=True)` adds one-step prediction errors and open-loop error curves
 #   on held-out train and test settings.
-# - All models extrapolate poorly to the unseen test settings, and errors compound over an
-#   open-loop horizon. The book-scale runs are far smaller than the paper's protocol (see the
+# - A model that has learned the train settings predicts the unseen test settings far worse
+#   (the printout of the one-step errors says which models do here), and errors compound over
+#   an open-loop horizon. The book-scale runs are far smaller than the paper's protocol (see the
 #   budget above), so their comparisons between methods are indicative only; `ria run` and
 #   `ria sweep` run the paper's scale.
 #
