@@ -38,7 +38,6 @@
 
 # %%
 # %matplotlib inline
-import json
 import time
 from pathlib import Path
 
@@ -54,7 +53,9 @@ from ria_core.causal import TransitionSCM, cde_closed_form
 from ria_core.config import current_scale
 from ria_core.data import SegmentSampler
 from ria_core.intervention import acde, pairwise_l1, similarity_weights
+from ria_core.results import load_losses, load_results
 from ria_core.runs import cached_run
+from ria_core.training import read_config
 
 SCALE = current_scale()
 # Timing and Monte-Carlo sizes. Smoke only checks that every cell runs.
@@ -75,43 +76,45 @@ print("scale:", SCALE)
 # %% [markdown]
 # ## From one direct effect to a distance between contexts
 #
-# Chapter 2 defined the direct effect of switching the environment factor from $\hat z^j$ to
-# $\hat z^k$ at a state $s_t$ and an action $a_t$, and showed why, without a hidden confounder,
+# Chapter 2 defined the direct effect of switching the environment factor from $\hat z^i$ to
+# $\hat z^j$ at a state $s_t$ and an action $a_t$, and showed why, without a hidden confounder,
 # it can be read off a dynamics model fitted to observational data:
 #
 # $$
-# \mathrm{CDE}_{\hat z^j, \hat z^k}(s_t, a_t)
-#   = \mathbb{E}[S_{t+1} \mid do(S_t = s_t, A_t = a_t), do(Z = \hat z^j)]
-#   - \mathbb{E}[S_{t+1} \mid do(S_t = s_t, A_t = a_t), do(Z = \hat z^k)]
+# \mathrm{CDE}_{\hat z^i, \hat z^j}(s_t, a_t)
+#   = \mathbb{E}[S_{t+1} \mid do(S_t = s_t, A_t = a_t), do(Z = \hat z^i)]
+#   - \mathbb{E}[S_{t+1} \mid do(S_t = s_t, A_t = a_t), do(Z = \hat z^j)]
 # \tag{3}
 # $$
 #
 # $$
-# \phantom{\mathrm{CDE}_{\hat z^j, \hat z^k}(s_t, a_t)}
-#   = \mathbb{E}[S_{t+1} \mid S_t = s_t, A_t = a_t, Z = \hat z^j]
-#   - \mathbb{E}[S_{t+1} \mid S_t = s_t, A_t = a_t, Z = \hat z^k].
+# \phantom{\mathrm{CDE}_{\hat z^i, \hat z^j}(s_t, a_t)}
+#   = \mathbb{E}[S_{t+1} \mid S_t = s_t, A_t = a_t, Z = \hat z^i]
+#   - \mathbb{E}[S_{t+1} \mid S_t = s_t, A_t = a_t, Z = \hat z^j].
 # \tag{4}
 # $$
 #
 # With a model, eq. 4 is a difference of two predictions,
-# $\mu(s_t, a_t, \hat z^j) - \mu(s_t, a_t, \hat z^k)$, where $\mu$ is the model's predicted
-# mean. The effect depends on the state, so the paper averages its size over the $N$ states
-# and actions of the mini-batch:
+# $\mu(s_t, a_t, \hat z^i) - \mu(s_t, a_t, \hat z^j)$, where $\mu$ is the model's predicted
+# mean. The effect depends on the state, so the paper averages its size over the states and
+# actions of the mini-batch, $n_{\mathrm{acde}}$ of them (the paper's $N$, all of the batch):
 #
 # $$
-# \mathrm{ACDE}_{\hat z^j, \hat z^k}
-#   = \frac{1}{N} \sum_{i=1}^{N} \left| \mathrm{CDE}_{\hat z^j, \hat z^k}(s_t^i, a_t^i) \right|.
+# \mathrm{ACDE}_{\hat z^i, \hat z^j}
+#   = \frac{1}{n_{\mathrm{acde}}} \sum_{n=1}^{n_{\mathrm{acde}}}
+#     \left| \mathrm{CDE}_{\hat z^i, \hat z^j}(s_t^n, a_t^n) \right|.
 # \tag{5}
 # $$
 #
 # The next state is a vector, and eq. 5 does not say how $|\cdot|$ treats it. `ria_core` takes
 # the mean absolute value over the state dimensions (an L1 distance divided by the dimension
-# $d$), measured in the model's *normalised* output space, where every dimension has unit
-# variance over the data. So for S states and B contexts,
+# $D_s$), measured in the model's *normalised* output space, where every dimension has unit
+# variance over the data. So for $n_{\mathrm{acde}}$ states (written $S$ in the code and the
+# rest of this chapter) and $B$ contexts,
 #
 # $$
-# d^{j,k} = \frac{1}{S} \sum_{i=1}^{S} \frac{1}{d} \sum_{c=1}^{d}
-#   \big|\mu_c(s^i, a^i, \hat z^j) - \mu_c(s^i, a^i, \hat z^k)\big| ,
+# d^{i,j} = \frac{1}{n_{\mathrm{acde}}} \sum_{n=1}^{n_{\mathrm{acde}}} \frac{1}{D_s}
+#   \sum_{c=1}^{D_s} \big|\mu_c(s^n, a^n, \hat z^i) - \mu_c(s^n, a^n, \hat z^j)\big| ,
 # $$
 #
 # a $B \times B$ matrix, symmetric, with a zero diagonal. `acde(mean_fn, obs, act, z)` computes
@@ -121,8 +124,8 @@ print("scale:", SCALE)
 # ## A toy with a closed form: a model linear in $z$
 #
 # Let the mean be linear in everything, $\mu(s, a, z) = A s + B a + C z$. Then the CDE is
-# $C(z^j - z^k)$ at *every* state: the states and actions cancel, and the ACDE is
-# $\frac{1}{d}\sum_c |[C(z^j - z^k)]_c|$, whatever states we average over. We check that
+# $C(z^i - z^j)$ at *every* state: the states and actions cancel, and the ACDE is
+# $\frac{1}{d}\sum_c |[C(z^i - z^j)]_c|$, whatever states we average over. We check that
 # `acde` returns exactly this.
 
 # %%
@@ -155,7 +158,7 @@ print(f"same contexts, very different states: change {(other_states - d_toy).abs
 #
 # The structural causal model of chapter 2, `TransitionSCM`, has the mechanism
 # $\mathbb{E}[S_{t+1} \mid s, a, z] = b_s s + b_a a + b_z z + b_{sz} s z$, so the CDE is
-# $(b_z + b_{sz} s)(z^j - z^k)$: its size grows with $s$, and it *changes sign* at
+# $(b_z + b_{sz} s)(z^i - z^j)$: its size grows with $s$, and it *changes sign* at
 # $s^* = -b_z / b_{sz}$. We lower $b_z$ so that $s^*$ lies inside the data, and hand the true
 # mechanism to `acde` (`scm.as_mean_fn()`) with states sampled from the SCM itself. The exact
 # ACDE is the average of $|$`cde_closed_form`$|$ over the same states.
@@ -187,7 +190,7 @@ print(f"                  |mean CDE|       = {abs(cde_pair.mean()):.3f}")
 # understate how differently the two environments move; eq. 5 averages the absolute value.
 #
 # The ACDE also depends on *which* states are averaged over. Below, the same pair of contexts
-# ($z^j = 1$, $z^k = -1$) is compared on the states visited by each environment separately:
+# ($z^i = 1$, $z^j = -1$) is compared on the states visited by each environment separately:
 # the environment $z = -1$ lives around the sign change, where the two contexts act alike,
 # the environment $z = +1$ far from it. This is why the paper takes the states from the data
 # (the mini-batch) and not from an arbitrary distribution: the distance is measured where the
@@ -224,7 +227,7 @@ print(f"ACDE(+1, -1) on the states of z = +1: {acde_by_env[1.0]:.3f}")
 # %% [markdown]
 # ### Exercise 1: the linear toy by hand
 #
-# For the linear toy, compute the ACDE between the contexts $z^j = (1, 0)$ and $z^k = (0, 1)$
+# For the linear toy, compute the ACDE between the contexts $z^i = (1, 0)$ and $z^j = (0, 1)$
 # from the matrix `C_toy` alone (no call to `acde`), and store it as a float in `answer_1`.
 
 # %%
@@ -345,8 +348,8 @@ for e in edges:
     axes[0].axhline(e, color="w", lw=0.4)
     axes[0].axvline(e, color="w", lw=0.4)
 axes[0].set(
-    xlabel="context $k$ (sorted by torque gain, then trajectory)",
-    ylabel="context $j$",
+    xlabel="context $j$ (sorted by torque gain, then trajectory)",
+    ylabel="context $i$",
     title="ACDE matrix of one batch (eq. 5)",
 )
 fig.colorbar(im, ax=axes[0], shrink=0.85)
@@ -460,23 +463,29 @@ display(Markdown(text))
 
 # %%
 STORED = Path("..") / "results"
-rows = []
+frames = []
 for stored_scale in ("book", "study"):
-    for analysis_file in sorted(
-        (STORED / stored_scale / "pendulum" / "ria").glob("seed*/analysis.json")
-    ):
-        run = analysis_file.parent
-        run_config = json.loads((run / "metrics.json").read_text())["config"]
-        rows.append(
-            {
+    runs = load_results(STORED / stored_scale)
+    runs = runs[(runs["env"] == "pendulum") & (runs["method"] == "ria")]
+    steps = load_losses(STORED / stored_scale).groupby(["env", "method", "seed"])["steps"].sum()
+    frames.append(
+        runs.assign(
+            **{
                 "stored runs": stored_scale,
-                # Runs made before future_length existed predicted one transition (M = 1).
-                "M (future transitions)": run_config.get("future_length", 1),
-                "gradient steps": int(pd.read_csv(run / "losses.csv")["steps"].sum()),
-                "w AUROC": json.loads(analysis_file.read_text())["w_auroc"],
+                # read_config fills fields a run predates with their defaults: runs made before
+                # future_length existed predicted one transition (M = 1).
+                "M (future transitions)": [
+                    read_config(
+                        STORED / stored_scale / "pendulum" / "ria" / f"seed{seed}" / "config.json"
+                    ).future_length
+                    for seed in runs["seed"]
+                ],
+                "gradient steps": [int(steps["pendulum", "ria", seed]) for seed in runs["seed"]],
+                "w AUROC": runs["w_auroc"],
             }
         )
-stored_w = pd.DataFrame(rows)
+    )
+stored_w = pd.concat(frames, ignore_index=True)
 w_table = stored_w.groupby("stored runs").agg(
     **{
         "M (future transitions)": ("M (future transitions)", "max"),
@@ -729,14 +738,14 @@ print(
 # ## From distance to similarity
 #
 # Eq. 6 (next chapter) needs a similarity $w \in (0, 1]$, large for contexts with similar
-# direct effects. The paper maps $d$ through $w^{j,k} = \exp(-d^{j,k} / \beta)$, with
+# direct effects. The paper maps $d$ through $w^{i,j} = \exp(-d^{i,j} / \beta)$, with
 # $\beta = 0.6$, after "normalising $d$ with the batch variance" so that one $\beta$ fits every
 # task, whatever its state dimension and scale. `similarity_weights(d, beta)` divides by the
 # standard deviation of all $B^2$ entries (dividing by the variance would not remove the
 # scale), so
 #
 # $$
-# w^{j,k} = \exp\!\Big(-\frac{d^{j,k}}{\beta\, \mathrm{std}(d)}\Big),
+# w^{i,j} = \exp\!\Big(-\frac{d^{i,j}}{\beta\, \mathrm{std}(d)}\Big),
 # $$
 #
 # unchanged if $d$ is multiplied by any constant. It is detached: $w$ is a target, and no
@@ -782,13 +791,15 @@ for beta in (0.2, 0.6, 2.0):
     print(f"beta = {beta}: mean w of different-trajectory pairs {w_b[~same_traj].mean():.3f}")
 
 # %% [markdown]
-# The middle histogram is the case eq. 6 is built for: two trajectories of one setting should
-# get a *higher* $w$ than trajectories of different settings, so that the relation loss pulls
-# them together. Compare the mean $w$ of the three groups printed above. A batch holds only as
-# many such pairs as the printout of the heatmap section counts (often none or one pair of
-# trajectories), so on one batch this is an anecdote, not a measurement (the subsection "One
-# batch can invert the order" above counts how often a batch shows the wrong order); the
-# cluster-analysis chapter measures the separation of settings on many contexts.
+# In the right panel, the histogram of the pairs "same setting, other trajectory" (drawn only
+# when the batch holds such pairs) is the case eq. 6 is built for: two trajectories of one
+# setting should get a *higher* $w$ than trajectories of different settings, so that the
+# relation loss pulls them together. Compare the mean $w$ of the three groups printed above.
+# A batch holds only as many such pairs as the printout of the heatmap section counts (often
+# none or one pair of trajectories), so on one batch this is an anecdote, not a measurement
+# (the subsection "One batch can invert the order" above counts how often a batch shows the
+# wrong order); the cluster-analysis chapter measures the separation of settings on many
+# contexts.
 #
 # $w$ is a monotone function of $d$, so its AUROC equals that of $-d$ above: the mapping
 # changes how *strongly* the relation loss treats a pair as positive, not which pairs look
@@ -824,7 +835,7 @@ if check("answer_3", answer_3, expected_3, tol=1e-4, hint=hint_3):
 # - The CDE of eq. 4 is a difference of two model predictions at one state and action; the
 #   ACDE of eq. 5 averages its size over the mini-batch's states and, in `ria_core`, over the
 #   (normalised) state dimensions. `acde(mean_fn, obs, act, z)` returns the $B \times B$ matrix.
-# - For a model linear in $z$ the ACDE is $\mathrm{mean}|C(z^j - z^k)|$, independent of the
+# - For a model linear in $z$ the ACDE is $\mathrm{mean}|C(z^i - z^j)|$, independent of the
 #   states. When the effect of $z$ depends on the state it can change sign, so the absolute
 #   value must be taken before averaging, and the states averaged over matter: the paper uses
 #   the data's own states.
