@@ -5,6 +5,7 @@
     ria run   --env pendulum --method ria --scale book --seed 0 --out runs/NAME
     ria evaluate runs/NAME                     re-evaluate a saved run
     ria sweep --envs pendulum --methods ria,no_intervention --seeds 0,1,2 --out results/X
+    ria sweep ... --jobs 2 | --cluster local:4 | --cluster tcp://HOST:8786   where runs run
     ria analyse runs/NAME                      clustering scores, probes and figures
     ria report results/X                       tables, paired comparisons, learning curves
 
@@ -82,6 +83,16 @@ def _jobs(text: str) -> int:
             f"{text!r} is not a number of jobs; allowed: a whole number >= 1"
         )
     return value
+
+
+def _cluster(text: str) -> str:
+    from ria_core.sweep import parse_cluster
+
+    try:
+        parse_cluster(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+    return text
 
 
 def _known_envs() -> list[str]:
@@ -351,7 +362,7 @@ def _parse_overrides(items: list[tuple[list[str], object]]) -> dict:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from ria_core.sweep import sweep
+    from ria_core.sweep import ClusterError, sweep
 
     overrides = _parse_overrides(args.set)
     # sweep() builds (and so checks) every config before its first run; checking one config
@@ -378,13 +389,20 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
             jobs=args.jobs,
             force=args.force,
             analyse=not args.no_analyse,
+            cluster=args.cluster,
         )
-    except (ValueError, FileExistsError) as err:
+    except (ValueError, FileExistsError, ClusterError) as err:
         raise SystemExit(f"error: {err}") from None
     for row in rows:
         print(f"{row['status']:>8}  {row['run_dir']}")
         if "damaged" in row:
             print(f"          (redone: {row['damaged']})")
+    lost = sum(row["status"] == "lost" for row in rows)
+    if lost:
+        raise SystemExit(
+            f"error: {lost} run(s) lost with the Dask workers that ran them; run the same "
+            "sweep again to redo them"
+        )
     return 0
 
 
@@ -480,7 +498,18 @@ def build_parser() -> argparse.ArgumentParser:
         required=True,
         help="folder that holds one sub-folder per run",
     )
-    p.add_argument("--jobs", type=_jobs, default=1, help="runs in parallel (joblib), >= 1")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument(
+        "--jobs", type=_jobs, default=1, help="runs in parallel on this machine (joblib), >= 1"
+    )
+    where.add_argument(
+        "--cluster",
+        type=_cluster,
+        default=None,
+        metavar="local[:N]|tcp://HOST:PORT",
+        help="run on a Dask cluster: a LocalCluster of N worker processes (default: one per "
+        "core), or the scheduler at an address (needs the cluster extra)",
+    )
     p.add_argument("--force", action="store_true", help="redo runs whose config differs")
     p.add_argument("--no-analyse", action="store_true", help="skip `ria analyse` of each run")
     p.add_argument(

@@ -1,6 +1,8 @@
 """Bad input on the ``ria`` command line: one line on stderr naming the value, no traceback,
 and no work started (no run folder written)."""
 
+import sys
+
 import pytest
 import torch
 
@@ -230,3 +232,30 @@ def test_help_still_exits_with_status_0(capsys):
     assert exit_.value.code == 0
     captured = capsys.readouterr()
     assert "--jobs" in captured.out and captured.err == ""
+
+
+# ---------------------------------------------------------------------- ria sweep --cluster
+@pytest.mark.parametrize("value", ["loc", "local:0", "local:x", "tcp://host", "tcp://:8786", "h:1"])
+def test_sweep_refuses_a_bad_cluster(tmp_path, capsys, value):
+    out = tmp_path / "out"
+    status, line = _refused(["sweep", *SMOKE[:2], "--out", str(out), "--cluster", value], capsys)
+    assert status == 2
+    assert f"argument --cluster: {value!r} is not a cluster; allowed: local, local:N" in line
+    assert not out.exists()
+
+
+def test_sweep_refuses_jobs_with_a_cluster(tmp_path, capsys):
+    argv = ["sweep", *SMOKE[:2], "--out", str(tmp_path / "out"), "--jobs", "2"]
+    _, line = _refused([*argv, "--cluster", "local:2"], capsys)
+    assert "argument --cluster: not allowed with argument --jobs" in line
+
+
+def test_a_cluster_without_the_extra_names_the_extra(tmp_path, capsys, monkeypatch):
+    # As if dask.distributed were not installed: importing it raises ImportError.
+    monkeypatch.setitem(sys.modules, "distributed", None)
+    out = tmp_path / "out"
+    argv = ["sweep", *SMOKE[:2], "--methods", "pets", "--seeds", "0", "--out", str(out)]
+    status, line = _refused([*argv, "--cluster", "local:2"], capsys)
+    assert status == 1 and line.startswith("error: --cluster needs dask.distributed")
+    assert line.endswith('install the cluster extra: pip install -e ".[cluster]"')
+    assert not out.exists()
