@@ -20,9 +20,9 @@
 #
 # **You will learn**
 #
-# - how the paper judges a context encoder: K-means on $\hat z$ scored against the true
+# - how the paper judges a context encoder: k-means on $\hat z$ scored against the true
 #   environment (its appendix tables), PCA and t-SNE pictures, and box plots of the similarity
-#   $w$ to an anchor;
+#   $w$ to an anchor, and how to explore the contexts in an interactive map;
 # - what the five clustering scores (homogeneity, completeness, v-measure, ARI, AMI) measure,
 #   and why the paper's homogeneity column cannot be right;
 # - how to probe $\hat z$ against the ground truth the paper had but did not use: a linear
@@ -32,7 +32,8 @@
 # - how far our book-scale models are from the paper's numbers, and why.
 #
 # **You need** the model and losses of the previous chapters (the encoder $g$, the ACDE of
-# eq. 5, the relation losses of eqs. 2 and 6) and the idea of K-means clustering.
+# eq. 5, the relation losses of eqs. 2 and 6) and the idea of k-means clustering. The symbols
+# are those of the notation page.
 
 # %%
 # %matplotlib inline
@@ -42,25 +43,28 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 import torch
-from IPython.display import display
+from IPython.display import HTML, display
 from sklearn.metrics import roc_auc_score
 
 from ria_core import Config, paper
 from ria_core.analysis import (
     analysis_settings,
+    anchor_label,
     cluster_scores,
     clustering_table,
     collect_contexts,
+    context_distances,
     distance_rank_correlation,
+    head_scores,
     pair_auroc,
-    plot_embedding,
+    plot_embedding_grid,
     plot_pair_scores,
     plot_scores_bar,
     plot_similarity_boxes,
     probe_r2,
     variance_decomposition,
 )
-from ria_core.analysis.report import anchor_label, context_distances, head_scores
+from ria_core.analysis.interactive import context_explorer, figure_html
 from ria_core.config import current_scale
 from ria_core.envs import get_family
 from ria_core.intervention import similarity_weights
@@ -86,16 +90,18 @@ print("scale:", SCALE, "| methods analysed:", ", ".join(ANALYSED))
 # one environment close together, contexts from different environments apart. Trained only on
 # prediction (CaDM) or with trajectory labels (eq. 2, "no intervention"), $\hat z$ also encodes
 # the particular states and actions of the history window, which the paper calls *redundant
-# information*. RIA pulls together contexts with a small average controlled direct effect
+# information*. RIA pulls together contexts $\hat z^i, \hat z^j$ with a small average controlled
+# direct effect, averaged over $n_{\mathrm{acde}}$ states $(s^n, a^n)$,
 #
 # $$
-# ACDE_{\hat z^j, \hat z^k} = \frac{1}{N} \sum_{i=1}^{N}
-#   \big| CDE_{\hat z^j, \hat z^k}(s_t^i, a_t^i) \big|,
+# \mathrm{ACDE}_{\hat z^i, \hat z^j} = \frac{1}{n_{\mathrm{acde}}} \sum_{n=1}^{n_{\mathrm{acde}}}
+#   \big| \mathrm{CDE}_{\hat z^i, \hat z^j}(s^n, a^n) \big|,
 # \tag{5}
 # $$
 #
-# turned into the similarity $w^{j,k} = \exp(-d^{j,k} / \beta)$ that weights the intervention
-# relation loss (eq. 6). This chapter measures, on trained models, whether that worked.
+# turned into the distance $d^{i,j}$ and the similarity $w^{i,j} = \exp(-d^{i,j} / \beta)$ that
+# weights the intervention relation loss (eq. 6). This chapter measures, on trained models,
+# whether that worked.
 #
 # ## The trained models
 #
@@ -149,37 +155,53 @@ assert all(np.array_equal(c.labels, first.labels) for c in contexts.values())
 # ## Pictures: PCA and t-SNE of $\hat z$
 #
 # The paper's Figure 1 and its appendix show 2-D projections of $\hat z$ coloured by
-# environment. Dots are training settings, crosses test settings. PCA is a linear projection
-# (the axis labels give the share of variance it keeps); t-SNE keeps neighbourhoods, not
-# distances, so the size of a t-SNE cluster and the gaps between clusters mean little.
+# environment. Below, one panel per method and one legend for all: dots are training settings,
+# crosses test settings, and the two kinds of setting never share a hue.
+#
+# One test setting lies far outside the training range (m = 1.6, l = 0.2, a light motor on a
+# very short pendulum), and its contexts can lie so far from the rest that a PCA of all contexts
+# spends its first axis on them and squeezes everything else into a blob. So each PCA is fitted
+# on the **training settings' contexts only** (the axis labels give the share of *their*
+# variance it keeps), the frame is drawn around them with a margin, and the test contexts are
+# projected onto the same axes; those that fall beyond the frame are drawn hollow on its edge,
+# and a note in the panel counts them and names their settings. The interactive map further
+# down shows every context, far ones included.
 
 # %%
-fig, axes = plt.subplots(
-    2, len(ANALYSED), figsize=(4.2 * len(ANALYSED), 8), layout="constrained", squeeze=False
-)
-for col, m in enumerate(ANALYSED):
-    c = contexts[m]
-    for row, how in enumerate(("pca", "tsne")):
-        plot_embedding(
-            c.Z,
-            c.labels,
-            method=how,
-            is_test=c.is_test,
-            label_names=c.names,
-            seed=SEED,
-            ax=axes[row, col],
-            title=f"{m}: {how.upper()}",
-        )
-        if col < len(ANALYSED) - 1:
-            axes[row, col].get_legend().remove()
+short = {k: v.replace("mass=", "m=").replace("length=", "l=") for k, v in first.names.items()}
+fig = plot_embedding_grid(contexts, "pca", label_names=short, seed=SEED)
+fig.suptitle("PCA of z_hat, fitted on the training settings")
 plt.show()
 
 # %% [markdown]
-# ## K-means scores: the paper's table
+# t-SNE keeps neighbourhoods, not distances, so a far setting does not squeeze the others
+# (it is fitted on all contexts); the size of a t-SNE cluster and the gaps between clusters
+# mean little.
+
+# %%
+fig = plot_embedding_grid(contexts, "tsne", label_names=short, seed=SEED, train_view=False)
+fig.suptitle("t-SNE of z_hat")
+plt.show()
+
+# %% [markdown]
+# ### Explore the contexts yourself
 #
-# The paper's appendix runs K-means on $\hat z$, predicts each context's environment from its
+# The same PCA as an interactive figure: pick the method in the menu, hover over a point to see
+# its setting, the setting's true mass and length, and the episode (trajectory id) the context
+# came from; zoom with the mouse, click a setting in the legend to hide it. Everything it needs
+# is inside this page, so it works offline.
+
+# %%
+explorer = context_explorer(contexts, "pca", seed=SEED)
+display(HTML(figure_html(explorer)))
+
+# %% [markdown]
+# ## k-means scores: the paper's table
+#
+# The paper's appendix runs k-means on $\hat z$, predicts each context's environment from its
 # cluster and scores the prediction with scikit-learn's metrics (following scikit-learn's
-# "demo of K-means"). `cluster_scores` sets $k$ to the number of settings and reports:
+# "demo of K-means"). `cluster_scores` asks k-means for as many clusters as settings and
+# reports:
 #
 # - **homogeneity**: each cluster holds contexts of a single environment (1 = pure clusters);
 # - **completeness**: all contexts of one environment fall in a single cluster;
@@ -193,11 +215,11 @@ plt.show()
 # has but we did not analyse get a row with only the paper's numbers.
 
 # %%
-scores = {
-    paper.METHOD_NAMES.get(m, m): cluster_scores(contexts[m].Z, contexts[m].labels, seed=SEED)
-    for m in ANALYSED
-}
-table = clustering_table(scores, paper=paper.CLUSTERING[cfg.env])
+scores = {m: cluster_scores(contexts[m].Z, contexts[m].labels, seed=SEED) for m in ANALYSED}
+table = clustering_table(
+    {paper.METHOD_NAMES.get(m, m): row for m, row in scores.items()},
+    paper=paper.CLUSTERING[cfg.env],
+)
 display(table)
 
 # %% [markdown]
@@ -205,6 +227,10 @@ display(table)
 # harmonic mean of homogeneity and completeness, so homogeneity 0 forces a v-measure of 0, and
 # homogeneity 1 with completeness $c$ forces $v = 2c / (1 + c)$. Solving $v = 2hc / (h + c)$
 # for $h$ gives the homogeneity the paper's other two columns imply:
+
+# %% tags=["remove-cell"]
+assert {row["homogeneity"] for row in paper.CLUSTERING[cfg.env].values()} <= {0.0, 1.0}
+assert any(r["homogeneity"] == 0 and r["v_measure"] > 0 for r in paper.CLUSTERING[cfg.env].values())
 
 # %%
 implied = pd.DataFrame(
@@ -225,7 +251,7 @@ display(implied.round(3))
 # compare the other four columns. The same five scores as bars:
 
 # %%
-fig = plot_scores_bar(scores, title=f"K-means on z_hat, {cfg.env}, {SCALE} scale")
+fig = plot_scores_bar(scores, title=f"k-means on z_hat, {cfg.env}, {SCALE} scale")
 plt.show()
 
 # %% [markdown]
@@ -247,37 +273,61 @@ display(pd.DataFrame(by_split).T.round(3))
 # ## Similarity to an anchor
 #
 # The paper's appendix ("Similarities Visualization") takes one $\hat z^i$ from the nominal
-# environment (mass 1) as an anchor, computes the similarity $w$ between it and contexts from
-# every environment, and draws one box per environment: the box spans the middle half of the
-# similarities, the whiskers the minimum and maximum. If the intervention module works, the
-# anchor's own environment should stand out.
+# environment (mass 1) as an anchor, computes the similarity $w^{i,j}$ between it and contexts
+# $\hat z^j$ from every environment, and draws one box per environment: the box spans the
+# middle half of the similarities, the whiskers the minimum and maximum. It reports that the
+# anchor's own environment stands out: its contexts are more similar to the anchor than those
+# of any other environment.
 #
 # We use the training setting closest to mass 1, length 1 (`anchor_label`), its first context
-# as the anchor, and every other context (the paper samples 200). The ACDE is averaged over 64
-# training states and all ensemble members (`context_distances`), and `similarity_weights`
-# normalises it by its standard deviation over all pairs before $w = \exp(-d / \beta)$, as in
-# training. Every method has a dynamics model, so $w$ is defined for all of them, including
-# the ones that never trained with it.
+# as the anchor, and every other context (the paper samples 200). The ACDE is averaged over
+# $n_{\mathrm{acde}} = 64$ training states and all ensemble members (`context_distances`), and
+# `similarity_weights` divides it by its standard deviation over all pairs before
+# $w = \exp(-d / \beta)$, as in training. Every method has a dynamics model, so $w$ is defined
+# for all of them, including the ones that never trained with it. In each panel the anchor's
+# setting is the red box, the solid line in a box the median and the dashed line the mean.
 
 # %%
 anchor = anchor_label(first)
+i_anchor = int(np.flatnonzero(first.labels == anchor)[0])  # the anchor: its first context
+others = np.arange(len(first)) != i_anchor
 print("anchor setting:", first.names[anchor])
-short = {k: v.replace("mass=", "m=").replace("length=", "l=") for k, v in first.names.items()}
 distances, weights = {}, {}
+ncols = min(3, len(ANALYSED))
+nrows = -(-len(ANALYSED) // ncols)
 fig, axes = plt.subplots(
-    1, len(ANALYSED), figsize=(4.2 * len(ANALYSED), 4.3), layout="constrained", squeeze=False
+    nrows, ncols, figsize=(4.6 * ncols, 4.4 * nrows), layout="constrained", squeeze=False
 )
-for ax, m in zip(axes[0], ANALYSED, strict=True):
+for ax, m in zip(axes.flat, ANALYSED, strict=False):
     c = contexts[m]
     distances[m] = context_distances(results[m], c.Z, seed=SEED)
     weights[m] = similarity_weights(torch.as_tensor(distances[m]), cfg.beta).numpy()
-    i = int(np.flatnonzero(c.labels == anchor)[0])
-    others = np.arange(len(c)) != i
     plot_similarity_boxes(
-        weights[m][i, others], c.labels[others], anchor, label_names=short, ax=ax, title=m
+        weights[m][i_anchor, others], c.labels[others], anchor, label_names=short, ax=ax, title=m
     )
-    ax.set_xlabel("setting (anchor in red)")
+for ax in list(axes.flat)[len(ANALYSED) :]:
+    ax.set_visible(False)
 plt.show()
+
+# Which setting's contexts are, by median, the most similar to the anchor?
+closest = {}
+for m in ANALYSED:
+    w, labels = weights[m][i_anchor, others], first.labels[others]
+    medians = {label: np.median(w[labels == label]) for label in np.unique(labels)}
+    closest[m] = max(medians, key=medians.get)
+stands_out = [m for m in ANALYSED if closest[m] == anchor]
+print("the anchor's own setting has the highest median w for:", ", ".join(stands_out) or "none")
+for m in ANALYSED:
+    if closest[m] != anchor:
+        print(f"  {m}: the highest median w is that of {short[closest[m]]}")
+
+# %% [markdown]
+# Whether the red box stands out, as in the paper's figure, depends on how well the models
+# have learned to use $\hat z$: the lines under the figure say, at this build's scale, for which
+# methods the anchor's own setting has the highest median similarity, and which setting wins
+# for the others. A setting that wins instead is one whose contexts the model treats like the
+# anchor's: $w$ measures what $f$ does with $\hat z$ (eq. 5), not the distance between the
+# true parameters, which the probes below compare it with.
 
 # %% [markdown]
 # ## The relational head on pairs
@@ -343,6 +393,10 @@ probes = pd.DataFrame(rows).T
 probes.index.name = "method"
 display(probes.round(3))
 
+# %% tags=["remove-cell"]
+_shares = probes[["env share", "episode share", "residual share"]].sum(axis=1)
+assert np.allclose(_shares, 1.0, atol=1e-6), _shares
+
 # %% [markdown]
 # The three variance shares add up to 1. A perfect context would have an environment share of
 # 1: no variation between the episodes of one environment, none within an episode.
@@ -352,21 +406,12 @@ display(probes.round(3))
 # The paper trains every model for 20 iterations of 50 epochs each, each epoch a full pass over
 # all data collected so far. The book preset trains far less, so that the whole book builds in
 # minutes; the smoke preset only checks that the code runs. Here is the training budget as
-# gradient steps (the paper's is computed from its protocol; ours is counted from the run):
-
+# gradient steps (the paper's is computed from its protocol by `Config.gradient_steps`; ours
+# is counted from the run):
 
 # %%
-def paper_steps(config):
-    """Gradient steps of a run without a step cap: every epoch one pass over the data so far."""
-    per_iteration = config.episodes_per_iteration * spec.episode_length
-    return sum(
-        config.epochs_per_iteration * max(1, per_iteration * (i + 1) // config.batch_size)
-        for i in range(config.iterations)
-    )
-
-
 ours_steps = sum(int(row["steps"]) for row in results["ria"].losses)
-protocol_steps = paper_steps(Config.for_scale("paper"))
+protocol_steps = Config.for_scale("paper").gradient_steps(spec.episode_length)
 print(f"gradient steps: ours ({SCALE}) {ours_steps}, paper protocol {protocol_steps}")
 print(f"our run trains on {ours_steps / protocol_steps:.2%} of the paper's gradient steps")
 ria_name, ablation = paper.METHOD_NAMES["ria"], paper.METHOD_NAMES["no_intervention"]
@@ -380,13 +425,20 @@ for metric in ("v_measure", "ari", "ami"):
         f" ours is {order} our no-intervention ablation ({ours_abl:.3f})"
     )
 
+# %% tags=["remove-cell"]
+# The budget the preset promises is the one the run took, and it is a small fraction of the
+# paper's; at this budget RIA's pooled ARI is far from the paper's.
+assert ours_steps == cfg.gradient_steps(spec.episode_length), ours_steps
+assert ours_steps / protocol_steps < 0.05, ours_steps / protocol_steps
+assert table.loc[ria_name, ("ari", "ours")] < table.loc[ria_name, ("ari", "paper")] - 0.2
+
 # %% [markdown]
 # The lines above say plainly how our numbers compare at this build's scale, from models
 # trained on a small fraction of the paper's gradient steps, on random-action data only
 # (`collect="random"`), with one seed: differences of a few hundredths are not meaningful
 # here. The settings analysed also differ from the paper's (which it does not state), and so
 # may the number of contexts, the policy that generated the histories, and the
-# standardisation of $\hat z$ before K-means (`cluster_scores(..., standardize=True)` tries
+# standardisation of $\hat z$ before k-means (`cluster_scores(..., standardize=True)` tries
 # the alternative).
 #
 # Chapter 8 answers the question with the stored **study**: the same analysis on models
@@ -407,10 +459,15 @@ for split in ("train", "test", "both"):
         f"over {int(t.loc['ria', 'seeds'])} seeds (paper {t.loc['ria', 'ari_paper']:.3f})"
     )
 
+# %% tags=["remove-cell"]
+_seeds = study[study["env"] == "pendulum"].groupby("method")["seed"].nunique()
+assert _seeds.between(3, 5).all(), _seeds
+
 # %% [markdown]
-# Pooling the training settings with the far-out test settings costs a lot of ARI: K-means
-# with K = 9 must split contexts whose test settings lie far outside the training range, and
-# the pooled score sits well below both the train-only and the test-only scores.
+# Pooling the training settings with the far-out test settings costs a lot of ARI: k-means
+# with as many clusters as settings (nine) must split contexts whose test settings lie far
+# outside the training range, and the pooled score sits well below both the train-only and the
+# test-only scores.
 
 # %% tags=["remove-cell"]
 _pooled = study_clustering_table(study, "pendulum", "both").loc["ria", "ari_mean"]
@@ -438,8 +495,8 @@ assert _pooled < min(_train, _test) - 0.1, (_pooled, _train, _test)
 # ### Exercise 1: v-measure from homogeneity and completeness
 #
 # Check the identity $v = 2hc / (h + c)$ on our own scores: compute the v-measure of **our
-# RIA row** from its homogeneity and completeness (from `scores`, whose keys are the paper's
-# method names) and store it in `answer_1`.
+# RIA row** from its homogeneity and completeness (from `scores`, keyed by our method names,
+# so `scores["ria"]`) and store it in `answer_1`.
 
 # %%
 from ria_core.exercises import check, solutions_enabled
@@ -449,12 +506,12 @@ answer_1 = None  # your code here
 # %% tags=["hide-cell"]
 # Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
 if solutions_enabled():
-    h, c_ = scores[ria_name]["homogeneity"], scores[ria_name]["completeness"]
+    h, c_ = scores["ria"]["homogeneity"], scores["ria"]["completeness"]
     answer_1 = 2 * h * c_ / (h + c_)
 
 # %%
 hint_1 = "h and c from our RIA row of scores, in 2hc / (h + c)"
-if check("answer_1", answer_1, scores[ria_name]["v_measure"], hint=hint_1):
+if check("answer_1", answer_1, scores["ria"]["v_measure"], hint=hint_1):
     print(f"v = {answer_1:.3f}")
 
 # %% [markdown]
@@ -490,7 +547,7 @@ if check("answer_2", answer_2, expected, tol=1e-6, hint=hint_2):
 #
 # The AUROC of a score is the probability that a random same-environment pair scores higher
 # than a random different-environment pair (ties count one half). Compute it for RIA's
-# similarities **to the anchor only**: `w = weights["ria"][i]` with `i` the anchor context used
+# similarities **to the anchor only**: `w = weights["ria"][i_anchor]`, the anchor context used
 # above, comparing contexts of the anchor's setting (other than the anchor itself) with
 # contexts of every other setting. Store it in `answer_3`.
 
@@ -501,15 +558,13 @@ answer_3 = None  # your code here
 # Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
 if solutions_enabled():
     c = contexts["ria"]
-    i = int(np.flatnonzero(c.labels == anchor)[0])
-    w = weights["ria"][i]
-    same = (c.labels == anchor) & (np.arange(len(c)) != i)
+    w = weights["ria"][i_anchor]
+    same = (c.labels == anchor) & (np.arange(len(c)) != i_anchor)
     pos, neg = w[same], w[c.labels != anchor]
     answer_3 = np.mean((pos[:, None] > neg[None, :]) + 0.5 * (pos[:, None] == neg[None, :]))
 
 # %%
 ria_labels = contexts["ria"].labels
-i_anchor = int(np.flatnonzero(ria_labels == anchor)[0])
 keep = np.arange(len(ria_labels)) != i_anchor
 expected = roc_auc_score(ria_labels[keep] == anchor, weights["ria"][i_anchor][keep])
 hint_3 = "leave the anchor itself out, and count ties one half"
@@ -519,10 +574,12 @@ if check("answer_3", answer_3, expected, hint=hint_3):
 # %% [markdown]
 # ## Summary
 #
-# - The paper judges $\hat z$ by K-means against the true environment ids (homogeneity,
+# - The paper judges $\hat z$ by k-means against the true environment ids (homogeneity,
 #   completeness, v-measure, ARI, AMI), by PCA / t-SNE pictures and by box plots of the
 #   similarity $w$ to an anchor from the nominal environment. `cluster_scores`,
-#   `clustering_table`, `plot_embedding` and `plot_similarity_boxes` reproduce each.
+#   `clustering_table`, `plot_embedding_grid` and `plot_similarity_boxes` reproduce each; a
+#   PCA fitted on the training settings keeps one far test setting from squeezing the rest,
+#   and `context_explorer` gives an interactive map with every context's setting and episode.
 # - The paper does not say which settings it analysed; `analysis_settings` makes ours explicit
 #   (five spread training settings, one per test group), and every method is probed on the same
 #   random-action episodes.

@@ -443,3 +443,172 @@ def _subset(c, rows):
         traj_ids=c.traj_ids[rows],
         is_test=c.is_test[rows],
     )
+
+
+def test_plot_embedding_grid_one_panel_per_method_one_legend(rng):
+    from ria_core.analysis import plot_embedding_grid
+
+    c = _far_setting_contexts(rng)
+    fig = plot_embedding_grid({"a": c, "b": c, "c": c, "d": c}, "pca", ncols=3)
+    try:
+        visible = [ax for ax in fig.axes if ax.get_visible()]
+        assert [ax.get_title() for ax in visible] == ["a", "b", "c", "d"]
+        assert len(fig.axes) == 6  # a 2 x 3 grid, the last two hidden
+        assert all(ax.get_legend() is None for ax in fig.axes)
+        texts = [t.get_text() for t in fig.legends[0].get_texts()]
+        assert texts == ["train a", "train b", "train c", "train d", "test far"] + [
+            "train setting",
+            "test setting",
+        ]
+        assert all(_n_points(ax) == 50 for ax in visible)
+    finally:
+        plt.close(fig)
+    with pytest.raises(ValueError, match="empty"):
+        plot_embedding_grid({})
+
+
+# --- chapter 3: pair kinds, block means and the ACDE figures ------------------------------------
+
+
+def test_pair_masks_split_the_off_diagonal_pairs_by_kind():
+    from ria_core.analysis import PAIR_KINDS, pair_masks
+
+    # Trajectories 0 and 1 share setting 7; trajectory 2 has setting 8.
+    traj = np.array([0, 0, 1, 2])
+    env = np.array([7, 7, 7, 8])
+    masks = pair_masks(traj, env)
+    assert list(masks) == list(PAIR_KINDS)
+    pairs = {kind: {tuple(p) for p in np.argwhere(m)} for kind, m in masks.items()}
+    assert pairs["same trajectory"] == {(0, 1), (1, 0)}
+    assert pairs["same setting, other trajectory"] == {(0, 2), (2, 0), (1, 2), (2, 1)}
+    assert pairs["different settings"] == {(i, 3) for i in range(3)} | {(3, i) for i in range(3)}
+    # Every off-diagonal pair is of exactly one kind.
+    total = sum(m.astype(int) for m in masks.values())
+    np.testing.assert_array_equal(total, 1 - np.eye(4, dtype=int))
+    with pytest.raises(ValueError, match="two different env_ids"):
+        pair_masks(np.array([0, 0]), np.array([1, 2]))
+    with pytest.raises(ValueError, match=r"\[N\]"):
+        pair_masks(np.array([0, 1]), np.array([1]))
+
+
+def test_block_means_by_hand():
+    from ria_core.analysis import block_means
+
+    d = np.array(
+        [
+            [0.0, 1.0, 4.0],
+            [1.0, 0.0, 6.0],
+            [4.0, 6.0, 0.0],
+        ]
+    )
+    means, labels = block_means(d, np.array(["b", "b", "a"]))
+    np.testing.assert_array_equal(labels, ["a", "b"])
+    # "a" has one row: no pair of two different rows inside it.
+    assert np.isnan(means[0, 0])
+    assert means[1, 1] == pytest.approx(1.0)  # d[0, 1] and d[1, 0]; the zero diagonal left out
+    assert means[0, 1] == pytest.approx(5.0) == means[1, 0]  # (4 + 6) / 2
+    with pytest.raises(ValueError, match=r"\[N, N\]"):
+        block_means(d[:2], np.array([0, 0, 1]))
+
+
+def test_plot_acde_blocks_draws_the_matrix_and_the_block_means():
+    from ria_core.analysis import plot_acde_blocks
+
+    # Two trajectories of two rows each; settings (1, 1) and (e, 1): log distance 1.
+    d = np.array(
+        [
+            [0.0, 0.1, 2.0, 2.0],
+            [0.1, 0.0, 2.0, 2.0],
+            [2.0, 2.0, 0.0, 0.3],
+            [2.0, 2.0, 0.3, 0.0],
+        ]
+    )
+    params = np.array([[1.0, 1.0], [1.0, 1.0], [np.e, 1.0], [np.e, 1.0]])
+    fig = plot_acde_blocks(d, np.array([5, 5, 9, 9]), params)
+    try:
+        heat, scatter = fig.axes[0], fig.axes[1]
+        np.testing.assert_array_equal(heat.images[0].get_array(), d)
+        between, within = (c.get_offsets() for c in scatter.collections)
+        np.testing.assert_allclose(between, [[1.0, 2.0]])
+        np.testing.assert_allclose(within, [[0.0, 0.1], [0.0, 0.3]])
+        assert [t.get_text() for t in scatter.get_legend().get_texts()] == [
+            "two trajectories",
+            "within one trajectory",
+        ]
+    finally:
+        plt.close(fig)
+    with pytest.raises(ValueError, match="positive params"):
+        plot_acde_blocks(d, np.array([5, 5, 9, 9]), -params)
+
+
+def test_plot_cost_curves_guide_grows_as_b_squared_through_the_last_point():
+    from ria_core.analysis import plot_cost_curves
+
+    timings = {"slow": {4: 0.004, 8: 0.010}, "fast": {4: 0.001, 8: 0.002, 16: 0.005}}
+    fig = plot_cost_curves(timings, labels={"slow": "the loop"}, guide="fast")
+    try:
+        ax = fig.axes[0]
+        slow, fast, guide = ax.lines
+        np.testing.assert_allclose(slow.get_ydata(), [4.0, 10.0])  # milliseconds
+        np.testing.assert_allclose(guide.get_xdata(), [4, 8, 16])
+        np.testing.assert_allclose(guide.get_ydata(), [5.0 / 16, 5.0 / 4, 5.0])
+        assert [t.get_text() for t in ax.get_legend().get_texts()][:2] == ["the loop", "fast"]
+    finally:
+        plt.close(fig)
+    with pytest.raises(ValueError, match="guide must be one of"):
+        plot_cost_curves(timings, guide="acde")
+
+
+def test_plot_subsample_errors_anchors_the_finite_population_curve():
+    from ria_core.analysis import plot_subsample_errors
+
+    errors = {2: np.array([0.3, 0.5]), 8: np.array([0.1, 0.1])}
+    fig = plot_subsample_errors(errors, {2: 0.2, 8: 0.05}, n_total=16)
+    try:
+        ax = fig.axes[0]
+        curve = ax.lines[-1]
+        fpc = np.sqrt((16 - np.array([2, 8])) / (np.array([2, 8]) * 15))
+        np.testing.assert_allclose(curve.get_ydata(), 0.4 * fpc / fpc[0])
+        np.testing.assert_allclose(ax.lines[-2].get_ydata(), [0.2, 0.05])
+    finally:
+        plt.close(fig)
+    with pytest.raises(ValueError, match="n_total - 1"):
+        plot_subsample_errors(errors, {2: 0.2, 8: 0.05}, n_total=8)
+
+
+def test_plot_distance_to_similarity_one_histogram_per_kind_present():
+    from ria_core.analysis import pair_masks, plot_distance_to_similarity
+
+    traj = np.array([0, 0, 1, 1])
+    env = np.array([0, 0, 1, 1])  # no two trajectories share a setting
+    d = np.abs(np.arange(4)[:, None] - np.arange(4)[None, :]).astype(float)
+    w = np.exp(-d / (0.6 * d.std()))
+    fig = plot_distance_to_similarity(d, w, 0.6, pair_masks(traj, env), betas=(0.6, 2.0))
+    try:
+        curves, hists = fig.axes
+        assert len(curves.lines) == 3  # two beta curves and the batch's points
+        np.testing.assert_allclose(curves.lines[-1].get_ydata(), w[~np.eye(4, dtype=bool)])
+        labels = [t.get_text() for t in hists.get_legend().get_texts()]
+        assert labels == ["same trajectory", "different settings"]
+    finally:
+        plt.close(fig)
+    with pytest.raises(ValueError, match="constant"):
+        plot_distance_to_similarity(np.zeros((2, 2)), np.ones((2, 2)), 0.6, {})
+
+
+def test_plot_state_effect_shares_the_bins_of_all_groups(rng):
+    from ria_core.analysis import plot_state_effect
+
+    grid = np.linspace(-1, 1, 5)
+    groups = {"z = -1": rng.normal(-1, 0.1, 100), "z = +1": rng.normal(1, 0.1, 100)}
+    fig = plot_state_effect(grid, 2 * grid, groups, s_star=0.0)
+    try:
+        left, right = fig.axes
+        np.testing.assert_allclose(left.lines[0].get_ydata(), 2 * grid)
+        assert [t.get_text() for t in right.get_legend().get_texts()] == list(groups)
+        edges = [p.get_path().vertices[:, 0] for p in right.patches]
+        assert edges[0].min() == pytest.approx(edges[1].min())  # one set of bins for both
+    finally:
+        plt.close(fig)
+    with pytest.raises(ValueError, match="empty"):
+        plot_state_effect(grid, grid, {})

@@ -7,19 +7,38 @@ Everything here takes plain numpy arrays (``Z`` ``[N, dz]``, ``labels`` / ``env_
 from .clustering import METRICS, cluster_scores, clustering_table, kmeans_labels
 from .contexts import Contexts, analysis_settings, collect_contexts, load_contexts, save_contexts
 from .plots import (
+    PAIR_KIND_COLOURS,
     embed_2d,
     method_colors,
+    plot_acde_blocks,
+    plot_cost_curves,
+    plot_distance_to_similarity,
     plot_embedding,
+    plot_embedding_grid,
     plot_pair_scores,
     plot_scores_bar,
     plot_similarity_boxes,
+    plot_state_effect,
+    plot_subsample_errors,
     setting_colors,
     setting_legend_handles,
 )
-from .probes import distance_rank_correlation, pair_auroc, probe_r2, variance_decomposition
+from .probes import (
+    PAIR_KINDS,
+    block_means,
+    distance_rank_correlation,
+    pair_auroc,
+    pair_masks,
+    probe_r2,
+    variance_decomposition,
+)
+from .report import anchor_label, context_distances, head_scores
 
 __all__ = [
     "Contexts",
+    "anchor_label",
+    "context_distances",
+    "head_scores",
     "analysis_settings",
     "collect_contexts",
     "load_contexts",
@@ -33,6 +52,7 @@ __all__ = [
     "method_colors",
     "pair_auroc",
     "plot_embedding",
+    "plot_embedding_grid",
     "plot_pair_scores",
     "plot_scores_bar",
     "plot_similarity_boxes",
@@ -40,4 +60,13 @@ __all__ = [
     "setting_colors",
     "setting_legend_handles",
     "variance_decomposition",
+    "PAIR_KINDS",
+    "block_means",
+    "pair_masks",
+    "PAIR_KIND_COLOURS",
+    "plot_acde_blocks",
+    "plot_cost_curves",
+    "plot_distance_to_similarity",
+    "plot_state_effect",
+    "plot_subsample_errors",
 ]

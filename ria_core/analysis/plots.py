@@ -8,7 +8,7 @@ Close figures you no longer need (``plt.close(fig)``): pyplot keeps every open f
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -21,7 +21,10 @@ from sklearn.decomposition import PCA
 from sklearn.manifold import TSNE
 
 from .clustering import METRICS
-from .probes import pair_auroc
+from .probes import block_means, pair_auroc
+
+if TYPE_CHECKING:  # annotations only: contexts.py imports the rollout machinery
+    from .contexts import Contexts
 
 MAX_LEGEND_LABELS = 12
 """Up to this many environments get a legend entry each; more get a colorbar instead."""
@@ -320,6 +323,65 @@ def plot_embedding(
     return fig
 
 
+def plot_embedding_grid(
+    contexts_by_method: Mapping[str, Contexts],
+    method: Literal["pca", "tsne"] = "pca",
+    label_names: Mapping | None = None,
+    seed: int = 0,
+    train_view: bool = True,
+    ncols: int = 3,
+) -> Figure:
+    """One :func:`plot_embedding` panel per method, with one legend for the whole grid.
+
+    Args:
+        contexts_by_method: ``{method name: Contexts}``, all from the same settings (their
+            ``labels`` and ``is_test`` decide the colours and the legend; the first method's
+            are used for the legend).
+        method: ``"pca"`` or ``"tsne"``.
+        label_names: ``{label: display name}``; default each ``Contexts``' own ``names``.
+        seed: ``random_state`` of the projections.
+        train_view: passed to every panel (see :func:`plot_embedding`).
+        ncols: panels per row (fewer when there are fewer methods).
+
+    Returns:
+        The figure: one axes per method (spare axes of the last row hidden) and a legend.
+    """
+    if not contexts_by_method:
+        raise ValueError("contexts_by_method is empty: give at least one method's Contexts")
+    if ncols < 1:
+        raise ValueError(f"ncols must be a positive integer, got {ncols!r}")
+    names = list(contexts_by_method)
+    ncols = min(ncols, len(names))
+    nrows = -(-len(names) // ncols)
+    fig, axes = plt.subplots(
+        nrows, ncols, figsize=(4.4 * ncols + 2.2, 4.0 * nrows), layout="constrained", squeeze=False
+    )
+    for ax, name in zip(axes.flat, names, strict=False):
+        c = contexts_by_method[name]
+        plot_embedding(
+            c.Z,
+            c.labels,
+            method=method,
+            is_test=c.is_test,
+            label_names=label_names or c.names,
+            seed=seed,
+            ax=ax,
+            title=name,
+            train_view=train_view,
+            legend=False,
+        )
+    for ax in list(axes.flat)[len(names) :]:
+        ax.set_visible(False)
+    first = contexts_by_method[names[0]]
+    fig.legend(
+        handles=setting_legend_handles(first.labels, first.is_test, label_names or first.names),
+        loc="outside right upper",
+        frameon=False,
+        fontsize="small",
+    )
+    return fig
+
+
 def plot_similarity_boxes(
     w: np.ndarray,
     labels: np.ndarray,
@@ -560,3 +622,275 @@ def method_colors(methods: Iterable[str]) -> dict[str, str]:
     for name in names:
         colours[name] = _METHOD_PALETTE.get(name.lower()) or next(spare)
     return colours
+
+
+# --- figures of chapter 3: the ACDE --------------------------------------------------------------
+
+PAIR_KIND_COLOURS: dict[str, str] = {
+    "same trajectory": "#1f77b4",  # blue
+    "same setting, other trajectory": "#2ca02c",  # green
+    "different settings": "#d62728",  # red
+}
+"""One colour per kind of pair of :func:`~ria_core.analysis.probes.pair_masks`."""
+
+
+def plot_state_effect(
+    grid: np.ndarray,
+    cde: np.ndarray,
+    states_by_group: Mapping[str, np.ndarray],
+    s_star: float | None = None,
+) -> Figure:
+    """How a direct effect depends on the state, and which states each group visits.
+
+    Left: the CDE as a function of a scalar state; right: one density histogram of the
+    states of each group (e.g. of each environment), on shared bins. A dotted line marks
+    ``s_star`` (e.g. where the CDE changes sign) in both panels.
+
+    Args:
+        grid: ``[G]`` states at which ``cde`` is given, increasing.
+        cde: ``[G]`` direct effect at each state of ``grid``.
+        states_by_group: ``{legend label: [n_g] states}``, one histogram per entry.
+        s_star: a state to mark, or ``None``.
+
+    Returns:
+        The figure, two axes; each has its own legend (their entries differ).
+    """
+    grid = np.asarray(grid, dtype=float)
+    cde = np.asarray(cde, dtype=float)
+    if grid.ndim != 1 or cde.shape != grid.shape:
+        raise ValueError(f"grid and cde must both be [G], got {grid.shape} and {cde.shape}")
+    if not states_by_group:
+        raise ValueError("states_by_group is empty: give at least one group of states")
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 3.6), layout="constrained")
+    left.plot(grid, cde, "k-", label="CDE(s)")
+    left.axhline(0, color="gray", lw=0.8)
+    right_states = np.concatenate([np.ravel(s) for s in states_by_group.values()])
+    bins = np.histogram_bin_edges(right_states, bins=40)
+    for label, states in states_by_group.items():
+        right.hist(np.ravel(states), bins=bins, histtype="step", density=True, label=label)
+    if s_star is not None:
+        for ax in (left, right):
+            ax.axvline(s_star, color="gray", ls=":", label="$s^*$" if ax is left else None)
+    left.set(xlabel="state $s_t$", ylabel="CDE", title="the direct effect depends on the state")
+    right.set(xlabel="state $s_t$", ylabel="density", title="the states each group visits")
+    left.legend(fontsize=8)
+    right.legend(fontsize=8)
+    return fig
+
+
+def plot_acde_blocks(
+    d: np.ndarray,
+    traj_ids: np.ndarray,
+    params: np.ndarray,
+    log: bool = True,
+) -> Figure:
+    """An ACDE matrix with its trajectory blocks, and its block means against the physics.
+
+    Left: the matrix as a heatmap, with white lines between runs of equal ``traj_ids`` (sort
+    the rows by trajectory first, so that each trajectory is one block). Right: for every pair
+    of trajectories the mean of ``d`` over their block (:func:`~ria_core.analysis.probes.
+    block_means`) against the Euclidean distance of their true parameters, and, at parameter
+    distance 0, the mean within each trajectory.
+
+    Args:
+        d: ``[N, N]`` ACDE distances between the contexts of a batch.
+        traj_ids: ``[N]`` trajectory of every row.
+        params: ``[N, p]`` true parameters of every row's setting (``[N]`` if ``p == 1``).
+        log: compare ``log(params)`` (a 10 % change counts the same at any size).
+
+    Returns:
+        The figure, two axes: ``axes[0].images[0]`` is the heatmap, ``axes[1].collections``
+        the pairs of trajectories (first) and the within-trajectory means (second).
+    """
+    d = np.asarray(d, dtype=float)
+    traj_ids = np.asarray(traj_ids)
+    n = len(traj_ids)
+    if d.shape != (n, n):
+        raise ValueError(f"d must be [N, N] with N = len(traj_ids) = {n}, got {d.shape}")
+    P = np.asarray(params, dtype=float).reshape(n, -1)
+    if log:
+        if np.any(P <= 0):
+            raise ValueError("log=True needs positive params; pass log=False")
+        P = np.log(P)
+    means, labels = block_means(d, traj_ids)
+    first_row = [int(np.flatnonzero(traj_ids == t)[0]) for t in labels]
+    P_traj = P[first_row]  # [G, p] one parameter vector per trajectory
+    param_dist = np.linalg.norm(P_traj[:, None] - P_traj[None, :], axis=-1)
+
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11.5, 4.6), layout="constrained")
+    im = left.imshow(d, cmap="viridis")
+    for edge in np.flatnonzero(traj_ids[1:] != traj_ids[:-1]) + 0.5:
+        left.axhline(edge, color="w", lw=0.4)
+        left.axvline(edge, color="w", lw=0.4)
+    left.set(xlabel="context $j$", ylabel="context $i$", title="ACDE matrix of one batch (eq. 5)")
+    fig.colorbar(im, ax=left, shrink=0.85)
+    iu = np.triu_indices(len(labels), k=1)
+    right.scatter(param_dist[iu], means[iu], s=14, label="two trajectories")
+    right.scatter(
+        np.zeros(len(labels)), np.diag(means), s=14, marker="x", label="within one trajectory"
+    )
+    right.set(
+        xlabel="distance of the true settings" + (" (log parameters)" if log else ""),
+        ylabel="mean ACDE of the block",
+        title="ACDE against the physics",
+    )
+    right.legend(fontsize=8)
+    return fig
+
+
+def plot_cost_curves(
+    timings: Mapping[str, Mapping[int, float]],
+    labels: Mapping[str, str] | None = None,
+    guide: str | None = None,
+    ax: Axes | None = None,
+    title: str | None = None,
+) -> Figure:
+    """Wall times against the batch size on log-log axes, with an optional ``B^2`` guide.
+
+    Args:
+        timings: ``{way: {B: seconds}}``, one line per way of computing (drawn in ms).
+        labels: ``{way: legend label}``; default the keys.
+        guide: a key of ``timings``: draw ``t proportional to B^2`` through its point at its
+            largest ``B`` (dotted black), or ``None`` for no guide.
+        ax: axes to draw on; default a new figure.
+        title: axes title.
+
+    Returns:
+        The figure; ``ax.lines`` holds one line per way, then the guide.
+    """
+    if not timings or not all(timings.values()):
+        raise ValueError("timings is empty or holds a way with no timing")
+    if guide is not None and guide not in timings:
+        raise ValueError(f"guide must be one of {list(timings)} or None, got {guide!r}")
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(6.2, 4.0), layout="constrained")
+    fig = ax.figure
+    for i, (way, times) in enumerate(timings.items()):
+        marker = "os^vDp"[i % 6]
+        bs = sorted(times)
+        label = labels.get(way, way) if labels else way
+        ax.loglog(bs, [1e3 * times[b] for b in bs], f"{marker}-", label=label)
+    if guide is not None:
+        bs = np.array(sorted(timings[guide]), dtype=float)
+        anchor = 1e3 * timings[guide][int(bs[-1])]
+        ax.loglog(bs, anchor * (bs / bs[-1]) ** 2, "k:", label=r"$\propto B^2$")
+    ax.set(xlabel="batch size $B$", ylabel="time (ms), best of a few")
+    if title is not None:
+        ax.set_title(title, fontsize=10)
+    ax.legend(fontsize=8)
+    return fig
+
+
+def plot_subsample_errors(
+    errors: Mapping[int, np.ndarray],
+    mean_errors: Mapping[int, float],
+    n_total: int,
+    ax: Axes | None = None,
+) -> Figure:
+    """Relative error of an average over ``n`` of ``n_total`` states, against ``n``.
+
+    Draws the mean and standard deviation of the single draws' errors, the error of the
+    average of the draws, and the finite-population curve
+    ``sqrt((n_total - n) / (n (n_total - 1)))``, scaled to pass through the single-draw mean
+    at the smallest ``n`` (the standard deviation of a mean of ``n`` values drawn without
+    replacement from ``n_total`` is proportional to it).
+
+    Args:
+        errors: ``{n: [draws] relative errors of single draws}``.
+        mean_errors: ``{n: relative error of the average of those draws}``, same keys.
+        n_total: number of states the draws were taken from (every ``n`` must be smaller).
+        ax: axes to draw on; default a new figure.
+
+    Returns:
+        The figure; ``ax.lines`` holds the single draws' means, the average's errors and the
+        curve, in that order.
+    """
+    ns = np.array(sorted(errors))
+    if len(ns) == 0 or set(mean_errors) != set(errors):
+        raise ValueError("errors and mean_errors must share the same, non-empty set of n")
+    if ns[0] < 1 or ns[-1] >= n_total:
+        raise ValueError(f"every n must lie in 1 .. n_total - 1 = {n_total - 1}, got {list(ns)}")
+    single = np.array([np.mean(errors[n]) for n in ns])
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(6.2, 4.0), layout="constrained")
+    fig = ax.figure
+    n_draws = len(np.ravel(errors[ns[0]]))
+    ax.errorbar(
+        ns,
+        single,
+        yerr=[np.std(errors[n]) for n in ns],
+        fmt="o-",
+        capsize=3,
+        label=f"one draw (mean and sd over {n_draws})",
+    )
+    ax.plot(ns, [mean_errors[n] for n in ns], "s--", label=f"average of the {n_draws} draws")
+    fpc = np.sqrt((n_total - ns) / (ns * (n_total - 1)))
+    curve_label = r"$\propto \sqrt{(n_{\mathrm{acde}}-n)/(n(n_{\mathrm{acde}}-1))}$"
+    ax.plot(ns, fpc * single[0] / fpc[0], "k:", label=curve_label)
+    ax.set(xscale="log", yscale="log", xlabel="states averaged over, $n$", ylabel="relative error")
+    ax.minorticks_off()
+    ax.set_xticks(ns, labels=[str(n) for n in ns])
+    ax.set_title(rf"state-subsample estimate of the ACDE ($n_{{\mathrm{{acde}}}}$ = {n_total})")
+    ax.legend(fontsize=8)
+    return fig
+
+
+def plot_distance_to_similarity(
+    d: np.ndarray,
+    w: np.ndarray,
+    beta: float,
+    masks: Mapping[str, np.ndarray],
+    betas: Iterable[float] = (0.2, 0.6, 1.0, 2.0),
+) -> Figure:
+    """The map ``w = exp(-d / (beta std(d)))`` and the similarities it gives each kind of pair.
+
+    Left: the curve ``exp(-x / beta)`` for each of ``betas`` over the normalised distance
+    ``x = d / std(d)``, and the off-diagonal pairs of the batch as points. Right: one density
+    histogram of ``w`` per kind of pair that occurs (kinds with an empty mask are left out),
+    in the colours of :data:`PAIR_KIND_COLOURS`.
+
+    Args:
+        d: ``[N, N]`` distances of the batch.
+        w: ``[N, N]`` their similarities (``similarity_weights(d, beta)``).
+        beta: the ``beta`` that gave ``w``.
+        masks: ``{kind: [N, N] bool}``, e.g. :func:`~ria_core.analysis.probes.pair_masks`.
+        betas: the ``beta`` of each curve of the left panel.
+
+    Returns:
+        The figure, two axes with a legend each (a curve per ``beta`` on the left, a kind of
+        pair per histogram on the right).
+    """
+    d = np.asarray(d, dtype=float)
+    w = np.asarray(w, dtype=float)
+    n = len(d)
+    if d.shape != (n, n) or w.shape != (n, n):
+        raise ValueError(f"d and w must both be [N, N], got {d.shape} and {w.shape}")
+    if not beta > 0:
+        raise ValueError(f"beta must be positive, got {beta!r}")
+    spread = d.std()
+    if not spread > 0:
+        raise ValueError("d is constant: its spread std(d) is 0, so d / std(d) is undefined")
+    off = ~np.eye(n, dtype=bool)
+    d_norm = d / spread
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 3.8), layout="constrained")
+    x = np.linspace(0, max(3.0, float(d_norm.max())), 200)
+    for b in betas:
+        left.plot(x, np.exp(-x / b), label=rf"$\beta$ = {b}")
+    left.plot(
+        d_norm[off], w[off], ".", ms=2, color="k", alpha=0.3, label=rf"this batch, $\beta$ = {beta}"
+    )
+    left.set(xlabel=r"$d / \mathrm{std}(d)$", ylabel="$w$", title="distance to similarity")
+    left.legend(fontsize=8)
+    bins = np.linspace(0, 1, 41)
+    for kind, mask in masks.items():
+        mask = np.asarray(mask, dtype=bool)
+        if mask.shape != (n, n):
+            raise ValueError(f"mask {kind!r} must be [N, N] = ({n}, {n}), got {mask.shape}")
+        if mask.any():
+            colour = PAIR_KIND_COLOURS.get(kind)
+            right.hist(
+                w[mask], bins=bins, density=True, histtype="step", lw=1.5, color=colour, label=kind
+            )
+    right.set(xlabel=rf"$w$ ($\beta$ = {beta})", ylabel="density", title="similarity by pair")
+    right.legend(fontsize=8)
+    return fig
