@@ -27,8 +27,8 @@
 # - what the ACDE matrix of a trained RIA model looks like on a mini-batch of pendulum data;
 # - how the $B \times B$ matrix is computed in one vectorised call, why late injection of $z$
 #   makes it cheap, and what it costs as the batch grows;
-# - why one batch can show two trajectories of one setting *farther* apart than trajectories of
-#   different settings, and how often that happens;
+# - when one batch can show two trajectories of one setting *farther* apart than trajectories
+#   of different settings, and how often the model of this build does;
 # - how accurate the cheaper estimate from a subset of the states (`n_states`) is;
 # - how distances become the similarities $w$ of eq. 6 (`similarity_weights`).
 #
@@ -48,7 +48,17 @@ import torch
 from IPython.display import Markdown, display
 
 from ria_core import Config
-from ria_core.analysis import distance_rank_correlation, pair_auroc
+from ria_core.analysis import (
+    block_means,
+    distance_rank_correlation,
+    pair_auroc,
+    pair_masks,
+    plot_acde_blocks,
+    plot_cost_curves,
+    plot_distance_to_similarity,
+    plot_state_effect,
+    plot_subsample_errors,
+)
 from ria_core.causal import TransitionSCM, cde_closed_form
 from ria_core.config import current_scale
 from ria_core.data import SegmentSampler
@@ -60,7 +70,7 @@ from ria_core.training import read_config
 SCALE = current_scale()
 # Timing and Monte-Carlo sizes. Smoke only checks that every cell runs.
 if SCALE == "smoke":
-    TIMING_B = (4, 8, 16)  # batch sizes B (= S) whose cost is measured
+    TIMING_B = (4, 8, 16)  # batch sizes B (= n_acde) whose cost is measured
     LOOP_B = (4, 8)  # B at which the per-pair Python loop is timed too
     REPEATS = 2  # timing repetitions (the best is kept)
     N_DRAWS = 8  # random state subsets per n_states
@@ -109,8 +119,7 @@ print("scale:", SCALE)
 # The next state is a vector, and eq. 5 does not say how $|\cdot|$ treats it. `ria_core` takes
 # the mean absolute value over the state dimensions (an L1 distance divided by the dimension
 # $D_s$), measured in the model's *normalised* output space, where every dimension has unit
-# variance over the data. So for $n_{\mathrm{acde}}$ states (written $S$ in the code and the
-# rest of this chapter) and $B$ contexts,
+# variance over the data. So for $n_{\mathrm{acde}}$ states and $B$ contexts,
 #
 # $$
 # d^{i,j} = \frac{1}{n_{\mathrm{acde}}} \sum_{n=1}^{n_{\mathrm{acde}}} \frac{1}{D_s}
@@ -118,14 +127,15 @@ print("scale:", SCALE)
 # $$
 #
 # a $B \times B$ matrix, symmetric, with a zero diagonal. `acde(mean_fn, obs, act, z)` computes
-# it for any function `mean_fn(obs [N, ds], act [N, da], z [N, dz]) -> [N, d]`.
+# it for any function `mean_fn(obs [R, D_s], act [R, D_a], z [R, D_z]) -> [R, D_s]` that
+# predicts the mean next state of $R$ rows.
 
 # %% [markdown]
 # ## A toy with a closed form: a model linear in $z$
 #
 # Let the mean be linear in everything, $\mu(s, a, z) = A s + B a + C z$. Then the CDE is
 # $C(z^i - z^j)$ at *every* state: the states and actions cancel, and the ACDE is
-# $\frac{1}{d}\sum_c |[C(z^i - z^j)]_c|$, whatever states we average over. We check that
+# $\frac{1}{D_s}\sum_c |[C(z^i - z^j)]_c|$, whatever states we average over. We check that
 # `acde` returns exactly this.
 
 # %%
@@ -136,7 +146,7 @@ C_toy = torch.randn(DS, DZ, dtype=torch.float64)
 
 
 def linear_mean_fn(obs, act, z):
-    """The toy model mu = A s + B a + C z, row by row: [N, ds], [N, da], [N, dz] -> [N, ds]."""
+    """The toy model mu = A s + B a + C z, row by row: [R, D_s], [R, D_a], [R, D_z] -> [R, D_s]."""
     return obs @ A_toy.T + act @ B_toy.T + z @ C_toy.T
 
 
@@ -144,11 +154,15 @@ obs_toy = torch.randn(64, DS, dtype=torch.float64)
 act_toy = torch.randn(64, DA, dtype=torch.float64)
 z_toy = torch.randn(6, DZ, dtype=torch.float64)
 d_toy = acde(linear_mean_fn, obs_toy, act_toy, z_toy)
-diff = z_toy[:, None, :] - z_toy[None, :, :]  # [B, B, dz] z_j - z_k
-closed = (diff @ C_toy.T).abs().mean(dim=-1)  # [B, B] mean_c |C (z_j - z_k)|_c
+diff = z_toy[:, None, :] - z_toy[None, :, :]  # [B, B, D_z] z_i - z_j
+closed = (diff @ C_toy.T).abs().mean(dim=-1)  # [B, B] mean_c |C (z_i - z_j)|_c
 print(f"largest |acde - closed form|: {(d_toy - closed).abs().max():.2e}")
 other_states = acde(linear_mean_fn, 5 + 3 * obs_toy, act_toy, z_toy)
 print(f"same contexts, very different states: change {(other_states - d_toy).abs().max():.2e}")
+
+# %% tags=["remove-cell"]
+assert (d_toy - closed).abs().max() < 1e-12
+assert (other_states - d_toy).abs().max() < 1e-12
 
 # %% [markdown]
 # Both differences are at the level of floating-point rounding. For a linear model the
@@ -173,8 +187,8 @@ z_lv = torch.tensor(LEVELS, dtype=torch.float64)[:, None]
 d_scm = acde(scm.as_mean_fn(), s_obs, a_obs, z_lv)
 exact = np.array(
     [
-        [np.abs(cde_closed_form(scm, data["S"], data["A"], zj, zk)).mean() for zk in LEVELS]
-        for zj in LEVELS
+        [np.abs(cde_closed_form(scm, data["S"], data["A"], zi, zj)).mean() for zj in LEVELS]
+        for zi in LEVELS
     ]
 )
 print(f"largest |acde - exact| over the 4 x 4 matrix: {np.abs(d_scm.numpy() - exact).max():.2e}")
@@ -184,6 +198,12 @@ print(f"sign change of the CDE at s* = {s_star:.3f}")
 print(f"share of states below s*: {np.mean(data['S'] < s_star):.2f}")
 print(f"z = +1 vs z = -1: ACDE = mean |CDE| = {d_scm[3, 0]:.3f}")
 print(f"                  |mean CDE|       = {abs(cde_pair.mean()):.3f}")
+
+# %% tags=["remove-cell"]
+assert np.abs(d_scm.numpy() - exact).max() < 1e-12
+# The signed average understates the effect: states on both sides of s* cancel.
+assert 0.1 < np.mean(data["S"] < s_star) < 0.9
+assert abs(cde_pair.mean()) < 0.6 * float(d_scm[3, 0])
 
 # %% [markdown]
 # Averaging the signed CDE would let the states on both sides of $s^*$ cancel, and
@@ -197,32 +217,24 @@ print(f"                  |mean CDE|       = {abs(cde_pair.mean()):.3f}")
 # model will be used and where it was trained.
 
 # %%
-fig, axes = plt.subplots(1, 2, figsize=(11, 3.6))
 grid = np.linspace(data["S"].min(), data["S"].max(), 200)
-axes[0].plot(grid, cde_closed_form(scm, grid, 0.0, 1.0, -1.0), "k-", label="CDE(s), z: +1 vs -1")
-axes[0].axhline(0, color="gray", lw=0.8)
-axes[0].axvline(s_star, color="gray", ls=":", label="$s^*$")
-axes[0].set(xlabel="state $s_t$", ylabel="CDE", title="the direct effect depends on the state")
-axes[0].legend(fontsize=8)
-acde_by_env = {}
+acde_by_env, states_by_env = {}, {}
 for z in (-1.0, 1.0):
     mask = data["Z"] == z
     d_env = acde(scm.as_mean_fn(), s_obs[mask], a_obs[mask], z_lv)
-    acde_by_env[z] = float(d_env[3, 0])
-    axes[1].hist(
-        data["S"][mask],
-        bins=40,
-        histtype="step",
-        density=True,
-        label=f"states of z = {z:+.0f}: ACDE = {acde_by_env[z]:.2f}",
-    )
-axes[1].axvline(s_star, color="gray", ls=":")
-axes[1].set(xlabel="state $s_t$", ylabel="density", title="ACDE(+1, -1) on different states")
-axes[1].legend(fontsize=8)
-fig.tight_layout()
+    acde_by_env[z] = float(d_env[3, 0])  # the pair z = +1, z = -1 on this environment's states
+    states_by_env[f"states of z = {z:+.0f}: ACDE(+1, -1) = {acde_by_env[z]:.2f}"] = data["S"][mask]
+fig = plot_state_effect(grid, cde_closed_form(scm, grid, 0.0, 1.0, -1.0), states_by_env, s_star)
+fig.axes[0].set_title("CDE(s) of z = +1 vs z = -1", fontsize=10)
 plt.show()
 print(f"ACDE(+1, -1) on the states of z = -1: {acde_by_env[-1.0]:.3f}")
 print(f"ACDE(+1, -1) on the states of z = +1: {acde_by_env[1.0]:.3f}")
+
+# %% tags=["remove-cell"]
+# z = -1 lives nearer the sign change than z = +1, and the pair acts more alike on its states.
+near_star = {z: abs(np.mean(data["S"][data["Z"] == z]) - s_star) for z in (-1.0, 1.0)}
+assert near_star[-1.0] < near_star[1.0], near_star
+assert acde_by_env[-1.0] < 0.8 * acde_by_env[1.0], acde_by_env
 
 # %% [markdown]
 # ### Exercise 1: the linear toy by hand
@@ -238,13 +250,13 @@ answer_1 = None  # your code here
 # %% tags=["hide-cell"]
 # Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
 if solutions_enabled():
-    # The CDE is C (z_j - z_k) at every state; eq. 5 then takes the mean absolute value over dims.
+    # The CDE is C (z_i - z_j) at every state; eq. 5 then takes the mean absolute value over dims.
     answer_1 = float((C_toy[:, 0] - C_toy[:, 1]).abs().mean())
 
 # %%
 pair = torch.tensor([[1.0, 0.0], [0.0, 1.0]], dtype=torch.float64)
 expected_1 = float(acde(linear_mean_fn, obs_toy, act_toy, pair)[0, 1])
-if check("answer_1", answer_1, expected_1, hint="the CDE is C (z_j - z_k): abs, then mean"):
+if check("answer_1", answer_1, expected_1, hint="the CDE is C (z_i - z_j): abs, then mean"):
     print(f"ACDE = {answer_1:.4f}")
 
 # %% [markdown]
@@ -261,7 +273,7 @@ answer_2 = None  # your code here
 # %% tags=["hide-cell"]
 # Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
 if solutions_enabled():
-    # CDE(s) = (next_z + next_sz * s) (z_j - z_k) vanishes at s = -next_z / next_sz, for any pair.
+    # CDE(s) = (next_z + next_sz * s) (z_i - z_j) vanishes at s = -next_z / next_sz, for any pair.
     answer_2 = -scm.next_z / scm.next_sz
     near = (s_obs[:, 0] - answer_2).abs() < 0.05
     d_near = acde(scm.as_mean_fn(), s_obs[near], a_obs[near], z_lv)
@@ -281,10 +293,10 @@ if check(
 #
 # Now the real thing: a RIA model trained on pendulum data at this book's scale (shared with
 # the other chapters through `cached_run`). We draw one mini-batch the way the trainer does
-# (`SegmentSampler`: `segments_per_trajectory` random time steps from each of several
-# trajectories), encode each sample's history window into $\hat z$, and compute the ACDE
-# between all pairs of contexts, averaged over all the batch's own states and actions (eq. 5
-# with N = B).
+# (`SegmentSampler`: $n_{\mathrm{seg}}$ = `segments_per_trajectory` random time steps from
+# each of several trajectories), encode each sample's history window into $\hat z$, and
+# compute the ACDE between all pairs of contexts, averaged over all the batch's own states and
+# actions (eq. 5 with $n_{\mathrm{acde}} = B$).
 #
 # `model.mean_fn` is the ensemble's mean prediction (averaged over members) in the normalised
 # target space. To make structure visible we sort the samples by environment, here by the
@@ -307,93 +319,70 @@ params = [dataset.trajectories[i].params for i in dataset.flat["traj"][index]]
 gain = np.array([3 / (p["mass"] * p["length"] ** 2) for p in params])
 order = np.lexsort((dataset.flat["traj"][index], gain))  # by gain, then by trajectory
 batch = dataset.batch(index[order])
-same_traj = batch.same_trajectory().numpy()
-same_env = batch.same_environment().numpy()
 log_params = np.log([[p["mass"], p["length"]] for p in params])[order]
 with torch.no_grad():
     z = model.encode(batch.history)
     d = acde(model.mean_fn, batch.obs, batch.act, z)
+d_np = d.numpy()
 n_b = len(index)
 off = ~np.eye(n_b, dtype=bool)
+# The three kinds of pairs: one trajectory, one setting but two trajectories, two settings.
+masks = pair_masks(batch.traj.numpy(), batch.env_id.numpy())
+same_traj_pairs = masks["same trajectory"]
+shared_pairs = masks["same setting, other trajectory"]
+diff_env_pairs = masks["different settings"]
 print(f"batch: B = {n_b} samples from {len(np.unique(batch.traj))} trajectories")
 env_of_traj = {int(t): int(e) for t, e in zip(batch.traj, batch.env_id, strict=True)}
 envs = list(env_of_traj.values())
 n_shared = sum(envs[i] == envs[j] for i in range(len(envs)) for j in range(i + 1, len(envs)))
 print(f"pairs of trajectories that share a setting: {n_shared}")
-print(
-    f"pairs: {(same_traj & off).sum()} same-trajectory, "
-    f"{(same_env & ~same_traj).sum()} same-setting but different trajectory, "
-    f"{(~same_env).sum()} different settings"
-)
+print("pairs: " + "; ".join(f"{kind}: {mask.sum()}" for kind, mask in masks.items()))
 
 # %%
-d_np = d.numpy()
-traj_sorted = batch.traj.numpy()
-edges = np.flatnonzero(np.diff(traj_sorted)) + 0.5  # block boundaries
-blocks = np.unique(traj_sorted, return_index=True)[1]
-blocks.sort()
-block_id = np.searchsorted(blocks, np.arange(n_b), side="right") - 1
-n_blk = len(blocks)
-# Mean ACDE per pair of trajectories (the diagonal excludes the zero self-distances).
-block_mean = np.zeros((n_blk, n_blk))
-for p in range(n_blk):
-    for q in range(n_blk):
-        mask = (block_id[:, None] == p) & (block_id[None, :] == q) & off
-        block_mean[p, q] = d_np[mask].mean()
-param_dist = np.linalg.norm(log_params[blocks][:, None] - log_params[blocks][None, :], axis=-1)
-
-fig, axes = plt.subplots(1, 2, figsize=(11.5, 4.6))
-im = axes[0].imshow(d_np, cmap="viridis")
-for e in edges:
-    axes[0].axhline(e, color="w", lw=0.4)
-    axes[0].axvline(e, color="w", lw=0.4)
-axes[0].set(
-    xlabel="context $j$ (sorted by torque gain, then trajectory)",
-    ylabel="context $i$",
-    title="ACDE matrix of one batch (eq. 5)",
-)
-fig.colorbar(im, ax=axes[0], shrink=0.85)
-iu = np.triu_indices(n_blk, k=1)
-axes[1].scatter(param_dist[iu], block_mean[iu], s=14, label="two trajectories")
-axes[1].scatter(
-    np.zeros(n_blk), np.diag(block_mean), s=14, marker="x", label="within one trajectory"
-)
-axes[1].set(
-    xlabel=r"distance of the true settings, $\|\Delta \log(m, l)\|$",
-    ylabel="mean ACDE of the block",
-    title="ACDE against the physics",
-)
-axes[1].legend(fontsize=8)
-fig.tight_layout()
+fig = plot_acde_blocks(d_np, batch.traj.numpy(), log_params, log=False)
+fig.axes[0].set_xlabel("context $j$ (sorted by torque gain, then trajectory)")
+fig.axes[1].set_xlabel(r"distance of the true settings, $\|\Delta \log(m, l)\|$")
 plt.show()
 
-within = d_np[same_traj & off].mean()
-between = d_np[~same_traj].mean()
+within = d_np[same_traj_pairs].mean()
+between = d_np[~same_traj_pairs & off].mean()
 print(f"mean ACDE within a trajectory {within:.4f}, between trajectories {between:.4f}")
 print(f"ratio between / within: {between / within:.2f}")
-if (same_env & ~same_traj).any():
-    same_setting = d_np[same_env & ~same_traj].mean()
-    print(f"mean ACDE between two trajectories of one setting {same_setting:.4f}")
-    print(f"mean ACDE between different settings {d_np[~same_env].mean():.4f}")
-print(f"AUROC of -d for same-trajectory pairs: {pair_auroc(-d_np, same_traj):.3f}")
-rho = distance_rank_correlation(block_mean, log_params[blocks], log=False)
+if shared_pairs.any():
+    print(f"mean ACDE between two trajectories of one setting {d_np[shared_pairs].mean():.4f}")
+    print(f"mean ACDE between different settings {d_np[diff_env_pairs].mean():.4f}")
+d_auroc = pair_auroc(-d_np, same_traj_pairs)
+print(f"AUROC of -d for same-trajectory pairs: {d_auroc:.3f}")
+block_mean, block_traj = block_means(d_np, batch.traj.numpy())
+first_row = [int(np.flatnonzero(batch.traj.numpy() == t)[0]) for t in block_traj]
+rho = distance_rank_correlation(block_mean, log_params[first_row], log=False)
 print(f"Spearman rank correlation of block ACDE with the settings' distance: {rho:.3f}")
 
-# %% [markdown]
-# How to read the figure. If the context encoder and the model had learned what the paper hopes, the
-# matrix would be dark in the diagonal blocks (two windows of one trajectory have the same direct
-# effect, which the dist loss asks for) and would get brighter away from the diagonal, since
-# neighbouring blocks have similar torque gains. The printout above says how far that holds for
-# *this* model: the ratio of the mean distance between trajectories to the one within, the distance
-# between two trajectories of one setting (when the batch happens to hold such a pair: the training
-# data draw a setting per episode, so repeats are rare), the AUROC of $-d$ for telling
-# same-trajectory pairs from the others (0.5 is chance, 1 is perfect), and the rank correlation
-# between a trajectory pair's ACDE and the distance between their true settings (right panel). The
-# model, its training budget and the batch all come from the current scale, so the numbers change
-# with it; the paper reports no ACDE matrix to compare with.
+# %% tags=["remove-cell"]
+# The paragraph below: closer within a trajectory than between, on average, and by pair.
+assert between / within > 1.2, (between, within)
+assert d_auroc > 0.55, d_auroc
+# Repeats of a setting are rare in the training data.
+assert len({t.env_id for t in dataset.trajectories}) >= 0.75 * dataset.n_trajectories
 
 # %% [markdown]
-# ### One batch can invert the order
+# How to read the figure. If the context encoder and the model had learned what the paper
+# hopes, the matrix would be dark in the diagonal blocks (two windows of one trajectory have
+# the same direct effect, which the dist loss asks for) and would get brighter away from the
+# diagonal, since neighbouring blocks have similar torque gains. The printout above says how
+# far that holds for *this* model: the ratio of the mean distance between trajectories to the
+# one within, the distance between two trajectories of one setting (when the batch happens to
+# hold such a pair: the training data draw a setting per episode, so repeats are rare), the
+# AUROC of $-d$ for telling same-trajectory pairs from the others (0.5 is chance, 1 is
+# perfect), and the rank correlation between a trajectory pair's ACDE and the distance between
+# their true settings (right panel). At every scale this book is built at, two windows of one
+# trajectory are closer on average than two windows of different trajectories (the ratio is
+# above 1) and the AUROC is above chance; how far above, and whether the block means follow
+# the physics, changes with the scale, since the model, its training budget and the batch all
+# come from it. The paper reports no ACDE matrix to compare with.
+
+# %% [markdown]
+# ### Does one batch show the order eq. 6 needs?
 #
 # Eq. 6 (next chapter) needs one property of the ACDE: two trajectories of the *same* setting
 # should be closer, by direct effect, than trajectories of different settings, so that they get
@@ -401,9 +390,8 @@ print(f"Spearman rank correlation of block ACDE with the settings' distance: {rh
 # few pairs of trajectories that share a setting, if any. What it shows:
 
 # %%
-shared_pairs = same_env & ~same_traj  # same setting, other trajectory
 if shared_pairs.any():
-    d_shared, d_other = d_np[shared_pairs].mean(), d_np[~same_env].mean()
+    d_shared, d_other = d_np[shared_pairs].mean(), d_np[diff_env_pairs].mean()
     verdict = "farther apart than" if d_shared > d_other else "closer than"
     text = (
         f"On this batch, the trajectories that share a setting are **{verdict}** trajectories of "
@@ -411,6 +399,8 @@ if shared_pairs.any():
     )
     if d_shared > d_other:
         text += " That is the opposite of what eq. 6 needs."
+    else:
+        text += " That is the order eq. 6 needs."
 else:
     text = "This batch holds no two trajectories of one setting, so it cannot show the order."
 display(Markdown(text))
@@ -430,13 +420,13 @@ n_comparable = n_inverted = 0
 with torch.no_grad():
     for _ in range(N_CHECK):
         b = dataset.batch(check_sampler.sample_index())
-        b_same_env = b.same_environment().numpy()
-        b_shared = b_same_env & ~b.same_trajectory().numpy()
+        b_masks = pair_masks(b.traj.numpy(), b.env_id.numpy())
+        b_shared, b_diff = b_masks["same setting, other trajectory"], b_masks["different settings"]
         if not b_shared.any():
             continue  # no two trajectories of one setting: nothing to compare
         d_b = acde(model.mean_fn, b.obs, b.act, model.encode(b.history)).numpy()
         n_comparable += 1
-        n_inverted += int(d_b[b_shared].mean() > d_b[~b_same_env].mean())
+        n_inverted += int(d_b[b_shared].mean() > d_b[b_diff].mean())
 n_settings = len({t.env_id for t in dataset.trajectories})
 if n_comparable:
     text = (
@@ -454,12 +444,12 @@ else:
 display(Markdown(text))
 
 # %% [markdown]
-# Why can the order invert at all? Because in a short run the ACDE separates settings only
-# weakly. The analysis of chapter 7 measures it on many contexts: the AUROC of the similarity
-# $w$ for telling same-environment pairs from different-environment pairs (0.5 is chance, 1 a
-# perfect separation). The stored runs of `ria` under `results/` give it for two budgets: the
-# book scale as it was when those runs were made (an older, shorter preset) and the longer
-# `study` scale of chapter 8.
+# When can the order invert? When the ACDE separates settings only weakly. The analysis of
+# chapter 7 measures that on many contexts: the AUROC of the similarity $w$ for telling
+# same-environment pairs from different-environment pairs (0.5 is chance, 1 a perfect
+# separation). The stored runs of `ria` under `results/` give it for two budgets: the book
+# scale as it was when those runs were made (an older, shorter preset than this build's) and
+# the longer `study` scale of chapter 8.
 
 # %%
 STORED = Path("..") / "results"
@@ -506,9 +496,10 @@ assert w_table.loc["book", "w AUROC, mean"] < 0.8, w_table
 assert w_table.loc["study", "w AUROC, mean"] > w_table.loc["book", "w AUROC, mean"], w_table
 
 # %% [markdown]
-# At the older book scale, with one-step targets and fewer gradient steps, the AUROC of $w$ is
+# At the older book preset, with one-step targets and fewer gradient steps, the AUROC of $w$ is
 # far from 1: many same-setting pairs are farther apart than many different-setting pairs, so a
-# batch with one or two same-setting pairs can easily show the order inverted. A short run
+# batch with one or two same-setting pairs can easily show the order inverted (the count above
+# says how often this build's model does). A short run
 # leaves the ACDE dominated by what is local to each window (the states it visits, the actions
 # taken in it) more than by the setting. The study's runs, longer and predicting the
 # $M$ transitions after each window, separate settings better (higher mean AUROC in the table).
@@ -518,30 +509,35 @@ assert w_table.loc["study", "w AUROC, mean"] > w_table.loc["book", "w AUROC, mea
 # %% [markdown]
 # ## How the $B \times B$ matrix is computed
 #
-# The ACDE needs the mean $\mu(s^i, a^i, \hat z^j)$ for every state $i$ and every context $j$:
-# an $S \times B$ grid of predictions. `acde` builds the grid as one batch of $S \cdot B$ rows
-# (row $i B + j$ holds state $i$ and context $j$), calls `mean_fn` **once**, reshapes the result
-# to `[S, B, d]` and hands it to `pairwise_l1`, which computes all $B^2$ distances with
-# `torch.cdist(p=1)` per state. There is no Python loop over pairs, and gradients flow to
-# $\hat z$ and to the model (the dist loss needs both).
+# The ACDE needs the mean $\mu(s^n, a^n, \hat z^j)$ for every state $n$ and every context $j$:
+# an $n_{\mathrm{acde}} \times B$ grid of predictions. `acde` builds the grid as one batch of
+# $n_{\mathrm{acde}} \cdot B$ rows (row $n B + j$ holds state $n$ and context $j$), calls
+# `mean_fn` **once**, reshapes the result to `[n_acde, B, D_s]` and hands it to `pairwise_l1`,
+# which computes all $B^2$ distances with `torch.cdist(p=1)` per state. There is no Python loop
+# over pairs, and gradients flow to $\hat z$ and to the model (the dist loss needs both).
 #
 # With *late injection* (the released RIA code, `z_injection="late"`) $\hat z$ only enters
 # the last hidden layer, so there is a faster path, `model.pairwise_mean(obs, act, z)`:
-# the first layers run on the S states alone; the last hidden layer's pre-activation splits
-# into a state part and a context part, $W_h h_i + W_z \hat z_j + b$, added by broadcasting;
-# only the output layer runs on all $S \cdot B$ rows. It returns the means of every member,
-# `[E, S, B, d]`. Averaging over members *before* `pairwise_l1` gives exactly `acde` with
-# `model.mean_fn`:
+# the first layers run on the $n_{\mathrm{acde}}$ states alone; the last hidden layer's
+# pre-activation splits into a state part and a context part, $W_h h_n + W_z \hat z_j + b$,
+# added by broadcasting; only the output layer runs on all $n_{\mathrm{acde}} \cdot B$ rows. It
+# returns the means of every member, `[E, n_acde, B, D_s]`. Averaging over members *before*
+# `pairwise_l1` gives exactly `acde` with `model.mean_fn`:
 
 # %%
 with torch.no_grad():
-    grid_mu = model.pairwise_mean(batch.obs, batch.act, z)  # [E, S, B, ds]
+    grid_mu = model.pairwise_mean(batch.obs, batch.act, z)  # [E, n_acde, B, D_s]
     d_fast = pairwise_l1(grid_mu.mean(dim=0))
     d_members = pairwise_l1(grid_mu)  # [E, B, B], one ACDE matrix per member
 print(f"pairwise_mean: {tuple(grid_mu.shape)} (members, states, contexts, state dims)")
 print(f"largest |fast path - acde(mean_fn)|: {(d_fast - d).abs().max():.2e}")
 ratio = (d_members.mean(0)[off] / d[off]).mean()
 print(f"per-member ACDE, averaged over members, / ACDE of the ensemble mean: {ratio:.3f}")
+
+# %% tags=["remove-cell"]
+assert (d_fast - d).abs().max() < 1e-5 * max(1.0, float(d.max()))
+# Triangle inequality: the member average is never below the ACDE of the ensemble mean.
+assert (d_members.mean(0) - d)[off].min() > -1e-6
 
 # %% [markdown]
 # :::{note}
@@ -562,26 +558,30 @@ print(f"per-member ACDE, averaged over members, / ACDE of the ensemble mean: {ra
 #
 # ### What it costs as the batch grows
 #
-# In training, the states and the contexts come from the same mini-batch, so $S = B$ and the
-# grid has $B^2$ cells: the cost grows quadratically. We time three ways to fill it, all
-# without gradients, keeping the best of a few repetitions:
+# In training, the states and the contexts come from the same mini-batch, so
+# $n_{\mathrm{acde}} = B$ and the grid has $B^2$ cells: the cost grows quadratically. We time
+# three ways to fill it, all without gradients, keeping the best of a few repetitions:
 #
-# - a per-pair Python loop, the straightforward translation of eq. 5 (two model calls on the S
-#   states for each of the $B(B-1)/2$ pairs);
-# - `acde(model.mean_fn, ...)`: one call on $S \cdot B$ rows through the whole network;
+# - a per-pair Python loop, the straightforward translation of eq. 5 (two model calls on the
+#   $n_{\mathrm{acde}}$ states for each of the $B(B-1)/2$ pairs);
+# - `acde(model.mean_fn, ...)`: one call on $n_{\mathrm{acde}} \cdot B$ rows through the whole
+#   network;
 # - the late-injection fast path, `pairwise_l1(model.pairwise_mean(...).mean(0))`.
 
 
 # %%
 def acde_per_pair_loop(mean_fn, obs, act, z):
-    """Teaching baseline, NOT how ria_core does it: eq. 5 pair by pair, two model calls each."""
+    """Teaching baseline, NOT how ria_core does it: eq. 5 pair by pair, two model calls each.
+
+    ``obs [n_acde, D_s]``, ``act [n_acde, D_a]``, ``z [B, D_z]`` -> ``[B, B]``.
+    """
     n_ctx = len(z)
     out = torch.zeros(n_ctx, n_ctx)
-    for j in range(n_ctx):
-        for k in range(j + 1, n_ctx):
+    for i in range(n_ctx):
+        for j in range(i + 1, n_ctx):
+            mu_i = mean_fn(obs, act, z[i].expand(len(obs), -1))
             mu_j = mean_fn(obs, act, z[j].expand(len(obs), -1))
-            mu_k = mean_fn(obs, act, z[k].expand(len(obs), -1))
-            out[j, k] = out[k, j] = (mu_j - mu_k).abs().mean()
+            out[i, j] = out[j, i] = (mu_i - mu_j).abs().mean()
     return out
 
 
@@ -620,31 +620,30 @@ with torch.no_grad():
             )
 torch.set_num_threads(threads)
 for n in sorted(timings["acde"]):
-    row = f"B = S = {n:4d}:  acde {1e3 * timings['acde'][n]:8.2f} ms"
+    row = f"B = n_acde = {n:4d}:  acde {1e3 * timings['acde'][n]:8.2f} ms"
     row += f"   fast path {1e3 * timings['fast'][n]:8.2f} ms"
     if n in timings["loop"]:
         row += f"   loop {1e3 * timings['loop'][n]:9.1f} ms"
         row += f"   (loop / acde = {timings['loop'][n] / timings['acde'][n]:.0f}x)"
     print(row)
 
+# %% tags=["remove-cell"]
+assert (d_loop - d_ref).abs().max() < 1e-5
+# "The loop is slower already at small B": by a wide margin (8x to 85x where this was written).
+assert all(timings["loop"][n] > timings["acde"][n] for n in LOOP_B), timings
+
 # %%
-fig, ax = plt.subplots(figsize=(6.2, 4.0))
-styles = {"loop": ("s-", "per-pair loop"), "acde": ("o-", "acde (one call)")}
-styles["fast"] = ("^-", "pairwise_mean + pairwise_l1")
-for key, (fmt, label) in styles.items():
-    bs = sorted(timings[key])
-    ax.loglog(bs, [1e3 * timings[key][b] for b in bs], fmt, label=label)
-b_ref = np.array(sorted(timings["acde"]), dtype=float)
-ax.loglog(
-    b_ref,
-    1e3 * timings["acde"][int(b_ref[-1])] * (b_ref / b_ref[-1]) ** 2,
-    "k:",
-    label=r"$\propto B^2$",
+fig = plot_cost_curves(
+    timings,
+    labels={
+        "loop": "per-pair loop",
+        "acde": "acde (one call)",
+        "fast": "pairwise_mean + pairwise_l1",
+    },
+    guide="acde",
+    title=f"cost of the ACDE matrix ({SCALE} model, no gradients, 1 CPU thread)",
 )
-ax.set(xlabel="batch size B (= number of states S)", ylabel="time (ms), best of a few")
-ax.set_title(f"cost of the ACDE matrix ({SCALE} model, no gradients, 1 CPU thread)", fontsize=10)
-ax.legend(fontsize=8)
-fig.tight_layout()
+fig.axes[0].set_xlabel(r"batch size $B$ (= number of states $n_{\mathrm{acde}}$)")
 plt.show()
 big = TIMING_B[-1]
 print(f"at B = {big}: acde / fast path = {timings['acde'][big] / timings['fast'][big]:.1f}x")
@@ -652,28 +651,32 @@ print(f"at B = {big}: acde / fast path = {timings['acde'][big] / timings['fast']
 # %% [markdown]
 # The loop pays Python and call overhead for every pair, so it is slower by the factor printed
 # above already at small B, and it needs $B(B-1)$ model calls. The single call does work
-# proportional to the $B^2$ rows; for small B a fixed overhead hides that, for large B its
-# curve follows the $B^2$ guide (or gets steeper once the `[S B, hidden]` activations no longer
-# fit in the CPU's caches). The fast path skips the trunk on the $S \cdot B$ rows, so it gains
-# most for a deep network; the smoke-scale network is tiny and there is little to save, the
-# book-scale one has the paper's size (5 members, 4 hidden layers of 200 units). Timings are
-# from whatever machine built this page.
+# proportional to its $B^2$ rows: for small B a fixed overhead hides that, for large B its
+# curve approaches the $B^2$ guide (or gets steeper once the `[n_acde B, hidden]` activations
+# no longer fit in the CPU's caches). The fast path skips the trunk on the
+# $n_{\mathrm{acde}} \cdot B$ rows, so it gains most for a deep network; the smoke-scale network
+# is tiny and there is little to save, the book-scale one has the paper's size (5 members, 4
+# hidden layers of 200 units); the printout gives the gain at the largest B. Timings are from
+# whatever machine built this page, so apart from the loop's large handicap the shapes of the
+# curves are what to read, not their values.
 #
 # ## Cheaper: a subset of the states
 #
-# The cost is proportional to the number of states S. `acde(..., n_states=n)` averages over a
-# random subset of n of the S states, drawn without replacement: each state is equally
-# likely to be picked, so the estimate is **unbiased** (its expectation is the full average),
-# and its spread follows the finite-population formula of survey sampling: the standard
-# deviation of a mean of n out of S values is proportional to $\sqrt{(S - n) / (n (S - 1))}$.
-# Below, the relative error $\|d_n - d\| / \|d\|$ (Frobenius norm) of single draws, and of the
-# average of all draws at each n, against the ACDE `d` of the trained model from all S states
-# of the batch (for every second context of the batch, to halve the cost).
+# The cost is proportional to the number of states $n_{\mathrm{acde}}$.
+# `acde(..., n_states=n)` averages over a random subset of $n$ of the $n_{\mathrm{acde}}$
+# states, drawn without replacement: each state is equally likely to be picked, so the
+# estimate is **unbiased** (its expectation is the full average), and its spread follows the
+# finite-population formula of survey sampling: the standard deviation of a mean of $n$ out of
+# $n_{\mathrm{acde}}$ values is proportional to
+# $\sqrt{(n_{\mathrm{acde}} - n) / (n (n_{\mathrm{acde}} - 1))}$. Below, the relative error
+# $\|d_n - d\| / \|d\|$ (Frobenius norm) of single draws, and of the average of all draws at
+# each $n$, against the ACDE `d` of the trained model from all $n_{\mathrm{acde}} = B$ states of
+# the batch (for every second context of the batch, to halve the cost).
 
 # %%
 n_total = len(batch.obs)
 N_STATES = [n for n in (2, 4, 8, 16, 32, 64) if n < n_total]
-# Every second context keeps all trajectories and halves the cost; the states stay all S.
+# Every second context keeps all trajectories and halves the cost; the states stay all B.
 ctx = slice(None, None, 2)
 d_ref = d[ctx, ctx]
 gen = torch.Generator().manual_seed(0)
@@ -689,25 +692,7 @@ with torch.no_grad():
         errors[n] = ((draws - d_ref).norm(dim=(-2, -1)) / d_ref.norm()).numpy()
         mean_errors[n] = float((draws.mean(0) - d_ref).norm() / d_ref.norm())
 
-fig, ax = plt.subplots(figsize=(6.2, 4.0))
-ns = np.array(N_STATES)
-ax.errorbar(
-    ns,
-    [errors[n].mean() for n in ns],
-    yerr=[errors[n].std() for n in ns],
-    fmt="o-",
-    capsize=3,
-    label=f"one draw (mean and sd over {N_DRAWS})",
-)
-ax.plot(ns, [mean_errors[n] for n in ns], "s--", label=f"average of the {N_DRAWS} draws")
-fpc = np.sqrt((n_total - ns) / (ns * (n_total - 1)))
-ax.plot(ns, fpc * errors[ns[0]].mean() / fpc[0], "k:", label=r"$\propto \sqrt{(S-n)/(n(S-1))}$")
-ax.set(xscale="log", yscale="log", xlabel="states averaged over, n", ylabel="relative error")
-ax.minorticks_off()
-ax.set_xticks(ns, labels=[str(n) for n in ns])
-ax.set_title(f"state-subsample estimate of the ACDE (S = {n_total})", fontsize=10)
-ax.legend(fontsize=8)
-fig.tight_layout()
+fig = plot_subsample_errors(errors, mean_errors, n_total)
 plt.show()
 for n in N_STATES:
     print(
@@ -715,16 +700,26 @@ for n in N_STATES:
         f"of the average of {N_DRAWS} draws {mean_errors[n]:.3f}"
     )
 
+# %% tags=["remove-cell"]
+single = np.array([errors[n].mean() for n in N_STATES])
+fpc = np.sqrt((n_total - np.array(N_STATES)) / (np.array(N_STATES) * (n_total - 1)))
+# Falls with n, at the finite-population rate or faster (the curve is anchored at the first n).
+assert single[-1] < 0.5 * single[0], single
+assert single[-1] < 1.5 * single[0] * fpc[-1] / fpc[0], (single, fpc)
+# The average of the draws is closer than a typical single draw, at every n.
+assert all(mean_errors[n] < errors[n].mean() for n in N_STATES), (mean_errors, errors)
+
 # %% [markdown]
-# The single-draw error falls roughly along the finite-population curve, and the average of
-# the draws is closer to the full ACDE than a typical single draw: the errors of different
-# draws cancel, as they do for an unbiased estimate. (They cancel slowly when a few unusual
-# states dominate the spread, which is common for a learned model.) In training a fresh subset
-# is drawn at every step, so the errors also average out over steps.
+# The single-draw error falls as $n$ grows, at about the rate of the finite-population curve
+# or faster, and the average of the draws is closer to the full ACDE than a typical single draw:
+# the errors of different draws cancel, as they do for an unbiased estimate. (They cancel slowly
+# when a few unusual states dominate the spread, which is common for a learned model.) In
+# training a fresh subset is drawn at every step, so the errors also average out over steps.
 #
 # The book scale trains with `acde_states` states and `acde_members` randomly chosen ensemble
-# members per step (the per-member form of the note above, from one member instead of all).
-# The printout gives the size of both errors on this batch.
+# members per step (the per-member form of the note above, from one member instead of all);
+# the smoke scale uses the whole batch and all members. The printout gives this build's values
+# and the size of the member error on this batch.
 
 # %%
 print(f"this scale trains with acde_states = {cfg.acde_states}, acde_members = {cfg.acde_members}")
@@ -733,6 +728,12 @@ print(
     "relative error of one member's ACDE vs the member average: "
     + ", ".join(f"{e:.3f}" for e in member_err.tolist())
 )
+
+# %% tags=["remove-cell"]
+assert Config.for_scale("smoke").acde_states is None
+assert Config.for_scale("smoke").acde_members is None
+assert Config.for_scale("book").acde_states is not None
+assert Config.for_scale("book").acde_members == 1
 
 # %% [markdown]
 # ## From distance to similarity
@@ -758,56 +759,67 @@ w_scaled = similarity_weights(100 * d, beta=cfg.beta)
 print(f"similarity of 100 d vs of d: largest difference {(w_scaled - w).abs().max():.2e}")
 print(f"w at one standard deviation: exp(-1 / beta) = {np.exp(-1 / cfg.beta):.3f}")
 
-d_norm = (d / d.std(correction=0)).numpy()
 w_np = w.numpy()
-fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
-x = np.linspace(0, max(3.0, d_norm.max()), 200)
-for beta in (0.2, 0.6, 1.0, 2.0):
-    axes[0].plot(x, np.exp(-x / beta), label=rf"$\beta$ = {beta}")
-batch_label = rf"this batch, $\beta$ = {cfg.beta}"
-axes[0].plot(d_norm[off], w_np[off], ".", ms=2, color="k", alpha=0.3, label=batch_label)
-axes[0].set(xlabel=r"$d / \mathrm{std}(d)$", ylabel="$w$", title="distance to similarity")
-axes[0].legend(fontsize=8)
-bins = np.linspace(0, 1, 41)
-groups = {
-    "same trajectory": same_traj & off,
-    "same setting, other trajectory": same_env & ~same_traj,
-    "different settings": ~same_env,
-}
-for label, mask in groups.items():
-    if mask.any():
-        axes[1].hist(w_np[mask], bins=bins, density=True, histtype="step", lw=1.5, label=label)
-axes[1].set(xlabel=rf"$w$ ($\beta$ = {cfg.beta})", ylabel="density")
-axes[1].set_title("similarity of the trained model's contexts", fontsize=10)
-axes[1].legend(fontsize=8)
-fig.tight_layout()
+fig = plot_distance_to_similarity(d_np, w_np, cfg.beta, masks)
+fig.axes[1].set_title("similarity of the trained model's contexts", fontsize=10)
 plt.show()
-for label, mask in groups.items():
-    if mask.any():
-        print(f"mean w, {label + ':':32s} {w_np[mask].mean():.3f}  ({mask.sum()} pairs)")
-print(f"AUROC of w for same-trajectory pairs: {pair_auroc(w_np, same_traj):.3f}")
+mean_w = {kind: float(w_np[mask].mean()) for kind, mask in masks.items() if mask.any()}
+for kind, value in mean_w.items():
+    print(f"mean w, {kind + ':':32s} {value:.3f}  ({masks[kind].sum()} pairs)")
+w_auroc = pair_auroc(w_np, same_traj_pairs)
+print(f"AUROC of w for same-trajectory pairs: {w_auroc:.3f}")
+other_traj_pairs = ~same_traj_pairs & off
+w_by_beta = {}
 for beta in (0.2, 0.6, 2.0):
-    w_b = similarity_weights(d, beta=beta).numpy()
-    print(f"beta = {beta}: mean w of different-trajectory pairs {w_b[~same_traj].mean():.3f}")
+    w_by_beta[beta] = float(similarity_weights(d, beta=beta).numpy()[other_traj_pairs].mean())
+    print(f"beta = {beta}: mean w of different-trajectory pairs {w_by_beta[beta]:.3f}")
+
+# %% tags=["remove-cell"]
+assert (w_scaled - w).abs().max() < 1e-4
+assert mean_w["same trajectory"] > mean_w["different settings"], mean_w
+assert abs(w_auroc - d_auroc) < 1e-3, (w_auroc, d_auroc)  # float32 w can tie distinct d
+assert w_by_beta[0.2] < w_by_beta[0.6] < w_by_beta[2.0], w_by_beta
 
 # %% [markdown]
 # In the right panel, the histogram of the pairs "same setting, other trajectory" (drawn only
 # when the batch holds such pairs) is the case eq. 6 is built for: two trajectories of one
 # setting should get a *higher* $w$ than trajectories of different settings, so that the
-# relation loss pulls them together. Compare the mean $w$ of the three groups printed above.
+# relation loss pulls them together. Pairs of one trajectory get a higher mean $w$ than pairs
+# of different settings at every scale this book is built at (the dist loss pulls them
+# together). For the pairs eq. 6 is about, this batch shows:
+
+# %%
+if "same setting, other trajectory" in mean_w:
+    w_shared, w_other = mean_w["same setting, other trajectory"], mean_w["different settings"]
+    text = (
+        f"The two trajectories of one setting get a mean $w$ of {w_shared:.3f}, "
+        f"{'higher' if w_shared > w_other else 'lower'} than the {w_other:.3f} of the pairs of "
+        "different settings: "
+        + ("the order eq. 6 needs." if w_shared > w_other else "the opposite of what eq. 6 needs.")
+    )
+else:
+    text = (
+        "This batch holds no two trajectories of one setting, so the right panel has no "
+        "histogram for them and the batch cannot show the order."
+    )
+display(Markdown(text))
+
+# %% [markdown]
 # A batch holds only as many such pairs as the printout of the heatmap section counts (often
 # none or one pair of trajectories), so on one batch this is an anecdote, not a measurement
-# (the subsection "One batch can invert the order" above counts how often a batch shows the
-# wrong order); the cluster-analysis chapter measures the separation of settings on many
-# contexts.
+# (the subsection "Does one batch show the order eq. 6 needs?" above counts how often a batch
+# shows the wrong order); the cluster-analysis chapter measures the separation of settings on
+# many contexts.
 #
 # $w$ is a monotone function of $d$, so its AUROC equals that of $-d$ above: the mapping
 # changes how *strongly* the relation loss treats a pair as positive, not which pairs look
 # alike. $\beta$ sets that strength: with a small $\beta$ only near-identical contexts count
 # as similar and eq. 6 approaches the plain relation loss of eq. 2 (all other pairs pushed
-# apart); with a large $\beta$ most pairs get a weight near 1 and are pulled together. Because
-# $d$ is divided by its own spread, $w$ says how close a pair is *relative to the rest of the
-# batch*: even a batch of identical environments gets some pairs with small $w$.
+# apart); with a large $\beta$ the weights of all pairs move towards 1 and more of them are
+# pulled together (the printout: the mean $w$ of pairs of different trajectories grows with
+# $\beta$). Because $d$ is divided by its own spread, $w$ says how close a pair is *relative to
+# the rest of the batch*: even a batch of identical environments gets some pairs with small
+# $w$.
 #
 # ### Exercise 3: similarity by hand
 #
@@ -839,14 +851,17 @@ if check("answer_3", answer_3, expected_3, tol=1e-4, hint=hint_3):
 #   states. When the effect of $z$ depends on the state it can change sign, so the absolute
 #   value must be taken before averaging, and the states averaged over matter: the paper uses
 #   the data's own states.
-# - The matrix is computed in one call on $S \cdot B$ rows, or, with late injection, by
-#   `model.pairwise_mean` (trunk on S rows, a broadcast for the context) and `pairwise_l1`; a
-#   per-pair loop is much slower. With $S = B$ the cost grows as $B^2$.
-# - In a short run the ACDE separates settings only weakly (AUROC of $w$ well below 1), so one
-#   batch can put two trajectories of one setting farther apart than different settings; the
-#   stored longer `study` runs separate them better.
+# - The matrix is computed in one call on $n_{\mathrm{acde}} \cdot B$ rows, or, with late
+#   injection, by `model.pairwise_mean` (trunk on the $n_{\mathrm{acde}}$ states, a broadcast
+#   for the context) and `pairwise_l1`; a per-pair loop is much slower. With
+#   $n_{\mathrm{acde}} = B$ the cost grows as $B^2$.
+# - How well the ACDE separates settings depends on the training: the stored runs of an older,
+#   shorter book preset reach an AUROC of $w$ of only about 0.7, so a batch with few
+#   same-setting pairs can put two trajectories of one setting farther apart than different
+#   settings; the stored longer `study` runs separate them better. The chapter counts how often
+#   this build's model inverts the order.
 # - Averaging over a random subset of `n_states` states is unbiased, with a relative error
-#   that shrinks like $\sqrt{(S - n) / (n (S - 1))}$.
+#   that shrinks like $\sqrt{(n_{\mathrm{acde}} - n) / (n (n_{\mathrm{acde}} - 1))}$.
 # - `similarity_weights` turns distances into $w = \exp(-d / (\beta\,\mathrm{std}(d)))$, a
 #   scale-free, detached target for eq. 6; $\beta$ sets how many pairs count as similar.
 #

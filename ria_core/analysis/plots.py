@@ -874,8 +874,12 @@ def plot_distance_to_similarity(
     d_norm = d / spread
     fig, (left, right) = plt.subplots(1, 2, figsize=(11, 3.8), layout="constrained")
     x = np.linspace(0, max(3.0, float(d_norm.max())), 200)
-    for b in betas:
-        left.plot(x, np.exp(-x / b), label=rf"$\beta$ = {b}")
+    betas = list(betas)
+    # A sequential palette for the curves: they order by beta, and no curve shares a colour
+    # with a kind of pair in the right panel.
+    shades = plt.cm.viridis(np.linspace(0.15, 0.85, len(betas)))
+    for b, shade in zip(betas, shades, strict=True):
+        left.plot(x, np.exp(-x / b), color=shade, label=rf"$\beta$ = {b}")
     left.plot(
         d_norm[off], w[off], ".", ms=2, color="k", alpha=0.3, label=rf"this batch, $\beta$ = {beta}"
     )

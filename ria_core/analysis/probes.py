@@ -11,6 +11,10 @@ direct questions can be asked:
   much by the trajectory within the environment and how much varies inside a trajectory; the
   last two shares are the "redundant information" the relational head is meant to remove.
 * :func:`pair_auroc`: how well a pairwise score separates same- from different-environment pairs.
+
+Two helpers split a pairwise matrix the way the chapters read it: :func:`pair_masks` (pairs of
+one trajectory, of one setting, of different settings) and :func:`block_means` (its mean over
+every pair of groups, e.g. of trajectories).
 """
 
 from __future__ import annotations
@@ -232,3 +236,75 @@ def _group_means(Z: np.ndarray, codes: np.ndarray) -> np.ndarray:
     sums = np.zeros((len(counts), Z.shape[1]))
     np.add.at(sums, codes, Z)
     return sums / counts[:, None]
+
+
+PAIR_KINDS: tuple[str, ...] = (
+    "same trajectory",
+    "same setting, other trajectory",
+    "different settings",
+)
+"""The three kinds of pairs of contexts, from the tightest to the loosest relation."""
+
+
+def pair_masks(traj_ids: np.ndarray, env_ids: np.ndarray) -> dict[str, np.ndarray]:
+    """Boolean masks of the three kinds of pairs of rows, without the self-pairs ``(i, i)``.
+
+    The kinds of :data:`PAIR_KINDS`: two rows of one trajectory; two rows of one setting
+    from different trajectories; two rows of different settings. Together the three cover
+    every off-diagonal pair exactly once. A trajectory is identified by its id alone, so give
+    ids that are unique over the whole batch (not episode numbers restarting per setting).
+
+    Args:
+        traj_ids: ``[N]`` trajectory of every row.
+        env_ids: ``[N]`` setting (environment) of every row.
+
+    Returns:
+        ``{kind: [N, N] bool}`` in the order of :data:`PAIR_KINDS`; a mask may be all False
+        (e.g. no two trajectories of the batch share a setting).
+    """
+    traj_ids = np.asarray(traj_ids)
+    env_ids = np.asarray(env_ids)
+    n = len(traj_ids)
+    if traj_ids.shape != (n,) or env_ids.shape != (n,):
+        raise ValueError(
+            f"traj_ids and env_ids must both be [N], got {traj_ids.shape} and {env_ids.shape}"
+        )
+    same_traj = traj_ids[:, None] == traj_ids[None, :]
+    same_env = env_ids[:, None] == env_ids[None, :]
+    if np.any(same_traj & ~same_env):
+        raise ValueError("a trajectory id occurs with two different env_ids")
+    off = ~np.eye(n, dtype=bool)
+    return dict(zip(PAIR_KINDS, (same_traj & off, same_env & ~same_traj, ~same_env), strict=True))
+
+
+def block_means(d: np.ndarray, groups: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Mean of a pairwise matrix over every pair of groups (e.g. of trajectories).
+
+    Entry ``[p, q]`` is the mean of ``d[i, j]`` over the rows ``i`` of group ``p`` and ``j``
+    of group ``q``, with ``i != j``: on the diagonal the zero self-distances ``d[i, i]`` are
+    left out, so a diagonal entry is the mean distance between two *different* rows of one
+    group.
+
+    Args:
+        d: ``[N, N]`` pairwise values (e.g. the ACDE matrix).
+        groups: ``[N]`` group of every row.
+
+    Returns:
+        ``(means, labels)``: ``means [G, G]`` over the ``G`` distinct groups, in the sorted
+        order of ``labels [G]`` (``np.unique(groups)``). A diagonal entry is NaN for a group
+        of one row (it has no pair of different rows).
+    """
+    d = np.asarray(d, dtype=float)
+    groups = np.asarray(groups)
+    n = len(groups)
+    if d.shape != (n, n) or groups.shape != (n,):
+        raise ValueError(f"d must be [N, N] and groups [N], got {d.shape} and {groups.shape}")
+    labels, codes = np.unique(groups, return_inverse=True)
+    codes = codes.ravel()
+    one_hot = np.eye(len(labels))[codes]  # [N, G]
+    off = ~np.eye(n, dtype=bool)
+    sums = one_hot.T @ np.where(off, d, 0.0) @ one_hot  # [G, G] sums over i != j
+    counts = one_hot.T @ off.astype(float) @ one_hot  # [G, G] number of such pairs
+    with np.errstate(invalid="ignore", divide="ignore"):
+        means = sums / counts
+    return means, labels
