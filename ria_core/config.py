@@ -27,6 +27,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ria_core.envs import families
+from ria_core.methods import METHODS
 from ria_core.planning.cem import CEMConfig
 from ria_core.planning.mpc import PlannerConfig
 
@@ -195,9 +197,6 @@ class Config:
 
     def validate(self) -> None:
         """Raise ValueError naming the first bad value and what is allowed."""
-        from ria_core.envs import families
-        from ria_core.methods import METHODS
-
         _check_fields(self)
         if not 0 <= self.seed <= MAX_SEED:
             raise ValueError(f"seed must be a whole number from 0 to {MAX_SEED}, got {self.seed}")

@@ -28,7 +28,9 @@ import torch
 from ria_core.config import Config
 from ria_core.data import Trajectory, TransitionDataset
 from ria_core.envs import get_family
+from ria_core.factory import make_agent
 from ria_core.model import ContextualDynamics
+from ria_core.planning.mpc import map_context
 from ria_core.rollout import RandomPolicy, collect
 
 
@@ -64,8 +66,6 @@ def evaluate_returns(
     Returns:
         The :func:`summarise_returns` summary and the evaluated trajectories.
     """
-    from ria_core.training import make_agent
-
     spec = get_family(config.env)
     settings = pick_settings(config, split)
     env_ids = [i for i in settings for _ in range(config.eval_episodes_per_setting)]
@@ -107,10 +107,8 @@ def summarise_returns(trajs: list[Trajectory], groups: list[list[int]]) -> dict:
 
 def heldout_data(config: Config, split: str, seed: int) -> TransitionDataset:
     """Random-action episodes in the settings of ``split``, for prediction errors."""
-    from ria_core.training import action_bounds
-
     spec = get_family(config.env)
-    low, high = action_bounds(config.env)
+    low, high = spec.action_bounds()
     n_episodes = max(1, int(np.ceil(config.eval_transitions / spec.episode_length)))
     settings = pick_settings(config, split)
     env_ids = [settings[i % len(settings)] for i in range(n_episodes)]
@@ -136,12 +134,13 @@ def prediction_error(
     model.eval()
     n = len(data)
     total, count = 0.0, 0
+    device = next(model.parameters()).device
     for start in range(0, n, batch):
-        b = data.batch(np.arange(start, min(n, start + batch)))
-        z = model.planning_context(b.history)
-        pred = model.predict_next_obs(
-            model._expand(b.obs), model._expand(b.act), model._expand(z)
-        ).mean(dim=0)
+        b = data.batch(np.arange(start, min(n, start + batch)), device=device)
+        z = map_context(model.planning_context(b.history), model.per_member)
+        pred = model.predict_next_obs(model.per_member(b.obs), model.per_member(b.act), z).mean(
+            dim=0
+        )
         total += float(((pred - b.next_obs) ** 2).sum())
         count += b.obs.numel()
     return total / count
@@ -158,6 +157,7 @@ def open_loop_errors(
     count = 0
     rng = np.random.default_rng(0)
     f = data.flat
+    device = next(model.parameters()).device
     for i, traj in enumerate(data.trajectories):
         T = len(traj)
         if T < k + horizon:
@@ -168,16 +168,16 @@ def open_loop_errors(
             replace=False,
         )
         idx = f["offset"][i] + t0s
-        b = data.batch(idx)
-        z = model._expand(model.planning_context(b.history))
-        obs = model._expand(b.obs)
+        b = data.batch(idx, device=device)
+        z = map_context(model.planning_context(b.history), model.per_member)
+        obs = model.per_member(b.obs)
         for j in range(horizon):
-            act = torch.as_tensor(traj.act[t0s + j])
-            obs = model.predict_next_obs(obs, model._expand(act), z)
+            act = torch.as_tensor(traj.act[t0s + j], device=device)
+            obs = model.predict_next_obs(obs, model.per_member(act), z)
             pred = obs.mean(dim=0)
             # Continue every member from the ensemble mean, as the "mean" propagation does.
-            obs = model._expand(pred)
-            true = torch.as_tensor(traj.next_obs[t0s + j])
+            obs = model.per_member(pred)
+            true = torch.as_tensor(traj.next_obs[t0s + j], device=device)
             errs[j] += float(((pred - true) ** 2).mean(dim=-1).sum())
         count += len(t0s)
     return (errs / max(count, 1)).tolist()

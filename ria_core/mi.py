@@ -25,6 +25,8 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
+from ria_core.models.heads import make_relational_head
+
 __all__ = [
     "DEFAULT_LR",
     "HEADS",
@@ -153,8 +155,6 @@ def _make_head(head: str, dx: int, dy: int, hidden: int) -> nn.Module:
         return _QuadraticHead(dx, dy)
     if head in ("concat", "symmetric"):
         # The library's relational heads, so the notebook can show what they can and cannot do.
-        from ria_core.models.heads import make_relational_head
-
         if dx != dy:
             raise ValueError(f"head {head!r} needs dx == dy, got {dx} and {dy}")
         return make_relational_head(head, dx)  # type: ignore[arg-type]

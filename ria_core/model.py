@@ -8,25 +8,37 @@ the meaning of inputs and outputs; ``ria_core.planning`` plans with it through t
 Spaces: f predicts the *normalised* state difference ``(next_obs - obs - mean) / std`` from the
 normalised ``[obs, act]``. The ACDE is measured in that normalised target space, so every state
 dimension counts on the same scale.
+
+:class:`DynamicsModel` states what a model gives the trainer, the ACDE and the planner.
+:class:`ContextualDynamics` is the single-head model of every method but TMCL, whose
+multi-head model, :class:`ria_core.tmcl.TMCLDynamics`, overrides what differs;
+:func:`ria_core.factory.build_dynamics` picks the class for a method.
 """
 
 from __future__ import annotations
 
 import pickle
 import re
+from dataclasses import asdict
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import torch
 from torch import Tensor, nn
 
-from ria_core import tmcl
 from ria_core.config import ModelConfig
 from ria_core.data import TransitionDataset
 from ria_core.files import DamagedRunError, atomic_write, check_zip
-from ria_core.methods import MethodSpec
-from ria_core.models import ContextEncoder, GaussianEnsemble, Normalizer, make_relational_head
-from ria_core.models.multihead import MultiHeadGaussianEnsemble
+from ria_core.losses import gaussian_nll
+from ria_core.methods import MethodSpec, get_method
+from ria_core.models import (
+    ContextEncoder,
+    GaussianEnsemble,
+    Normalizer,
+    ProbabilisticEnsemble,
+    make_relational_head,
+)
+from ria_core.planning.mpc import Context
 
 
 def history_feature_dim(obs_dim: int, act_dim: int, kind: str) -> int:
@@ -34,8 +46,92 @@ def history_feature_dim(obs_dim: int, act_dim: int, kind: str) -> int:
     return {"obs_act_delta": 2 * obs_dim + act_dim, "delta_act": obs_dim + act_dim}[kind]
 
 
+class DynamicsModel(Protocol):
+    """What a dynamics model gives the trainer, the ACDE and the planner.
+
+    Shapes use E = ensemble size, N = rows, S = states, B = contexts; all predictions are in
+    the normalised state-difference space of :meth:`target`.
+    """
+
+    obs_dim: int
+    act_dim: int
+    ensemble_size: int
+    history_len: int
+    method: MethodSpec
+    head: nn.Module | None
+    """The relational head h (``pairwise_logits(z [B, dz]) -> [B, B]``), or None."""
+    backward_model: GaussianEnsemble | None
+    """The backward model b(s', a, z) -> s - s', or None."""
+
+    # -- the trainer
+    def fit_normalizers(self, dataset: TransitionDataset) -> None:
+        """Set the normalisers' statistics from all data so far."""
+        ...
+
+    def encode(self, history: Tensor) -> Tensor | None:
+        """``history [n, k, 2ds + da]`` -> ``z [n, dz]`` (None without a context)."""
+        ...
+
+    def target(self, obs: Tensor, next_obs: Tensor) -> Tensor:
+        """``[N, ds]`` -> ``[N, ds]`` the normalised state difference."""
+        ...
+
+    def prediction_loss(
+        self,
+        obs: Tensor,
+        act: Tensor,
+        z: Tensor | None,
+        target: Tensor,
+        segments: Tensor,
+        warmup: bool,
+    ) -> Tensor:
+        """The prediction loss (eq. 1) of rows ``[N, .]``, a scalar; ``segments [N]`` and
+        ``warmup`` are for models that share rows out between heads."""
+        ...
+
+    def regularization(self) -> Tensor:
+        """PETS' regulariser of f, a scalar."""
+        ...
+
+    def backward(self, next_obs: Tensor, act: Tensor, z: Tensor | None) -> tuple[Tensor, Tensor]:
+        """The backward model: ``[N, .]`` -> mean, log_var ``[E, N, ds]`` of ``s - s'``."""
+        ...
+
+    # -- the ACDE (:class:`ria_core.intervention.PairwiseMeanModel`)
+    def pairwise_mean(
+        self, obs: Tensor, act: Tensor, z: Tensor, members: Tensor | None = None
+    ) -> Tensor:
+        """f's mean for every (state i, context j): ``[S, .], z [B, dz] -> [E, S, B, ds]``."""
+        ...
+
+    def backward_pairwise_mean(
+        self, next_obs: Tensor, act: Tensor, z: Tensor, members: Tensor | None = None
+    ) -> Tensor:
+        """The same for the backward model: ``[E, S, B, ds]``."""
+        ...
+
+    # -- the planner (:class:`ria_core.planning.PlanningModel`) and the evaluation
+    def planning_context(self, history: Tensor) -> Context:
+        """What the planner holds fixed over the horizon, from the real history ``[n, k, .]``."""
+        ...
+
+    def predict_next_obs(
+        self, obs: Tensor, act: Tensor, z: Context, sample: bool = False
+    ) -> Tensor:
+        """``obs [E, M, ds], act [E, M, da]`` and the context's rows -> ``[E, M, ds]``."""
+        ...
+
+    def per_member(self, t: Tensor) -> Tensor:
+        """``[N, ...] -> [E, N, ...]``: the same rows for every member."""
+        ...
+
+
 class ContextualDynamics(nn.Module):
-    """Everything a method learns, for one dynamics family.
+    """Everything a method learns, for one dynamics family: the single-head model.
+
+    Implements :class:`DynamicsModel`. TMCL's multi-head model is
+    :class:`ria_core.tmcl.TMCLDynamics`, a subclass; build either with
+    :func:`ria_core.factory.build_dynamics`.
 
     Args:
         obs_dim: ds. act_dim: da.
@@ -61,7 +157,6 @@ class ContextualDynamics(nn.Module):
             if method.uses_context
             else None
         )
-        self.is_multihead = method.n_heads > 1
         sizes = dict(
             z_dim=z_dim,
             ensemble_size=cfg.ensemble_size,
@@ -69,14 +164,7 @@ class ContextualDynamics(nn.Module):
             n_hidden=cfg.n_hidden,
         )
         z_injection = z_injection if method.uses_context else "none"
-        if self.is_multihead:
-            self.dynamics = MultiHeadGaussianEnsemble(
-                obs_dim + act_dim, obs_dim, n_heads=method.n_heads, **sizes
-            )
-        else:
-            self.dynamics = GaussianEnsemble(
-                obs_dim + act_dim, obs_dim, z_injection=z_injection, **sizes
-            )
+        self.dynamics = self.build_dynamics_network(sizes, z_injection)
         self.head = (
             make_relational_head(method.head or cfg.head, cfg.z_dim)
             if method.uses_context and method.relation != "none"
@@ -88,6 +176,18 @@ class ContextualDynamics(nn.Module):
             if method.backward_weight > 0
             else None
         )
+
+    def build_dynamics_network(
+        self, sizes: dict[str, int], z_injection: str
+    ) -> ProbabilisticEnsemble:
+        """f: one :class:`~ria_core.models.GaussianEnsemble` (a subclass builds another)."""
+        if self.method.n_heads != 1:
+            raise ValueError(
+                f"method {self.method.name!r} has {self.method.n_heads} prediction heads; "
+                "ContextualDynamics has one: build it with ria_core.factory.build_dynamics"
+            )
+        ds, da = self.obs_dim, self.act_dim
+        return GaussianEnsemble(ds + da, ds, z_injection=z_injection, **sizes)
 
     # ------------------------------------------------------------------ normalisation
     @torch.no_grad()
@@ -131,58 +231,55 @@ class ContextualDynamics(nn.Module):
         return self.encoder(feats)
 
     # ------------------------------------------------------------------ dynamics
-    def _expand(self, t: Tensor | None) -> Tensor | None:
-        """``[N, f] -> [E, N, f]`` (the same rows for every member)."""
-        return None if t is None else t.unsqueeze(0).expand(self.ensemble_size, -1, -1)
+    def per_member(self, t: Tensor) -> Tensor:
+        """``[N, ...] -> [E, N, ...]``: the same rows for every member (a view, no copy)."""
+        return t.unsqueeze(0).expand(self.ensemble_size, *t.shape)
 
-    def forward(
-        self, obs: Tensor, act: Tensor, z: Tensor | None, head: Tensor | int | None = None
-    ) -> tuple[Tensor, Tensor]:
+    def _per_member(self, t: Tensor | None) -> Tensor | None:
+        return None if t is None else self.per_member(t)
+
+    def forward(self, obs: Tensor, act: Tensor, z: Tensor | None) -> tuple[Tensor, Tensor]:
         """Every member on the same rows: ``[N, .]`` -> mean, log_var ``[E, N, ds]``
-        (normalised state-difference space). ``head`` picks TMCL heads per row (None: the mean
-        over heads); single-head models ignore it."""
-        x, zz = self._expand(self.model_input(obs, act)), self._expand(z)
-        return self.dynamics(x, zz, head) if self.is_multihead else self.dynamics(x, zz)
+        (normalised state-difference space)."""
+        x = self.per_member(self.model_input(obs, act))
+        return self.dynamics(x, self._per_member(z))
 
-    def forward_all(self, obs: Tensor, act: Tensor, z: Tensor | None) -> tuple[Tensor, Tensor]:
-        """TMCL: every head, ``[N, .]`` -> mean, log_var ``[E, H, N, ds]``."""
-        return self.dynamics.forward_all(self._expand(self.model_input(obs, act)), self._expand(z))
+    def backward(self, next_obs: Tensor, act: Tensor, z: Tensor | None) -> tuple[Tensor, Tensor]:
+        """The backward model b(s', a, z) on the same rows for every member: ``[N, .]`` ->
+        mean, log_var ``[E, N, ds]`` of the normalised ``s - s'``."""
+        if self.backward_model is None:
+            raise ValueError(f"method {self.method.name!r} has no backward model")
+        x = self.per_member(self.model_input(next_obs, act))
+        return self.backward_model(x, self._per_member(z))
 
-    def head_predictor(
-        self, obs: Tensor, act: Tensor, next_obs: Tensor, z: Tensor | None
-    ) -> tuple[Tensor, Tensor]:
-        """A :data:`ria_core.tmcl.HeadPredictor`: all heads' means and the normalised target."""
-        mean_all, _ = self.forward_all(obs, act, z)
-        return mean_all, self.target(obs, next_obs)
+    def prediction_loss(
+        self,
+        obs: Tensor,
+        act: Tensor,
+        z: Tensor | None,
+        target: Tensor,
+        segments: Tensor,
+        warmup: bool,
+    ) -> Tensor:
+        """The prediction loss (eq. 1): the Gaussian NLL of every member on rows ``[N, .]``
+        against ``target [N, ds]``, averaged. ``segments`` and ``warmup`` are unused (one
+        head learns from every row)."""
+        mean, log_var = self(obs, act, z)  # [E, N, ds]
+        return gaussian_nll(mean, log_var, target.unsqueeze(0).expand_as(mean))
 
-    def planning_context(self, history: Tensor) -> Tensor | None:
-        """What the planner holds fixed over the horizon: z, and for TMCL the chosen head as a
-        last column (the adapted head, or the mean-over-heads marker without adaptation)."""
-        z = self.encode(history)
-        if not self.is_multihead:
-            return z
-        heads = tmcl.select_heads(
-            self.head_predictor,
-            history,
-            self.obs_dim,
-            self.act_dim,
-            z,
-            adapt=self.method.adapt_heads,
-        )
-        return torch.cat([z, heads.to(z.dtype).unsqueeze(-1)], dim=-1)
+    def regularization(self) -> Tensor:
+        """PETS' regulariser of f, a scalar (``ProbabilisticEnsemble.regularization``)."""
+        return self.dynamics.regularization()
+
+    def planning_context(self, history: Tensor) -> Context:
+        """What the planner holds fixed over the horizon: z (:meth:`encode`)."""
+        return self.encode(history)
 
     def pairwise_mean(
         self, obs: Tensor, act: Tensor, z: Tensor, members: Tensor | None = None
     ) -> Tensor:
         """Mean for every (state i, context j): ``obs [S, ds], z [B, dz] -> [E, S, B, ds]``
         (``[M, S, B, ds]`` for the ``M`` member indices in ``members``)."""
-        if self.is_multihead:
-            # No fast path for TMCL: tile the pairs through the mean over heads.
-            n_s, n_b = len(obs), len(z)
-            mean = self.mean_fn(
-                obs.repeat_interleave(n_b, 0), act.repeat_interleave(n_b, 0), z.repeat(n_s, 1)
-            )
-            return mean.reshape(1, n_s, n_b, -1)
         return self._pairwise(self.dynamics, self.model_input(obs, act), z, members)
 
     def backward_pairwise_mean(
@@ -197,7 +294,7 @@ class ContextualDynamics(nn.Module):
         self, net: GaussianEnsemble, x: Tensor, z: Tensor, members: Tensor | None
     ) -> Tensor:
         if members is None:
-            return net.pairwise_mean(self._expand(x), self._expand(z))
+            return net.pairwise_mean(self.per_member(x), self.per_member(z))
         n = len(members)
         return net.pairwise_mean(
             x.unsqueeze(0).expand(n, -1, -1), z.unsqueeze(0).expand(n, -1, -1), members
@@ -205,31 +302,27 @@ class ContextualDynamics(nn.Module):
 
     def mean_fn(self, obs: Tensor, act: Tensor, z: Tensor) -> Tensor:
         """Row-wise predicted mean averaged over members (and TMCL heads), ``[N, .] -> [N, ds]``
-        (for ``acde``)."""
+        (the ``mean_fn`` of :func:`ria_core.intervention.acde`)."""
         mean, _ = self.forward(obs, act, z)
         return mean.mean(dim=0)
 
     def predict_next_obs(
-        self, obs: Tensor, act: Tensor, z: Tensor | None, sample: bool = False
+        self, obs: Tensor, act: Tensor, z: Context, sample: bool = False
     ) -> Tensor:
-        """PlanningModel: ``obs [E, M, ds], act [E, M, da], z [E, M, dz]`` -> ``[E, M, ds]``.
+        """PlanningModel: ``obs [E, M, ds], act [E, M, da], z [E, M, dz]`` -> ``[E, M, ds]``."""
+        mean, log_var = self.dynamics(self.model_input(obs, act), z)
+        return self.next_obs_from(obs, mean, log_var, sample)
 
-        For TMCL, z carries the head as a last column (see :meth:`planning_context`)."""
-        x = self.model_input(obs, act)
-        if self.is_multihead:
-            # The planner lays out the same rows for every member, so member 0's column is [M].
-            z, head = z[..., :-1], z[0, :, -1].long()
-            mean, log_var = self.dynamics(x, z, head)
-        else:
-            mean, log_var = self.dynamics(x, z)
+    def next_obs_from(self, obs: Tensor, mean: Tensor, log_var: Tensor, sample: bool) -> Tensor:
+        """The next observation ``[..., ds]`` from f's Gaussian of the normalised difference:
+        its mean, or a draw from it with ``sample``."""
         if sample:
             mean = mean + torch.randn_like(mean) * (0.5 * log_var).exp()
         return obs + self.out_norm.denormalize(mean)
 
     # ------------------------------------------------------------------ persistence
     def constructor_args(self) -> dict[str, Any]:
-        from dataclasses import asdict
-
+        """What :meth:`load` rebuilds the model from (numbers and strings only)."""
         return {
             "obs_dim": self.obs_dim,
             "act_dim": self.act_dim,
@@ -245,29 +338,14 @@ class ContextualDynamics(nn.Module):
 
     @classmethod
     def load(cls, path: str | Path, map_location: str | torch.device = "cpu") -> ContextualDynamics:
-        """Rebuild the model saved at ``path``, running no code from the file.
+        """Rebuild the model saved at ``path`` (:func:`read_checkpoint`: no code from the file
+        runs), as this class; :func:`ria_core.factory.load_model` picks the class itself."""
+        return cls.from_checkpoint(read_checkpoint(path, map_location), path)
 
-        The checkpoint holds only dicts of numbers, strings and tensors, so it is read with
-        ``weights_only=True``: a pickle that names any other object (a function to call on
-        load, say) is refused before anything in it runs. Raises :class:`DamagedRunError` (one
-        line) for such a file and for a truncated or corrupted one.
-        """
-        from ria_core.methods import get_method
-
-        path = Path(path)
-        check_zip(path)  # torch.load does not check the checksums of the tensors
-        try:
-            blob = torch.load(path, map_location=map_location, weights_only=True)
-        except pickle.UnpicklingError as err:
-            found = re.search(r"Unsupported global: GLOBAL (\S+)", str(err))
-            what = f" ({found.group(1)})" if found else ""
-            raise DamagedRunError(
-                path,
-                f"refused: its pickle holds code or objects{what}, not only tensors, numbers "
-                "and strings, and nothing in it was run",
-            ) from None
-        except (RuntimeError, OSError, EOFError, ValueError) as err:
-            raise DamagedRunError(path, f"truncated or corrupted checkpoint ({err})") from None
+    @classmethod
+    def from_checkpoint(cls, blob: dict[str, Any], path: str | Path) -> ContextualDynamics:
+        """The model of a checkpoint read by :func:`read_checkpoint` from ``path`` (named in
+        errors). :class:`DamagedRunError` for one that is not a checkpoint of this class."""
         try:
             args = blob["args"]
             cfg = dict(args["cfg"], encoder_hidden=tuple(args["cfg"]["encoder_hidden"]))
@@ -278,3 +356,38 @@ class ContextualDynamics(nn.Module):
         except (KeyError, TypeError, ValueError, RuntimeError) as err:
             raise DamagedRunError(path, f"not a ria_core checkpoint ({err})") from None
         return model
+
+
+def read_checkpoint(path: str | Path, map_location: str | torch.device = "cpu") -> dict[str, Any]:
+    """The dict a model's :meth:`ContextualDynamics.save` wrote, running no code from the file.
+
+    The checkpoint holds only dicts of numbers, strings and tensors, so it is read with
+    ``weights_only=True``: a pickle that names any other object (a function to call on load,
+    say) is refused before anything in it runs. Raises :class:`DamagedRunError` (one line) for
+    such a file and for a truncated or corrupted one.
+    """
+    path = Path(path)
+    check_zip(path)  # torch.load does not check the checksums of the tensors
+    try:
+        blob = torch.load(path, map_location=map_location, weights_only=True)
+    except pickle.UnpicklingError as err:
+        found = re.search(r"Unsupported global: GLOBAL (\S+)", str(err))
+        what = f" ({found.group(1)})" if found else ""
+        raise DamagedRunError(
+            path,
+            f"refused: its pickle holds code or objects{what}, not only tensors, numbers "
+            "and strings, and nothing in it was run",
+        ) from None
+    except (RuntimeError, OSError, EOFError, ValueError) as err:
+        raise DamagedRunError(path, f"truncated or corrupted checkpoint ({err})") from None
+    if not isinstance(blob, dict):
+        raise DamagedRunError(path, "not a ria_core checkpoint (no dict)")
+    return blob
+
+
+def checkpoint_method(blob: dict[str, Any], path: str | Path) -> MethodSpec:
+    """The method a checkpoint read by :func:`read_checkpoint` was trained with."""
+    try:
+        return get_method(blob["args"]["method"])
+    except (KeyError, TypeError, ValueError) as err:
+        raise DamagedRunError(path, f"not a ria_core checkpoint ({err})") from None

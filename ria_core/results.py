@@ -14,10 +14,11 @@ import pandas as pd
 
 from ria_core import paper
 from ria_core.files import read_json
+from ria_core.run_folder import ANALYSIS, LOSSES, METRICS, RUN_GLOB, run_key
 
 
 def _metrics_files(folder: str | Path) -> list[Path]:
-    return sorted(Path(folder).glob("*/*/seed*/metrics.json"))
+    return sorted(Path(folder).glob(f"{RUN_GLOB}/{METRICS}"))
 
 
 def load_results(folder: str | Path) -> pd.DataFrame:
@@ -47,7 +48,7 @@ def load_results(folder: str | Path) -> pd.DataFrame:
             "train_seconds": m.get("wall_time", {}).get("train", np.nan),
             "code_version": m.get("code_version"),
         }
-        analysis = metrics_path.parent / "analysis.json"
+        analysis = metrics_path.parent / ANALYSIS
         if analysis.exists():
             a = read_json(analysis)
             for k, v in a["clustering"]["both"].items():
@@ -146,13 +147,13 @@ def bootstrap_ci(
 def load_losses(folder: str | Path) -> pd.DataFrame:
     """Every run's loss log (``losses.csv``): one row per run and epoch, with the run's ``env``,
     ``method`` and ``seed`` beside the log's columns (``iteration``, ``epoch``, ``steps`` and
-    the loss terms of ``ria_core.training.LOSS_TERMS``; a term a run did not log is NaN).
+    the loss terms of ``ria_core.objective.LOSS_TERMS``; a term a run did not log is NaN).
     Only complete runs (with a ``metrics.json``) are read: a running one is still writing."""
     frames = []
-    for path in sorted(Path(folder).glob("*/*/seed*/losses.csv")):
-        if not (path.parent / "metrics.json").exists():
+    for path in sorted(Path(folder).glob(f"{RUN_GLOB}/{LOSSES}")):
+        if not (path.parent / METRICS).exists():
             continue
         log = pd.read_csv(path)
-        env, method, seed = path.parts[-4], path.parts[-3], int(path.parts[-2][len("seed") :])
+        env, method, seed = run_key(path.parent)
         frames.append(log.assign(env=env, method=method, seed=seed))
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()

@@ -4,6 +4,8 @@ A *run folder* holds ``config.json``, ``losses.csv``, ``curve.csv`` (when a lear
 recorded), ``model.pt``, ``data.npz``, ``train.json`` (written by
 :func:`ria_core.training.train`), in a sweep ``analysis.json`` and its figures for methods with a
 context (:func:`ria_core.analysis.report.analyse_run`), and ``metrics.json`` (:func:`evaluate_run`).
+The format itself (file names, tables, the layout of a folder of runs) is in
+:mod:`ria_core.run_folder`.
 
 What a user can trust about a run folder, whoever made it and however it was stopped:
 
@@ -42,10 +44,25 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+from ria_core.analysis.report import analyse_run
 from ria_core.config import Config, cache_dir
-from ria_core.files import DamagedRunError, read_json, read_table, write_json_atomic
+from ria_core.evaluation import evaluate_returns, heldout_data, open_loop_errors, prediction_error
+from ria_core.files import DamagedRunError, read_json, write_json_atomic
+from ria_core.methods import get_method
 from ria_core.planning import resolve_precision
-from ria_core.training import TrainResult, load_run, read_config, train
+from ria_core.run_folder import (
+    ANALYSIS,
+    CONFIG,
+    DATA,
+    METRICS,
+    MODEL,
+    TRAIN,
+    TrainResult,
+    check_run_files,
+    load_run,
+    read_config,
+)
+from ria_core.training import train, use_tf32
 
 
 def code_version() -> str:
@@ -103,13 +120,6 @@ def evaluate_run(result: TrainResult, progress: bool = False, write: bool = True
 
     ``write=False`` leaves the writing to the caller, which :func:`run` does to write
     ``metrics.json`` after the analysis: it is the file that marks a run complete."""
-    from ria_core.evaluation import (
-        evaluate_returns,
-        heldout_data,
-        open_loop_errors,
-        prediction_error,
-    )
-
     config = result.config
     t0 = time.perf_counter()
     returns = None
@@ -145,10 +155,11 @@ def evaluate_run(result: TrainResult, progress: bool = False, write: bool = True
         "planner_precision": resolve_precision(
             config.planner.precision, next(result.model.parameters()).device
         ),
+        "matmul_tf32": use_tf32(next(result.model.parameters()).device),
         "config": config.to_dict(),
     }
     if write and result.run_dir is not None:
-        write_json_atomic(result.run_dir / "metrics.json", metrics)
+        write_json_atomic(result.run_dir / METRICS, metrics)
     return metrics
 
 
@@ -166,22 +177,18 @@ def run(
     everything is in it. Refuses to touch a folder that holds another run unless ``force``.
     The caller holds :func:`run_lock` when other processes may write ``out`` too.
     """
-    from ria_core.methods import get_method
-
     out = Path(out)
     prepare_run_dir(out, config, force)
     result = train(config, run_dir=out, progress=progress)
     metrics = evaluate_run(result, progress=progress, write=False)
     if analyse and get_method(config.method).uses_context:
         analyse_folder(out)
-    write_json_atomic(out / "metrics.json", metrics)
+    write_json_atomic(out / METRICS, metrics)
     return metrics
 
 
 def analyse_folder(run_dir: Path) -> None:
     """``ria analyse`` of the run saved in ``run_dir`` (its figures, then ``analysis.json``)."""
-    from ria_core.analysis.report import analyse_run
-
     # From the saved checkpoint, so the analysis is the same whether the run was just trained
     # or is reloaded later.
     analyse_run(load_run(run_dir))
@@ -191,7 +198,7 @@ def prepare_run_dir(out: Path, config: Config, force: bool) -> None:
     """Make ``out`` ready for a new run of ``config`` (never overwrite without ``force``)."""
     if out.exists() and any(out.iterdir()):
         if not force:
-            old = out / "config.json"
+            old = out / CONFIG
             if old.exists() and not stored_config_matches(old, config):
                 raise FileExistsError(
                     f"{out} holds a run with a different config; choose another folder or "
@@ -218,44 +225,6 @@ def stored_config_matches(path: Path, config: Config) -> bool:
     return stored.replace(threads=None).to_dict() == config.replace(threads=None).to_dict()
 
 
-# Keys that every whole JSON file of a run folder holds (what the readers of results rely on).
-_JSON_KEYS = {
-    "train.json": ("wall_time", "iterations"),
-    "metrics.json": ("env", "method", "seed", "scale", "test_return", "prediction_error"),
-    "analysis.json": ("clustering",),
-}
-
-
-def check_run_files(run_dir: Path, skip: tuple[str, ...] = ()) -> None:
-    """Raise :class:`DamagedRunError` for the first file of ``run_dir`` that is there but not
-    whole; files that are absent, or named in ``skip``, are not checked (a missing one is for
-    the caller to judge).
-
-    Loads the checkpoint and the data in full: a fraction of a second at the smoke and book
-    scales, small beside a run's time at any.
-    """
-    from ria_core.data import TransitionDataset
-    from ria_core.model import ContextualDynamics
-
-    run_dir = Path(run_dir)
-    if (run_dir / "config.json").exists():
-        read_config(run_dir / "config.json")
-    for name, keys in _JSON_KEYS.items():
-        path = run_dir / name
-        if name in skip or not path.exists():
-            continue
-        data = read_json(path)
-        missing = [k for k in keys if not isinstance(data, dict) or k not in data]
-        if missing:
-            raise DamagedRunError(path, f"not a whole {name}: no {', '.join(missing)}")
-    for name in ("losses.csv", "curve.csv"):
-        read_table(run_dir / name)
-    if (run_dir / "model.pt").exists():
-        ContextualDynamics.load(run_dir / "model.pt")
-    if (run_dir / "data.npz").exists():
-        TransitionDataset.load(run_dir / "data.npz")
-
-
 def find_damage(run_dir: Path) -> DamagedRunError | None:
     """The error naming the first damaged file of ``run_dir``, or None when every file there is
     whole (or the folder is being rewritten by another process as we look)."""
@@ -275,18 +244,18 @@ def is_complete(run_dir: Path, config: Config | None = None, analysis: bool = Fa
     A folder that vanishes or changes while it is checked (another process redoing the run)
     is not complete.
     """
-    needed = ("config.json", "metrics.json", *(("analysis.json",) if analysis else ()))
+    needed = (CONFIG, METRICS, *((ANALYSIS,) if analysis else ()))
     return _whole(Path(run_dir), needed) and (
-        config is None or stored_config_matches(Path(run_dir) / "config.json", config)
+        config is None or stored_config_matches(Path(run_dir) / CONFIG, config)
     )
 
 
 def complete_but_for_analysis(run_dir: Path, config: Config) -> bool:
     """Whether ``run_dir`` holds a complete run of ``config``, its ``analysis.json`` (missing or
     damaged) aside, with the checkpoint and data to analyse it."""
-    needed = ("config.json", "metrics.json", "model.pt", "data.npz")
-    return _whole(Path(run_dir), needed, skip=("analysis.json",)) and stored_config_matches(
-        Path(run_dir) / "config.json", config
+    needed = (CONFIG, METRICS, MODEL, DATA)
+    return _whole(Path(run_dir), needed, skip=(ANALYSIS,)) and stored_config_matches(
+        Path(run_dir) / CONFIG, config
     )
 
 
@@ -343,7 +312,7 @@ def cached_run(
         if loaded is not None:
             return loaded
         result = None
-        if (run_dir / "train.json").exists():  # trained, not yet evaluated
+        if (run_dir / TRAIN).exists():  # trained, not yet evaluated
             try:
                 result = load_run(run_dir)
             except DamagedRunError:
@@ -358,12 +327,12 @@ def cached_run(
 
 def _load_cached(run_dir: Path, evaluate: bool) -> tuple[TrainResult, dict | None] | None:
     """The finished cached run in ``run_dir``, or None when it is not there or is damaged."""
-    done = run_dir / ("metrics.json" if evaluate else "train.json")
+    done = run_dir / (METRICS if evaluate else TRAIN)
     if not done.exists():
         return None
     try:
         result = load_run(run_dir)
-        metrics = read_json(run_dir / "metrics.json") if evaluate else None
+        metrics = read_json(run_dir / METRICS) if evaluate else None
     except (DamagedRunError, FileNotFoundError):
         return None
     return result, metrics

@@ -24,12 +24,16 @@ from collections.abc import Callable
 import torch
 from torch import Tensor
 
-from ria_core.models.multihead import MEAN_HEAD
+from ria_core.model import ContextualDynamics
+from ria_core.models import ProbabilisticEnsemble
+from ria_core.models.multihead import MEAN_HEAD, MultiHeadGaussianEnsemble
+from ria_core.planning.mpc import Context, PlanningContext
 
 __all__ = [
     "MAX_ADAPT_TRANSITIONS",
     "MEAN_HEAD",
     "HeadPredictor",
+    "TMCLDynamics",
     "assign_heads",
     "choose_head",
     "head_errors",
@@ -48,7 +52,7 @@ HeadPredictor = Callable[[Tensor, Tensor, Tensor, Tensor | None], tuple[Tensor, 
 """``predict_all(obs [R, ds], act [R, da], next_obs [R, ds], z [R, dz] | None)`` ->
 ``(mean_all [E, H, R, ds], target [R, ds])``: every member's and head's predicted mean and the
 true target, both in the space the error is measured in (the model's normalised state-difference
-space). ``ContextualDynamics`` provides one (see the module's wiring notes in the report)."""
+space). :meth:`TMCLDynamics.head_predictor` is one."""
 
 
 # ---------------------------------------------------------------------- training
@@ -337,3 +341,106 @@ def select_heads(
         return no_adaptation_heads(history.shape[0], history.device)
     obs, act, next_obs, valid = recent_transitions(history, obs_dim, act_dim, max_transitions)
     return choose_head(predict_all, obs, act, next_obs, z, valid)
+
+
+# ---------------------------------------------------------------------- the model
+class TMCLDynamics(ContextualDynamics):
+    """TMCL's model: :class:`~ria_core.model.ContextualDynamics` with a multi-head f.
+
+    f is a :class:`~ria_core.models.multihead.MultiHeadGaussianEnsemble`; what differs from the
+    single-head model is what the heads change: the prediction loss is multiple-choice
+    learning over trajectory segments (:func:`tmcl_loss`), the planner holds the chosen head
+    fixed beside z (a :class:`~ria_core.planning.PlanningContext`, from :func:`select_heads`),
+    and every other prediction (the ACDE's, the mean function's) is the mean over heads.
+    """
+
+    def build_dynamics_network(
+        self, sizes: dict[str, int], z_injection: str
+    ) -> ProbabilisticEnsemble:
+        """f: the multi-head ensemble (z enters at the heads, whatever ``z_injection``)."""
+        if self.method.n_heads < 2:
+            raise ValueError(
+                f"TMCLDynamics needs a method with >= 2 heads, got {self.method.name!r} "
+                f"with {self.method.n_heads}"
+            )
+        ds, da = self.obs_dim, self.act_dim
+        return MultiHeadGaussianEnsemble(ds + da, ds, n_heads=self.method.n_heads, **sizes)
+
+    def forward(
+        self, obs: Tensor, act: Tensor, z: Tensor | None, head: Tensor | int | None = None
+    ) -> tuple[Tensor, Tensor]:
+        """Every member on the same rows: ``[N, .]`` -> mean, log_var ``[E, N, ds]``; ``head``
+        picks the head per row (None: the mean over heads, see
+        :meth:`~ria_core.models.multihead.MultiHeadGaussianEnsemble.forward`)."""
+        x = self.per_member(self.model_input(obs, act))
+        return self.dynamics(x, self._per_member(z), head)
+
+    def forward_all(self, obs: Tensor, act: Tensor, z: Tensor | None) -> tuple[Tensor, Tensor]:
+        """Every head, ``[N, .]`` -> mean, log_var ``[E, H, N, ds]``."""
+        x = self.per_member(self.model_input(obs, act))
+        return self.dynamics.forward_all(x, self._per_member(z))
+
+    def head_predictor(
+        self, obs: Tensor, act: Tensor, next_obs: Tensor, z: Tensor | None
+    ) -> tuple[Tensor, Tensor]:
+        """A :data:`HeadPredictor`: all heads' means and the normalised target."""
+        mean_all, _ = self.forward_all(obs, act, z)
+        return mean_all, self.target(obs, next_obs)
+
+    def prediction_loss(
+        self,
+        obs: Tensor,
+        act: Tensor,
+        z: Tensor | None,
+        target: Tensor,
+        segments: Tensor,
+        warmup: bool,
+    ) -> Tensor:
+        """TMCL's prediction loss (:func:`tmcl_loss`): each segment (``segments [N]``, the
+        rows of one trajectory) teaches the head that predicts it best, or every head during
+        the ``warmup``."""
+        mean_all, log_var_all = self.forward_all(obs, act, z)
+        return tmcl_loss(mean_all, log_var_all, target, segments, warmup)[0]
+
+    def planning_context(self, history: Tensor) -> PlanningContext:
+        """z and the head of each episode (:func:`select_heads`: the adapted head, or the mean
+        over heads without adaptation)."""
+        z = self.encode(history)
+        heads = select_heads(
+            self.head_predictor,
+            history,
+            self.obs_dim,
+            self.act_dim,
+            z,
+            adapt=self.method.adapt_heads,
+        )
+        return PlanningContext(z, heads)
+
+    def pairwise_mean(
+        self, obs: Tensor, act: Tensor, z: Tensor, members: Tensor | None = None
+    ) -> Tensor:
+        """The mean over members and heads for every (state i, context j): ``[1, S, B, ds]``.
+
+        No fast path and no member subset: the pairs are tiled through :meth:`mean_fn`."""
+        if members is not None:
+            raise ValueError("TMCLDynamics.pairwise_mean averages all members; got members")
+        n_s, n_b = len(obs), len(z)
+        mean = self.mean_fn(
+            obs.repeat_interleave(n_b, 0), act.repeat_interleave(n_b, 0), z.repeat(n_s, 1)
+        )
+        return mean.reshape(1, n_s, n_b, -1)
+
+    def predict_next_obs(
+        self, obs: Tensor, act: Tensor, z: Context, sample: bool = False
+    ) -> Tensor:
+        """PlanningModel: ``obs [E, M, ds], act [E, M, da]`` and the rows of a
+        :class:`~ria_core.planning.PlanningContext` (z ``[E, M, dz]``, head ``[E, M]``) ->
+        ``[E, M, ds]``."""
+        if not isinstance(z, PlanningContext):
+            raise TypeError(
+                "TMCLDynamics plans with a PlanningContext (from planning_context), got "
+                f"{type(z).__name__}"
+            )
+        # The planner lays out the same rows for every member, so member 0's heads are [M].
+        mean, log_var = self.dynamics(self.model_input(obs, act), z.z, z.head[0])
+        return self.next_obs_from(obs, mean, log_var, sample)

@@ -13,8 +13,8 @@ from pathlib import Path
 import pytest
 
 from ria_core.config import ModelConfig
+from ria_core.factory import build_dynamics
 from ria_core.methods import get_method
-from ria_core.model import ContextualDynamics
 
 CHAPTER = Path(__file__).resolve().parents[1] / "book" / "baselines.md"
 SPEC_COLUMNS = (
@@ -72,6 +72,6 @@ def test_architecture_table_parameter_counts(network: str, method: str, part: st
     rows = _rows(CHAPTER.read_text(encoding="utf-8"), re.escape(network))
     assert len(rows) == 1, f"no single row {network!r} in {CHAPTER.name}"
     stated = int(rows[0][-1].replace(",", ""))
-    model = ContextualDynamics(3, 1, ModelConfig(), get_method(method))
+    model = build_dynamics(3, 1, ModelConfig(), get_method(method))
     actual = sum(p.numel() for p in getattr(model, part).parameters())
     assert stated == actual, f"{network}: the chapter says {stated}, the model has {actual}"

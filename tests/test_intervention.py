@@ -10,7 +10,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from torch import nn
 
-from ria_core.intervention import acde, pairwise_l1, pairwise_l1_at, similarity_weights
+from ria_core.intervention import (
+    acde,
+    acde_grid,
+    acde_matrix,
+    draw_subset,
+    pairwise_l1,
+    pairwise_l1_at,
+    similarity_weights,
+)
 from ria_core.models import GaussianEnsemble
 
 FAST = settings(max_examples=15, deadline=None)
@@ -289,3 +297,120 @@ def test_pairwise_l1_at_equals_the_full_matrix_at_those_pairs_with_gradients():
     torch.testing.assert_close(g_some, g_full)
     with pytest.raises(ValueError, match="rows and cols"):
         pairwise_l1_at(mu, rows, cols[:2])
+
+
+# -- acde_matrix: the ACDE the trainer and the analysis use --------------------------------------
+
+
+def small_dynamics(method: str = "ria_backward", ensemble_size: int = 3):
+    """A narrow ContextualDynamics (pendulum sizes) with a backward model for ``ria_backward``."""
+    from ria_core.config import ModelConfig
+    from ria_core.methods import get_method
+    from ria_core.model import ContextualDynamics
+
+    torch.manual_seed(0)
+    cfg = ModelConfig(z_dim=2, encoder_hidden=(8,), ensemble_size=ensemble_size, hidden_dim=16)
+    return ContextualDynamics(3, 1, cfg, get_method(method))
+
+
+def member_mean_fn(model, e: int, backward: bool = False):
+    """Member e's mean, row by row: the reference form's mean_fn."""
+
+    def mean_fn(obs, act, z):
+        if backward:
+            x = model.per_member(model.model_input(obs, act))
+            return model.backward_model(x, model.per_member(z))[0][e]
+        return model(obs, act, z)[0][e]
+
+    return mean_fn
+
+
+def test_acde_matrix_is_the_member_average_of_the_reference_acde():
+    model = small_dynamics()
+    obs, act, z = torch.randn(7, 3), torch.randn(7, 1), torch.randn(5, 2)
+    with torch.no_grad():
+        got = acde_matrix(model, obs, act, z)
+        per_member = [acde(member_mean_fn(model, e), obs, act, z) for e in range(3)]
+    torch.testing.assert_close(got, torch.stack(per_member).mean(0), atol=1e-6, rtol=1e-5)
+    # Averaging the members first (the ensemble-mean ACDE) cancels part of their effects.
+    with torch.no_grad():
+        assert (acde(model.mean_fn, obs, act, z) <= got + 1e-6).all()
+
+
+def test_acde_matrix_of_one_member_is_acde_of_the_model_mean():
+    model = small_dynamics(ensemble_size=1)
+    obs, act, z = torch.randn(6, 3), torch.randn(6, 1), torch.randn(4, 2)
+    with torch.no_grad():
+        torch.testing.assert_close(
+            acde_matrix(model, obs, act, z), acde(model.mean_fn, obs, act, z), atol=1e-6, rtol=1e-5
+        )
+
+
+def test_acde_matrix_draws_the_same_states_as_acde():
+    model = small_dynamics(ensemble_size=1)
+    obs, act, z = torch.randn(10, 3), torch.randn(10, 1), torch.randn(4, 2)
+    with torch.no_grad():
+        got = acde_matrix(model, obs, act, z, states=4, generator=torch.Generator().manual_seed(3))
+        want = acde(
+            model.mean_fn, obs, act, z, n_states=4, generator=torch.Generator().manual_seed(3)
+        )
+        torch.testing.assert_close(got, want, atol=1e-6, rtol=1e-5)
+        # Asking for all the states (or more) draws nothing and uses them in order.
+        torch.testing.assert_close(
+            acde_matrix(model, obs, act, z, states=10), acde_matrix(model, obs, act, z)
+        )
+        torch.testing.assert_close(
+            acde_matrix(model, obs, act, z, states=99), acde_matrix(model, obs, act, z)
+        )
+
+
+def test_acde_grid_subsets_states_and_members_in_that_order():
+    model = small_dynamics()
+    obs, act, z = torch.randn(9, 3), torch.randn(9, 1), torch.randn(4, 2)
+    gen = torch.Generator().manual_seed(11)
+    with torch.no_grad():
+        grid = acde_grid(model, obs, act, z, states=5, members=2, generator=gen)
+    ref = torch.Generator().manual_seed(11)
+    states = torch.randperm(9, generator=ref)[:5]
+    members = torch.randperm(3, generator=ref)[:2]
+    assert torch.equal(grid.states, states) and torch.equal(grid.members, members)
+    assert grid.mean.shape == (2, 5, 4, 3)
+    with torch.no_grad():
+        want = [acde(member_mean_fn(model, int(e)), obs[states], act[states], z) for e in members]
+        torch.testing.assert_close(grid.matrix(), torch.stack(want).mean(0), atol=1e-6, rtol=1e-5)
+        # The backward model at the same states and members, from the grid's indices.
+        back = acde_grid(
+            model, obs, act, z, states=grid.states, members=grid.members, backward=True
+        )
+        want_back = [
+            acde(member_mean_fn(model, int(e), backward=True), obs[states], act[states], z)
+            for e in members
+        ]
+    torch.testing.assert_close(back.matrix(), torch.stack(want_back).mean(0), atol=1e-6, rtol=1e-5)
+    rows, cols = torch.tensor([0, 1, 3]), torch.tensor([2, 0, 1])
+    torch.testing.assert_close(grid.at(rows, cols), grid.matrix()[rows, cols])
+
+
+def test_acde_matrix_with_a_numpy_generator_uses_numpy_choice():
+    import numpy as np
+
+    model = small_dynamics()
+    obs, act, z = torch.randn(20, 3), torch.randn(20, 1), torch.randn(3, 2)
+    with torch.no_grad():
+        got = acde_matrix(model, obs, act, z, states=6, generator=np.random.default_rng(4))
+        idx = torch.as_tensor(np.random.default_rng(4).choice(20, size=6, replace=False))
+        torch.testing.assert_close(got, acde_matrix(model, obs[idx], act[idx], z))
+
+
+def test_acde_matrix_gradients_reach_z():
+    model = small_dynamics()
+    z = torch.randn(4, 2, requires_grad=True)
+    acde_matrix(model, torch.randn(5, 3), torch.randn(5, 1), z).sum().backward()
+    assert z.grad is not None and z.grad.abs().sum() > 0
+
+
+def test_draw_subset_rejects_an_empty_subset():
+    with pytest.raises(ValueError, match="at least 1 of the 5 rows, got k=0"):
+        draw_subset(5, 0, None, "cpu")
+    with pytest.raises(ValueError, match=r"need obs \[S, ds\]"):
+        acde_grid(small_dynamics(), torch.randn(5, 3), torch.randn(4, 1), torch.randn(2, 2))

@@ -82,8 +82,6 @@ def analysis_episodes(
         policy: any ``reset``/``act`` policy (default: uniform random actions, so every method
             is probed on the same kind of data; pass ``make_agent(...)`` for the trained agent).
     """
-    from ria_core.training import action_bounds
-
     if split not in ("train", "test", "both"):
         raise ValueError(f"split must be 'train', 'test' or 'both', got {split!r}")
     settings = settings or analysis_settings(config.env)
@@ -94,7 +92,7 @@ def analysis_episodes(
         if not env_ids:
             continue
         if policy is None:
-            low, high = action_bounds(config.env)
+            low, high = get_family(config.env).action_bounds()
             pol = RandomPolicy(low, high, seed=seed + (s == "test"))
         else:
             pol = policy

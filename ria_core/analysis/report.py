@@ -32,7 +32,7 @@ from ria_core.analysis.probes import (
     variance_decomposition,
 )
 from ria_core.files import atomic_write, write_json_atomic
-from ria_core.intervention import pairwise_l1, similarity_weights
+from ria_core.intervention import acde_matrix, similarity_weights
 
 FILES = (
     "analysis.json",
@@ -49,13 +49,12 @@ FILES = (
 def context_distances(result, Z: np.ndarray, n_states: int = 64, seed: int = 0) -> np.ndarray:
     """ACDE distances ``[N, N]`` between contexts ``Z [N, dz]``, averaged over ``n_states``
     training states and all ensemble members."""
-    model = result.model
     f = result.dataset.flat
-    rng = np.random.default_rng(seed)
-    idx = rng.choice(len(f["obs"]), size=min(n_states, len(f["obs"])), replace=False)
-    obs, act = torch.as_tensor(f["obs"][idx]), torch.as_tensor(f["act"][idx])
+    obs, act = torch.as_tensor(f["obs"]), torch.as_tensor(f["act"])
     z = torch.as_tensor(Z, dtype=torch.float32)
-    return pairwise_l1(model.pairwise_mean(obs, act, z)).mean(dim=0).numpy()
+    # A numpy generator: the states the stored analyses were computed at.
+    rng = np.random.default_rng(seed)
+    return acde_matrix(result.model, obs, act, z, states=n_states, generator=rng).numpy()
 
 
 @torch.no_grad()

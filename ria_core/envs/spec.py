@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
 import torch
 
 SPLITS: tuple[str, ...] = ("train", "test")
@@ -133,6 +134,15 @@ class FamilySpec:
             k: int(params[k]) if isinstance(params[k], numbers.Integral) else float(params[k])
             for k in self.param_names
         }
+
+    def action_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(low [da], high [da])`` of the family's action space (copies; every setting of a
+        family shares one action space, so the first training setting's env is asked)."""
+        env = self.env_factory(dict(self.train_settings[0]))
+        try:
+            return env.action_space.low.copy(), env.action_space.high.copy()
+        finally:
+            env.close()
 
     def index_of(self, params: Mapping[str, float], split: str) -> int:
         """Index of ``params`` in ``settings(split)``, or ``-1`` when it is not one of them."""

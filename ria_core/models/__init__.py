@@ -6,6 +6,7 @@ from ria_core.models.ensemble import (
     Z_INJECTIONS,
     EnsembleLinear,
     GaussianEnsemble,
+    ProbabilisticEnsemble,
     ZInjection,
     pets_weight_decay,
 )
@@ -28,6 +29,7 @@ __all__ = [
     "GaussianEnsemble",
     "HeadKind",
     "Normalizer",
+    "ProbabilisticEnsemble",
     "SymmetricRelationalHead",
     "ZInjection",
     "make_relational_head",

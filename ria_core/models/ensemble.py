@@ -126,12 +126,14 @@ class EnsembleLinear(nn.Module):
         return f"ensemble_size={self.ensemble_size}, in_dim={self.in_dim}, out_dim={self.out_dim}"
 
 
-class GaussianEnsemble(nn.Module):
-    """An ensemble of E Gaussian MLPs: f(x, z) -> (mean, log_var) of the next-state difference.
+class ProbabilisticEnsemble(nn.Module):
+    """What every ensemble of f shares: the soft log-variance bounds and PETS' regulariser.
 
-    Inputs and targets are expected normalised (see :class:`~ria_core.models.Normalizer`); the
-    model itself does no scaling. Hidden layers use swish (SiLU). The log-variance is soft-clamped
-    between learnable per-output-dim bounds shared by the members, as in PETS::
+    A subclass builds its layers, then calls :meth:`init_log_var_bounds` (last, so that the
+    bounds follow the layers in ``parameters()`` and the ``state_dict``), and says which linear
+    layers the weight decay covers (:meth:`decayed_layers`). The bounds are learnable
+    per-output-dim parameters shared by all members (and heads); the log-variance is
+    soft-clamped between them as in PETS::
 
         log_var = max_log_var - softplus(max_log_var - raw)
         log_var = min_log_var + softplus(log_var - min_log_var)
@@ -139,6 +141,58 @@ class GaussianEnsemble(nn.Module):
     so ``min_log_var < log_var < min_log_var + softplus(max_log_var - min_log_var)`` (the upper
     end exceeds ``max_log_var`` by at most ``log(1 + exp(min - max))``, about 3e-5 at init).
     :meth:`regularization` pulls the bounds together, which keeps them tight around the data.
+    """
+
+    max_log_var: nn.Parameter
+    min_log_var: nn.Parameter
+    weight_decay: tuple[float, ...]
+    """One L2 coefficient per linear layer of a path (see :func:`resolve_weight_decay`)."""
+
+    def init_log_var_bounds(
+        self,
+        out_dim: int,
+        max_log_var: float,
+        min_log_var: float,
+        weight_decay: float | Sequence[float] | None,
+        n_layers: int,
+    ) -> None:
+        """Create the bounds ``[out_dim]`` and resolve the weight decay of ``n_layers`` layers."""
+        if not min_log_var < max_log_var:
+            raise ValueError(f"need min_log_var < max_log_var, got {min_log_var}, {max_log_var}")
+        self.max_log_var = nn.Parameter(torch.full((out_dim,), float(max_log_var)))
+        self.min_log_var = nn.Parameter(torch.full((out_dim,), float(min_log_var)))
+        self.weight_decay = resolve_weight_decay(weight_decay, n_layers)
+
+    def bound_log_var(self, raw: Tensor) -> Tensor:
+        """``raw [..., out_dim]`` -> the soft-bounded log-variance (class docstring)."""
+        log_var = self.max_log_var - F.softplus(self.max_log_var - raw)
+        return self.min_log_var + F.softplus(log_var - self.min_log_var)
+
+    def decayed_layers(self) -> list[EnsembleLinear]:
+        """The linear layers of one path, input to output, one per ``weight_decay`` entry."""
+        raise NotImplementedError
+
+    def regularization(self) -> Tensor:
+        """PETS' extra loss terms, a scalar.
+
+        ``sum_l weight_decay[l] * ||W_l||^2 / 2`` over the weights of :meth:`decayed_layers`
+        (not biases; the ``/ 2`` is TensorFlow's ``l2_loss``, as in PETS) plus ``0.01 *
+        sum(max_log_var - min_log_var)``. PETS adds these to the NLL SUMMED over members; with
+        a NLL averaged over members (as :func:`ria_core.losses.gaussian_nll`) they weigh E
+        times more.
+        """
+        return pets_regularization(
+            self.decayed_layers(), self.weight_decay, self.max_log_var, self.min_log_var
+        )
+
+
+class GaussianEnsemble(ProbabilisticEnsemble):
+    """An ensemble of E Gaussian MLPs: f(x, z) -> (mean, log_var) of the next-state difference.
+
+    Inputs and targets are expected normalised (see :class:`~ria_core.models.Normalizer`); the
+    model itself does no scaling. Hidden layers use swish (SiLU). The log-variance is soft-clamped
+    between learnable bounds, and PETS' regulariser applies, as :class:`ProbabilisticEnsemble`
+    says.
 
     Where the context z enters (``z_injection``):
 
@@ -195,8 +249,6 @@ class GaussianEnsemble(nn.Module):
                 f"in_dim={in_dim}, out_dim={out_dim}, hidden_dim={hidden_dim}, "
                 f"n_hidden={n_hidden}, z_dim={z_dim}"
             )
-        if not min_log_var < max_log_var:
-            raise ValueError(f"need min_log_var < max_log_var, got {min_log_var}, {max_log_var}")
         if z_injection == "none" or z_dim == 0:
             z_injection, z_dim = "none", 0
         self.in_dim = in_dim
@@ -217,12 +269,7 @@ class GaussianEnsemble(nn.Module):
             layers.append(EnsembleLinear(ensemble_size, layer_in, hidden_dim))
         self.hidden_layers = nn.ModuleList(layers)
         self.output_layer = EnsembleLinear(ensemble_size, hidden_dim, 2 * out_dim)
-
-        self.max_log_var = nn.Parameter(torch.full((out_dim,), float(max_log_var)))
-        self.min_log_var = nn.Parameter(torch.full((out_dim,), float(min_log_var)))
-
-        decay = resolve_weight_decay(weight_decay, n_hidden + 1)
-        self.weight_decay: tuple[float, ...] = decay
+        self.init_log_var_bounds(out_dim, max_log_var, min_log_var, weight_decay, n_hidden + 1)
 
     # -- helpers ------------------------------------------------------------------------------
 
@@ -232,10 +279,6 @@ class GaussianEnsemble(nn.Module):
                 f"{name} must have shape [E={self.ensemble_size}, {rows}, {dim}], "
                 f"got {tuple(t.shape)}"
             )
-
-    def _bound_log_var(self, raw: Tensor) -> Tensor:
-        log_var = self.max_log_var - F.softplus(self.max_log_var - raw)
-        return self.min_log_var + F.softplus(log_var - self.min_log_var)
 
     # -- public API ---------------------------------------------------------------------------
 
@@ -268,7 +311,7 @@ class GaussianEnsemble(nn.Module):
                 h = torch.cat([h, z.to(h.dtype)], dim=-1)
             h = F.silu(layer(h))
         mean, raw_log_var = self.output_layer(h).chunk(2, dim=-1)
-        return mean, self._bound_log_var(raw_log_var)
+        return mean, self.bound_log_var(raw_log_var)
 
     def pairwise_mean(self, x: Tensor, z: Tensor, members: Tensor | None = None) -> Tensor:
         """The predicted mean for every (state i, context j) combination.
@@ -340,16 +383,9 @@ class GaussianEnsemble(nn.Module):
         mean = torch.baddbmm(b_mean, act.reshape(n_members, -1, self.hidden_dim), w_mean)
         return mean.reshape(n_members, n_states, n_ctx, self.out_dim)
 
-    def regularization(self) -> Tensor:
-        """PETS' extra loss terms, a scalar.
-
-        ``sum_l weight_decay[l] * ||W_l||^2 / 2`` over the linear layers' weights (not biases; the
-        ``/ 2`` is TensorFlow's ``l2_loss``, as in PETS) plus ``0.01 * sum(max_log_var -
-        min_log_var)``. PETS adds these to the NLL SUMMED over members; with a NLL averaged
-        over members (as :func:`ria_core.losses.gaussian_nll`) they weigh E times more.
-        """
-        layers = [*self.hidden_layers, self.output_layer]
-        return pets_regularization(layers, self.weight_decay, self.max_log_var, self.min_log_var)
+    def decayed_layers(self) -> list[EnsembleLinear]:
+        """The hidden layers and the output layer."""
+        return [*self.hidden_layers, self.output_layer]
 
     def extra_repr(self) -> str:
         return (

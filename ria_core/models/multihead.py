@@ -19,18 +19,13 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from ria_core.models.ensemble import (
-    EnsembleLinear,
-    GaussianEnsemble,
-    pets_regularization,
-    resolve_weight_decay,
-)
+from ria_core.models.ensemble import EnsembleLinear, ProbabilisticEnsemble
 
 MEAN_HEAD = -1
 """Head index meaning "the mean over heads" (see :meth:`MultiHeadGaussianEnsemble.forward`)."""
 
 
-class MultiHeadGaussianEnsemble(nn.Module):
+class MultiHeadGaussianEnsemble(ProbabilisticEnsemble):
     """E Gaussian MLPs, each with a shared trunk and H heads: f_h(x, z) -> (mean, log_var).
 
     Member e, head h::
@@ -40,10 +35,11 @@ class MultiHeadGaussianEnsemble(nn.Module):
         mean, raw = W2_eh hidden + b2_eh
 
     and ``log_var`` is ``raw`` soft-clamped between learnable per-output-dim bounds shared by all
-    members and heads, exactly as in :class:`~ria_core.models.GaussianEnsemble` (the same code
-    runs). With ``n_hidden = 1`` the trunk is empty and the heads see ``[x; z]``. Every path from
-    x to the output has ``n_hidden`` hidden layers, as the single-head model with the same
-    ``n_hidden``.
+    members and heads, exactly as in :class:`~ria_core.models.GaussianEnsemble` (both inherit
+    the bounds and PETS' regulariser from
+    :class:`~ria_core.models.ensemble.ProbabilisticEnsemble`). With ``n_hidden = 1`` the trunk
+    is empty and the heads see ``[x; z]``. Every path from x to the output has ``n_hidden``
+    hidden layers, as the single-head model with the same ``n_hidden``.
 
     The E x H heads are one :class:`~ria_core.models.EnsembleLinear` of ``E * H`` slices (slice
     ``e * H + h`` is member e's head h), so all heads run in one batched matmul.
@@ -84,8 +80,6 @@ class MultiHeadGaussianEnsemble(nn.Module):
                 f"ensemble_size={ensemble_size}, hidden_dim={hidden_dim}, n_hidden={n_hidden}, "
                 f"z_dim={z_dim}"
             )
-        if not min_log_var < max_log_var:
-            raise ValueError(f"need min_log_var < max_log_var, got {min_log_var}, {max_log_var}")
         self.in_dim = in_dim
         self.out_dim = out_dim
         self.z_dim = z_dim
@@ -102,12 +96,7 @@ class MultiHeadGaussianEnsemble(nn.Module):
         n_slices = ensemble_size * n_heads
         self.head_hidden = EnsembleLinear(n_slices, feature_dim + z_dim, hidden_dim)
         self.head_output = EnsembleLinear(n_slices, hidden_dim, 2 * out_dim)
-
-        self.max_log_var = nn.Parameter(torch.full((out_dim,), float(max_log_var)))
-        self.min_log_var = nn.Parameter(torch.full((out_dim,), float(min_log_var)))
-
-        decay = resolve_weight_decay(weight_decay, n_hidden + 1)
-        self.weight_decay: tuple[float, ...] = decay
+        self.init_log_var_bounds(out_dim, max_log_var, min_log_var, weight_decay, n_hidden + 1)
 
     # -- helpers ------------------------------------------------------------------------------
 
@@ -134,16 +123,11 @@ class MultiHeadGaussianEnsemble(nn.Module):
             )
         return torch.cat([h, z], dim=-1)
 
-    def _bound_log_var(self, raw: Tensor) -> Tensor:
-        # The single-head model's bounding, run on this module's bounds (it reads only
-        # max_log_var and min_log_var), so the two models cannot drift apart.
-        return GaussianEnsemble._bound_log_var(self, raw)  # type: ignore[arg-type]
-
     def _run_heads(self, h: Tensor, slices: Tensor | None) -> tuple[Tensor, Tensor]:
         """Head layers on ``h [M, N, f]`` (``slices``: which of the E*H heads, None: all)."""
         out = self.head_output(F.silu(self.head_hidden(h, slices)), slices)
         mean, raw_log_var = out.chunk(2, dim=-1)
-        return mean, self._bound_log_var(raw_log_var)
+        return mean, self.bound_log_var(raw_log_var)
 
     # -- public API ---------------------------------------------------------------------------
 
@@ -219,15 +203,10 @@ class MultiHeadGaussianEnsemble(nn.Module):
         use_mix = (head == MEAN_HEAD).view(1, -1, 1)
         return torch.where(use_mix, mix_mean, mean), torch.where(use_mix, mix_log_var, log_var)
 
-    def regularization(self) -> Tensor:
-        """PETS' extra loss terms, a scalar, as :meth:`GaussianEnsemble.regularization`.
-
-        ``sum_l weight_decay[l] * ||W_l||^2 / 2`` over the trunk layers, the heads' hidden layers
-        and their output layers (coefficient l of a path applies to every head's copy of that
-        layer), plus ``0.01 * sum(max_log_var - min_log_var)``.
-        """
-        layers = [*self.trunk, self.head_hidden, self.head_output]
-        return pets_regularization(layers, self.weight_decay, self.max_log_var, self.min_log_var)
+    def decayed_layers(self) -> list[EnsembleLinear]:
+        """The trunk layers, the heads' hidden layers and their output layers: coefficient l
+        of a path applies to every head's copy of that layer."""
+        return [*self.trunk, self.head_hidden, self.head_output]
 
     def extra_repr(self) -> str:
         return (

@@ -21,6 +21,39 @@ RewardFn = Callable[[Tensor, Tensor, Tensor], Tensor]
 """``reward_fn(obs [..., ds], act [..., da], next_obs [..., ds]) -> rew [...]``."""
 
 
+@dataclass(frozen=True)
+class PlanningContext:
+    """What a model holds fixed over the planning horizon besides z, for models that hold more
+    (TMCL: the head it chose from the episode's recent transitions).
+
+    Every field is a tensor whose leading dims are the rows (``[n, ...]`` per environment from
+    ``planning_context``; ``[E, M, ...]`` once the planner has laid it out per model row).
+    """
+
+    z: Tensor | None
+    """``[n, dz]`` the context z, or None for a context-free model."""
+    head: Tensor
+    """``[n]`` long: the chosen prediction head of each row (-1: the mean over heads)."""
+
+    def map(self, fn: Callable[[Tensor], Tensor]) -> PlanningContext:
+        """The same context with ``fn`` applied to each field (to lay out or slice its rows)."""
+        return PlanningContext(None if self.z is None else fn(self.z), fn(self.head))
+
+
+Context = Tensor | PlanningContext | None
+"""What a model holds fixed over the horizon: z ``[n, dz]`` (the ``encode`` output), a
+:class:`PlanningContext`, or None (no context)."""
+
+
+def map_context(context: Context, fn: Callable[[Tensor], Tensor]) -> Context:
+    """``fn`` applied to the rows of a :data:`Context`, whichever form it has."""
+    if context is None:
+        return None
+    if isinstance(context, PlanningContext):
+        return context.map(fn)
+    return fn(context)
+
+
 @runtime_checkable
 class PlanningModel(Protocol):
     """What the planner needs from a dynamics model.
@@ -44,14 +77,18 @@ class PlanningModel(Protocol):
         ...
 
     def predict_next_obs(
-        self, obs: Tensor, act: Tensor, z: Tensor | None, sample: bool = False
+        self, obs: Tensor, act: Tensor, z: Context, sample: bool = False
     ) -> Tensor:
         """One step of every ensemble member on its own block of rows.
+
+        A model may hold more than z fixed: its ``planning_context(history)``, when it has one,
+        is called instead of ``encode``, and what it returns reaches this method laid out per
+        row (:func:`map_context`).
 
         Args:
             obs: ``[E, M, ds]``; row block ``e`` goes through member ``e``.
             act: ``[E, M, da]``.
-            z: ``[E, M, dz]`` or None.
+            z: ``[E, M, dz]``, a :class:`PlanningContext` of such rows, or None.
             sample: draw from the predicted Gaussian instead of returning its mean.
 
         Returns:
@@ -232,8 +269,8 @@ class MPCAgent:
         if self._plan is None or self._plan.shape[0] != n:
             self.reset(n)
         hist_t = torch.as_tensor(np.asarray(history), dtype=torch.float32, device=self.device)
-        # Once per real step, fixed over the horizon. A model may add to z what else it holds
-        # fixed (TMCL: its chosen head) through an optional ``planning_context``.
+        # Once per real step, fixed over the horizon. A model may hold more than z fixed
+        # (TMCL: its chosen head) through an optional ``planning_context``.
         context = getattr(self.model, "planning_context", None)
         z = context(hist_t) if context is not None else self.model.encode(hist_t)
         plan = self.optimizer.optimize(lambda cand: self._returns(obs_t, z, cand), self._plan)
@@ -242,12 +279,12 @@ class MPCAgent:
         self._plan = torch.cat([plan[:, 1:], tail], dim=1)
         return plan[:, 0].cpu().numpy()
 
-    def _returns(self, obs: Tensor, z: Tensor | None, cand: Tensor) -> Tensor:
+    def _returns(self, obs: Tensor, z: Context, cand: Tensor) -> Tensor:
         """Mean model return of each candidate.
 
         Args:
             obs: ``[n, ds]`` start observations.
-            z: ``[n, dz]`` or None.
+            z: ``[n, dz]``, a :class:`PlanningContext` of ``n`` rows, or None.
             cand: ``[n, P, H, da]`` candidate action sequences.
 
         Returns:
@@ -273,7 +310,7 @@ class MPCAgent:
                 [
                     self._returns(
                         obs[i : i + step],
-                        None if z is None else z[i : i + step],
+                        map_context(z, lambda t, i=i: t[i : i + step]),
                         cand[i : i + step],
                     )
                     for i in range(0, n, step)
@@ -281,14 +318,15 @@ class MPCAgent:
             )
         lead = (n_members, n, pop, per_member)
 
-        def per_env(x: Tensor) -> Tensor:  # [n, f] -> [E, rows, f]
-            return x[None, :, None, None].expand(*lead, x.shape[-1]).reshape(n_members, rows, -1)
+        def per_env(x: Tensor) -> Tensor:  # [n, ...] -> [E, rows, ...]
+            tail = x.shape[1:]
+            return x[None, :, None, None].expand(*lead, *tail).reshape(n_members, rows, *tail)
 
         def per_cand(x: Tensor) -> Tensor:  # [n, P, f] -> [E, rows, f]
             return x[None, :, :, None].expand(*lead, x.shape[-1]).reshape(n_members, rows, -1)
 
         state = per_env(obs)
-        z_rows = per_env(z) if z is not None else None
+        z_rows = map_context(z, per_env)
         total = torch.zeros(lead, dtype=obs.dtype, device=obs.device)
         for h in range(horizon):
             act = per_cand(cand[:, :, h])
