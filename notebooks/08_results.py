@@ -38,8 +38,8 @@
 #   networks, losses, $\beta$, batch and future segment ($M = 5$), 3,000 gradient steps on
 #   random-action data, no planner, so no returns; 3-5 seeds per method on
 #   the pendulum, fewer on the MuJoCo families (the counts are printed below). Made by
-#   `results/study.sh` (a list of `ria sweep` commands; about 3 hours on 2 cores) and read by
-#   `ria report results/study`.
+#   `results/study.sh` (a list of `ria sweep` commands; the training time it took is printed
+#   below) and read by `ria report results/study`.
 # - `results/book/`: an older sweep at the former book scale (770 gradient steps, one-step
 #   targets), with zero-shot returns:
 #
@@ -55,6 +55,7 @@
 
 # %%
 # %matplotlib inline
+import json
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -90,6 +91,21 @@ print(f"{len(study)} stored study runs in {STUDY}, {len(study_m1)} in {STUDY_M1}
 for env, runs in study.groupby("env"):
     counts = runs.groupby("method")["seed"].count()
     print(f"  {env}: " + ", ".join(f"{m} x{n}" for m, n in counts.items()))
+hours = (study["train_seconds"].sum() + study_m1["train_seconds"].sum()) / 3600
+print(f"training time of the stored study runs: {hours:.1f} hours in all")
+
+# %% tags=["remove-cell"]
+_seeds = study.groupby(["env", "method"])["seed"].nunique()
+assert _seeds["pendulum"].between(3, 5).all(), _seeds["pendulum"]
+for _env in set(study["env"]) - {"pendulum"}:
+    assert _seeds[_env].max() < _seeds["pendulum"].min(), _env  # fewer seeds on MuJoCo
+    assert _seeds[_env].size < _seeds["pendulum"].size, _env  # and fewer methods
+# results/book: the former book preset, 770 gradient steps with one-step targets (M = 1).
+_book_cfg = Config.from_dict(
+    json.loads((RESULTS / "pendulum" / "ria" / "seed0" / "config.json").read_text())
+)
+assert _book_cfg.gradient_steps(200) == 770 and _book_cfg.future_length == 1, _book_cfg
+assert (df[df["env"] == "pendulum"].groupby("method")["seed"].nunique() == 3).all()
 
 # %% [markdown]
 # ## The methods: one trainer, different switches
@@ -132,12 +148,17 @@ print(
     f"{study_cfg.future_length}, returns evaluated: {study_cfg.eval_returns}"
 )
 
+# %% tags=["remove-cell"]
+assert study_cfg.gradient_steps(200) == 3000 and study_cfg.future_length == 5
+assert not study_cfg.eval_returns
+
 # %% [markdown]
 # ### Clustering, three ways
 #
 # The paper's clustering table does not say which settings it clustered. We give three
 # answers: the contexts of the training settings only, of the test settings only, and both
-# pooled (5 training settings and one setting per test group, so K = 9 for the pendulum).
+# pooled (5 training settings and one setting per test group, so k-means asks for nine
+# clusters for the pendulum).
 # Each cell is the mean ± std over seeds; the row `paper` under a method is the paper's
 # figure. The paper's homogeneity column holds only 0 or 1 and is unreliable (chapter 7).
 
@@ -241,9 +262,9 @@ display(fig)
 # %% [markdown]
 # ### HalfCheetah and Cripple HalfCheetah
 #
-# The same tables for the two MuJoCo families of the study, with fewer methods and seeds (a
-# run costs about twice a pendulum run; the counts are printed at the top of this chapter,
-# and a pair with fewer than two shared seeds is "undecided" by construction).
+# The same tables for the two MuJoCo families of the study, with fewer methods and seeds (the
+# counts are printed at the top of this chapter; a pair with fewer than two shared seeds is
+# "undecided" by construction).
 # `ria report results/study` prints them in full, with all three clustering splits.
 
 # %%
@@ -589,7 +610,7 @@ pred
 # %% [markdown]
 # ### Clustering of $\hat z$ (the paper's appendix table)
 #
-# K-means with as many clusters as environments, on contexts from the settings of
+# k-means with as many clusters as environments, on contexts from the settings of
 # `analysis_settings` (chapter 7), scored against the true environment. We show the adjusted
 # Rand index (ARI) and the v-measure; the paper's homogeneity column holds only 0 or 1 and
 # cannot be right, so it is left out.
@@ -628,17 +649,18 @@ for column in ("test_return", "pred_error_test", "cluster_ari"):
 # %% [markdown]
 # ### Where the book-scale sweep disagrees with the paper
 #
-# The stored tables above are at **book scale**, far shorter than the paper's protocol; the
-# first lines below print both budgets from the library's presets. Then the gap for RIA, so the
-# text never states a number the code did not produce.
+# The stored tables above are at the **former book scale**, far shorter than the paper's
+# protocol; the first lines below print both budgets, the stored sweep's from its own
+# `config.json` and the paper's from the library's preset. Then the gap for RIA, so the text
+# never states a number the code did not produce.
 
 # %%
-for scale in ("book", "paper"):
-    c = Config.for_scale(scale)
+for name, c in (("stored sweep", _book_cfg), ("paper", Config.for_scale("paper"))):
     print(
-        f"{scale:>5}: {c.iterations} iterations x {c.episodes_per_iteration} episodes "
+        f"{name:>12}: {c.iterations} iterations x {c.episodes_per_iteration} episodes "
         f"(collect: {c.collect}), {c.epochs_per_iteration} epochs per iteration, "
-        f"at most {c.max_steps_per_epoch or 'all'} steps per epoch"
+        f"at most {c.max_steps_per_epoch or 'all'} steps per epoch: "
+        f"{c.gradient_steps(200):,} gradient steps"
     )
 if not df.empty and "ria" in returns.index:
     ours, theirs = returns.loc["ria", "mean"], returns.loc["ria", "paper"]
@@ -700,8 +722,8 @@ if check("ratio", ratio, 0.15, tol=0.005, hint=hint_1):
 # %% [markdown]
 # ### Exercise 2: is the difference bigger than the spread?
 #
-# With three seeds per method, a difference of means means little unless it exceeds the
-# spread. Compute, from the stored `returns` table, whether RIA's mean return exceeds
+# With three seeds per method (`results/book`), a difference of means means little unless it
+# exceeds the spread. Compute, from the stored `returns` table, whether RIA's mean return exceeds
 # `no_intervention`'s by more than the larger of their two standard deviations (a crude but
 # honest check). Set `clear_win` to True or False (or to None when the table is empty).
 
