@@ -66,20 +66,22 @@ print("scale:", SCALE)
 # %% [markdown]
 # ## A mass on a spring
 #
-# A block of mass $m$ is held by a spring of stiffness $K_0 k$ (with $K_0 = 4$ N/m, so that $k$
-# is a dimensionless scale around 1) and a damper $c = 0.5$ N s/m, with no gravity or friction.
+# A block of mass $m$ is held by a spring of stiffness $K_0 \kappa$ (with $K_0 = 4$ N/m, so
+# that $\kappa$ is a dimensionless scale around 1; not to be confused with the history length
+# $k$) and a damper $c = 0.5$ N s/m, with no gravity or friction.
 # The agent pushes it with a force $F = F_{\max}\, a$, $a \in [-1, 1]$, and must bring it to the
 # target position $x^* = 1$ and hold it there:
 #
 # $$
-# m \ddot x = -K_0 k\, x - c\, \dot x + F_{\max}\, a, \qquad
+# m \ddot x = -K_0 \kappa\, x - c\, \dot x + F_{\max}\, a, \qquad
 # r = -\big((x - x^*)^2 + 0.1\, \dot x^2 + 0.01\, a^2\big).
 # $$
 #
-# Holding the block at $x^*$ takes the constant force $K_0 k x^*$, that is the action
-# $a = K_0 k x^* / F_{\max}$: **the right action depends on the hidden stiffness**, and how fast
-# the block answers a push depends on the hidden mass. The free oscillation has the angular
-# frequency $\omega = \sqrt{K_0 k / m}$. A model that does not infer $(m, k)$ from the recent
+# Holding the block at $x^*$ takes the constant force $K_0 \kappa x^*$, that is the action
+# $a = K_0 \kappa x^* / F_{\max}$: **the right action depends on the hidden stiffness**, and how
+# fast the block answers a push depends on the hidden mass. The free oscillation has the
+# angular frequency $\omega = \sqrt{K_0 \kappa / m}$. A model that does not infer $(m, \kappa)$
+# from the recent
 # transitions must hedge between them. That is the situation RIA is for.
 #
 # The environment below is ordinary gymnasium code, the part you write for your own system.
@@ -89,7 +91,7 @@ print("scale:", SCALE)
 
 # %%
 DT = 0.05  # s per step
-K0 = 4.0  # N/m: the spring constant at stiffness scale k = 1
+K0 = 4.0  # N/m: the spring constant at stiffness scale kappa = 1
 DAMPING = 0.5  # N s/m
 MAX_FORCE = 8.0  # N at action 1
 TARGET = 1.0  # m
@@ -135,9 +137,10 @@ print("SpringEnv passes gymnasium's check_env")
 # ## The reward for the planner
 #
 # The MPC planner scores thousands of imagined action sequences at once, so it needs the
-# reward as a batched torch function `reward_fn(obs [..., ds], act [..., da], next_obs [..., ds])
-# -> [...]`. It must be exactly the environment's reward (the planner optimises this function,
-# not the real one). Exercise 1 checks it on a real rollout.
+# reward as a batched torch function
+# `reward_fn(obs [..., D_s], act [..., D_a], next_obs [..., D_s]) -> [...]`, with $D_s$ and
+# $D_a$ the state and action dimensions. It must be exactly the environment's reward (the
+# planner optimises this function, not the real one). Exercise 1 checks it on a real rollout.
 
 
 # %%
@@ -169,7 +172,7 @@ test_settings = [s for group in test_groups for s in group]
 
 
 def omega(setting):
-    """Free angular frequency sqrt(K0 k / m) of a setting (rad/s)."""
+    """Free angular frequency sqrt(K0 kappa / m) of a setting (rad/s)."""
     return np.sqrt(K0 * setting["stiffness"] / setting["mass"])
 
 
@@ -177,6 +180,14 @@ train_omega = [omega(s) for s in train_settings]
 print(f"train omega in [{min(train_omega):.2f}, {max(train_omega):.2f}] rad/s")
 for g, group in enumerate(test_groups):
     print(f"test group {g}: omega", ", ".join(f"{omega(s):.2f}" for s in group))
+
+# %% tags=["remove-cell"]
+# Every test setting lies outside the training range in omega and in each parameter.
+for _s in test_settings:
+    assert not min(train_omega) <= omega(_s) <= max(train_omega), _s
+    for _name in ("mass", "stiffness"):
+        _values = [t[_name] for t in train_settings]
+        assert not min(_values) <= _s[_name] <= max(_values), (_s, _name)
 
 # %% [markdown]
 # ## The family: `FamilySpec` and `register_family`
@@ -224,12 +235,15 @@ for _ in range(3):
 #
 # As in chapter 1, one action sequence (a constant push at half force) replayed from the same
 # start in several settings shows what the context encoder has to pick up: the stiffness sets
-# where the block settles ($x = F / (K_0 k)$), the mass how fast it oscillates there.
+# the level the block swings about, $x = F / (K_0 \kappa)$ (dotted lines; it has not settled
+# there after 5 s), and both the stiffness and the mass set how fast it swings: the first peak
+# comes later for a softer spring and for a heavier block.
 
 # %%
 push = np.full((100, 1), 0.5, np.float32)
 seconds = np.arange(101) * DT
 fig, axes = plt.subplots(1, 2, figsize=(11, 3.6), layout="constrained")
+positions = {}
 for ax, key, values in (
     (axes[0], "stiffness", (0.5, 1.0, 1.6)),
     (axes[1], "mass", (0.5, 1.0, 1.6)),
@@ -237,21 +251,42 @@ for ax, key, values in (
     for value in values:
         params = {"mass": 1.0, "stiffness": 1.0, key: value}
         obs, _ = env.reset(seed=1, options={"params": params})
-        xs = [obs[0]] + [env.step(a)[0][0] for a in push]
-        ax.plot(seconds, xs, label=f"{key} = {value}")
-    ax.axhline(TARGET, color="0.5", ls=":", lw=1)
+        xs = np.array([obs[0]] + [env.step(a)[0][0] for a in push])
+        positions[key, value] = xs
+        line = ax.plot(seconds, xs, label=f"{key} = {value}")[0]
+        # The level it swings about: the push balanced by the spring.
+        level = MAX_FORCE * push[0, 0] / (K0 * params["stiffness"])
+        ax.axhline(level, color=line.get_color(), ls=":", lw=1)
     ax.set(xlabel="time (s)", ylabel="position x (m)", title=f"same push, {key} varies")
     ax.legend()
 plt.show()
+
+
+def first_peak(xs):
+    """Time (s) of the first local maximum of a position curve."""
+    return float(np.argmax(np.diff(np.sign(np.diff(xs))) < 0) + 1) * DT
+
+
+# %% tags=["remove-cell"]
+_soft_to_stiff = [positions["stiffness", v] for v in (0.5, 1.0, 1.6)]
+_light_to_heavy = [positions["mass", v] for v in (0.5, 1.0, 1.6)]
+_level = [xs[-20:].mean() for xs in _soft_to_stiff]  # the last second
+assert _level[0] > _level[1] > _level[2], _level
+assert [first_peak(xs) for xs in _soft_to_stiff] == sorted(
+    (first_peak(xs) for xs in _soft_to_stiff), reverse=True
+)
+_peaks = [first_peak(xs) for xs in _light_to_heavy]
+assert _peaks[0] < _peaks[1] < _peaks[2], _peaks
 
 # %% [markdown]
 # ## Training RIA on the new family
 #
 # Nothing about training is specific to a family: `Config.for_scale(env=FAMILY)` gives the
 # current scale's preset for it, and `train` runs Algorithm 1, minimising the prediction loss
+# over a mini-batch of $B$ samples (the paper writes $N$ for our $B$)
 #
 # $$
-# \mathcal{L}^{pred}_{\theta,\phi} = -\frac{1}{N} \sum_{i=1}^{N}
+# \mathcal{L}^{pred}_{\theta,\phi} = -\frac{1}{B} \sum_{i=1}^{B}
 #   \log \hat f\big(s_{t+1}^i \mid s_t^i, a_t^i, g(\tau^i_{t-k:t-1}; \phi); \theta\big)
 # \tag{1}
 # $$
@@ -319,10 +354,15 @@ fig = plot_embedding(
 fig.axes[0].set_title(f"PCA of z_hat, RIA on {FAMILY} ({SCALE} scale)")
 plt.show()
 
+# %% tags=["remove-cell"]
+assert steps <= 500, steps  # "a few hundred at most"
+assert steps == cfg.gradient_steps(spec.episode_length), steps
+
 # %% [markdown]
-# Expect modest scores after this chapter's short training (its number of gradient steps is
-# printed above). Raise `iterations` and `epochs_per_iteration` in the configuration (or run at
-# `RIA_SCALE=paper`) and watch the clusters form.
+# These scores come from this chapter's short training (its number of gradient steps is
+# printed above, a few hundred at most), not from a model trained to convergence. Raise
+# `iterations` and `epochs_per_iteration` in the configuration (or run at `RIA_SCALE=paper`) to
+# see how far the clusters form with more training.
 #
 # ## Zero-shot returns
 #
@@ -448,7 +488,7 @@ if solutions_enabled():
 expected = K0 * 0.6 * TARGET / MAX_FORCE
 hint_2 = "with this action the block does not settle at 1; its final position is proportional to a"
 if check("answer_2", answer_2, expected, tol=0.01, hint=hint_2):
-    print(f"a = {answer_2:.3f} (formula K0 k x* / F_max = {expected:.3f})")
+    print(f"a = {answer_2:.3f} (formula K0 kappa x* / F_max = {expected:.3f})")
 
 # %% [markdown]
 # ## Summary
