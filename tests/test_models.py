@@ -378,3 +378,27 @@ def test_make_relational_head():
         make_relational_head("bilinear", 5)
     with pytest.raises(ValueError, match=r"\[B, 5\]"):
         make_relational_head("concat", 5).pairwise_logits(torch.randn(4, 6))
+
+
+def test_both_ensembles_share_the_bounds_and_the_regulariser():
+    from ria_core.models import ProbabilisticEnsemble
+    from ria_core.models.multihead import MultiHeadGaussianEnsemble
+
+    single = GaussianEnsemble(4, 3, z_dim=2, ensemble_size=2, hidden_dim=8, n_hidden=2)
+    multi = MultiHeadGaussianEnsemble(4, 3, z_dim=2, ensemble_size=2, hidden_dim=8, n_hidden=2)
+    assert isinstance(single, ProbabilisticEnsemble) and isinstance(multi, ProbabilisticEnsemble)
+    # The module's own parameters, the bounds, come first in parameters() and in checkpoints.
+    for model in (single, multi):
+        assert list(model.state_dict())[:2] == ["max_log_var", "min_log_var"]
+    # One bounding for both: equal bounds, equal log-variances.
+    raw = torch.linspace(-30, 30, 21).unsqueeze(-1).expand(-1, 3)
+    torch.testing.assert_close(single.bound_log_var(raw), multi.bound_log_var(raw))
+    # The multi-head regulariser: each path's coefficient on every head's copy of its layer.
+    decay = multi.weight_decay
+    layers = [*multi.trunk, multi.head_hidden, multi.head_output]
+    pairs = zip(decay, layers, strict=True)
+    expected = sum(c * 0.5 * layer.weight.square().sum() for c, layer in pairs)
+    expected = expected + 0.01 * 3 * (0.5 - (-10.0))
+    torch.testing.assert_close(multi.regularization(), expected)
+    with pytest.raises(ValueError, match="need min_log_var < max_log_var"):
+        MultiHeadGaussianEnsemble(4, 3, max_log_var=-1.0, min_log_var=0.0)

@@ -297,3 +297,98 @@ def test_bad_shapes_are_rejected():
         assign_heads(torch.zeros(3))
     with pytest.raises(ValueError):
         recent_transitions(torch.zeros(2, 10, 4), 1, 1)
+
+
+# -- TMCLDynamics: the TMCL model behind the DynamicsModel contract ------------------------------
+
+
+def tmcl_dynamics(method: str = "tmcl"):
+    from ria_core.config import ModelConfig
+    from ria_core.factory import build_dynamics
+    from ria_core.methods import get_method
+
+    torch.manual_seed(0)
+    cfg = ModelConfig(history_len=4, z_dim=2, encoder_hidden=(8,), ensemble_size=2, hidden_dim=8)
+    return build_dynamics(3, 1, cfg, get_method(method)).eval()
+
+
+def test_tmcl_plans_with_its_chosen_head_in_a_planning_context():
+    from ria_core.planning import PlanningContext, map_context
+
+    model = tmcl_dynamics()
+    g = torch.Generator().manual_seed(0)
+    history = torch.randn(3, 4, 7, generator=g)
+    history[2] = 0.0  # an episode at its first step: nothing to adapt on
+    with torch.no_grad():
+        context = model.planning_context(history)
+        assert isinstance(context, PlanningContext)
+        z = model.encode(history)
+        torch.testing.assert_close(context.z, z)
+        want = select_heads(model.head_predictor, history, 3, 1, z, adapt=True)
+        assert context.head.dtype == torch.long and torch.equal(context.head, want)
+        assert context.head[2] == MEAN_HEAD
+
+        # What the planner sees per row: each episode's prediction with its own head.
+        obs, act = torch.randn(3, 3, generator=g), torch.randn(3, 1, generator=g)
+        rows = map_context(context, model.per_member)
+        assert rows.z.shape == (2, 3, 2) and rows.head.shape == (2, 3)
+        got = model.predict_next_obs(model.per_member(obs), model.per_member(act), rows)
+        for i in range(3):
+            head = int(context.head[i])
+            mean, _ = model(
+                obs[i : i + 1], act[i : i + 1], z[i : i + 1], None if head < 0 else head
+            )
+            expected = obs[i] + model.out_norm.denormalize(mean[:, 0])
+            torch.testing.assert_close(got[:, i], expected)
+        with pytest.raises(TypeError, match="plans with a PlanningContext"):
+            model.predict_next_obs(model.per_member(obs), model.per_member(act), rows.z)
+
+
+def test_tmcl_without_adaptation_plans_with_the_mean_over_heads():
+    model = tmcl_dynamics("tmcl_no_adapt")
+    with torch.no_grad():
+        context = model.planning_context(torch.randn(4, 4, 7))
+    assert context.head.tolist() == [MEAN_HEAD] * 4
+
+
+def test_mpc_chunks_a_planning_context_like_z():
+    import numpy as np
+
+    from ria_core.envs import get_family
+    from ria_core.planning import CEMConfig, MPCAgent, PlannerConfig
+
+    model = tmcl_dynamics()
+    spec = get_family("pendulum")
+    low, high = spec.action_bounds()
+    g = torch.Generator().manual_seed(1)
+    obs, cand = torch.randn(5, 3, generator=g), torch.rand(5, 4, 3, 1, generator=g) * 4 - 2
+    with torch.no_grad():
+        context = model.planning_context(torch.randn(5, 4, 7, generator=g))
+        returns = {}
+        for max_rows in (None, 8):  # 8 rows: two environments per chunk
+            cfg = PlannerConfig(
+                horizon=3, cem=CEMConfig(population=4, elites=2), particles=2, max_rows=max_rows
+            )
+            agent = MPCAgent(model, spec.reward_fn, np.asarray(low), np.asarray(high), cfg)
+            returns[max_rows] = agent._returns(obs, context, cand)
+    torch.testing.assert_close(returns[8], returns[None])
+
+
+def test_each_method_gets_its_model_class_and_loads_back_as_it(tmp_path):
+    from ria_core.factory import load_model
+    from ria_core.files import DamagedRunError
+    from ria_core.methods import get_method
+    from ria_core.model import ContextualDynamics
+    from ria_core.tmcl import TMCLDynamics
+
+    tmcl = tmcl_dynamics()
+    assert type(tmcl) is TMCLDynamics
+    tmcl.save(tmp_path / "model.pt")
+    again = load_model(tmp_path / "model.pt")
+    assert type(again) is TMCLDynamics
+    for key, value in tmcl.state_dict().items():
+        assert torch.equal(again.state_dict()[key], value), key
+    with pytest.raises(DamagedRunError, match="has 3 prediction heads"):
+        ContextualDynamics.load(tmp_path / "model.pt")
+    with pytest.raises(ValueError, match="needs a method with >= 2 heads"):
+        TMCLDynamics(3, 1, tmcl.cfg, get_method("ria"))

@@ -129,8 +129,7 @@ class EnsembleLinear(nn.Module):
 class ProbabilisticEnsemble(nn.Module):
     """What every ensemble of f shares: the soft log-variance bounds and PETS' regulariser.
 
-    A subclass builds its layers, then calls :meth:`init_log_var_bounds` (last, so that the
-    bounds follow the layers in ``parameters()`` and the ``state_dict``), and says which linear
+    A subclass builds its layers, calls :meth:`init_log_var_bounds`, and says which linear
     layers the weight decay covers (:meth:`decayed_layers`). The bounds are learnable
     per-output-dim parameters shared by all members (and heads); the log-variance is
     soft-clamped between them as in PETS::
