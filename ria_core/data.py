@@ -163,10 +163,11 @@ class TransitionDataset:
     def batch(
         self,
         index: np.ndarray,
-        device: torch.device | str = "cpu",
+        device: torch.device | str | None = None,
         future_length: int | None = None,
     ) -> Batch:
-        """The samples at flat ``index [B]`` as a :class:`Batch`.
+        """The samples at flat ``index [B]`` as a :class:`Batch` on ``device`` (None: torch's
+        default device; callers that feed a model pass the model's device).
 
         With ``future_length`` M, also gather each sample's future segment (transitions
         t ... t+M-1); every sample must have M transitions left in its trajectory
