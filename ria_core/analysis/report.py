@@ -25,6 +25,7 @@ import torch
 
 from ria_core.analysis.clustering import cluster_scores
 from ria_core.analysis.contexts import Contexts, collect_contexts, save_contexts
+from ria_core.analysis.plots import plot_embedding, plot_pair_scores, plot_similarity_boxes
 from ria_core.analysis.probes import (
     distance_rank_correlation,
     pair_auroc,
@@ -102,8 +103,6 @@ def analyse_run(
     """Collect contexts, score them and write ``FILES`` into ``out_dir`` (default: run folder)."""
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
-
-    from ria_core.analysis.plots import plot_embedding, plot_pair_scores, plot_similarity_boxes
 
     out_dir = Path(out_dir if out_dir is not None else result.run_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
