@@ -14,6 +14,8 @@ export RIA_CACHE_DIR ?= $(CURDIR)/.ria_cache
 export PYDEVD_DISABLE_FILE_VALIDATION := 1
 NBMAKE_TIMEOUT ?= 900
 BOOK_FLAGS := -W -n --keep-going
+# The book's shared models are trained this many at a time before the notebooks run.
+BOOK_JOBS ?= 2
 # The exercises' solution cells run only with RIA_SOLUTIONS=1 (ria_core.exercises): the
 # notebooks, book-smoke and book targets set it, so CI and the built book check and show them;
 # a reader's Run All leaves the exercises to the reader.
@@ -64,6 +66,7 @@ book-offline: $(STAMP)
 ## make book: execute every notebook at book scale and build the HTML into book/_build/html.
 book: $(STAMP)
 	rm -rf book/_build/html book/_build/jupyter_execute book/_build/.doctrees
+	RIA_SCALE=book $(BIN)/python -m ria_core.book_runs --jobs $(BOOK_JOBS)
 	RIA_SCALE=book RIA_SOLUTIONS=1 $(BIN)/jupyter-book build book $(BOOK_FLAGS)
 
 ## make sync: after editing a notebook's .py (or .ipynb), update its twin and strip outputs.

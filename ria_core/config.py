@@ -439,6 +439,10 @@ def _book() -> Config:
         eval_settings=8,
         eval_transitions=2000,
         open_loop_horizon=20,
+        # One thread: these tensors are too small to gain from more, and a fixed count gives the
+        # same numbers whether `make book` trains a run in parallel (ria_core.book_runs) or a
+        # chapter trains it (the thread count changes float sums in the last digits).
+        threads=1,
     )
 
 
