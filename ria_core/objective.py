@@ -5,16 +5,12 @@ history window tau_{t-k:t-1} and its future segment of M = ``config.future_lengt
 transitions t ... t+M-1 (each predicted one step from its true state with the one z of the
 window):
 
-===================================  ==========================  ============================
-term (``losses.csv`` column)         function                    paper
-===================================  ==========================  ============================
-prediction (``nll``)                 :func:`prediction_term`     eq. 1
-PETS regulariser (``reg``)           :func:`regularization_term`  PETS (Chua et al. 2018)
-relation (``relation``)              :func:`relation_term`       eq. 2, or eq. 6 with the ACDE
-dist (``dist``)                      :func:`dist_term`           Sec. 3.4: eq. 5 within a
-                                                                 trajectory
-backward (``backward``)              :func:`backward_term`       CaDM (Lee et al. 2020)
-===================================  ==========================  ============================
+* prediction (``nll`` in ``losses.csv``), eq. 1: :func:`prediction_term`;
+* PETS' regulariser (``reg``; Chua et al. 2018): :func:`regularization_term`;
+* relation (``relation``), eq. 2, or eq. 6 weighted by the ACDE: :func:`relation_term`;
+* dist (``dist``), Sec. 3.4, the ACDE of eq. 5 between contexts of one trajectory:
+  :func:`dist_term`;
+* backward (``backward``; CaDM, Lee et al. 2020): :func:`backward_term`.
 
 :func:`compute_losses` computes the terms a method uses (:class:`ria_core.methods.MethodSpec`),
 weights them (:func:`loss_weights`) and sums them into ``"total"``. The ACDE behind the

@@ -3,24 +3,20 @@ runs of a sweep lie.
 
 A run folder holds
 
-==================  =======================================================  =================
-file                what                                                     written by
-==================  =======================================================  =================
-``config.json``     the :class:`~ria_core.config.Config`                     :func:`train`
-``losses.csv``      one row per epoch: :data:`LOSS_COLUMNS`                  :func:`train`
-``curve.csv``       the learning curve (``ria_core.curve.CURVE_COLUMNS``)    :func:`train`
-``model.pt``        weights and constructor arguments (after every           :func:`train`
-                    iteration)
-``data.npz``        every trajectory collected                               :func:`train`
-``train.json``      wall time and per-iteration rows                         :func:`train`
-``analysis.json``   scores of the contexts, with its figures                 ``ria analyse``
-``metrics.json``    the evaluation; written last, it marks a run complete    ``ria run``
-==================  =======================================================  =================
+* ``config.json``: the :class:`~ria_core.config.Config`;
+* ``losses.csv``: one row per epoch, the columns :data:`LOSS_COLUMNS`;
+* ``curve.csv``: the learning curve (``ria_core.curve.CURVE_COLUMNS``), when one is recorded;
+* ``model.pt``: the weights and constructor arguments, after every iteration;
+* ``data.npz``: every trajectory collected;
+* ``train.json``: the wall time and one row per iteration;
+* ``analysis.json``: the scores of the contexts, beside its figures (``ria analyse``);
+* ``metrics.json``: the evaluation (``ria run``), written last: it marks a run complete.
 
-(:func:`train` is :func:`ria_core.training.train`; what "complete" and "whole" mean is in
-:mod:`ria_core.runs`). Every file is written whole to a temporary name and then moved into
-place (:mod:`ria_core.files`), so no reader ever sees part of one. A folder of runs (``ria
-sweep``'s output) holds one run folder per ``ENV/METHOD/seedN`` (:func:`run_dir_for`).
+:func:`ria_core.training.train` writes the first six through a :class:`RunWriter`; what
+"complete" and "whole" mean is in :mod:`ria_core.runs`. Every file is written whole to a
+temporary name and then moved into place (:mod:`ria_core.files`), so no reader ever sees part
+of one. A folder of runs (``ria sweep``'s output) holds one run folder per
+``ENV/METHOD/seedN`` (:func:`run_dir_for`).
 """
 
 from __future__ import annotations
@@ -66,7 +62,7 @@ JSON_KEYS: dict[str, tuple[str, ...]] = {
 """Keys that every whole JSON file of a run folder holds (what the readers of results rely on)."""
 
 RUN_GLOB = "*/*/seed*"
-"""The run folders of a folder of runs, as a :meth:`pathlib.Path.glob` pattern."""
+"""The run folders of a folder of runs, as a ``Path.glob`` pattern."""
 
 
 # ---------------------------------------------------------------------- where runs lie

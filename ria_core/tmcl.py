@@ -421,7 +421,8 @@ class TMCLDynamics(ContextualDynamics):
     ) -> Tensor:
         """The mean over members and heads for every (state i, context j): ``[1, S, B, ds]``.
 
-        No fast path and no member subset: the pairs are tiled through :meth:`mean_fn`."""
+        No fast path and no member subset: the pairs are tiled through
+        :meth:`~ria_core.model.ContextualDynamics.mean_fn`."""
         if members is not None:
             raise ValueError("TMCLDynamics.pairwise_mean averages all members; got members")
         n_s, n_b = len(obs), len(z)
