@@ -30,7 +30,9 @@
 #   paper's table, and what one episode of a light and a heavy unseen pendulum looks like.
 #
 # **You need** the pendulum family (chapter 1) and the trained models of the previous chapter
-# (`cached_run` reloads them, or trains them if this chapter runs first).
+# (`cached_run` reloads them, or trains them if this chapter runs first). The symbols are those
+# of the notation page: $H$ the planning horizon, $n_{\mathrm{cand}}$ and $n_{\mathrm{elite}}$
+# CEM's candidates and elites, $E$ the ensemble size.
 
 # %%
 # %matplotlib inline
@@ -44,6 +46,7 @@ import torch
 from IPython.display import display
 
 from ria_core import Config
+from ria_core.analysis import method_colors
 from ria_core.config import current_scale
 from ria_core.envs import get_family
 from ria_core.evaluation import pick_settings, summarise_returns
@@ -69,9 +72,10 @@ print("scale:", SCALE, "| env:", cfg.env, "| planner:", cfg.planner)
 # CEM maximises a black-box function $J(x)$ over a box $[l, u]$ without gradients. It keeps a
 # Gaussian $\mathcal{N}(\mu, \sigma^2)$ (one mean and variance per coordinate) and repeats:
 #
-# 1. draw $P$ candidates $x_1, \dots, x_P$ from the Gaussian (PETS' variant truncates it at
-#    $\pm 2\sigma$ and shrinks $\sigma$ near the bounds, so every candidate is feasible);
-# 2. score them, $J(x_p)$, and keep the $K$ best, the *elites*;
+# 1. draw $n_{\mathrm{cand}}$ candidates $x_1, \dots, x_{n_{\mathrm{cand}}}$ from the Gaussian
+#    (PETS' variant truncates it at $\pm 2\sigma$ and shrinks $\sigma$ near the bounds, so
+#    every candidate is feasible);
+# 2. score them, $J(x_c)$, and keep the $n_{\mathrm{elite}}$ best, the *elites*;
 # 3. refit the Gaussian to the elites, smoothed with the old one:
 #    $\mu \gets \alpha\,\mu + (1 - \alpha)\,\mathrm{mean}(\text{elites})$,
 #    $\sigma^2 \gets \alpha\,\sigma^2 + (1 - \alpha)\,\mathrm{var}(\text{elites})$.
@@ -127,10 +131,23 @@ plt.show()
 
 spread = [pop.std(dim=0).mean().item() for pop in populations]
 print("population std per iteration:", np.round(spread, 3))
+last_elites = populations[-1][toy_objective(populations[-1]).topk(toy_cfg.elites).indices]
+print(
+    "distance of the last elites' mean from the higher bump:",
+    round(float((last_elites.mean(0) - PEAKS[0]).norm()), 3),
+)
+
+# %% tags=["remove-cell"]
+assert all(b < a for a, b in zip(spread, spread[1:], strict=False)), spread  # concentrates
+assert spread[0] > 0.4, spread  # the first population covers much of the square
+assert float((last_elites.mean(0) - PEAKS[0]).norm()) < 0.3  # on the higher bump
+assert float((solution - PEAKS[0]).norm()) < 0.3, solution
+assert toy_cfg == Config.for_scale("paper").planner.cem  # the default is the paper's
 
 # %% [markdown]
 # The first population covers much of the square; the elites sit on the higher bump, and each
-# refit concentrates the next population around them. CEM is a *local* search in this sense:
+# refit concentrates the next population around them (the standard deviations above shrink
+# from one iteration to the next). CEM is a *local* search in this sense:
 # had the first elites landed on the lower bump, it would have settled there. In MPC the
 # "candidates" are whole action sequences and $J$ is their predicted return.
 #
@@ -144,19 +161,20 @@ print("population std per iteration:", np.round(spread, 3))
 #    predicted return under the model and the *known* reward function,
 #
 # $$
-# J(a_{t:t+H-1}) = \frac{1}{P} \sum_{p=1}^{P} \sum_{\tau=t}^{t+H-1}
-#   r\big(\hat s^p_\tau, a_\tau, \hat s^p_{\tau+1}\big), \qquad
-# \hat s^p_{\tau+1} = \hat f_{e(p)}\big(\hat s^p_\tau, a_\tau, \hat z_t\big), \quad
+# J(a_{t:t+H-1}) = \frac{1}{P} \sum_{p=1}^{P} \sum_{u=t}^{t+H-1}
+#   r\big(\hat s^p_u, a_u, \hat s^p_{u+1}\big), \qquad
+# \hat s^p_{u+1} = \hat f_{e(p)}\big(\hat s^p_u, a_u, \hat z_t\big), \quad
 # \hat s^p_t = s_t ;
 # $$
 #
 # 3. executes only the first action $a_t$, observes $s_{t+1}$, and starts again, warm-started
 #    with the rest of the plan shifted by one step.
 #
-# The particles $p = 1, \dots, P$ follow PETS' *TS-$\infty$* propagation: each is bound to one
+# The $P$ particles $p = 1, \dots, P$ follow PETS' *TS-$\infty$* propagation: each is bound to one
 # ensemble member $e(p)$ for the whole horizon, so a candidate scores well only if it is good
 # under every member's view of the dynamics. The paper (following CaDM and TMCL) uses $H = 30$,
-# 200 CEM candidates and 20 particles; this build uses `cfg.planner` (printed at the top). With
+# $n_{\mathrm{cand}} = 200$ CEM candidates and $P = 20$ particles (`Config.for_scale("paper")`);
+# this build uses `cfg.planner` (printed at the top). With
 # `sample=False` (the default: the means of the Gaussians, as in the reference code) the
 # particles of one member coincide, so the planner computes one per member.
 #
@@ -194,10 +212,21 @@ print("actions:", action.ravel().round(3))
 print("encode calls:", counter.encode_calls)
 print("predict_next_obs calls:", len(counter.predict_rows), "each on rows", counter.predict_rows[0])
 
+# %% tags=["remove-cell"]
+_plan = cfg.planner
+assert counter.encode_calls == 1
+assert len(counter.predict_rows) == _plan.horizon * _plan.cem.iterations
+_rows = counter.ensemble_size * n_envs * _plan.cem.population
+assert {int(np.prod(r)) for r in counter.predict_rows} == {_rows}, counter.predict_rows[0]
+_paper = Config.for_scale("paper")
+assert (_paper.planner.horizon, _paper.planner.cem.population) == (30, 200)
+assert (_paper.planner.cem.iterations, _paper.planner.particles) == (5, 20)
+assert (_paper.model.ensemble_size, _paper.model.n_hidden, _paper.model.hidden_dim) == (5, 4, 200)
+
 # %% [markdown]
 # One real step: one `encode`, and $H \times$ (CEM iterations) model steps, each on
-# $E \times n \times P$ rows (members, environments, candidates): every candidate of every
-# environment is rolled out in one batch.
+# $E \times n \times n_{\mathrm{cand}}$ rows (members, environments, candidates): every candidate
+# of every environment is rolled out in one batch.
 #
 # ### What a real step costs at the paper's scale
 #
@@ -228,6 +257,11 @@ if bench_file.exists():
 else:
     print(f"no stored benchmark at {bench_file}")
 
+# %% tags=["remove-cell"]
+# On the stored (CPU) benchmark, batching the environments gains little in float32.
+if bench_file.exists() and bench["device"] == "cpu":
+    assert bench["speedup_over_one_at_a_time_float32"]["batched, float32"] < 2.0
+
 # %% [markdown]
 # ## A reference: planning with the true physics
 #
@@ -235,7 +269,7 @@ else:
 # environment, its `encode` returns the true parameters, so the planner gets a perfect model
 # of every test setting. This removes every *model* error and leaves only the *planner's*: a
 # short horizon, few candidates, a stochastic search. It is the natural reference for the
-# learned models, though not a strict ceiling, as we will see. We run it on exactly the test
+# learned models, though not necessarily a ceiling (see below). We run it on exactly the test
 # episodes that `cached_run` evaluated the learned models on (same settings, same seed, hence
 # the same start states).
 
@@ -263,6 +297,12 @@ print(
 # (`ria_core.evaluation.evaluate_returns`) and stored the returns per setting, per test group
 # (mean and standard deviation over the group's episodes) and overall. Groups 0 and 1 are the
 # light and long pendulums, groups 2 and 3 the heavy and short ones (chapter 1).
+
+# %% tags=["remove-cell"]
+for _g, _ids in enumerate(spec.test_groups):
+    _light = [test_settings[i]["mass"] < 1 < test_settings[i]["length"] for i in _ids]
+    _heavy = [test_settings[i]["length"] < 1 < test_settings[i]["mass"] for i in _ids]
+    assert all(_light) if _g < 2 else all(_heavy), (_g, _ids)
 
 # %%
 METHODS = ("ria", "no_intervention", "true_label")
@@ -293,9 +333,20 @@ for name in ("PETS", "CaDM", "TMCL"):
 return_table = pd.DataFrame.from_dict(rows, orient="index").fillna("")
 return_table
 
+# %% tags=["remove-cell"]
+# Zero torque is far below every return of the paper's table, and each group's numbers come
+# from very few episodes.
+assert max(TEST_RETURNS["pendulum"].values()) < 0
+assert min(TEST_RETURNS["pendulum"].values()) > returns["zero torque"]["mean"] + 500
+_per_group = [sum(i in members for i in env_ids) for members in spec.test_groups]
+assert max(_per_group) <= 4, _per_group
+_paper_order = [TEST_RETURNS["pendulum"][m] for m in ("RIA", "TMCL", "CaDM", "PETS")]
+assert _paper_order == sorted(_paper_order, reverse=True), _paper_order
+
 # %%
 fig, ax = plt.subplots(figsize=(9, 3.8))
 names = list(returns)
+colours = method_colors(names)  # the same colour for a method in every figure of the book
 groups = [g["group"] for g in oracle_returns["per_group"]]
 width = 0.8 / len(names)
 for i, name in enumerate(names):
@@ -306,6 +357,7 @@ for i, name in enumerate(names):
         width,
         yerr=[per_group[g]["std"] if g in per_group else np.nan for g in groups],
         label=name,
+        color=colours[name],
     )
 ax.axhline(TEST_RETURNS["pendulum"]["RIA"], color="k", ls="--", lw=1, label="paper: RIA, all")
 ax.set_xticks(groups, [f"group {g}" for g in groups])
@@ -347,23 +399,31 @@ print(f"paper, pendulum test returns: {TEST_RETURNS['pendulum']}")
 # %%
 ria_per_setting = {int(k): v for k, v in returns["ria"]["per_setting"].items()}
 print(f"horizon: {cfg.planner.horizon} steps = {cfg.planner.horizon * 0.05:.2f} s")
+lifts = {}
 for i, oracle_return in sorted(oracle_returns["per_setting"].items()):
     m, l = test_settings[i]["mass"], test_settings[i]["length"]
     motor, gravity = 3 / (m * l**2) * float(high[0]), 3 * 10.0 / (2 * l)
+    lifts[i] = motor > gravity
     print(
         f"setting {i:2d} (m = {m}, l = {l}): motor {motor:5.1f} vs gravity {gravity:4.1f}"
         f" rad/s^2, lifts directly: {str(motor > gravity):5s} | return: true physics"
         f" {oracle_return:7.1f}, ria {ria_per_setting.get(i, np.nan):7.1f}"
     )
+worst = min(oracle_returns["per_setting"], key=oracle_returns["per_setting"].get)
+print(f"worst true-physics setting: {worst}, lifts directly: {lifts[worst]}")
+ria_wins = [
+    i for i, r in oracle_returns["per_setting"].items() if ria_per_setting.get(i, -np.inf) > r
+]
+print("settings where ria beats the true-physics planner:", ria_wins or "none")
 
 # %% [markdown]
 # Read the lines above with the table: wherever the true-physics return is far below the best
-# ones, the planner, not the model, has failed, typically on a pendulum that must be pumped
-# over more than the horizon. On such a setting a learned model can even do better than the
-# exact one: its errors change which plans look good, and a wrong model can stumble on a swing
-# that a myopic exact planner never tries. So "true physics" bounds the cost of *model* error
-# on average, not the return of every episode; the paper's longer horizon (30 steps) and
-# larger population (200) reduce such planner failures.
+# ones, the planner, not the model, has failed. The last lines say whether the worst of them
+# is a pendulum that must be pumped, and on which settings, if any, the RIA agent beat the
+# exact-model planner. That can happen: a learned model's errors change which plans look good,
+# and a wrong model can stumble on a swing that a myopic exact planner never tries. So "true
+# physics" bounds the cost of *model* error on average, not the return of every episode; the
+# paper's longer horizon (30 steps) and larger population (200) reduce such planner failures.
 #
 # ## One episode up close: a light and a heavy pendulum
 #
@@ -412,13 +472,14 @@ episodes = {
 
 fig, axes = plt.subplots(2, 2, figsize=(11, 5.5), sharex=True)
 seconds = np.arange(CLOSE_UP_STEPS) * 0.05
+close_up_colours = {**method_colors(["ria"]), "true physics": colours["true physics"]}
 for col, setting in enumerate(pair):
     for name, trajs in episodes.items():
         traj = trajs[col]
         theta = np.arctan2(traj.obs[:, 1], traj.obs[:, 0])
         label = f"{name} (return {traj.episode_return:.0f} in {seconds[-1] + 0.05:.0f} s)"
-        axes[0, col].plot(seconds, np.abs(theta), label=label)
-        axes[1, col].plot(seconds, traj.act[:, 0], lw=0.8, label=name)
+        axes[0, col].plot(seconds, np.abs(theta), label=label, color=close_up_colours[name])
+        axes[1, col].plot(seconds, traj.act[:, 0], lw=0.8, color=close_up_colours[name])
     params = test_settings[setting]
     axes[0, col].set(
         title=f"test setting {setting}: m = {params['mass']}, l = {params['length']}",
@@ -534,8 +595,9 @@ if check("answer_3", answer_3, expected_3, hint=hint_3):
 #   action sequences by their predicted return under the model and the known reward, with
 #   TS-$\infty$ particles bound to ensemble members, and executes the first action.
 # - Planning with the true physics (`TruePendulumModel`) removes model error and leaves the
-#   planner's own: on pendulums that must be pumped, a short horizon fails even with the exact
-#   model. Zero torque is the floor.
+#   planner's own: on a pendulum that must be pumped, a short horizon can fail even with the
+#   exact model (the lines printed with the table say where it did at this scale). Zero torque
+#   is the floor.
 # - `cached_run(..., evaluate=True)` reports the learned models' zero-shot returns per test
 #   group and overall; at book scale they are one seed of small runs, so their ordering is not
 #   the paper's evidence, which came from far longer training and a stronger planner.
