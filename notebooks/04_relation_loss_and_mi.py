@@ -39,6 +39,7 @@
 # %matplotlib inline
 import matplotlib.pyplot as plt
 import numpy as np
+import pandas as pd
 import torch
 
 from ria_core.causal import TransitionSCM
@@ -70,19 +71,20 @@ print("scale:", SCALE)
 # ## The relation loss (eq. 2)
 #
 # The relational encoder turns each history window into a context $\hat z^i$. A mini-batch of
-# $N$ contexts gives $N(N - 1)$ ordered pairs $(i, j)$, $i \ne j$. The relational head $h$ maps
+# $B$ contexts (the paper writes $N$ for the batch size; this book writes $B$, see the notation
+# page) gives $B(B - 1)$ ordered pairs $(i, j)$, $i \ne j$. The relational head $h$ maps
 # a pair, concatenated as $[\hat z^i, \hat z^j]$, to a score in $(0, 1)$: its belief that the
 # two contexts belong together. With $y^{i,j} = 1$ when both come from the same trajectory
 # (positives) and $0$ otherwise (negatives), the relation loss is the binary cross-entropy
 #
 # $$
-# \mathcal{L}^{relation}_{\varphi, \phi} = -\frac{1}{N(N-1)} \sum_{i=1}^{N} \sum_{j=1}^{N}
+# \mathcal{L}^{relation}_{\varphi, \phi} = -\frac{1}{B(B-1)} \sum_{i=1}^{B} \sum_{j=1}^{B}
 #   \Big[ y^{i,j} \log h([\hat z^i, \hat z^j]; \varphi)
 #   + (1 - y^{i,j}) \log \big(1 - h([\hat z^i, \hat z^j]; \varphi)\big) \Big].
 # \tag{2}
 # $$
 #
-# `ria_core.losses.relation_loss(logits, same, w=None)` computes it from the $N \times N$
+# `ria_core.losses.relation_loss(logits, same, w=None)` computes it from the $B \times B$
 # matrix of head logits ($h = \mathrm{sigmoid}(\text{logit})$) and the boolean matrix `same`
 # $= y$, over the pairs $i \ne j$ (a context paired with itself says nothing).
 #
@@ -92,15 +94,19 @@ print("scale:", SCALE)
 
 # %%
 N_TRAJ, PER_TRAJ = 6, 3
-traj = np.repeat(np.arange(N_TRAJ), PER_TRAJ)  # [N] trajectory of each context
-env = (traj >= N_TRAJ // 2).astype(int)  # [N] environment (hidden from the method)
-same = torch.tensor(traj[:, None] == traj[None, :])  # [N, N] y^{i,j}
+traj = np.repeat(np.arange(N_TRAJ), PER_TRAJ)  # [B] trajectory of each context
+env = (traj >= N_TRAJ // 2).astype(int)  # [B] environment (hidden from the method)
+same = torch.tensor(traj[:, None] == traj[None, :])  # [B, B] y^{i,j}
 n_ctx = len(traj)
 
 uninformed = torch.zeros(n_ctx, n_ctx)
 informed = torch.where(same, 3.0, -3.0)
 print(f"eq. 2, all logits 0:          {relation_loss(uninformed, same):.3f}")
 print(f"eq. 2, logits +-3 by y^(i,j): {relation_loss(informed, same):.3f}")
+
+# %% tags=["remove-cell"]
+assert abs(float(relation_loss(uninformed, same)) - np.log(2)) < 1e-6
+assert float(relation_loss(informed, same)) < 0.1 * np.log(2)
 
 # %% [markdown]
 # Eq. 2 pulls together contexts of one trajectory and pushes apart *all* others, including
@@ -115,8 +121,8 @@ print(f"eq. 2, logits +-3 by y^(i,j): {relation_loss(informed, same):.3f}")
 #
 # $$
 # \begin{aligned}
-# \mathcal{L}^{i\text{-}relation}_{\varphi, \phi} = -\frac{1}{N(N-1)} \sum_{i=1}^{N}
-#   \sum_{j=1}^{N} \Big[ & \big[y^{i,j} + (1 - y^{i,j})\, w^{i,j}\big]
+# \mathcal{L}^{i\text{-}relation}_{\varphi, \phi} = -\frac{1}{B(B-1)} \sum_{i=1}^{B}
+#   \sum_{j=1}^{B} \Big[ & \big[y^{i,j} + (1 - y^{i,j})\, w^{i,j}\big]
 #     \log h([\hat z^i, \hat z^j]; \varphi) \\
 #   & + (1 - y^{i,j})(1 - w^{i,j}) \log \big(1 - h([\hat z^i, \hat z^j]; \varphi)\big) \Big].
 # \end{aligned}
@@ -162,6 +168,12 @@ axes[0].set_ylabel("context $i$")
 fig.colorbar(im, ax=axes, shrink=0.8)
 plt.show()
 
+# %% tags=["remove-cell"]
+# "Pairs from the same environment get high w even across trajectories."
+same_env_other_traj = (env[:, None] == env[None, :]) & ~same.numpy()
+assert w.numpy()[same_env_other_traj].mean() > 0.5, w
+assert w.numpy()[same_env_other_traj].min() > w.numpy()[env[:, None] != env[None, :]].max(), w
+
 # %% [markdown]
 # What does the head learn from a soft target? For one pair the loss is
 # $-[t \log h + (1 - t) \log(1 - h)]$, whose derivative $-t/h + (1 - t)/(1 - h)$ vanishes at
@@ -173,6 +185,7 @@ plt.show()
 h_grid = torch.linspace(0.01, 0.99, 197)
 two_different = torch.eye(2, dtype=torch.bool)  # the off-diagonal pairs are negatives
 fig, ax = plt.subplots(figsize=(5.5, 3.6))
+minimiser = {}  # target t -> the grid's h of least loss
 for target in (0.0, 0.3, 0.7, 1.0):
     w_pair = torch.full((2, 2), target)
     losses = [
@@ -181,11 +194,18 @@ for target in (0.0, 0.3, 0.7, 1.0):
     ]
     line = ax.plot(h_grid, losses, label=f"t = {target}")[0]
     best = int(np.argmin(losses))
+    minimiser[target] = float(h_grid[best])
     ax.plot(h_grid[best], losses[best], "o", color=line.get_color())
 ax.set(xlabel="head output $h$", ylabel="eq. 6 loss of the pair", ylim=(0, 3))
 ax.set_title("a soft target t is learned as h = t", fontsize=10)
 ax.legend()
 plt.show()
+
+# %% tags=["remove-cell"]
+# Each curve is least at h = t (within the grid's spacing; t = 0 and 1 at the grid's ends).
+spacing = float(h_grid[1] - h_grid[0])
+for target, h_best in minimiser.items():
+    assert abs(h_best - min(max(target, 0.01), 0.99)) <= spacing, (target, h_best)
 
 # %% [markdown]
 # ## From a classifier to mutual information
@@ -204,10 +224,12 @@ plt.show()
 #
 # The prior ratio $p(C=0)/p(C=1) = r$ is the number of product pairs per joint pair used in
 # training. The posterior ratio $p(C = 1 \mid x, y) / p(C = 0 \mid x, y)$ is what a classifier
-# $h$ trained with the binary cross-entropy learns: its logit. So, over held-out joint pairs,
+# $h$ trained with the binary cross-entropy learns: its logit. So, over $n_{\mathrm{joint}}$
+# held-out joint pairs,
 #
 # $$
-# \hat I(X; Y) = \frac{1}{m} \sum_{i=1}^{m} \Big[\log r + \operatorname{logit} h(x_i, y_i)\Big].
+# \hat I(X; Y) = \frac{1}{n_{\mathrm{joint}}} \sum_{l=1}^{n_{\mathrm{joint}}}
+#   \Big[\log r + \operatorname{logit} h(x_l, y_l)\Big].
 # $$
 #
 # The loss that trains $h$ is the relation loss, with $C$ as the label. In eq. 2 the
@@ -225,16 +247,17 @@ plt.show()
 # %% [markdown]
 # ## Checking the estimator on correlated Gaussians
 #
-# For $d$ independent pairs of standard Gaussians with correlation $\rho$ the MI is known:
+# For $D$ independent pairs of standard Gaussians with correlation $\rho$ (a $D$-dimensional
+# $X$ and $Y$) the MI is known:
 #
 # $$
-# I(X; Y) = -\frac{d}{2} \log(1 - \rho^2).
+# I(X; Y) = -\frac{D}{2} \log(1 - \rho^2).
 # $$
 #
-# `gaussian_mi` computes it and `sample_correlated_gaussians` draws the data. We compare three
-# heads: an MLP on $[x, y]$ (`"mlp"`); the library's distance-based head
-# $b - s \lVert P x - P y \rVert^2$ (`"symmetric"`, book scale only); and the paper's relational
-# head, one linear layer on $[x, y]$ (`"concat"`).
+# `gaussian_mi` computes it and `sample_correlated_gaussians` draws the data. We compare the
+# heads of the classifier: an MLP on $[x, y]$ (`"mlp"`); the paper's relational head, one linear
+# layer on $[x, y]$ (`"concat"`); and, at book scale only (the smoke build leaves it out to save
+# time), the library's distance-based head $b - s \lVert P x - P y \rVert^2$ (`"symmetric"`).
 
 # %%
 estimates = {head: [] for head in HEADS}
@@ -243,24 +266,46 @@ for rho in RHOS:
     for head in HEADS:
         res = classifier_mi_details(x, y_, epochs=EPOCHS, head=head, seed=1)
         estimates[head].append(res.mi)
+mi_table = pd.DataFrame(
+    {"truth": [gaussian_mi(r) for r in RHOS], **{f"head = {h!r}": estimates[h] for h in HEADS}},
+    index=pd.Index(RHOS, name="rho"),
+)
 
 rho_dense = np.linspace(0, max(RHOS), 200)
 fig, ax = plt.subplots(figsize=(6, 3.8))
 ax.plot(rho_dense, [gaussian_mi(r) for r in rho_dense], "k-", label="truth")
 for head, marker in zip(HEADS, "os^", strict=False):
     ax.plot(RHOS, estimates[head], marker, ls=":", label=f"classifier, head = {head!r}")
-ax.set(xlabel=r"correlation $\rho$", ylabel="MI (nats)", title="MI estimate vs truth, d = 1")
+ax.set(xlabel=r"correlation $\rho$", ylabel="MI (nats)", title="MI estimate vs truth, D = 1")
 ax.legend()
 plt.show()
+mi_table.round(3)
+
+# %% tags=["remove-cell"]
+truth = mi_table["truth"].to_numpy()
+mlp, concat = np.array(estimates["mlp"]), np.array(estimates["concat"])
+# The MLP head follows the truth: within 0.1 nats plus 15 % of the truth at every rho.
+assert np.all(np.abs(mlp - truth) < 0.1 + 0.15 * truth), mi_table
+# The additive head stays at zero, whatever the dependence.
+assert np.abs(concat).max() < 0.05, mi_table
+if "symmetric" in HEADS:
+    # Sits in between where there is some dependence: above the additive head at every rho,
+    # below the truth on average. (The best critic of |x - y| alone reaches
+    # (-rho - log(1 - rho)) / 2 nats, 0.07 to 0.15 below the truth for rho = 0.6 ... 0.99.)
+    symmetric = np.array(estimates["symmetric"])
+    dependent = truth > 0.2
+    assert np.all(symmetric[dependent] > concat[dependent] + 0.05), mi_table
+    assert np.mean(truth[dependent] - symmetric[dependent]) > 0.02, mi_table
 
 # %% [markdown]
-# The MLP head follows the truth. The `"concat"` head stays at zero: its logit is
-# $u(x) + v(y)$, a sum of a function of $x$ and a function of $y$, and the log density ratio of
-# dependent variables is never of that form (for Gaussians it contains the product $x y$). An
-# additive head cannot tell joint pairs from product pairs at all, whatever the data. The
-# distance head sits in between: it can express "close means together", but not the full
-# quadratic log-ratio, so it underestimates. The capacity of $h$ bounds what the relation loss
-# can measure.
+# The MLP head follows the truth (the table gives the numbers). The `"concat"` head stays at
+# zero: its logit is $u(x) + v(y)$, a sum of a function of $x$ and a function of $y$, and the
+# log density ratio of dependent variables is never of that form (for Gaussians it contains the
+# product $x y$). An additive head cannot tell joint pairs from product pairs at all, whatever
+# the data. The distance head, drawn in the book build's figure and table only, sits in
+# between: it can express "close means together", but not the full quadratic log-ratio (it
+# sees $x - y$ alone), so it finds some of the dependence and underestimates it. The capacity
+# of $h$ bounds what the relation loss can measure.
 #
 # `classifier_mi_details` also reports diagnostics. `ratio_mean` estimates
 # $\mathbb{E}_{P_X P_Y}[e^{f}]$ for the learned log ratio $f = \log r + \text{logit}$, which is
@@ -275,7 +320,17 @@ print(f"truth {gaussian_mi(0.8):.3f}")
 for field, value in vars(res).items():
     print(f"{field:17s} {value:.3f}")
 
+# %% tags=["remove-cell"]
+# The sentence below: at rho = 0.8 the estimate and the DV value are close to the truth, and
+# the learned ratio is calibrated (ratio_mean near 1).
+assert abs(res.mi - gaussian_mi(0.8)) < 0.1, res
+assert abs(res.mi_dv - gaussian_mi(0.8)) < 0.1, res
+assert abs(res.ratio_mean - 1) < 0.2, res
+
 # %% [markdown]
+# Here, at $\rho = 0.8$ and $D = 1$, the estimate and the DV value are both within 0.1 nats of
+# the truth, and `ratio_mean` is close to 1: a calibrated critic.
+#
 # ## Where the estimator is biased
 #
 # The estimator is consistent (exact for the Bayes-optimal classifier) but not a bound, and
@@ -287,10 +342,10 @@ for field, value in vars(res).items():
 #   way. `ratio_mean` far from 1 is the warning sign.
 # - **Large MI** is the hard case: joint pairs lie where product pairs are exponentially rare
 #   (about $e^{-I}$ of them), so the classifier sees few informative negatives. Below, with
-#   $\rho = 0.9$ and a growing number of dimensions $d$, the estimate first follows the truth,
-#   then falls behind while `ratio_mean` explodes. The DV value, which needs the average of
-#   $e^f$ over product pairs (dominated by rare, huge terms), falls short and turns erratic
-#   even earlier.
+#   $\rho = 0.9$ and a growing number of dimensions $D$, the estimate follows the truth at
+#   $D = 1$ and falls far behind it at the largest $D$, while `ratio_mean` grows well above 1.
+#   The DV value, which needs the average of $e^f$ over product pairs (dominated by rare, huge
+#   terms), falls even further short there (the table below the figure gives the numbers).
 #   More samples and more negatives per positive (`n_neg_ratio`) push the limit out.
 
 # %%
@@ -303,16 +358,35 @@ for dim in DIMS:
     dim_ratio.append(res.ratio_mean)
 
 fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
-axes[0].plot(DIMS, [gaussian_mi(0.9, d_) for d_ in DIMS], "k-", label="truth")
+axes[0].plot(DIMS, [gaussian_mi(0.9, dim) for dim in DIMS], "k-", label="truth")
 axes[0].plot(DIMS, dim_est, "o:", label="classifier estimate")
 axes[0].plot(DIMS, dim_dv, "s:", label="DV value of the same critic")
-axes[0].set(xlabel="dimension d", ylabel="MI (nats)", title=r"$\rho = 0.9$, growing MI")
+axes[0].set(xlabel="dimension $D$", ylabel="MI (nats)", title=r"$\rho = 0.9$, growing MI")
 axes[0].legend()
 axes[1].semilogy(DIMS, dim_ratio, "o:")
 axes[1].axhline(1.0, color="k", lw=0.8)
-axes[1].set(xlabel="dimension d", ylabel="ratio_mean", title="calibration check (1 is ideal)")
+axes[1].set(xlabel="dimension $D$", ylabel="ratio_mean", title="calibration check (1 is ideal)")
 fig.tight_layout()
 plt.show()
+dim_table = pd.DataFrame(
+    {
+        "truth": [gaussian_mi(0.9, dim) for dim in DIMS],
+        "estimate": dim_est,
+        "DV value": dim_dv,
+        "ratio_mean": dim_ratio,
+    },
+    index=pd.Index(DIMS, name="D"),
+)
+dim_table.round(3)
+
+# %% tags=["remove-cell"]
+dim_truth = dim_table["truth"].to_numpy()
+# First follows the truth (D = 1), then falls behind (largest D) while ratio_mean grows.
+assert abs(dim_est[0] - dim_truth[0]) < 0.1 + 0.15 * dim_truth[0], dim_table
+assert dim_est[-1] < 0.8 * dim_truth[-1], dim_table
+assert dim_ratio[-1] > 1.5 and dim_ratio[-1] > 1.5 * dim_ratio[0], dim_table
+# The DV value falls short of the truth at the largest D, by more than the estimate.
+assert dim_dv[-1] < dim_est[-1], dim_table
 
 # %% [markdown]
 # ## Exercises
@@ -321,7 +395,7 @@ plt.show()
 #
 # For the toy batch above (`same`, `w`) and the random logits below, write eq. 6 directly with
 # `torch.log` and `torch.sigmoid`: sum both terms over the pairs $i \ne j$ and divide by
-# $N(N-1)$. Store the value (a float) in `answer_1`; it is compared with `relation_loss`.
+# $B(B-1)$. Store the value (a float) in `answer_1`; it is compared with `relation_loss`.
 
 # %%
 from ria_core.exercises import check, solutions_enabled
@@ -342,7 +416,7 @@ if solutions_enabled():
 
 # %%
 expected_1 = float(relation_loss(logits_ex, same, w.float()))
-hint_1 = "only the pairs i != j, summed, divided by N(N-1), with a minus sign"
+hint_1 = "only the pairs i != j, summed, divided by B(B-1), with a minus sign"
 if check("answer_1", answer_1, expected_1, tol=1e-4, hint=hint_1):
     print(f"eq. 6 = {answer_1:.4f}")
 
@@ -381,7 +455,7 @@ answer_3 = None  # your code here
 if solutions_enabled():
     off_diagonal = ~torch.eye(n_ctx, dtype=torch.bool)
     answer_3 = float((~same & off_diagonal).sum() / (same & off_diagonal).sum())
-    # With T trajectories of m contexts: r = (N - m) / (m - 1) = m (T - 1) / (m - 1), linear in T.
+    # T trajectories of n_seg contexts: r = (B - n_seg) / (n_seg - 1) = n_seg (T - 1) / (n_seg - 1).
 
 # %%
 expected_3 = (n_ctx - PER_TRAJ) / (PER_TRAJ - 1)
@@ -437,11 +511,9 @@ if check("answer_3", answer_3, expected_3, hint="count only the pairs i != j"):
 # library, `tests/test_head_gradient.py`.
 
 # %%
-import json
 import math
 from pathlib import Path
 
-import pandas as pd
 from IPython.display import Markdown, display
 
 from ria_core.analysis import pair_auroc
@@ -508,18 +580,19 @@ assert symmetric_fit["gradient norm to z"] > 1e-2, symmetric_fit
 # for same-environment pairs (including pairs of one trajectory, as in chapter 7's analysis).
 #
 # We also read the MI estimate off the logits, as this chapter did for the Gaussians. The head
-# was trained on batches of `batch_size` samples with `segments_per_trajectory` from each
-# trajectory, so each sample had $m - 1$ positives and $B - m$ negatives: the prior ratio is
-# $r = (B - m)/(m - 1)$, and the estimate is $\log r$ plus the mean logit over same-trajectory
-# pairs. As a control, the same formula over pairs of *different* environments, whose contexts
-# share nothing: a head that has learned anything scores joint pairs above product pairs, so
-# the estimate must exceed the control. (For `ria` and `ria_symmetric` eq. 6 also moved
-# same-environment pairs towards the positive side, so even a good head's estimate is not a
-# clean MI between windows of one trajectory.)
+# was trained on batches of $B$ = `batch_size` samples with $n_{\mathrm{seg}}$ =
+# `segments_per_trajectory` from each trajectory, so each sample had $n_{\mathrm{seg}} - 1$
+# positives and $B - n_{\mathrm{seg}}$ negatives: the prior ratio is
+# $r = (B - n_{\mathrm{seg}})/(n_{\mathrm{seg}} - 1)$, and the estimate is $\log r$ plus the
+# mean logit over same-trajectory pairs. As a control, the same formula over pairs of
+# *different* environments, whose contexts share nothing: a head that has learned anything
+# scores joint pairs above product pairs, so the estimate must exceed the control. (For `ria`
+# and `ria_symmetric` eq. 6 also moved same-environment pairs towards the positive side, so
+# even a good head's estimate is not a clean MI between windows of one trajectory.)
 
 # %%
 from ria_core import Config
-from ria_core.analysis import collect_contexts
+from ria_core.analysis import collect_contexts, pair_masks
 from ria_core.mi import mi_from_logits
 from ria_core.runs import cached_run
 
@@ -531,14 +604,13 @@ for method in LIVE_METHODS:
     ctx = collect_contexts(result, "train", episodes_per_setting=2, seed=1)
     with torch.no_grad():
         head_logits = result.model.head.pairwise_logits(torch.as_tensor(ctx.Z)).numpy()
-    off_diagonal = ~np.eye(len(ctx.Z), dtype=bool)
-    same_env_all = ctx.labels[:, None] == ctx.labels[None, :]
-    same_traj = (ctx.traj_ids[:, None] == ctx.traj_ids[None, :]) & off_diagonal
-    same_env = same_env_all & off_diagonal & ~same_traj
-    different = ~same_env_all
+    # One trajectory; one setting but two trajectories; two settings (self-pairs in none).
+    same_traj, same_env, different = pair_masks(ctx.traj_ids, ctx.labels).values()
+    same_env_all = ~different  # same setting, including pairs of one trajectory
     # Does every context have as many partners of each kind as every other?
     balanced.append(all(len(set(mask.sum(1))) == 1 for mask in (same_traj, same_env, different)))
-    m, B = cfg.segments_per_trajectory, cfg.batch_size
+    n_seg, B = cfg.segments_per_trajectory, cfg.batch_size
+    prior_ratio = (B - n_seg) / (n_seg - 1)
     rows.append(
         {
             "method": method,
@@ -548,8 +620,8 @@ for method in LIVE_METHODS:
             "mean logit, same env, other trajectory": head_logits[same_env].mean(),
             "mean logit, different env": head_logits[different].mean(),
             "pair AUROC, same env": pair_auroc(head_logits, same_env_all),
-            "MI estimate (nats)": mi_from_logits(head_logits[same_traj], (B - m) / (m - 1)),
-            "control: different env": mi_from_logits(head_logits[different], (B - m) / (m - 1)),
+            "MI estimate (nats)": mi_from_logits(head_logits[same_traj], prior_ratio),
+            "control: different env": mi_from_logits(head_logits[different], prior_ratio),
         }
     )
 live_heads = pd.DataFrame(rows).set_index("method")
@@ -609,17 +681,20 @@ for method, row in live_heads.iterrows():
 # `_symmetric` twin, where both are stored.
 
 # %%
-STUDY = Path("..") / "results" / "study" / "pendulum"
-stored = pd.DataFrame(
-    [
-        {
-            "method": f.parent.parent.name,
-            "seed": f.parent.name,
-            "head AUROC": json.loads(f.read_text())["head_auroc"],
-            "gradient steps": int(pd.read_csv(f.parent / "losses.csv")["steps"].sum()),
-        }
-        for f in sorted(STUDY.glob("*/seed*/analysis.json"))
-    ]
+from ria_core.results import load_losses, load_results
+
+STUDY = Path("..") / "results" / "study"
+stored = load_results(STUDY)
+stored = stored[stored["env"] == "pendulum"]
+steps = load_losses(STUDY).groupby(["env", "method", "seed"])["steps"].sum()
+stored = stored.assign(
+    **{
+        "head AUROC": stored["head_auroc"],
+        "gradient steps": [
+            int(steps["pendulum", method, seed])
+            for method, seed in zip(stored["method"], stored["seed"], strict=True)
+        ],
+    }
 )
 print(
     f"gradient steps: {stored['gradient steps'].min()} to {stored['gradient steps'].max()} per "
@@ -651,6 +726,8 @@ display(Markdown("\n".join(lines)))
 
 # %% tags=["remove-cell"]
 assert ("ria", "ria_symmetric") in twins, twins
+# "Would more training help?": the stored study runs took more steps than the live models.
+assert stored["gradient steps"].min() > live_heads["gradient steps"].max(), stored
 assert stored_heads.loc["ria_symmetric", "mean"] > 0.75, stored_heads
 assert stored_heads.loc["ria", "mean"] < 0.7, stored_heads
 assert stored_heads.loc["ria_symmetric", "mean"] > stored_heads.loc["ria", "mean"] + 0.1, (
@@ -674,7 +751,7 @@ assert stored_heads.loc["ria_symmetric", "mean"] > stored_heads.loc["ria", "mean
 #   similarity $w$ for pairs of different trajectories.
 # - A classifier of joint versus product pairs, trained with this BCE, estimates mutual
 #   information: $\hat I = \mathbb{E}_{\text{joint}}[\log r + \text{logit}]$. On correlated
-#   Gaussians an MLP head recovers the exact MI; an additive head (the paper's linear head on
+#   Gaussians an MLP head recovers the MI closely; an additive head (the paper's linear head on
 #   $[x, y]$) cannot see any dependence.
 # - The paper's relational head is additive, $u(\hat z^i) + v(\hat z^j) + c$, so
 #   $\operatorname{logit}(a, a) + \operatorname{logit}(b, b) = \operatorname{logit}(a, b) +
