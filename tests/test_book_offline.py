@@ -164,3 +164,48 @@ def test_built_book_loads_nothing_from_outside() -> None:
     )
     mathjax = html_dir / "_static" / "mathjax" / "tex-chtml.js"
     assert mathjax.is_file(), "MathJax is not served from the book (_static/mathjax/tex-chtml.js)"
+
+
+# --- chapter 7's interactive figure (plotly, ria_core.analysis.interactive) ----------------------
+
+CHAPTER_7 = Path("notebooks") / "07_cluster_analysis.html"
+
+
+def _plotly_page(tmp_path: Path, include_plotlyjs: bool | str) -> Path:
+    """A page holding one context explorer, as a notebook cell's HTML output would."""
+    import numpy as np
+    import plotly.graph_objects as go
+
+    from ria_core.analysis.interactive import figure_html
+
+    fig = go.Figure(go.Scatter(x=np.arange(3), y=np.arange(3), mode="markers"))
+    html = fig.to_html(full_html=False, include_plotlyjs=include_plotlyjs)
+    if include_plotlyjs is True:
+        html = figure_html(fig)
+    (tmp_path / "_static").mkdir(exist_ok=True)
+    page = tmp_path / "page.html"
+    page.write_text(f"<html><body><div class='cell_output'>{html}</div></body></html>")
+    return page
+
+
+def test_inline_plotly_figure_loads_nothing_but_a_cdn_one_is_caught(tmp_path: Path) -> None:
+    _plotly_page(tmp_path, True)
+    pages, problems = external_references(tmp_path)
+    assert pages == 1 and problems == []
+    assert "Plotly.newPlot" in (tmp_path / "page.html").read_text()
+    # The same figure with plotly.js from its CDN is what the scan exists to catch.
+    _plotly_page(tmp_path, "cdn")
+    _, problems = external_references(tmp_path)
+    assert len(problems) == 1 and "cdn.plot.ly" in problems[0], problems
+
+
+def test_built_chapter_7_carries_its_interactive_figure_inline() -> None:
+    html_dir = built_book()
+    if html_dir is None or not (html_dir / CHAPTER_7).is_file():
+        pytest.skip(f"no built book with {CHAPTER_7} to check (see the module docstring)")
+    text = (html_dir / CHAPTER_7).read_text(encoding="utf-8", errors="replace")
+    assert text.count("Plotly.newPlot") == 1, "chapter 7 should show one interactive figure"
+    # plotly.js itself is in the page (its bundle announces its version), loaded from nowhere.
+    assert re.search(r"plotly\.js v\d+\.\d+\.\d+", text), "plotly.js is not embedded in the page"
+    # (The bundle names cdn.plot.ly as a base address for map data, which a scatter never loads.)
+    assert 'src="https://cdn.plot.ly' not in text
