@@ -492,7 +492,7 @@ assert set(w_table.index) == {"book", "study"}, w_table
 assert w_table.loc["book", "M (future transitions)"] == 1, w_table
 assert w_table.loc["study", "M (future transitions)"] > 1, w_table
 assert w_table.loc["book", "gradient steps"] < w_table.loc["study", "gradient steps"], w_table
-assert w_table.loc["book", "w AUROC, mean"] < 0.8, w_table
+assert 0.6 < w_table.loc["book", "w AUROC, mean"] < 0.8, w_table  # "about 0.7" (summary)
 assert w_table.loc["study", "w AUROC, mean"] > w_table.loc["book", "w AUROC, mean"], w_table
 
 # %% [markdown]
