@@ -9,27 +9,40 @@
     ria analyse runs/NAME                      clustering scores, probes and figures
     ria report results/X                       tables, paired comparisons, learning curves
 
-Every command prints ``--help``. Output folders are never overwritten without ``--force``.
+Every command prints ``--help``. ``ria train``, ``ria run`` and ``ria sweep`` take an option for
+every knob of :class:`~ria_core.config.Config` and its nested configs, made from the
+dataclasses' fields and documented by their docstrings: ``ria train --scale book --beta 0.3
+--model.z-dim 5 --planner.cem.population 64``. ``--scale`` picks the preset; an option given
+overrides the preset's value, one not given keeps it. ``ria sweep --set KEY=VALUE`` does the
+same for every run of a sweep. Output folders are never overwritten without ``--force``.
 A damaged file of a run folder gives one line, ``error: FILE: PROBLEM; REMEDY``, not a
 traceback; ``ria sweep`` redoes such a run. A bad argument gives one line too, before any
 work starts, naming the value and what is allowed: ``ria train: error: argument --seed: '-1'
 is not a seed; allowed: a whole number from 0 to 4294967295`` (exit status 2), or ``error:
-...`` for a check that needs more than the argument itself, such as a ``--set`` value that the
-config refuses (exit status 1).
+...`` for a check that needs more than the argument itself, such as ``--beta -1`` or a
+``--set`` value that the config refuses (exit status 1).
 """
 
 from __future__ import annotations
 
 import argparse
+import ast
+import dataclasses
+import functools
+import inspect
 import json
 import os
+import re
 import sys
-from collections.abc import Callable, Iterator
+import textwrap
+import types
+import typing
+from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import NoReturn
+from typing import Any, NoReturn
 
-from ria_core.config import MAX_SEED, SCALES, Config
+from ria_core.config import DEVICES, MAX_SEED, SCALES, Config, field_value
 
 # Config fields that `ria sweep` sets for each run from its own arguments, so --set may not.
 _SWEEP_SETS = {
@@ -240,11 +253,9 @@ def _prepare_out(out: Path, config: Config, force: bool) -> None:
 
 
 def _config_from_args(args: argparse.Namespace) -> Config:
-    overrides = {"env": args.env, "method": args.method, "seed": args.seed}
-    if getattr(args, "device", None):
-        overrides["device"] = args.device
+    """The ``--scale`` preset with the Config options given on the command line applied."""
     try:
-        config = Config.for_scale(args.scale, **overrides)
+        config = Config.for_scale(args.scale, **_option_overrides(args))
     except ValueError as err:
         raise SystemExit(f"error: {err}") from None
     _check_device(config)
@@ -364,13 +375,15 @@ def _parse_overrides(items: list[tuple[list[str], object]]) -> dict:
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from ria_core.sweep import ClusterError, sweep
 
-    overrides = _parse_overrides(args.set)
+    options = _option_overrides(args)
+    overrides = _merged(options, _parse_overrides(args.set))
     # sweep() builds (and so checks) every config before its first run; checking one config
     # here first names the culprit: the scale (RIA_SCALE when --scale is not given), then the
-    # --set overrides, then the device.
+    # Config options, then the --set overrides, then the device.
     first = {"env": args.envs[0], "method": args.methods[0], "seed": args.seeds[0]}
     try:
         Config.for_scale(args.scale, **first)
+        Config.for_scale(args.scale, **first, **options)
     except ValueError as err:
         raise SystemExit(f"error: {err}") from None
     try:
@@ -424,28 +437,222 @@ def _cmd_report(args: argparse.Namespace) -> int:
 
 def _add_run_args(p: argparse.ArgumentParser) -> None:
     p.add_argument(
-        "--env",
-        type=_name("env", _known_envs),
-        default="pendulum",
-        help="dynamics family (see `ria envs`)",
-    )
-    p.add_argument(
-        "--method",
-        type=_name("method", _known_methods),
-        default="ria",
-        help="method (ria, no_intervention, true_label, ...)",
-    )
-    p.add_argument(
         "--scale",
         default=None,
         choices=SCALES,
-        help="problem size (default: RIA_SCALE)",
+        help="the preset every Config option starts from (default: RIA_SCALE)",
     )
-    p.add_argument("--seed", type=_seed, default=0, help=f"0 to {MAX_SEED}")
     p.add_argument("--out", type=_out_folder, required=True, help="run folder to write")
-    p.add_argument("--device", choices=("cpu", "cuda", "auto"), default=None)
     p.add_argument("--force", action="store_true", help="overwrite an existing run folder")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+    _add_config_options(p)
+
+
+# ---------------------------------------------------------------------- options from Config
+# Config fields whose options read their value with a type of their own, for a message that
+# lists what is allowed; every other field is read by its type hint (_field_reader).
+_FIELD_TYPES: dict[str, Callable[[str], Any]] = {
+    "env": _name("env", _known_envs),
+    "method": _name("method", _known_methods),
+    "seed": _seed,
+    "device": _name("device", lambda: list(DEVICES)),
+}
+# Config fields no option sets: --scale picks the preset instead of setting the field.
+_NOT_OPTIONS = {"scale"}
+
+
+@functools.cache
+def _field_docs(cls: type) -> dict[str, str]:
+    """The docstring of each field of the dataclass ``cls`` (the string under the field in its
+    source), on one line; empty when the source cannot be read."""
+    try:
+        tree = ast.parse(textwrap.dedent(inspect.getsource(cls)))
+    except (OSError, TypeError):
+        return {}
+    body = tree.body[0].body
+    docs = {}
+    for node, after in zip(body, body[1:], strict=False):
+        if (
+            isinstance(node, ast.AnnAssign)
+            and isinstance(node.target, ast.Name)
+            and isinstance(after, ast.Expr)
+            and isinstance(after.value, ast.Constant)
+            and isinstance(after.value.value, str)
+        ):
+            text = " ".join(after.value.value.split())
+            # Sphinx markup read in a terminal: ``x`` and :func:`x` as `x`.
+            docs[node.target.id] = re.sub(r"(:\w+:)?``?([^`]+)``?", r"`\2`", text)
+    return docs
+
+
+def _read_value(text: str, hint: Any) -> Any:
+    """A command-line value as the Python value a field of type ``hint`` may hold: a string
+    field takes the text; else ``none`` is None, a tuple field takes ``64,64`` (or ``[64, 64]``),
+    and anything else is read as JSON when it parses (``5``, ``0.3``, ``true``), else as text.
+    Whether the value suits the field is :func:`ria_core.config.field_value`'s to say."""
+    if hint is str:
+        return text
+    if text.strip().lower() in ("none", "null"):
+        return None
+    if typing.get_origin(hint) is tuple and not text.lstrip().startswith("["):
+        return [_json_or_text(part) for part in _split(text)]
+    return _json_or_text(text)
+
+
+def _json_or_text(text: str) -> Any:
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError:
+        return text
+
+
+def _field_reader(cls: type, name: str, prefix: str) -> Callable[[str], Any]:
+    """An argument type for the field ``name`` of ``cls`` (at ``prefix`` in a Config)."""
+    hint = typing.get_type_hints(cls)[name]
+
+    def read(text: str) -> Any:
+        try:
+            return field_value(cls, name, _read_value(text, hint), prefix)
+        except ValueError as err:
+            raise argparse.ArgumentTypeError(str(err)) from None
+
+    return read
+
+
+def _metavar(hint: Any) -> str:
+    """How a value of ``hint`` is written on the command line, for ``--help``."""
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if origin in (typing.Union, types.UnionType):
+        parts = [_metavar(h) for h in args if h is not type(None)]
+        return "|".join(parts + (["none"] if type(None) in args else []))
+    if origin is typing.Literal:
+        return "|".join(str(a) for a in args)
+    if origin is tuple:
+        return f"{_metavar(args[0])},..."
+    return {int: "N", float: "X", str: "TEXT"}.get(hint, "VALUE")
+
+
+@functools.cache
+def _presets() -> dict[str, Config]:
+    return {scale: Config.for_scale(scale) for scale in SCALES}
+
+
+def _preset_values(path: str) -> dict[str, Any]:
+    """The value of the Config field at ``path`` (``model.z_dim``) in each scale's preset."""
+    out = {}
+    for scale, preset in _presets().items():
+        value: Any = preset
+        for part in path.split("."):
+            value = getattr(value, part)
+        out[scale] = value
+    return out
+
+
+def _show(value: Any) -> str:
+    if isinstance(value, tuple):
+        return ",".join(str(v) for v in value)
+    return "none" if value is None else str(value)
+
+
+class _Given(argparse.Action):
+    """Stores an option's value and notes that it was given, so that it overrides the preset
+    (an option's default only shows the preset's value)."""
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        setattr(namespace, self.dest, values)
+        _note_given(namespace, self.dest)
+
+
+class _GivenFlag(argparse.BooleanOptionalAction):
+    """``--flag`` / ``--no-flag``, noted as given like :class:`_Given`."""
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        super().__call__(parser, namespace, values, option_string)
+        _note_given(namespace, self.dest)
+
+
+def _note_given(namespace: argparse.Namespace, dest: str) -> None:
+    namespace._given = {*getattr(namespace, "_given", ()), dest}
+
+
+def _add_config_options(parser: argparse.ArgumentParser, exclude: Iterable[str] = ()) -> None:
+    """Add an option for every field of :class:`Config` and of its nested configs
+    (``--beta``, ``--model.z-dim``, ``--planner.cem.population``), except those in ``exclude``,
+    each with the field's docstring as its help.
+
+    An option given sets its field; one not given keeps the ``--scale`` preset's value (its
+    default in the namespace is the presets' value where all presets agree, and absent where
+    they differ). :func:`_option_overrides` collects the options given."""
+    _add_fields(parser, Config, "", set(exclude) | _NOT_OPTIONS)
+
+
+def _add_fields(parser: argparse.ArgumentParser, cls: type, prefix: str, exclude: set[str]) -> None:
+    """Add the options of the fields of the dataclass ``cls`` (at ``prefix`` in a Config) as
+    one group of ``--help``; the fields that are dataclasses themselves get groups after it."""
+    title = prefix.rstrip(".") or "config"
+    summary = (cls.__doc__ or "").strip().splitlines()[0]
+    group = parser.add_argument_group(
+        f"{title} ({cls.__name__})",
+        f"{summary} An option not given keeps the --scale preset's value."
+        if not prefix
+        else summary,
+    )
+    docs, hints = _field_docs(cls), typing.get_type_hints(cls)
+    nested = []
+    for f in dataclasses.fields(cls):
+        path = prefix + f.name
+        if path in exclude:
+            continue
+        hint = hints[f.name]
+        if dataclasses.is_dataclass(hint):
+            nested.append((hint, path))
+            continue
+        values = _preset_values(path)
+        common = len({json.dumps(v, default=str) for v in values.values()}) == 1
+        shown = (
+            f"default {_show(values[SCALES[0]])}"
+            if common
+            else "presets: " + ", ".join(f"{s} {_show(v)}" for s, v in values.items())
+        )
+        doc = docs.get(f.name, "").replace("%", "%%")
+        kwargs: dict[str, Any] = {
+            "dest": path,
+            "default": values[SCALES[0]] if common else argparse.SUPPRESS,
+            "help": f"{doc} [{shown}]",
+        }
+        if hint is bool:
+            kwargs["action"] = _GivenFlag
+        elif path in _FIELD_TYPES:
+            kwargs |= {"action": _Given, "type": _FIELD_TYPES[path], "metavar": f.name.upper()}
+        else:
+            kwargs |= {"action": _Given, "type": _field_reader(cls, f.name, prefix)}
+            kwargs["metavar"] = _metavar(hint)
+        group.add_argument("--" + path.replace("_", "-"), **kwargs)
+    for hint, path in nested:
+        _add_fields(parser, hint, path + ".", exclude)
+
+
+def _option_overrides(args: argparse.Namespace) -> dict:
+    """The Config options given in ``args`` as :meth:`Config.for_scale` keywords, nested
+    fields as dicts: ``{"beta": 0.3, "model": {"z_dim": 5}}``."""
+    out: dict = {}
+    for dest in sorted(getattr(args, "_given", ())):
+        *parents, leaf = dest.split(".")
+        node = out
+        for part in parents:
+            node = node.setdefault(part, {})
+        node[leaf] = getattr(args, dest)
+    return out
+
+
+def _merged(base: dict, over: dict) -> dict:
+    """``base`` with ``over`` laid on top, nested dicts merged key by key."""
+    out = dict(base)
+    for key, value in over.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            value = _merged(out[key], value)
+        out[key] = value
+    return out
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -520,6 +727,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="KEY=VALUE",
         help="override a Config field in every run (repeatable; nested: model.z_dim=5)",
     )
+    _add_config_options(p, exclude=set(_SWEEP_SETS))
     p.set_defaults(func=_cmd_sweep)
     p = sub.add_parser("report", help="tables beside the paper's, paired comparisons, curves")
     p.add_argument(

@@ -38,6 +38,10 @@ SCALES = ("smoke", "book", "study", "paper")
 random-action data, no planner; minutes per run), ``paper`` for the paper's protocol (hours)."""
 
 
+DEVICES = ("cpu", "cuda", "auto")
+"""Allowed values of ``Config.device``."""
+
+
 MAX_SEED = 2**32 - 1
 """The largest seed: numpy's legacy seeding and scikit-learn's ``random_state`` take seeds in
 ``[0, 2**32 - 1]``."""
@@ -227,7 +231,7 @@ class Config:
                 f"model.history_features must be 'obs_act_delta' or 'delta_act', "
                 f"got {self.model.history_features!r}"
             )
-        if self.device not in ("cpu", "cuda", "auto"):
+        if self.device not in DEVICES:
             raise ValueError(f"device must be 'cpu', 'cuda' or 'auto', got {self.device!r}")
 
     # ------------------------------------------------------------------ budget
@@ -317,6 +321,14 @@ def _checked(cls: type, name: str, value: Any, prefix: str = "") -> Any:
             kind += f" or a dict of its fields (on the command line: {prefix}{name}.FIELD=VALUE)"
         raise ValueError(f"{prefix}{name} must be {kind}, got {value!r}")
     return value
+
+
+def field_value(cls: type, name: str, value: Any, prefix: str = "") -> Any:
+    """``value`` as the field ``name`` of the dataclass ``cls`` holds it (a list becomes a tuple
+    where the field is a tuple), or ValueError saying what kind of value the field takes: the
+    check of :meth:`Config.replace`, for readers of one field at a time (the command line).
+    ``prefix`` is the field's place in a :class:`Config` (``"model."``), for the message."""
+    return _checked(cls, name, value, prefix)
 
 
 def _check_fields(obj: Any, prefix: str = "") -> None:

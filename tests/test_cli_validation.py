@@ -259,3 +259,49 @@ def test_a_cluster_without_the_extra_names_the_extra(tmp_path, capsys, monkeypat
     assert status == 1 and line.startswith("error: --cluster needs dask.distributed")
     assert line.endswith('install the cluster extra: pip install -e ".[cluster]"')
     assert not out.exists()
+
+
+# ---------------------------------------------------------------------- options from Config
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--model.z-dim", "abc"], "argument --model.z-dim: model.z_dim must be a whole number"),
+        (["--beta", "NaN"], "argument --beta: beta must be a finite number, got nan"),
+        (["--model.encoder-hidden", "64,x"], "model.encoder_hidden must be a list of whole"),
+        (["--planner.propagation", "x"], "planner.propagation must be one of 'ts_inf', 'mean'"),
+        (["--planner.cem.iterations", "1.5"], "planner.cem.iterations must be a whole number"),
+    ],
+)
+def test_a_config_option_of_the_wrong_kind_is_named(tmp_path, capsys, args, message):
+    out = tmp_path / "run"
+    status, line = _refused(["train", *SMOKE, "--out", str(out), *args], capsys)
+    assert status == 2 and line.startswith("ria train: error: argument --")
+    assert message in line
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--beta", "-1"], "beta must be > 0, got -1"),
+        (
+            ["--model.history-features", "raw"],
+            "model.history_features must be 'obs_act_delta' or 'delta_act', got 'raw'",
+        ),
+        (["--planner.cem.elites", "500"], "CEMConfig.elites must be in [1, population=16]"),
+        (["--batch-size", "30"], "batch_size=30 must be a multiple of segments_per_trajectory=8"),
+    ],
+)
+def test_a_config_option_the_config_refuses_is_one_line(tmp_path, capsys, args, message):
+    out = tmp_path / "run"
+    status, line = _refused(["run", *SMOKE, "--out", str(out), *args], capsys)
+    assert status == 1 and line.startswith("error: ") and message in line
+    assert not out.exists()
+
+
+def test_a_sweep_option_the_config_refuses_is_named_without_set(tmp_path, capsys):
+    out = tmp_path / "out"
+    argv = ["sweep", *SMOKE[:2], "--methods", "pets", "--seeds", "0", "--out", str(out)]
+    status, line = _refused([*argv, "--model.history-features", "raw"], capsys)
+    assert status == 1 and line.startswith("error: model.history_features must be")
+    assert not out.exists()
