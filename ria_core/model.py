@@ -1,5 +1,5 @@
 """The model wrapper: encoder g, dynamics ensemble f, relational head h and normalisers in one
-module, with the interface the trainer and the planner use.
+module, with the interface the trainer, the ACDE and the planner use.
 
 Layers (as mbrl-lib): ``ria_core.models`` holds the networks; this wrapper owns normalisation and
 the meaning of inputs and outputs; ``ria_core.planning`` plans with it through the
@@ -21,7 +21,7 @@ import pickle
 import re
 from dataclasses import asdict
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any, Protocol, runtime_checkable
 
 import torch
 from torch import Tensor, nn
@@ -29,6 +29,7 @@ from torch import Tensor, nn
 from ria_core.config import ModelConfig
 from ria_core.data import TransitionDataset
 from ria_core.files import DamagedRunError, atomic_write, check_zip
+from ria_core.intervention import PairwiseMeanModel
 from ria_core.losses import gaussian_nll
 from ria_core.methods import MethodSpec, get_method
 from ria_core.models import (
@@ -38,7 +39,7 @@ from ria_core.models import (
     ProbabilisticEnsemble,
     make_relational_head,
 )
-from ria_core.planning.mpc import Context
+from ria_core.planning.mpc import Context, PlanningModel
 
 
 def history_feature_dim(obs_dim: int, act_dim: int, kind: str) -> int:
@@ -46,16 +47,19 @@ def history_feature_dim(obs_dim: int, act_dim: int, kind: str) -> int:
     return {"obs_act_delta": 2 * obs_dim + act_dim, "delta_act": obs_dim + act_dim}[kind]
 
 
-class DynamicsModel(Protocol):
+@runtime_checkable
+class DynamicsModel(PairwiseMeanModel, PlanningModel, Protocol):
     """What a dynamics model gives the trainer, the ACDE and the planner.
 
-    Shapes use E = ensemble size, N = rows, S = states, B = contexts; all predictions are in
-    the normalised state-difference space of :meth:`target`.
+    The ACDE's part is :class:`~ria_core.intervention.PairwiseMeanModel` (``pairwise_mean``,
+    ``backward_pairwise_mean``), the planner's :class:`~ria_core.planning.PlanningModel`
+    (``encode``, ``predict_next_obs``); the rest is the trainer's and the evaluation's. Shapes
+    use E = ensemble size and N = rows; predictions are in the normalised state-difference
+    space of :meth:`target`.
     """
 
     obs_dim: int
     act_dim: int
-    ensemble_size: int
     history_len: int
     method: MethodSpec
     head: nn.Module | None
@@ -63,13 +67,8 @@ class DynamicsModel(Protocol):
     backward_model: GaussianEnsemble | None
     """The backward model b(s', a, z) -> s - s', or None."""
 
-    # -- the trainer
     def fit_normalizers(self, dataset: TransitionDataset) -> None:
         """Set the normalisers' statistics from all data so far."""
-        ...
-
-    def encode(self, history: Tensor) -> Tensor | None:
-        """``history [n, k, 2ds + da]`` -> ``z [n, dz]`` (None without a context)."""
         ...
 
     def target(self, obs: Tensor, next_obs: Tensor) -> Tensor:
@@ -97,28 +96,9 @@ class DynamicsModel(Protocol):
         """The backward model: ``[N, .]`` -> mean, log_var ``[E, N, ds]`` of ``s - s'``."""
         ...
 
-    # -- the ACDE (:class:`ria_core.intervention.PairwiseMeanModel`)
-    def pairwise_mean(
-        self, obs: Tensor, act: Tensor, z: Tensor, members: Tensor | None = None
-    ) -> Tensor:
-        """f's mean for every (state i, context j): ``[S, .], z [B, dz] -> [E, S, B, ds]``."""
-        ...
-
-    def backward_pairwise_mean(
-        self, next_obs: Tensor, act: Tensor, z: Tensor, members: Tensor | None = None
-    ) -> Tensor:
-        """The same for the backward model: ``[E, S, B, ds]``."""
-        ...
-
-    # -- the planner (:class:`ria_core.planning.PlanningModel`) and the evaluation
     def planning_context(self, history: Tensor) -> Context:
-        """What the planner holds fixed over the horizon, from the real history ``[n, k, .]``."""
-        ...
-
-    def predict_next_obs(
-        self, obs: Tensor, act: Tensor, z: Context, sample: bool = False
-    ) -> Tensor:
-        """``obs [E, M, ds], act [E, M, da]`` and the context's rows -> ``[E, M, ds]``."""
+        """What the planner holds fixed over the horizon, from the real history ``[n, k, .]``
+        (the planner calls it instead of ``encode``)."""
         ...
 
     def per_member(self, t: Tensor) -> Tensor:

@@ -383,6 +383,16 @@ def test_each_method_gets_its_model_class_and_loads_back_as_it(tmp_path):
 
     tmcl = tmcl_dynamics()
     assert type(tmcl) is TMCLDynamics
+    # Both classes keep the contract; a planning-only model (the true pendulum) does not.
+    from ria_core.factory import build_dynamics
+    from ria_core.model import DynamicsModel
+    from ria_core.planning import PlanningModel, TruePendulumModel
+
+    single = build_dynamics(3, 1, tmcl.cfg, get_method("ria"))
+    assert type(single) is ContextualDynamics
+    assert isinstance(tmcl, DynamicsModel) and isinstance(single, DynamicsModel)
+    oracle = TruePendulumModel()
+    assert isinstance(oracle, PlanningModel) and not isinstance(oracle, DynamicsModel)
     tmcl.save(tmp_path / "model.pt")
     again = load_model(tmp_path / "model.pt")
     assert type(again) is TMCLDynamics
