@@ -169,7 +169,7 @@ assert all(np.array_equal(c.labels, first.labels) for c in contexts.values())
 
 # %%
 short = {k: v.replace("mass=", "m=").replace("length=", "l=") for k, v in first.names.items()}
-fig = plot_embedding_grid(contexts, "pca", label_names=short, seed=SEED)
+fig = plot_embedding_grid(contexts, "pca", label_names=short, seed=SEED, ncols=2)
 fig.suptitle("PCA of z_hat, fitted on the training settings")
 plt.show()
 
@@ -179,7 +179,7 @@ plt.show()
 # mean little.
 
 # %%
-fig = plot_embedding_grid(contexts, "tsne", label_names=short, seed=SEED, train_view=False)
+fig = plot_embedding_grid(contexts, "tsne", label_names=short, seed=SEED, train_view=False, ncols=2)
 fig.suptitle("t-SNE of z_hat")
 plt.show()
 
@@ -293,7 +293,7 @@ i_anchor = int(np.flatnonzero(first.labels == anchor)[0])  # the anchor: its fir
 others = np.arange(len(first)) != i_anchor
 print("anchor setting:", first.names[anchor])
 distances, weights = {}, {}
-ncols = min(3, len(ANALYSED))
+ncols = min(2, len(ANALYSED))
 nrows = -(-len(ANALYSED) // ncols)
 fig, axes = plt.subplots(
     nrows, ncols, figsize=(4.6 * ncols, 4.4 * nrows), layout="constrained", squeeze=False

@@ -407,6 +407,7 @@ def test_setting_colors_keep_train_and_test_hues_apart():
 
 
 def test_context_explorer_hover_names_setting_parameters_and_trajectory(rng):
+    from ria_core.analysis import setting_colors
     from ria_core.analysis.interactive import context_explorer, figure_html
 
     c = _far_setting_contexts(rng)
@@ -417,6 +418,9 @@ def test_context_explorer_hover_names_setting_parameters_and_trajectory(rng):
     assert sum(len(t.x) for t in fig.data[:5]) == 50
     far = fig.data[4]
     assert far.marker.symbol == "x" and fig.data[0].marker.symbol == "circle"
+    # The colours of the static figures: train and test settings never share a hue.
+    assert far.marker.color == setting_colors(c.labels, c.is_test)[7]
+    assert "of train" in fig.layout.xaxis.title.text
     assert far.text[0] == "<b>test setting 7</b><br>mass = 1.6, length = 0.2<br>trajectory 8"
     buttons = fig.layout.updatemenus[0].buttons
     assert [b.label for b in buttons] == ["ria", "cadm"]

@@ -91,14 +91,14 @@ def context_explorer(
                 f"the contexts of {name!r} come from settings {np.unique(c.labels).tolist()}, "
                 f"those of {methods[0]!r} from {uniq.tolist()}: collect them in the same settings"
             )
-    colours = setting_colors(uniq)
+    colours = setting_colors(first.labels, first.is_test)
     fig = go.Figure()
     axis_titles: list[tuple[str, str]] = []
     for k, name in enumerate(methods):
         c = contexts_by_method[name]
         fit_rows = ~c.is_test if method == "pca" and fit_on_train and (~c.is_test).any() else None
         Y, labels_2d = embed_2d(c.Z, method=method, seed=seed, fit_rows=fit_rows)
-        axis_titles.append(labels_2d)
+        axis_titles.append(tuple(t.replace("of the fitted rows", "of train") for t in labels_2d))
         for label in uniq:
             rows = np.flatnonzero(c.labels == label)
             test = bool(c.is_test[rows[0]])
@@ -137,18 +137,25 @@ def context_explorer(
         }
         for k, name in enumerate(methods)
     ]
-    fit_note = " (PCA fitted on the training settings)" if method == "pca" and fit_on_train else ""
+    fit_note = ", fitted on the training settings" if method == "pca" and fit_on_train else ""
     fig.update_layout(
-        title=title or f"{method.upper()} of ẑ: dots train settings, crosses test{fit_note}",
+        title={"text": title or f"{method.upper()} of ẑ{fit_note}", "x": 0.98, "xanchor": "right"},
         xaxis_title=axis_titles[0][0],
         yaxis_title=axis_titles[0][1],
-        updatemenus=[{"buttons": buttons, "x": 0.0, "xanchor": "left", "y": 1.12}]
+        # The method menu sits top left, above the plot; the legend goes below it, so that the
+        # figure fits the width of a book page.
+        updatemenus=[{"buttons": buttons, "x": 0.0, "xanchor": "left", "y": 1.13}]
         if len(methods) > 1
         else [],
-        legend={"title": {"text": "setting (click to hide)"}},
+        legend={
+            "title": {"text": "dots: train settings, crosses: test (click to hide)", "side": "top"},
+            "orientation": "h",
+            "y": -0.18,
+            "yanchor": "top",
+        },
         template="plotly_white",
-        height=520,
-        margin={"t": 90},
+        height=640,
+        margin={"t": 80, "l": 60, "r": 20},
     )
     return fig
 
