@@ -1,7 +1,9 @@
-"""TMCL (Seo et al. 2020, "Trajectory-wise Multiple Choice Learning"): losses and head choice.
+"""TMCL (Seo et al. 2020, "Trajectory-wise Multiple Choice Learning"): its model, losses and
+head choice.
 
-The model is a :class:`~ria_core.models.multihead.MultiHeadGaussianEnsemble` (H heads on a shared
-trunk, z at the heads). Training is multiple-choice learning over trajectory segments: a batch
+The model, :class:`TMCLDynamics`, is the library's model wrapper with a
+:class:`~ria_core.models.multihead.MultiHeadGaussianEnsemble` as f (H heads on a shared trunk,
+z at the heads). Training is multiple-choice learning over trajectory segments: a batch
 holds a few samples from each of several trajectories (a *segment* is the samples of one
 trajectory in the batch); each segment goes to the head that predicts it best, and only that
 head learns from it, so the heads specialise to groups of environments. During a warm-up (TMCL:
@@ -11,7 +13,8 @@ useful dynamics before they compete.
 At test time TMCL *adapts*: at every real step it picks, per episode, the head with the lowest
 prediction error on the episode's last few (at most 9) real transitions (:func:`choose_head`).
 Without adaptation (the paper's ``tmcl_no_adapt``) no head is picked: the model predicts with the
-mean over heads (:func:`no_adaptation_heads`).
+mean over heads (:func:`no_adaptation_heads`). The chosen heads reach the planner beside z, in a
+:class:`~ria_core.planning.PlanningContext`.
 
 Shapes use E = ensemble size, H = heads, N = rows, S = segments, n = environments (episodes),
 m = recent transitions per episode.
