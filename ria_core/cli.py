@@ -21,6 +21,10 @@ work starts, naming the value and what is allowed: ``ria train: error: argument 
 is not a seed; allowed: a whole number from 0 to 4294967295`` (exit status 2), or ``error:
 ...`` for a check that needs more than the argument itself, such as ``--beta -1`` or a
 ``--set`` value that the config refuses (exit status 1).
+
+The commands import what they run (training, evaluation, analysis with matplotlib and
+scikit-learn, Dask) inside their functions, so ``--help`` and argument errors answer without
+loading them; every such import points down the layer order that ``lint-imports`` checks.
 """
 
 from __future__ import annotations

@@ -38,6 +38,18 @@ from typing import TYPE_CHECKING
 from joblib import Parallel, delayed
 
 from ria_core.config import Config
+from ria_core.methods import get_method
+from ria_core.run_folder import run_dir_for
+from ria_core.runs import (
+    analyse_folder,
+    code_digest,
+    complete_but_for_analysis,
+    find_damage,
+    is_complete,
+    run,
+    run_lock,
+    stored_config_matches,
+)
 
 if TYPE_CHECKING:
     from distributed import Client
@@ -88,11 +100,6 @@ def parse_cluster(text: str) -> ClusterSpec:
     raise ValueError(f"{text!r} is not a cluster; {allowed}")
 
 
-def run_dir_for(out: Path, env: str, method: str, seed: int) -> Path:
-    """Where ``ria sweep`` puts one run."""
-    return out / env / method / f"seed{seed}"
-
-
 def _one(config: Config, run_dir: Path, threads: int | None, analyse: bool, wait: bool) -> str:
     """Do one run of a sweep under its folder's lock; return what happened to it.
 
@@ -100,9 +107,6 @@ def _one(config: Config, run_dir: Path, threads: int | None, analyse: bool, wait
     lock was held (another sweep did it). ``"analysed"``: complete but for its analysis, which
     was added. ``"busy"``: another process holds the lock and ``wait`` is False.
     """
-    from ria_core.methods import get_method
-    from ria_core.runs import analyse_folder, complete_but_for_analysis, is_complete, run, run_lock
-
     needs_analysis = analyse and get_method(config.method).uses_context
     with run_lock(run_dir, wait=wait) as held:
         if not held:
@@ -146,9 +150,6 @@ def sweep(
     once on this machine; ``cluster`` (see :func:`parse_cluster`) runs them on a Dask cluster
     instead, and raises :class:`ClusterError` before any run when it cannot.
     """
-    from ria_core.methods import get_method
-    from ria_core.runs import find_damage, is_complete, stored_config_matches
-
     spec = None if cluster is None else parse_cluster(cluster)
     if spec is not None:
         _import_distributed()  # a missing extra is named before any work
@@ -258,8 +259,6 @@ def _dask_client(spec: ClusterSpec) -> Iterator[Client]:
 
 def _worker_code() -> str:
     """This process's :func:`ria_core.runs.code_digest` (run on each worker)."""
-    from ria_core.runs import code_digest
-
     return code_digest()
 
 
