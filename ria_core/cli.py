@@ -318,11 +318,11 @@ def _print_metrics(metrics: dict) -> None:
     )
 
 
-def _load(run_dir: str):
+def _load(run_dir: str, device: str | None = None):
     from ria_core.training import load_run
 
     try:
-        return load_run(run_dir)
+        return load_run(run_dir, device=device)
     except (FileNotFoundError, ValueError) as err:
         raise SystemExit(f"error: {err}") from None
 
@@ -330,7 +330,7 @@ def _load(run_dir: str):
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     from ria_core.runs import evaluate_run
 
-    metrics = evaluate_run(_load(args.run_dir), progress=not args.quiet)
+    metrics = evaluate_run(_load(args.run_dir, args.device), progress=not args.quiet)
     _print_metrics(metrics)
     return 0
 
@@ -338,7 +338,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 def _cmd_analyse(args: argparse.Namespace) -> int:
     from ria_core.analysis.report import FILES, analyse_run
 
-    result = _load(args.run_dir)
+    result = _load(args.run_dir, args.device)
     if not result.model.method.uses_context:
         raise SystemExit(f"error: method {result.config.method!r} learns no context to analyse")
     report = analyse_run(result, seed=args.seed)
@@ -450,6 +450,15 @@ def _add_run_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--force", action="store_true", help="overwrite an existing run folder")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     _add_config_options(p)
+
+
+def _add_reload_device(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--device",
+        type=_name("device", lambda: list(DEVICES)),
+        default=None,
+        help=f"where the reloaded model runs: {' | '.join(DEVICES)} (default: the run's device)",
+    )
 
 
 # ---------------------------------------------------------------------- options from Config
@@ -678,9 +687,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("evaluate", help="re-evaluate a saved run folder")
     p.add_argument("run_dir", type=_run_folder)
     p.add_argument("--quiet", action="store_true")
+    _add_reload_device(p)
     p.set_defaults(func=_cmd_evaluate)
     p = sub.add_parser("analyse", help="clustering scores, probes and figures of a run's z_hat")
     p.add_argument("run_dir", type=_run_folder)
+    _add_reload_device(p)
     p.add_argument("--seed", type=_seed, default=0, help=f"0 to {MAX_SEED}")
     p.set_defaults(func=_cmd_analyse)
     p = sub.add_parser("sweep", help="run methods x seeds x families; skips completed runs")

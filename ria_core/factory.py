@@ -40,14 +40,25 @@ def build_model(config: Config) -> ContextualDynamics:
     return build_dynamics(spec.obs_dim, spec.act_dim, config.model, get_method(config.method))
 
 
+def resolve_device(name: str) -> torch.device:
+    """``cpu`` | ``cuda`` | ``auto`` -> a torch device (auto: a GPU when present)."""
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cuda" and not torch.cuda.is_available():
+        raise ValueError("device='cuda' was asked for but no CUDA GPU is available; use 'auto'")
+    return torch.device(name)
+
+
 def load_model(path: str | Path, map_location: str | torch.device = "cpu") -> ContextualDynamics:
-    """The model saved at ``path``, as the class of the method it was trained with.
+    """The model saved at ``path``, as the class of the method it was trained with, on the
+    device ``map_location``.
 
     Runs no code from the file (:func:`ria_core.model.read_checkpoint`); a damaged or foreign
     file raises :class:`ria_core.files.DamagedRunError`, which names it.
     """
     blob = read_checkpoint(path, map_location)
-    return model_class(checkpoint_method(blob, path)).from_checkpoint(blob, path)
+    model = model_class(checkpoint_method(blob, path)).from_checkpoint(blob, path)
+    return model.to(map_location)
 
 
 def action_bounds(env_name: str) -> tuple[np.ndarray, np.ndarray]:

@@ -30,7 +30,7 @@ from ria_core.config import Config
 from ria_core.curve import CURVE_COLUMNS
 from ria_core.data import TransitionDataset
 from ria_core.envs import get_family
-from ria_core.factory import load_model
+from ria_core.factory import load_model, resolve_device
 from ria_core.files import (
     DamagedRunError,
     atomic_write,
@@ -164,9 +164,10 @@ def read_config(path: str | Path) -> Config:
         raise DamagedRunError(path, f"not a run config ({err})") from None
 
 
-def load_run(run_dir: str | Path) -> TrainResult:
+def load_run(run_dir: str | Path, device: str | None = None) -> TrainResult:
     """Reload a run folder written by :func:`ria_core.training.train` (model, data, config,
-    loss log).
+    loss log), with the model on ``device`` (``cpu`` | ``cuda`` | ``auto``; default: the
+    device of the run's config, so a reloaded run evaluates where it was trained).
 
     Runs no code from the folder's files. A missing file raises :class:`FileNotFoundError`, a
     truncated or corrupted one :class:`ria_core.files.DamagedRunError`; both say which file.
@@ -176,7 +177,7 @@ def load_run(run_dir: str | Path) -> TrainResult:
     if missing:
         raise FileNotFoundError(f"{run_dir} is not a complete run folder: missing {missing}")
     config = read_config(run_dir / CONFIG)
-    model = load_model(run_dir / MODEL)
+    model = load_model(run_dir / MODEL, resolve_device(config.device if device is None else device))
     model.eval()
     if model.method.name != config.method:
         raise ValueError(

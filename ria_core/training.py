@@ -30,22 +30,13 @@ from ria_core.envs import get_family
 
 # `X as X`: re-exported for the notebooks and scripts that import them from here.
 from ria_core.factory import action_bounds as action_bounds
-from ria_core.factory import build_model, make_agent
+from ria_core.factory import build_model, make_agent, resolve_device
 from ria_core.methods import get_method
 from ria_core.objective import LOSS_TERMS, compute_losses
 from ria_core.rollout import RandomPolicy, collect
 from ria_core.run_folder import RunWriter, TrainResult
 from ria_core.run_folder import load_run as load_run
 from ria_core.run_folder import read_config as read_config
-
-
-def resolve_device(name: str) -> torch.device:
-    """``cpu`` | ``cuda`` | ``auto`` -> a torch device (auto: a GPU when present)."""
-    if name == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    if name == "cuda" and not torch.cuda.is_available():
-        raise ValueError("device='cuda' was asked for but no CUDA GPU is available; use 'auto'")
-    return torch.device(name)
 
 
 def use_tf32(device: torch.device) -> bool:

@@ -92,6 +92,21 @@ def test_a_missing_run_folder_is_named(tmp_path, capsys, command):
     assert line.startswith(f"error: {tmp_path} is not a complete run folder")
 
 
+@pytest.mark.parametrize("command", ["evaluate", "analyse"])
+def test_a_bad_reload_device_is_named(tmp_path, capsys, command):
+    status, line = _refused([command, str(tmp_path), "--device", "tpu"], capsys)
+    assert status == 2 and "argument --device: unknown device 'tpu'" in line
+    assert "allowed: cpu, cuda, auto" in line
+
+
+@pytest.mark.skipif(torch.cuda.is_available(), reason="this machine has a GPU")
+def test_evaluate_on_cuda_without_a_gpu_is_one_line(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["train", *SMOKE, "--iterations", "1", "--out", str(out)]) == 0
+    _, line = _refused(["evaluate", str(out), "--device", "cuda", "--quiet"], capsys)
+    assert line.startswith("error: ") and "no CUDA GPU" in line
+
+
 @pytest.mark.parametrize("seed", ["-1", "x"])
 def test_analyse_refuses_a_bad_seed(tmp_path, capsys, seed):
     _, line = _refused(["analyse", str(tmp_path), "--seed", seed], capsys)

@@ -32,8 +32,10 @@ import torch
 from torch.overrides import TorchFunctionMode
 
 import ria_core
+from ria_core.analysis.report import analyse_run
 from ria_core.config import Config
-from ria_core.runs import run
+from ria_core.run_folder import load_run
+from ria_core.runs import evaluate_run, run
 from ria_core.training import use_tf32
 
 LIBRARY_PARENT = Path(ria_core.__file__).parent.parent
@@ -201,6 +203,35 @@ def test_training_evaluation_and_planning_make_tensors_on_the_config_device(meth
     assert metrics["test_return"]["episodes"] == 1
     stored = json.loads((tmp_path / "run" / "metrics.json").read_text())
     assert (stored["method"], stored["matmul_tf32"]) == (method, False)  # a CPU has no TF32
+
+
+def test_a_reloaded_run_evaluates_and_analyses_on_the_config_device(tmp_path):
+    """``ria evaluate`` and ``ria analyse`` of a saved run: reload, evaluate, cluster."""
+    config = Config.for_scale("smoke", method="ria", seed=0, device="cpu", **TINY)
+    run(config, tmp_path / "run", progress=False)
+    discipline = DeviceDiscipline()
+    with discipline:
+        result = load_run(tmp_path / "run")
+        metrics = evaluate_run(result, progress=False)
+        report = analyse_run(result)
+    assert discipline.offences == {}, "\n" + _report(discipline.offences)
+    assert metrics["prediction_error"]["test"] > 0
+    assert 0 <= report["clustering"]["both"]["v_measure"] <= 1
+    on = {t.device for t in [*result.model.parameters(), *result.model.buffers()]}
+    assert on == {torch.device("cpu")}
+
+
+def test_load_run_puts_the_model_on_the_device_asked_for(tmp_path, monkeypatch):
+    config = Config.for_scale("smoke", method="cadm", seed=0, device="cpu", **TINY)
+    run(config, tmp_path / "run", progress=False)
+    moved = []
+    monkeypatch.setattr(torch.nn.Module, "to", lambda self, *a, **k: moved.append(a) or self)
+    load_run(tmp_path / "run", device="cpu")
+    assert moved == [(torch.device("cpu"),)]
+    with pytest.raises(ValueError, match="no CUDA GPU"):
+        if torch.cuda.is_available():
+            pytest.skip("this machine has a GPU")
+        load_run(tmp_path / "run", device="cuda")
 
 
 # ---------------------------------------------------------------------- TF32

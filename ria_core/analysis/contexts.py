@@ -126,8 +126,8 @@ def encode_contexts(model, env: str, episodes: dict[str, list], steps_per_episod
         for i, traj in enumerate(trajs):
             T = len(traj)
             steps = np.unique(np.linspace(k, T - 1, steps_per_episode).round().astype(int))
-            b = data.batch(f["offset"][i] + steps)
-            Z.append(model.encode(b.history.to(model.in_norm.mean.device)).cpu().numpy())
+            b = data.batch(f["offset"][i] + steps, device=model.in_norm.mean.device)
+            Z.append(model.encode(b.history).cpu().numpy())
             label = offset[s] + traj.env_id
             labels.append(np.full(len(steps), label))
             params.append(np.tile([traj.params[p] for p in spec.param_names], (len(steps), 1)))

@@ -51,11 +51,14 @@ def context_distances(result, Z: np.ndarray, n_states: int = 64, seed: int = 0) 
     """ACDE distances ``[N, N]`` between contexts ``Z [N, dz]``, averaged over ``n_states``
     training states and all ensemble members."""
     f = result.dataset.flat
-    obs, act = torch.as_tensor(f["obs"]), torch.as_tensor(f["act"])
-    z = torch.as_tensor(Z, dtype=torch.float32)
+    device = result.model.in_norm.mean.device
+    obs = torch.as_tensor(f["obs"], device=device)
+    act = torch.as_tensor(f["act"], device=device)
+    z = torch.as_tensor(Z, dtype=torch.float32, device=device)
     # A numpy generator: the states the stored analyses were computed at.
     rng = np.random.default_rng(seed)
-    return acde_matrix(result.model, obs, act, z, states=n_states, generator=rng).numpy()
+    d = acde_matrix(result.model, obs, act, z, states=n_states, generator=rng)
+    return d.cpu().numpy()
 
 
 @torch.no_grad()
@@ -64,7 +67,8 @@ def head_scores(result, Z: np.ndarray) -> np.ndarray | None:
     head = result.model.head
     if head is None:
         return None
-    return torch.sigmoid(head.pairwise_logits(torch.as_tensor(Z, dtype=torch.float32))).numpy()
+    z = torch.as_tensor(Z, dtype=torch.float32, device=result.model.in_norm.mean.device)
+    return torch.sigmoid(head.pairwise_logits(z)).cpu().numpy()
 
 
 def anchor_label(contexts: Contexts) -> int:
@@ -91,7 +95,9 @@ def context_report(result, contexts: Contexts, seed: int = 0) -> dict[str, Any]:
     out["acde_param_spearman"] = distance_rank_correlation(d, params, log=bool((params > 0).all()))
     out["variance"] = variance_decomposition(Z, labels, contexts.traj_ids)
     same_env = labels[:, None] == labels[None, :]
-    out["w_auroc"] = pair_auroc(similarity_weights(torch.as_tensor(d)).numpy(), same_env)
+    out["w_auroc"] = pair_auroc(
+        similarity_weights(torch.as_tensor(d, device="cpu")).cpu().numpy(), same_env
+    )
     scores = head_scores(result, Z)
     out["head_auroc"] = None if scores is None else pair_auroc(scores, same_env)
     return out
@@ -136,7 +142,7 @@ def analyse_run(
         save(fig, f"{method}.png")
     anchor = anchor_label(contexts)
     d = context_distances(result, Z, seed=seed)
-    w = similarity_weights(torch.as_tensor(d)).numpy()
+    w = similarity_weights(torch.as_tensor(d, device="cpu")).cpu().numpy()
     first = int(np.flatnonzero(labels == anchor)[0])
     keep = np.arange(len(Z)) != first
     fig = plot_similarity_boxes(
