@@ -427,12 +427,16 @@ assert min(panel_ari[("ria", "M = 5")], panel_ari[("no_intervention", "M = 5")])
 #   prediction error.
 # - **Against the baselines,** the paper's ranking of RIA above TMCL holds on the clustering
 #   of training and test settings and on both prediction errors; above CaDM it holds on the
-#   clustering of training and test settings but not on the prediction errors.
+#   clustering of training and test settings, while on the prediction errors the two cannot
+#   be told apart (both intervals contain 0).
 # - **The pooled clustering,** which mixes training settings with far-out test settings,
 #   orders nothing: no ranking of the paper is shown there.
-# - **The symmetric head** does not change `ria`'s clustering measurably at this many seeds,
-#   although it is the only head that can express similarity (causes below): the encoder
-#   learns to cluster from the prediction loss over the future segment, not from the head.
+# - **The symmetric head**, although it is the only head that can express similarity (causes
+#   below), does not change `ria`'s clustering of the training settings or the pooled one
+#   measurably at this many seeds; it lifts the test-settings ARI by less than a hundredth
+#   (an interval that only just excludes 0) and costs a little prediction error, train and
+#   test. The encoder learns to cluster from the prediction loss over the future segment,
+#   not from the head.
 
 # %% tags=["remove-cell"]
 book_train_ari = mean_of(df, "ria", "cluster_train_ari")
@@ -465,10 +469,15 @@ for metric in ("ari_train", "ari_test", "pred_error_test", "pred_error_train"):
 for metric in ("ari_train", "ari_test"):
     assert comparison("ria", "cadm", metric)["verdict"] == "agrees", metric
 for metric in ("pred_error_test", "pred_error_train"):
-    assert comparison("ria", "cadm", metric)["verdict"] != "agrees", metric
+    assert comparison("ria", "cadm", metric)["verdict"] == "undecided", metric
 assert (ranked.loc[ranked["metric"] == "ari_both", "verdict"] != "agrees").all()
-for metric in ("ari_train", "ari_test", "ari_both"):
+for metric in ("ari_train", "ari_both"):
     assert comparison("ria_symmetric", "ria", metric)["verdict"] == "undecided", metric
+sym_test = comparison("ria_symmetric", "ria", "ari_test")
+assert sym_test["verdict"] == "first better" and 0 < sym_test["mean_diff"] < 0.01, sym_test
+assert sym_test["ci_low"] < 0.005, sym_test
+for metric in ("pred_error_test", "pred_error_train"):
+    assert comparison("ria_symmetric", "ria", metric)["verdict"] == "second better", metric
 assert verdict_of("ria", "ria_no_dist", "ari_train") == "undecided"
 assert verdict_of("ria", "ria_no_dist", "ari_both") == "first better"
 assert verdict_of("ria", "ria_no_dist", "pred_error_test") == "second better"
