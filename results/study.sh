@@ -19,8 +19,11 @@ study --envs pendulum --methods ria,no_intervention --seeds 0,1,2 \
 # Seeds 3 and 4 of the central pair, then the MuJoCo families.
 study --envs pendulum --methods ria,no_intervention --seeds 3,4 --out results/study
 study --envs $FAMILIES --methods $CHEETAH --seeds 0 --out results/study
-study --envs $FAMILIES --methods ria,no_intervention --seeds 1 --out results/study
-# ---- stored up to here (2026-12-15); the rest did not fit that session's budget ----
+study --envs halfcheetah --methods ria,no_intervention --seeds 1 --out results/study
+# ---- stored up to here (2026-12-16) except cripple_halfcheetah tmcl seed 0; of the lines
+# below, pendulum ria_symmetric seeds 3-4 and cadm seed 3 are stored; the rest did not fit the
+# sessions' budgets ----
+study --envs cripple_halfcheetah --methods ria,no_intervention --seeds 1 --out results/study
 study --envs pendulum --methods ria_symmetric,cadm,tmcl --seeds 3,4 --out results/study
 study --envs pendulum --methods $PENDULUM,ria_no_dist --seeds 3,4 --out results/study
 study --envs $FAMILIES --methods $CHEETAH --seeds 1,2 --out results/study
