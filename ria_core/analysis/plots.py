@@ -688,9 +688,9 @@ def plot_acde_blocks(
 
     Left: the matrix as a heatmap, with white lines between runs of equal ``traj_ids`` (sort
     the rows by trajectory first, so that each trajectory is one block). Right: for every pair
-    of trajectories the mean of ``d`` over their block (:func:`~ria_core.analysis.probes.
-    block_means`) against the Euclidean distance of their true parameters, and, at parameter
-    distance 0, the mean within each trajectory.
+    of trajectories the mean of ``d`` over their block
+    (:func:`~ria_core.analysis.probes.block_means`) against the Euclidean distance of their
+    true parameters, and, at parameter distance 0, the mean within each trajectory.
 
     Args:
         d: ``[N, N]`` ACDE distances between the contexts of a batch.
