@@ -421,10 +421,10 @@ def _smoke() -> Config:
 
 
 def _book() -> Config:
-    # About a minute of training per run on a 2-core laptop: the paper's networks and future
+    # One to two minutes of training per run on one core: the paper's networks and future
     # segment, fewer iterations and epochs, a lighter planner. 1,540 gradient steps: the
     # learning curves of the study (chapter 5) show the contexts clustering by environment by
-    # then, and `make book` stays under 20 minutes.
+    # then, and `make book` stays under 20 minutes (README: measured on a fresh clone).
     return Config(
         iterations=4,
         episodes_per_iteration=10,
