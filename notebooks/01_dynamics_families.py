@@ -33,8 +33,14 @@
 import matplotlib.pyplot as plt
 import numpy as np
 
-from ria_core.config import current_scale
-from ria_core.envs import families, get_family, make
+from ria_core import (
+    check,
+    current_scale,
+    families,
+    get_family,
+    make,
+    solutions_enabled,
+)
 
 SCALE = current_scale()
 # Fewer MuJoCo steps in the smoke test; the pictures keep their meaning.
@@ -315,8 +321,6 @@ assert 6.5 < gain_factor < 6.7, gain_factor
 # is smaller than every **train** mass. Store the count in `answer_1`.
 
 # %%
-from ria_core.exercises import check, solutions_enabled
-
 answer_1 = None  # your code here
 
 # %% tags=["hide-cell"]

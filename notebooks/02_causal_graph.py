@@ -41,16 +41,18 @@ import matplotlib.pyplot as plt
 import numpy as np
 import torch
 
-from ria_core.causal import (
+from ria_core import (
     TransitionSCM,
+    acde,
     cde_by_conditioning,
     cde_by_intervention,
     cde_closed_form,
+    check,
+    current_scale,
     draw_causal_graph,
+    solutions_enabled,
     total_effect_closed_form,
 )
-from ria_core.config import current_scale
-from ria_core.intervention import acde
 
 SCALE = current_scale()
 # Monte-Carlo sizes: the SCM is cheap numpy, so even "smoke" is large enough for tight errors.
@@ -417,8 +419,6 @@ for row, gap in zip(d_np, gaps, strict=True):
 # fields `scm.next_z` ($b_z$) and `scm.next_sz` ($b_{sz}$). Store it in `answer_1`.
 
 # %%
-from ria_core.exercises import check, solutions_enabled
-
 answer_1 = None  # your code here
 
 # %% tags=["hide-cell"]

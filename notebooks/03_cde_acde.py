@@ -47,25 +47,31 @@ import pandas as pd
 import torch
 from IPython.display import Markdown, display
 
-from ria_core import Config
-from ria_core.analysis import (
+from ria_core import (
+    Config,
+    SegmentSampler,
+    TransitionSCM,
+    acde,
     block_means,
+    cached_run,
+    cde_closed_form,
+    check,
+    current_scale,
     distance_rank_correlation,
+    load_losses,
+    load_results,
     pair_auroc,
     pair_masks,
+    pairwise_l1,
     plot_acde_blocks,
     plot_cost_curves,
     plot_distance_to_similarity,
     plot_state_effect,
     plot_subsample_errors,
+    read_config,
+    similarity_weights,
+    solutions_enabled,
 )
-from ria_core.causal import TransitionSCM, cde_closed_form
-from ria_core.config import current_scale
-from ria_core.data import SegmentSampler
-from ria_core.intervention import acde, pairwise_l1, similarity_weights
-from ria_core.results import load_losses, load_results
-from ria_core.runs import cached_run
-from ria_core.training import read_config
 
 SCALE = current_scale()
 # Timing and Monte-Carlo sizes. Smoke only checks that every cell runs.
@@ -243,8 +249,6 @@ assert acde_by_env[-1.0] < 0.8 * acde_by_env[1.0], acde_by_env
 # from the matrix `C_toy` alone (no call to `acde`), and store it as a float in `answer_1`.
 
 # %%
-from ria_core.exercises import check, solutions_enabled
-
 answer_1 = None  # your code here
 
 # %% tags=["hide-cell"]

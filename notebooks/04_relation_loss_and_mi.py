@@ -42,14 +42,26 @@ import numpy as np
 import pandas as pd
 import torch
 
-from ria_core.causal import TransitionSCM
-from ria_core.config import current_scale
-from ria_core.intervention import acde, similarity_weights
-from ria_core.losses import relation_loss
-from ria_core.mi import (
+from ria_core import (
+    Config,
+    TransitionSCM,
+    acde,
+    cached_run,
+    check,
     classifier_mi_details,
+    collect_contexts,
+    current_scale,
     gaussian_mi,
+    load_losses,
+    load_results,
+    make_relational_head,
+    mi_from_logits,
+    pair_auroc,
+    pair_masks,
+    relation_loss,
     sample_correlated_gaussians,
+    similarity_weights,
+    solutions_enabled,
 )
 
 SCALE = current_scale()
@@ -398,8 +410,6 @@ assert dim_dv[-1] < dim_est[-1], dim_table
 # $B(B-1)$. Store the value (a float) in `answer_1`; it is compared with `relation_loss`.
 
 # %%
-from ria_core.exercises import check, solutions_enabled
-
 logits_ex = torch.randn(n_ctx, n_ctx, generator=torch.Generator().manual_seed(0))
 answer_1 = None  # your code here
 
@@ -516,9 +526,6 @@ from pathlib import Path
 
 from IPython.display import Markdown, display
 
-from ria_core.analysis import pair_auroc
-from ria_core.models.heads import make_relational_head
-
 N_CLUSTERS, PER_CLUSTER, Z_DIM = 4, 8, 10
 gen = torch.Generator().manual_seed(0)
 centres = torch.randn(N_CLUSTERS, Z_DIM, generator=gen)
@@ -591,11 +598,6 @@ assert symmetric_fit["gradient norm to z"] > 1e-2, symmetric_fit
 # even a good head's estimate is not a clean MI between windows of one trajectory.)
 
 # %%
-from ria_core import Config
-from ria_core.analysis import collect_contexts, pair_masks
-from ria_core.mi import mi_from_logits
-from ria_core.runs import cached_run
-
 LIVE_METHODS = ("ria", "no_intervention", "ria_symmetric")
 rows, balanced = [], []
 for method in LIVE_METHODS:
@@ -681,8 +683,6 @@ for method, row in live_heads.iterrows():
 # `_symmetric` twin, where both are stored.
 
 # %%
-from ria_core.results import load_losses, load_results
-
 STUDY = Path("..") / "results" / "study"
 stored = load_results(STUDY)
 stored = stored[stored["env"] == "pendulum"]

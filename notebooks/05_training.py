@@ -46,16 +46,21 @@ import numpy as np
 import pandas as pd
 import torch
 
-from ria_core import Config
-from ria_core.analysis import method_colors
-from ria_core.config import STUDY_EPOCHS, current_scale
-from ria_core.data import SegmentSampler
-from ria_core.envs import get_family
-from ria_core.methods import get_method
-from ria_core.paper import PREDICTION_ERROR
-from ria_core.results import load_losses
-from ria_core.runs import cached_run
-from ria_core.training import compute_losses
+from ria_core import (
+    PREDICTION_ERROR,
+    STUDY_EPOCHS,
+    Config,
+    SegmentSampler,
+    cached_run,
+    check,
+    compute_losses,
+    current_scale,
+    get_family,
+    get_method,
+    load_losses,
+    method_colors,
+    solutions_enabled,
+)
 
 SCALE = current_scale()
 METHODS = ("ria", "no_intervention", "true_label")
@@ -695,8 +700,6 @@ for name in METHODS:
 # store it in `answer_1`.
 
 # %%
-from ria_core.exercises import check, solutions_enabled
-
 answer_1 = None  # your code here
 
 # %% tags=["hide-cell"]

@@ -45,16 +45,26 @@ import pandas as pd
 import torch
 from IPython.display import display
 
-from ria_core import Config
-from ria_core.analysis import method_colors
-from ria_core.config import current_scale
-from ria_core.envs import get_family
-from ria_core.evaluation import pick_settings, summarise_returns
-from ria_core.paper import TEST_RETURNS
-from ria_core.planning import CEMConfig, CEMOptimizer, MPCAgent, TruePendulumModel
-from ria_core.rollout import RandomPolicy, collect
-from ria_core.runs import cached_run
-from ria_core.training import action_bounds, make_agent
+from ria_core import (
+    TEST_RETURNS,
+    CEMConfig,
+    CEMOptimizer,
+    Config,
+    MPCAgent,
+    RandomPolicy,
+    TruePendulumModel,
+    action_bounds,
+    cached_run,
+    check,
+    collect,
+    current_scale,
+    get_family,
+    make_agent,
+    method_colors,
+    pick_settings,
+    solutions_enabled,
+    summarise_returns,
+)
 
 SCALE = current_scale()
 cfg = Config.for_scale()
@@ -514,8 +524,6 @@ for col, setting in enumerate(pair):
 # toy configuration `toy_cfg` (and `min_var = 0`, so no early stop)? Store it in `answer_1`.
 
 # %%
-from ria_core.exercises import check, solutions_enabled
-
 answer_1 = None  # your code here
 
 # %% tags=["hide-cell"]

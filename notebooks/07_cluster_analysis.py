@@ -46,30 +46,36 @@ import torch
 from IPython.display import HTML, display
 from sklearn.metrics import roc_auc_score
 
-from ria_core import Config, paper
-from ria_core.analysis import (
+from ria_core import (
+    METHODS,
+    Config,
     analysis_settings,
     anchor_label,
+    cached_run,
+    check,
     cluster_scores,
     clustering_table,
     collect_contexts,
     context_distances,
+    context_explorer,
+    current_scale,
     distance_rank_correlation,
+    figure_html,
+    get_family,
     head_scores,
+    load_results,
     pair_auroc,
+    paper,
     plot_embedding_grid,
     plot_pair_scores,
     plot_scores_bar,
     plot_similarity_boxes,
     probe_r2,
+    similarity_weights,
+    solutions_enabled,
+    study_clustering_table,
     variance_decomposition,
 )
-from ria_core.analysis.interactive import context_explorer, figure_html
-from ria_core.config import current_scale
-from ria_core.envs import get_family
-from ria_core.intervention import similarity_weights
-from ria_core.methods import METHODS
-from ria_core.runs import cached_run
 
 SCALE = current_scale()
 # Every method that learns a context z_hat, in the order of the paper's tables. A method that
@@ -448,9 +454,6 @@ assert table.loc[ria_name, ("ari", "ours")] < table.loc[ria_name, ("ari", "paper
 # %%
 from pathlib import Path
 
-from ria_core.report import clustering_table as study_clustering_table
-from ria_core.results import load_results
-
 study = load_results(Path("..") / "results" / "study")
 for split in ("train", "test", "both"):
     t = study_clustering_table(study, "pendulum", split)
@@ -499,8 +502,6 @@ assert _pooled < min(_train, _test) - 0.1, (_pooled, _train, _test)
 # so `scores["ria"]`) and store it in `answer_1`.
 
 # %%
-from ria_core.exercises import check, solutions_enabled
-
 answer_1 = None  # your code here
 
 # %% tags=["hide-cell"]

@@ -62,23 +62,28 @@ import matplotlib.pyplot as plt
 import pandas as pd
 from IPython.display import Markdown, display
 
-from ria_core import Config, paper
-from ria_core.methods import METHODS
-from ria_core.report import (
+from ria_core import (
+    METHODS,
+    Config,
     Pair,
     as_text,
-    clustering_table,
-    paired_comparisons,
-    plot_curves,
-    prediction_table,
-)
-from ria_core.results import (
+    cached_run,
+    check,
+    get_family,
+    load_contexts,
     load_results,
     mean_std_table,
+    paired_comparisons,
     paired_difference,
+    paper,
+    pick_settings,
+    plot_curves,
+    plot_embedding,
+    prediction_table,
+    solutions_enabled,
+    study_clustering_table,
     with_paper,
 )
-from ria_core.runs import cached_run
 
 RESULTS = Path("..") / "results" / "book"
 STUDY = Path("..") / "results" / "study"
@@ -165,7 +170,7 @@ assert not study_cfg.eval_returns
 # %%
 for split in ("train", "test", "both"):
     print(f"pendulum, clustering of z_hat, {split} settings")
-    display(as_text(clustering_table(study, "pendulum", split)))
+    display(as_text(study_clustering_table(study, "pendulum", split)))
 
 # %% [markdown]
 # ### Prediction error
@@ -272,9 +277,9 @@ other_families = [env for env in sorted(study["env"].unique()) if env != "pendul
 family_comparisons = {}
 for env in other_families:
     print(f"{env}: clustering of z_hat, training settings")
-    display(as_text(clustering_table(study, env, "train")))
+    display(as_text(study_clustering_table(study, env, "train")))
     print(f"{env}: clustering of z_hat, test settings")
-    display(as_text(clustering_table(study, env, "test")))
+    display(as_text(study_clustering_table(study, env, "test")))
     print(f"{env}: one-step prediction error")
     display(as_text(prediction_table(study, env), fmt=".3g"))
     family_comparisons[env] = paired_comparisons(study, env)
@@ -291,9 +296,6 @@ if not other_families:
 # lines below print them and the smallest ratio.
 
 # %%
-from ria_core.envs import get_family
-from ria_core.evaluation import pick_settings
-
 for env in other_families:
     fam, cfg_env = get_family(env), Config.for_scale("study", env=env)
     n_episodes = -(-cfg_env.eval_transitions // fam.episode_length)  # ceil
@@ -354,8 +356,6 @@ display(
 # here; the ARI in each title is that run's stored training-settings ARI.
 
 # %%
-from ria_core.analysis import load_contexts, plot_embedding
-
 FIGURE_SEED = 0
 panels = [
     (STUDY, "ria", "M = 5"),
@@ -712,8 +712,6 @@ pd.DataFrame(live).set_index("method").round(4)
 # `paper.TEST_RETURNS["pendulum"]`, where the best baseline is the highest of CaDM and TMCL.
 
 # %%
-from ria_core.exercises import check, solutions_enabled
-
 ratio = None  # your code
 
 # %% tags=["hide-cell"]

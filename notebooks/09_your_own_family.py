@@ -45,20 +45,28 @@ import torch
 from gymnasium.utils.env_checker import check_env
 from IPython.display import display
 
-from ria_core import Config, train
-from ria_core.analysis import (
+from ria_core import (
+    Config,
+    FamilySpec,
+    RandomPolicy,
+    check,
     cluster_scores,
+    collect,
     collect_contexts,
+    current_scale,
+    evaluate_returns,
+    families,
+    get_family,
+    grid,
+    make,
     plot_embedding,
+    positive,
     probe_r2,
+    register_family,
+    solutions_enabled,
+    train,
     variance_decomposition,
 )
-from ria_core.config import current_scale
-from ria_core.envs import FamilySpec, families, get_family, make, register_family
-from ria_core.envs.settings import grid
-from ria_core.envs.spec import positive
-from ria_core.evaluation import evaluate_returns
-from ria_core.rollout import RandomPolicy, collect
 
 SCALE = current_scale()
 print("scale:", SCALE)
@@ -434,8 +442,6 @@ display(table.round(1))
 # environment's rewards in `answer_1`.
 
 # %%
-from ria_core.exercises import check, solutions_enabled
-
 low, high = env.action_space.low, env.action_space.high
 answer_1 = None  # your code here
 

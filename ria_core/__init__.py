@@ -4,10 +4,127 @@ Entry points: :func:`train` (Algorithm 1) with a :class:`Config` from ``Config.f
 the dynamics families in :mod:`ria_core.envs`; the intervention in
 :mod:`ria_core.intervention`; the losses in :mod:`ria_core.losses`; planning in
 :mod:`ria_core.planning`.
+
+The package is also the notebooks' one public face: ``from ria_core import cached_run,
+collect_contexts, ...`` gives every name the chapters use (:data:`PUBLIC` says which module
+each comes from). Those names are imported on first use, so ``import ria_core`` stays as
+light as its configuration and training code.
 """
 
-from ria_core.config import Config, ModelConfig, current_scale
-from ria_core.training import TrainResult, load_run, train
+from __future__ import annotations
 
-__all__ = ["Config", "ModelConfig", "TrainResult", "current_scale", "load_run", "train"]
+import importlib
+from typing import Any
+
+# Re-exported eagerly ('X as X'): these are what ``import ria_core`` loads anyway.
+from ria_core.config import Config as Config
+from ria_core.config import ModelConfig as ModelConfig
+from ria_core.config import current_scale as current_scale
+from ria_core.training import TrainResult as TrainResult
+from ria_core.training import load_run as load_run
+from ria_core.training import train as train
+
+PUBLIC: dict[str, tuple[str, str]] = {
+    "analysis_settings": ("ria_core.analysis", "analysis_settings"),
+    "anchor_label": ("ria_core.analysis", "anchor_label"),
+    "block_means": ("ria_core.analysis", "block_means"),
+    "cluster_scores": ("ria_core.analysis", "cluster_scores"),
+    "clustering_table": ("ria_core.analysis", "clustering_table"),
+    "collect_contexts": ("ria_core.analysis", "collect_contexts"),
+    "context_distances": ("ria_core.analysis", "context_distances"),
+    "distance_rank_correlation": ("ria_core.analysis", "distance_rank_correlation"),
+    "head_scores": ("ria_core.analysis", "head_scores"),
+    "load_contexts": ("ria_core.analysis", "load_contexts"),
+    "method_colors": ("ria_core.analysis", "method_colors"),
+    "pair_auroc": ("ria_core.analysis", "pair_auroc"),
+    "pair_masks": ("ria_core.analysis", "pair_masks"),
+    "plot_acde_blocks": ("ria_core.analysis", "plot_acde_blocks"),
+    "plot_cost_curves": ("ria_core.analysis", "plot_cost_curves"),
+    "plot_distance_to_similarity": ("ria_core.analysis", "plot_distance_to_similarity"),
+    "plot_embedding": ("ria_core.analysis", "plot_embedding"),
+    "plot_embedding_grid": ("ria_core.analysis", "plot_embedding_grid"),
+    "plot_pair_scores": ("ria_core.analysis", "plot_pair_scores"),
+    "plot_scores_bar": ("ria_core.analysis", "plot_scores_bar"),
+    "plot_similarity_boxes": ("ria_core.analysis", "plot_similarity_boxes"),
+    "plot_state_effect": ("ria_core.analysis", "plot_state_effect"),
+    "plot_subsample_errors": ("ria_core.analysis", "plot_subsample_errors"),
+    "probe_r2": ("ria_core.analysis", "probe_r2"),
+    "variance_decomposition": ("ria_core.analysis", "variance_decomposition"),
+    "context_explorer": ("ria_core.analysis.interactive", "context_explorer"),
+    "figure_html": ("ria_core.analysis.interactive", "figure_html"),
+    "cde_by_conditioning": ("ria_core.causal", "cde_by_conditioning"),
+    "cde_by_intervention": ("ria_core.causal", "cde_by_intervention"),
+    "cde_closed_form": ("ria_core.causal", "cde_closed_form"),
+    "draw_causal_graph": ("ria_core.causal", "draw_causal_graph"),
+    "total_effect_closed_form": ("ria_core.causal", "total_effect_closed_form"),
+    "TransitionSCM": ("ria_core.causal", "TransitionSCM"),
+    "STUDY_EPOCHS": ("ria_core.config", "STUDY_EPOCHS"),
+    "SegmentSampler": ("ria_core.data", "SegmentSampler"),
+    "families": ("ria_core.envs", "families"),
+    "FamilySpec": ("ria_core.envs", "FamilySpec"),
+    "get_family": ("ria_core.envs", "get_family"),
+    "make": ("ria_core.envs", "make"),
+    "register_family": ("ria_core.envs", "register_family"),
+    "grid": ("ria_core.envs.settings", "grid"),
+    "positive": ("ria_core.envs.spec", "positive"),
+    "evaluate_returns": ("ria_core.evaluation", "evaluate_returns"),
+    "pick_settings": ("ria_core.evaluation", "pick_settings"),
+    "summarise_returns": ("ria_core.evaluation", "summarise_returns"),
+    "check": ("ria_core.exercises", "check"),
+    "solutions_enabled": ("ria_core.exercises", "solutions_enabled"),
+    "acde": ("ria_core.intervention", "acde"),
+    "pairwise_l1": ("ria_core.intervention", "pairwise_l1"),
+    "similarity_weights": ("ria_core.intervention", "similarity_weights"),
+    "relation_loss": ("ria_core.losses", "relation_loss"),
+    "get_method": ("ria_core.methods", "get_method"),
+    "METHODS": ("ria_core.methods", "METHODS"),
+    "classifier_mi_details": ("ria_core.mi", "classifier_mi_details"),
+    "gaussian_mi": ("ria_core.mi", "gaussian_mi"),
+    "mi_from_logits": ("ria_core.mi", "mi_from_logits"),
+    "sample_correlated_gaussians": ("ria_core.mi", "sample_correlated_gaussians"),
+    "make_relational_head": ("ria_core.models.heads", "make_relational_head"),
+    "PREDICTION_ERROR": ("ria_core.paper", "PREDICTION_ERROR"),
+    "TEST_RETURNS": ("ria_core.paper", "TEST_RETURNS"),
+    "CEMConfig": ("ria_core.planning", "CEMConfig"),
+    "CEMOptimizer": ("ria_core.planning", "CEMOptimizer"),
+    "MPCAgent": ("ria_core.planning", "MPCAgent"),
+    "TruePendulumModel": ("ria_core.planning", "TruePendulumModel"),
+    "as_text": ("ria_core.report", "as_text"),
+    "Pair": ("ria_core.report", "Pair"),
+    "paired_comparisons": ("ria_core.report", "paired_comparisons"),
+    "plot_curves": ("ria_core.report", "plot_curves"),
+    "prediction_table": ("ria_core.report", "prediction_table"),
+    "study_clustering_table": ("ria_core.report", "clustering_table"),
+    "load_losses": ("ria_core.results", "load_losses"),
+    "load_results": ("ria_core.results", "load_results"),
+    "mean_std_table": ("ria_core.results", "mean_std_table"),
+    "paired_difference": ("ria_core.results", "paired_difference"),
+    "with_paper": ("ria_core.results", "with_paper"),
+    "collect": ("ria_core.rollout", "collect"),
+    "RandomPolicy": ("ria_core.rollout", "RandomPolicy"),
+    "cached_run": ("ria_core.runs", "cached_run"),
+    "action_bounds": ("ria_core.training", "action_bounds"),
+    "compute_losses": ("ria_core.training", "compute_losses"),
+    "make_agent": ("ria_core.training", "make_agent"),
+    "read_config": ("ria_core.training", "read_config"),
+}
+"""Name -> (module, attribute) of every lazily exported name."""
+
+__all__ = sorted(
+    ["Config", "ModelConfig", "TrainResult", "current_scale", "load_run", "train", *PUBLIC]
+)
 __version__ = "0.1.0"
+
+
+def __getattr__(name: str) -> Any:
+    try:
+        module, attribute = PUBLIC[name]
+    except KeyError:
+        raise AttributeError(f"module 'ria_core' has no attribute {name!r}") from None
+    value = getattr(importlib.import_module(module), attribute)
+    globals()[name] = value  # the next lookup is a plain one
+    return value
+
+
+def __dir__() -> list[str]:
+    return __all__
