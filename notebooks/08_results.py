@@ -422,9 +422,9 @@ assert min(panel_ari[("ria", "M = 5")], panel_ari[("no_intervention", "M = 5")])
 #   better, on every seed. At $M = 5$ the lead on clustering the training settings shrinks to
 #   a few hundredths of ARI (the interval excludes 0, but only just), the lead on the test
 #   settings is not shown, and the lower prediction errors remain, on every seed.
-# - **The dist loss** makes no measurable difference to the clustering of the training
-#   settings (`ria` vs `ria_no_dist`), lifts the pooled ARI a little and costs a little test
-#   prediction error.
+# - **The dist loss** makes no measurable difference to the clustering, of the training
+#   settings, the test settings or both pooled (`ria` vs `ria_no_dist`, 5 seeds), and costs a
+#   little prediction error, train and test.
 # - **Against the baselines,** the paper's ranking of RIA above TMCL holds on the clustering
 #   of training and test settings and on both prediction errors; above CaDM it holds on the
 #   clustering of training and test settings, while on the prediction errors the two cannot
@@ -478,9 +478,10 @@ assert sym_test["verdict"] == "first better" and 0 < sym_test["mean_diff"] < 0.0
 assert sym_test["ci_low"] < 0.005, sym_test
 for metric in ("pred_error_test", "pred_error_train"):
     assert comparison("ria_symmetric", "ria", metric)["verdict"] == "second better", metric
-assert verdict_of("ria", "ria_no_dist", "ari_train") == "undecided"
-assert verdict_of("ria", "ria_no_dist", "ari_both") == "first better"
-assert verdict_of("ria", "ria_no_dist", "pred_error_test") == "second better"
+for metric in ("ari_train", "ari_test", "ari_both"):
+    assert verdict_of("ria", "ria_no_dist", metric) == "undecided", metric
+for metric in ("pred_error_test", "pred_error_train"):
+    assert verdict_of("ria", "ria_no_dist", metric) == "second better", metric
 
 # %% [markdown]
 # ## Why the book-scale runs could not show it: four root causes

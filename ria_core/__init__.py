@@ -6,7 +6,7 @@ the dynamics families in :mod:`ria_core.envs`; the intervention in
 :mod:`ria_core.planning`.
 
 The package is also the notebooks' one public face: ``from ria_core import cached_run,
-collect_contexts, ...`` gives every name the chapters use (:data:`PUBLIC` says which module
+collect_contexts, ...`` gives every name the chapters use (``ria_core.PUBLIC`` says which module
 each comes from). Those names are imported on first use, so ``import ria_core`` stays as
 light as its configuration and training code.
 """
