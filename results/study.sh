@@ -21,8 +21,8 @@ study --envs pendulum --methods ria,no_intervention --seeds 3,4 --out results/st
 study --envs $FAMILIES --methods $CHEETAH --seeds 0 --out results/study
 study --envs halfcheetah --methods ria,no_intervention --seeds 1 --out results/study
 # ---- stored up to here (2026-12-16) except cripple_halfcheetah tmcl seed 0; of the lines
-# below, pendulum ria_symmetric, cadm and tmcl seeds 3-4 are stored (the first line); the rest
-# did not fit the sessions' budgets ----
+# below, the two pendulum lines are stored (every pendulum method has seeds 0-4); the rest did
+# not fit the sessions' budgets ----
 study --envs cripple_halfcheetah --methods ria,no_intervention --seeds 1 --out results/study
 study --envs pendulum --methods ria_symmetric,cadm,tmcl --seeds 3,4 --out results/study
 study --envs pendulum --methods $PENDULUM,ria_no_dist --seeds 3,4 --out results/study
