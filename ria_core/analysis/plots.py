@@ -21,7 +21,7 @@ from sklearn.decomposition import PCA
 from sklearn.manifold import TSNE
 
 from .clustering import METRICS
-from .probes import block_means, pair_auroc
+from .probes import block_means, pair_auroc, param_matrix
 
 if TYPE_CHECKING:  # annotations only: contexts.py imports the rollout machinery
     from .contexts import Contexts
@@ -707,11 +707,7 @@ def plot_acde_blocks(
     n = len(traj_ids)
     if d.shape != (n, n):
         raise ValueError(f"d must be [N, N] with N = len(traj_ids) = {n}, got {d.shape}")
-    P = np.asarray(params, dtype=float).reshape(n, -1)
-    if log:
-        if np.any(P <= 0):
-            raise ValueError("log=True needs positive params; pass log=False")
-        P = np.log(P)
+    P = param_matrix(params, n, log)
     means, labels = block_means(d, traj_ids)
     first_row = [int(np.flatnonzero(traj_ids == t)[0]) for t in labels]
     P_traj = P[first_row]  # [G, p] one parameter vector per trajectory

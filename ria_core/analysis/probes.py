@@ -116,6 +116,17 @@ def probe_r2(
     return out
 
 
+def param_matrix(params: np.ndarray, n: int, log: bool) -> np.ndarray:
+    """``params`` of ``n`` contexts as a float matrix ``[n, P]``, log-scaled with ``log`` (the
+    factors are multiplicative: 0.5 and 2 are as far from 1)."""
+    P = np.asarray(params, dtype=float).reshape(n, -1)
+    if log:
+        if np.any(P <= 0):
+            raise ValueError("log=True needs positive params (parameters); pass log=False")
+        P = np.log(P)
+    return P
+
+
 def distance_rank_correlation(d: np.ndarray, params: np.ndarray, log: bool = True) -> float:
     """Spearman correlation between context distances and true-parameter distances.
 
@@ -137,11 +148,7 @@ def distance_rank_correlation(d: np.ndarray, params: np.ndarray, log: bool = Tru
     n = d.shape[0]
     if d.shape != (n, n):
         raise ValueError(f"d must be square [N, N], got {d.shape}")
-    P = np.asarray(params, dtype=float).reshape(n, -1)
-    if log:
-        if np.any(P <= 0):
-            raise ValueError("log=True needs positive parameters; pass log=False")
-        P = np.log(P)
+    P = param_matrix(params, n, log)
     iu = np.triu_indices(n, k=1)
     # pdist's condensed order is row-major over i < j, the same order as triu_indices.
     dp = pdist(P)
