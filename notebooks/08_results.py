@@ -543,6 +543,14 @@ for m in ("ria", "no_intervention", "true_label"):
 assert mean_of(df, "true_label", "cluster_ari") < mean_of(df, "ria", "cluster_ari")
 assert mean_of(study, "true_label", "cluster_train_ari") > 0.6
 assert verdict_of("true_label_symmetric", "true_label", "pred_error_test") == "first better"
+assert (
+    max(
+        comparison("true_label_symmetric", "true_label", "pred_error_test", ablations)[
+            "differences"
+        ]
+    )
+    < 0
+)
 
 # %% [markdown]
 #
