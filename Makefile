@@ -70,9 +70,9 @@ book: $(STAMP)
 	RIA_SCALE=book RIA_SOLUTIONS=1 $(BIN)/jupyter-book build book $(BOOK_FLAGS)
 
 ## make sync: after editing a notebook's .py (or .ipynb), update its twin and strip outputs.
+## The side changed since the last commit wins; FROM=py or FROM=ipynb decides when both changed.
 sync: $(STAMP)
-	$(BIN)/jupytext --sync notebooks/*.py
-	$(BIN)/python -m ria_core.notebook_pairs notebooks --strip
+	$(BIN)/python -m ria_core.notebook_pairs notebooks --sync $(if $(FROM),--from $(FROM))
 
 clean:
 	rm -rf book/_build .ria_cache .pytest_cache
