@@ -24,13 +24,7 @@ from ria_core.models import GaussianEnsemble
 FAST = settings(max_examples=15, deadline=None)
 
 
-@pytest.fixture(autouse=True, scope="module")
-def single_thread():
-    # The tensors here are tiny: intra-op threads cost more than they give, a lot on a busy box.
-    n_threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n_threads)
+pytestmark = pytest.mark.usefixtures("single_thread")
 
 
 class TinyMeanFn(nn.Module):

@@ -20,13 +20,7 @@ from ria_core.objective import (
 )
 from ria_core.tmcl import tmcl_loss
 
-
-@pytest.fixture(autouse=True, scope="module")
-def single_thread():
-    n_threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n_threads)
+pytestmark = pytest.mark.usefixtures("single_thread")
 
 
 def hand_batch(traj: list[int], env_id: list[int], seed: int = 0) -> Batch:

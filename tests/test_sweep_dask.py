@@ -16,6 +16,7 @@ from pathlib import Path
 
 import pytest
 import torch
+from tiny_sweep import METHODS, SWEEP, TINY
 
 from ria_core.cli import main
 from ria_core.config import Config
@@ -25,18 +26,7 @@ from ria_core.sweep import run_dir_for, sweep
 dask = pytest.importorskip("dask")
 distributed = pytest.importorskip("distributed")
 
-TINY = {
-    "iterations": 2,
-    "epochs_per_iteration": 1,
-    "max_steps_per_epoch": 2,
-    "collect": "random",
-    "eval_returns": False,
-    "eval_transitions": 50,
-}
-METHODS = ("pets", "ria")
-SWEEP = ["sweep", "--scale", "smoke", "--methods", ",".join(METHODS), "--seeds", "0"]
-SWEEP += [arg for key, value in TINY.items() for arg in ("--set", f"{key}={json.dumps(value)}")]
-SWEEP += ["--no-analyse"]
+SWEEP = [*SWEEP, "--no-analyse"]
 
 
 def _run_dirs(out: Path) -> dict[str, Path]:

@@ -22,13 +22,7 @@ from ria_core.tmcl import (
 E, H = 2, 2
 
 
-@pytest.fixture(autouse=True, scope="module")
-def single_thread():
-    # Tiny tensors: intra-op threads cost more than they give.
-    n_threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n_threads)
+pytestmark = pytest.mark.usefixtures("single_thread")
 
 
 def small_model(**kw) -> MultiHeadGaussianEnsemble:

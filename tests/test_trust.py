@@ -17,6 +17,7 @@ from pathlib import Path
 
 import pytest
 import torch
+from tiny_sweep import METHODS, SWEEP, TINY
 
 from ria_core.cli import main
 from ria_core.config import Config
@@ -29,17 +30,6 @@ from ria_core.training import build_model, load_run
 
 ROOT = Path(__file__).resolve().parents[1]
 CHILD = ROOT / "tests" / "sweep_child.py"
-TINY = {
-    "iterations": 2,
-    "epochs_per_iteration": 1,
-    "max_steps_per_epoch": 2,
-    "collect": "random",
-    "eval_returns": False,
-    "eval_transitions": 50,
-}
-METHODS = ("pets", "ria")
-SWEEP = ["sweep", "--scale", "smoke", "--methods", ",".join(METHODS), "--seeds", "0"]
-SWEEP += [arg for key, value in TINY.items() for arg in ("--set", f"{key}={json.dumps(value)}")]
 STRETCH = 0.04
 """Seconds every write of a killed sweep pauses half-way (see tests/sweep_child.py)."""
 TRIALS = 20
