@@ -94,7 +94,7 @@ PUBLIC: dict[str, tuple[str, str]] = {
     "paired_comparisons": ("ria_core.report", "paired_comparisons"),
     "plot_curves": ("ria_core.report", "plot_curves"),
     "prediction_table": ("ria_core.report", "prediction_table"),
-    "study_clustering_table": ("ria_core.report", "clustering_table"),
+    "study_clustering_table": ("ria_core.report", "study_clustering_table"),
     "load_losses": ("ria_core.results", "load_losses"),
     "load_results": ("ria_core.results", "load_results"),
     "mean_std_table": ("ria_core.results", "mean_std_table"),

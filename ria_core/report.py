@@ -3,7 +3,7 @@
 A results folder (``ria sweep`` output) holds ``ENV/METHOD/seedN/`` runs. For each family
 (``ENV``) in it, this module gives
 
-* :func:`clustering_table`: the K-means clustering scores of the contexts per method, in the
+* :func:`study_clustering_table`: the K-means clustering scores of the contexts per method, in the
   paper's layout, for the training settings, the test settings or both pooled;
 * :func:`prediction_table`: the one-step prediction errors on the test and training settings;
 * :func:`paired_comparisons`: per-seed differences between two methods, a bootstrap interval
@@ -124,12 +124,13 @@ def _summary(
     return table
 
 
-def clustering_table(df: pd.DataFrame, env: str, split: str = "both") -> pd.DataFrame:
+def study_clustering_table(df: pd.DataFrame, env: str, split: str = "both") -> pd.DataFrame:
     """Clustering scores of ``env``'s contexts over seeds, beside the paper's.
 
     ``df`` is :func:`ria_core.results.load_results`'s table; ``split`` is ``"train"``,
     ``"test"`` or ``"both"`` (the two pooled), the settings whose contexts were clustered. The
-    paper does not say which it used, so its values stand beside each.
+    paper does not say which it used, so its values stand beside each. (For one run's scores,
+    laid out the same way, see :func:`ria_core.analysis.clustering_table`.)
 
     Rows: the methods with an ``analysis.json`` (not ``pets``), in ``ria_core.methods`` order.
     Columns: ``seeds`` (runs with scores), then for each metric of :data:`CLUSTER_METRICS`
@@ -163,7 +164,7 @@ def _plus_minus(mean: float, std: float, fmt: str) -> str:
 
 
 def as_text(table: pd.DataFrame, fmt: str = ".3f") -> pd.DataFrame:
-    """A :func:`clustering_table` or :func:`prediction_table` as strings, for reading.
+    """A :func:`study_clustering_table` or :func:`prediction_table` as strings, for reading.
 
     Rows: one per method with ``"mean ± std"`` cells, each followed by a ``"  paper"`` row with
     the paper's values where the paper has any. Columns: ``seeds`` and one per metric (the
@@ -377,7 +378,7 @@ def _family_report(df: pd.DataFrame, env: str) -> str:
         )
     )
     for split, description in SPLITS.items():
-        table = clustering_table(df, env, split)
+        table = study_clustering_table(df, env, split)
         body = (
             as_text(table).rename(columns=CLUSTER_METRICS).to_string()
             if not table.empty

@@ -16,6 +16,7 @@ def test_each_public_name_is_its_modules(name):
     assert name not in {m.name for m in pkgutil.iter_modules(ria_core.__path__)}  # no shadowing
     module, attribute = ria_core.PUBLIC[name]
     assert getattr(ria_core, name) is getattr(__import__(module, fromlist=[attribute]), attribute)
+    assert attribute == name  # one name for one thing, in the library as in the notebooks
 
 
 def test_an_unknown_name_is_an_attribute_error_that_names_it():

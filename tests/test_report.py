@@ -10,11 +10,11 @@ import pytest
 from ria_core.cli import main
 from ria_core.report import (
     as_text,
-    clustering_table,
     format_report,
     paired_comparisons,
     plot_curves,
     prediction_table,
+    study_clustering_table,
     verdict,
 )
 from ria_core.results import bootstrap_ci, load_curves, load_results
@@ -94,7 +94,7 @@ def test_clustering_table_mean_std_and_paper(tmp_path):
     _write_run(tmp_path, "pets", 0)
     df = load_results(tmp_path)
 
-    train = clustering_table(df, "pendulum", "train")
+    train = study_clustering_table(df, "pendulum", "train")
     assert list(train.index) == ["ria", "true_label"]  # pets learns no context
     assert train.loc["ria", "seeds"] == 2
     assert train.loc["ria", "ari_mean"] == pytest.approx(0.4)
@@ -103,10 +103,10 @@ def test_clustering_table_mean_std_and_paper(tmp_path):
     assert train.loc["ria", "ari_paper"] == pytest.approx(0.937)
     assert math.isnan(train.loc["true_label", "ari_paper"])  # not in the paper's tables
 
-    test = clustering_table(df, "pendulum", "test")
+    test = study_clustering_table(df, "pendulum", "test")
     assert test.loc["ria", "ari_mean"] == pytest.approx(0.5)
     assert test.loc["ria", "ari_std"] == pytest.approx(0.0)
-    both = clustering_table(df, "pendulum", "both")
+    both = study_clustering_table(df, "pendulum", "both")
     assert both.loc["ria", "v_measure_mean"] == pytest.approx(0.7)
     assert both.loc["ria", "v_measure_std"] == pytest.approx(0.1)
 
@@ -116,7 +116,7 @@ def test_clustering_table_mean_std_and_paper(tmp_path):
     assert text.iloc[1]["ari"] == "0.937"
 
     with pytest.raises(ValueError, match="unknown split 'pooled'"):
-        clustering_table(df, "pendulum", "pooled")
+        study_clustering_table(df, "pendulum", "pooled")
 
 
 def test_prediction_table_mean_std_and_paper(tmp_path):
