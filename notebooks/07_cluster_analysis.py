@@ -171,7 +171,8 @@ assert all(np.array_equal(c.labels, first.labels) for c in contexts.values())
 # variance it keeps), the frame is drawn around them with a margin, and the test contexts are
 # projected onto the same axes; those that fall beyond the frame are drawn hollow on its edge,
 # and a note in the panel counts them and names their settings. The interactive map further
-# down shows every context, far ones included.
+# down opens on the same frame, and double-clicking it zooms out to every context, far ones
+# included.
 
 # %%
 short = {k: v.replace("mass=", "m=").replace("length=", "l=") for k, v in first.names.items()}
@@ -194,12 +195,30 @@ plt.show()
 #
 # The same PCA as an interactive figure: pick the method in the menu, hover over a point to see
 # its setting, the setting's true mass and length, and the episode (trajectory id) the context
-# came from; zoom with the mouse, click a setting in the legend to hide it. Everything it needs
-# is inside this page, so it works offline.
+# came from; zoom with the mouse, click a setting in the legend to hide it. It opens on the
+# frame of the panels above (every method's own); double-click it to see every context, the
+# far test setting's included. Everything it needs is inside this page, so it works offline.
 
 # %%
 explorer = context_explorer(contexts, "pca", seed=SEED)
 display(HTML(figure_html(explorer)))
+
+# %% tags=["remove-cell"]
+# The map opens on the training contexts' frame, for every method of its menu.
+_settings = np.unique(first.labels)
+_test = [bool(first.is_test[first.labels == u][0]) for u in _settings]
+_menu = explorer.layout.updatemenus
+_views = [b.args[1] for b in _menu[0].buttons] if _menu else [explorer.layout.to_plotly_json()]
+for _k, _view in enumerate(_views):
+    if "xaxis.range" in _view:
+        _xr, _yr = _view["xaxis.range"], _view["yaxis.range"]
+    else:
+        _xr, _yr = _view["xaxis"]["range"], _view["yaxis"]["range"]
+    _traces = explorer.data[_k * len(_settings) : (_k + 1) * len(_settings)]
+    for _trace, _is_test in zip(_traces, _test, strict=True):
+        if not _is_test:
+            assert all(_xr[0] <= x <= _xr[1] for x in _trace.x), _k
+            assert all(_yr[0] <= y <= _yr[1] for y in _trace.y), _k
 
 # %% [markdown]
 # ## k-means scores: the paper's table

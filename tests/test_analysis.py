@@ -424,6 +424,20 @@ def test_context_explorer_hover_names_setting_parameters_and_trajectory(rng):
     assert far.text[0] == "<b>test setting 7</b><br>mass = 1.6, length = 0.2<br>trajectory 8"
     buttons = fig.layout.updatemenus[0].buttons
     assert [b.label for b in buttons] == ["ria", "cadm"]
+    # The view opens on the static figures' frame: every training context inside, the far
+    # test setting (its 10 contexts) beyond it; each menu entry frames its own method.
+    (x_lo, x_hi), (y_lo, y_hi) = fig.layout.xaxis.range, fig.layout.yaxis.range
+    inside = [
+        (x_lo <= x <= x_hi) and (y_lo <= y <= y_hi) for x, y in zip(far.x, far.y, strict=True)
+    ]
+    assert not any(inside)
+    for t in fig.data[:4]:
+        assert all(x_lo <= x <= x_hi for x in t.x) and all(y_lo <= y <= y_hi for y in t.y)
+    assert buttons[0].args[1]["xaxis.range"] == [x_lo, x_hi]
+    assert buttons[1].args[1]["xaxis.range"] != [x_lo, x_hi]
+    assert "double-click" in fig.layout.annotations[0].text
+    tsne = context_explorer({"ria": c}, "tsne")
+    assert tsne.layout.xaxis.range is None and not tsne.layout.annotations
     assert buttons[1].args[0]["visible"] == [False] * 5 + [True] * 5
     html = figure_html(fig)
     assert "<html" not in html and "Plotly.newPlot" in html
@@ -616,3 +630,14 @@ def test_plot_state_effect_shares_the_bins_of_all_groups(rng):
         plt.close(fig)
     with pytest.raises(ValueError, match="empty"):
         plot_state_effect(grid, grid, {})
+
+
+def test_train_frame_pads_the_training_rows_box_by_half_its_span():
+    from ria_core.analysis import train_frame
+
+    Y = np.array([[0.0, 0.0], [2.0, 1.0], [100.0, -50.0]])
+    lo, hi = train_frame(Y, np.array([True, True, False]))
+    np.testing.assert_allclose(lo, [-1.0, -0.5])  # FRAME_PAD = 0.5 of the span (2, 1)
+    np.testing.assert_allclose(hi, [3.0, 1.5])
+    with pytest.raises(ValueError, match="at least one training row"):
+        train_frame(Y, np.zeros(3, bool))

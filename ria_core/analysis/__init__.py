@@ -22,6 +22,7 @@ from .plots import (
     plot_subsample_errors,
     setting_colors,
     setting_legend_handles,
+    train_frame,
 )
 from .probes import (
     PAIR_KINDS,
@@ -59,6 +60,7 @@ __all__ = [
     "probe_r2",
     "setting_colors",
     "setting_legend_handles",
+    "train_frame",
     "variance_decomposition",
     "PAIR_KINDS",
     "block_means",

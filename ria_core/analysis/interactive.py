@@ -27,7 +27,7 @@ except ImportError as error:  # pragma: no cover - depends on the installation
     ) from error
 
 from .contexts import Contexts
-from .plots import embed_2d, setting_colors
+from .plots import embed_2d, setting_colors, train_frame
 
 TRAIN_SYMBOL, TEST_SYMBOL = "circle", "x"
 """plotly marker symbols of contexts from training and from test settings."""
@@ -61,7 +61,9 @@ def context_explorer(
     Each method's contexts are projected on their own (:func:`~ria_core.analysis.plots.embed_2d`);
     with ``fit_on_train`` the PCA is fitted on the training settings' contexts only, so one far
     test setting cannot take over both axes (test contexts are then projected onto the training
-    settings' axes). Every setting is one trace per method, coloured by
+    settings' axes) and the view opens on the frame of the static figures (the training
+    contexts, padded: :func:`~ria_core.analysis.plots.train_frame`); double-clicking the plot
+    zooms out to every context. Every setting is one trace per method, coloured by
     :func:`~ria_core.analysis.plots.setting_colors` (the static figures' colours); the legend
     lists the settings once, and clicking an entry hides that setting for every method.
 
@@ -94,11 +96,13 @@ def context_explorer(
     colours = setting_colors(first.labels, first.is_test)
     fig = go.Figure()
     axis_titles: list[tuple[str, str]] = []
+    frames: list[tuple[np.ndarray, np.ndarray] | None] = []
     for k, name in enumerate(methods):
         c = contexts_by_method[name]
         fit_rows = ~c.is_test if method == "pca" and fit_on_train and (~c.is_test).any() else None
         Y, labels_2d = embed_2d(c.Z, method=method, seed=seed, fit_rows=fit_rows)
         axis_titles.append(tuple(t.replace("of the fitted rows", "of train") for t in labels_2d))
+        frames.append(train_frame(Y, ~c.is_test) if fit_rows is not None else None)
         for label in uniq:
             rows = np.flatnonzero(c.labels == label)
             test = bool(c.is_test[rows[0]])
@@ -132,6 +136,7 @@ def context_explorer(
                 {
                     "xaxis.title.text": axis_titles[k][0],
                     "yaxis.title.text": axis_titles[k][1],
+                    **_ranges(frames[k]),
                 },
             ],
         }
@@ -157,7 +162,33 @@ def context_explorer(
         height=640,
         margin={"t": 80, "l": 60, "r": 20},
     )
+    if frames[0] is not None:
+        lo, hi = frames[0]
+        fig.update_xaxes(range=[float(lo[0]), float(hi[0])])
+        fig.update_yaxes(range=[float(lo[1]), float(hi[1])])
+        fig.add_annotation(
+            text="framed on the training settings: double-click to zoom out to every context",
+            xref="paper",
+            yref="paper",
+            x=0.0,
+            y=1.0,
+            xanchor="left",
+            yanchor="bottom",
+            showarrow=False,
+            font={"size": 11, "color": "#555"},
+        )
     return fig
+
+
+def _ranges(frame: tuple[np.ndarray, np.ndarray] | None) -> dict:
+    """``relayout`` keys of a menu button that open both axes on ``frame`` (``None``: autorange)."""
+    if frame is None:
+        return {"xaxis.autorange": True, "yaxis.autorange": True}
+    lo, hi = frame
+    return {
+        "xaxis.range": [float(lo[0]), float(hi[0])],
+        "yaxis.range": [float(lo[1]), float(hi[1])],
+    }
 
 
 def figure_html(fig: go.Figure, include_plotlyjs: bool = True) -> str:

@@ -184,6 +184,25 @@ def setting_legend_handles(
     return handles
 
 
+def train_frame(Y: np.ndarray, train: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The frame of a 2-D projection around its training rows: their bounding box padded by
+    :data:`FRAME_PAD` of its span on each side.
+
+    Args:
+        Y: ``[N, 2]`` projected contexts.
+        train: ``[N]`` boolean, ``True`` for rows from training settings (at least one).
+
+    Returns:
+        ``(lo, hi)``, each ``[2]``: the lower-left and upper-right corners.
+    """
+    train = np.asarray(train, dtype=bool)
+    if not train.any():
+        raise ValueError("train_frame needs at least one training row; train is all False")
+    lo, hi = Y[train].min(axis=0), Y[train].max(axis=0)
+    pad = FRAME_PAD * np.maximum(hi - lo, 1e-9)
+    return lo - pad, hi + pad
+
+
 def plot_embedding(
     Z: np.ndarray,
     labels: np.ndarray,
@@ -252,9 +271,7 @@ def plot_embedding(
 
     outside = np.zeros(n, bool)
     if use_train_view:
-        lo, hi = Y[train].min(axis=0), Y[train].max(axis=0)
-        pad = FRAME_PAD * np.maximum(hi - lo, 1e-9)
-        lo, hi = lo - pad, hi + pad
+        lo, hi = train_frame(Y, train)
         outside = ((Y < lo) | (Y > hi)).any(axis=1)
         # Rows beyond the frame sit on its edge, hollow, so the reader sees where they went.
         Y = np.clip(Y, lo, hi)

@@ -72,9 +72,15 @@ def head_scores(result, Z: np.ndarray) -> np.ndarray | None:
 
 
 def anchor_label(contexts: Contexts) -> int:
-    """The training setting closest to the nominal parameters (all 1), used as the anchor."""
+    """The training setting closest to the nominal parameters (all 1), used as the anchor.
+
+    Closeness is the summed ``|log p|``. A zero-valued parameter (cripple_halfcheetah's joint
+    index) is infinitely far, so there the anchor is the setting whose values are closest to 1
+    among those without a zero.
+    """
     train = ~contexts.is_test
-    dist = np.abs(np.log(contexts.params[train])).sum(axis=1)
+    with np.errstate(divide="ignore"):
+        dist = np.abs(np.log(contexts.params[train])).sum(axis=1)
     return int(contexts.labels[train][np.argmin(dist)])
 
 
