@@ -17,6 +17,7 @@ holds the final paper-sized dataset and a paper-sized planning step), and writes
 
     python bench/paper_run.py [--repeats 10] [--plan-steps 2]
     python bench/paper_run.py --validate     # also a real 2-iteration paper-scale run
+    python bench/paper_run.py --device cuda  # on a GPU: writes bench/results/paper_run-cuda.json
 
 ``--validate`` checks the projection: it runs ``ria run`` for real at paper scale, cut to 2
 iterations and 10 evaluation episodes (one per test setting, 10 settings), and prints its
@@ -34,12 +35,13 @@ import time
 from pathlib import Path
 
 import torch
-from ria_step import PREDICTION_ONLY, time_steps
+from ria_step import PREDICTION_ONLY, synchronize, time_steps
 
 from ria_core import Config
 from ria_core.data import TransitionDataset
 from ria_core.envs import get_family
 from ria_core.evaluation import pick_settings
+from ria_core.factory import resolve_device
 from ria_core.methods import METHODS
 from ria_core.rollout import RandomPolicy, collect
 from ria_core.training import action_bounds, build_model, make_agent
@@ -48,12 +50,14 @@ from ria_core.training import action_bounds, build_model, make_agent
 def plan_step_seconds(config: Config, n_envs: int, steps: int, split: str, warmup: bool) -> float:
     """Seconds per batched real step of MPC for ``n_envs`` environments."""
     torch.manual_seed(0)
-    model = build_model(config).eval()
+    model = build_model(config).to(resolve_device(config.device)).eval()
     agent = make_agent(model, config, seed=0)
     if warmup:
         collect(config.env, split, n_envs, agent, seed=0, max_steps=1)
+    synchronize(config.device)
     start = time.perf_counter()
     collect(config.env, split, n_envs, agent, seed=0, max_steps=steps)
+    synchronize(config.device)
     return (time.perf_counter() - start) / steps
 
 
@@ -66,7 +70,7 @@ def validate(paper: Config, step_s: dict, plan_s: dict, ep_len: int) -> dict:
     from ria_core.runs import run
 
     cut = paper.replace(iterations=2, eval_settings=10, eval_episodes_per_setting=1)
-    precision = resolve_precision(cut.planner.precision, torch.device("cpu"))
+    precision = resolve_precision(cut.planner.precision, resolve_device(cut.device))
     steps = cut.gradient_steps(ep_len)
     collect_s = plan_s[precision]["collect (10 envs)"]
     projected = {
@@ -96,9 +100,18 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=10, help="gradient steps timed per case")
     parser.add_argument("--plan-steps", type=int, default=2, help="real steps timed per case")
     parser.add_argument("--validate", action="store_true", help="also a real 2-iteration run")
+    parser.add_argument("--device", default="cpu", choices=["cpu", "cuda", "auto"])
+    parser.add_argument(
+        "--scale",
+        default="paper",
+        help="preset whose protocol is timed and projected; a small one (smoke) checks this "
+        "script in seconds",
+    )
+    parser.add_argument("--out", default=str(Path(__file__).parent / "results"))
     args = parser.parse_args()
 
-    paper = Config.for_scale("paper", env="pendulum", method="ria")
+    paper = Config.for_scale(args.scale, env="pendulum", method="ria", device=args.device)
+    device = resolve_device(paper.device)
     spec = get_family("pendulum")
     ep_len = spec.episode_length
     low, high = action_bounds("pendulum")
@@ -155,9 +168,12 @@ def main() -> None:
         for precision in ("float32", "bfloat16")
     }
     peak_gib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
+    card = torch.cuda.get_device_name(device) if device.type == "cuda" else None
+    gpu_peak_gib = torch.cuda.max_memory_allocated(device) / 2**30 if card else None
 
-    print(f"pendulum, paper protocol: {grad_steps} gradient steps, {mpc_steps} batched MPC steps")
-    print(f"(10 envs), {ep_len} batched evaluation steps ({n_eval} envs)")
+    print(f"device: {card or 'cpu'}")
+    print(f"pendulum, {args.scale} protocol: {grad_steps} gradient steps, {mpc_steps} batched")
+    print(f"MPC steps (10 envs), {ep_len} batched evaluation steps ({n_eval} envs)")
     print(f"torch threads: {torch.get_num_threads()}")
     for name, t in step_s.items():
         print(f"  gradient step, {name:38s} {t:8.4f} s")
@@ -170,12 +186,18 @@ def main() -> None:
             f"{name:58s} {p['training'] / 3600:7.2f} {p['MPC collection'] / 3600:8.2f} "
             f"{p['evaluation'] / 3600:7.2f} {p['total'] / 3600:8.2f}"
         )
+    best_name, best = min(projections.items(), key=lambda item: item[1]["total"])
+    print(f"fastest projection: {best['total'] / 60:.1f} min per run ({best_name})")
     print(f"peak resident memory of this process: {peak_gib:.2f} GiB")
+    if card:
+        print(f"peak GPU memory allocated: {gpu_peak_gib:.2f} GiB")
 
     validation = validate(paper, step_s, plan_s, ep_len) if args.validate else None
 
-    out = Path(__file__).parent / "results" / "paper_run.json"
-    out.parent.mkdir(exist_ok=True)
+    suffix = "" if args.scale == "paper" else f"-{args.scale}"
+    suffix += "" if device.type == "cpu" else f"-{device.type}"
+    out = Path(args.out) / f"paper_run{suffix}.json"
+    out.parent.mkdir(parents=True, exist_ok=True)
     result = {
         "family": "pendulum",
         "config": paper.to_dict(),
@@ -186,6 +208,8 @@ def main() -> None:
         "seconds_per_batched_real_step": plan_s,
         "projected_seconds": projections,
         "peak_rss_gib": peak_gib,
+        "device": card or "cpu",
+        "gpu_peak_allocated_gib": gpu_peak_gib,
         "validation": validation,
         "torch": torch.__version__,
         "threads": torch.get_num_threads(),

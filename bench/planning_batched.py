@@ -8,7 +8,8 @@ the means). Prints real environment steps per second for both ways, in float32 a
 and their ratios, and writes them to ``bench/results/planning_batched.json``.
 
     python bench/planning_batched.py --steps 3 --repeats 2   # shortened episodes (quick)
-    python bench/planning_batched.py --device cuda    # full episodes on a GPU
+    python bench/planning_batched.py --device cuda    # full episodes on a GPU (writes
+                                                      # planning_batched-cuda.json)
 """
 
 from __future__ import annotations
@@ -40,7 +41,8 @@ def main() -> None:
 
     spec = get_family("pendulum")
     torch.manual_seed(0)
-    config = Config.for_scale("paper", env="pendulum", method="ria")
+    # The planner makes its tensors on the config's device, so the config must name the model's.
+    config = Config.for_scale("paper", env="pendulum", method="ria", device=args.device)
     model = build_model(config).to(args.device).eval()
     steps = spec.episode_length if args.steps is None else min(args.steps, spec.episode_length)
     env_steps = args.episodes * steps
@@ -60,6 +62,8 @@ def main() -> None:
             agent = make_agent(model, cfg, seed=0)
             # Warm-up: first calls allocate buffers and pick kernels.
             collect("pendulum", "train", 1, agent, seed=0, max_steps=1)
+            if args.device.startswith("cuda"):
+                torch.cuda.synchronize()
             start = time.perf_counter()
             collect(
                 "pendulum",
@@ -122,7 +126,8 @@ def main() -> None:
         "results": rows,
         "speedup_over_one_at_a_time_float32": ratios,
     }
-    (out / "planning_batched.json").write_text(json.dumps(result, indent=2) + "\n")
+    suffix = "" if args.device == "cpu" else f"-{args.device.split(':')[0]}"
+    (out / f"planning_batched{suffix}.json").write_text(json.dumps(result, indent=2) + "\n")
 
 
 if __name__ == "__main__":

@@ -20,9 +20,10 @@ import torch
 
 from ria_core import Config
 from ria_core.data import SegmentSampler, TransitionDataset
+from ria_core.factory import resolve_device
 from ria_core.methods import METHODS, MethodSpec
 from ria_core.rollout import RandomPolicy, collect
-from ria_core.training import action_bounds, build_model, compute_losses
+from ria_core.training import action_bounds, build_model, compute_losses, use_tf32
 
 PREDICTION_ONLY = MethodSpec(
     "prediction_only",
@@ -35,16 +36,19 @@ PREDICTION_ONLY = MethodSpec(
 
 
 def make_stepper(config: Config, method: MethodSpec, data, n_batches: int):
-    """A fresh model, its optimiser and ``n_batches`` batches; returns ``(step, batches)``,
-    where ``step(batch)`` is one full gradient step of ``method``."""
+    """A fresh model, its optimiser and ``n_batches`` batches, on ``config.device``; returns
+    ``(step, batches)``, where ``step(batch)`` is one full gradient step of ``method``."""
+    device = resolve_device(config.device)
+    use_tf32(device)
     torch.manual_seed(0)
     model = build_model(config.replace(method="ria"))
     model.fit_normalizers(data)
+    model.to(device)
     opt = torch.optim.Adam(model.parameters(), lr=1e-3)
     sampler = SegmentSampler(
         data, config.batch_size, config.segments_per_trajectory, np.random.default_rng(0)
     )
-    batches = [data.batch(sampler.sample_index()) for _ in range(n_batches)]
+    batches = [data.batch(sampler.sample_index(), device=device) for _ in range(n_batches)]
 
     def step(batch):
         terms = compute_losses(model, batch, method, config)
@@ -55,14 +59,22 @@ def make_stepper(config: Config, method: MethodSpec, data, n_batches: int):
     return step, batches
 
 
+def synchronize(device: str) -> None:
+    """Wait for the GPU's queued work, so that a wall-clock time covers it (no-op on a CPU)."""
+    if resolve_device(device).type == "cuda":
+        torch.cuda.synchronize()
+
+
 def time_steps(config: Config, method: MethodSpec, data, repeats: int) -> float:
     """Mean seconds per gradient step over ``repeats`` steps, after 3 warm-up steps."""
     step, batches = make_stepper(config, method, data, repeats + 3)
     for b in batches[:3]:
         step(b)
+    synchronize(config.device)
     start = time.perf_counter()
     for b in batches[3:]:
         step(b)
+    synchronize(config.device)
     return (time.perf_counter() - start) / repeats
 
 

@@ -192,9 +192,21 @@ TINY = {
 }
 
 
+DEVICES = ["cpu", *(["cuda"] if torch.cuda.is_available() else [])]
+"""The devices the smoke path runs on here: the CPU always, a GPU where there is one."""
+
+
+def _tf32(device: str) -> bool:
+    """Whether ``metrics.json`` must say TF32 was on: a CUDA card of compute capability 8+."""
+    return device == "cuda" and torch.cuda.get_device_capability()[0] >= 8
+
+
+@pytest.mark.parametrize("device", DEVICES)
 @pytest.mark.parametrize("method", ["ria", "tmcl", "cadm"])
-def test_training_evaluation_and_planning_make_tensors_on_the_config_device(method, tmp_path):
-    config = Config.for_scale("smoke", method=method, seed=0, device="cpu", **TINY)
+def test_training_evaluation_and_planning_make_tensors_on_the_config_device(
+    method, device, tmp_path
+):
+    config = Config.for_scale("smoke", method=method, seed=0, device=device, **TINY)
     assert config.collect == "mpc" and config.eval_returns
     discipline = DeviceDiscipline()
     with discipline:
@@ -202,12 +214,13 @@ def test_training_evaluation_and_planning_make_tensors_on_the_config_device(meth
     assert discipline.offences == {}, "\n" + _report(discipline.offences)
     assert metrics["test_return"]["episodes"] == 1
     stored = json.loads((tmp_path / "run" / "metrics.json").read_text())
-    assert (stored["method"], stored["matmul_tf32"]) == (method, False)  # a CPU has no TF32
+    assert (stored["method"], stored["matmul_tf32"]) == (method, _tf32(device))
 
 
-def test_a_reloaded_run_evaluates_and_analyses_on_the_config_device(tmp_path):
+@pytest.mark.parametrize("device", DEVICES)
+def test_a_reloaded_run_evaluates_and_analyses_on_the_config_device(device, tmp_path):
     """``ria evaluate`` and ``ria analyse`` of a saved run: reload, evaluate, cluster."""
-    config = Config.for_scale("smoke", method="ria", seed=0, device="cpu", **TINY)
+    config = Config.for_scale("smoke", method="ria", seed=0, device=device, **TINY)
     run(config, tmp_path / "run", progress=False)
     discipline = DeviceDiscipline()
     with discipline:
@@ -217,8 +230,8 @@ def test_a_reloaded_run_evaluates_and_analyses_on_the_config_device(tmp_path):
     assert discipline.offences == {}, "\n" + _report(discipline.offences)
     assert metrics["prediction_error"]["test"] > 0
     assert 0 <= report["clustering"]["both"]["v_measure"] <= 1
-    on = {t.device for t in [*result.model.parameters(), *result.model.buffers()]}
-    assert on == {torch.device("cpu")}
+    on = {t.device.type for t in [*result.model.parameters(), *result.model.buffers()]}
+    assert on == {device}
 
 
 def test_load_run_puts_the_model_on_the_device_asked_for(tmp_path, monkeypatch):
