@@ -6,7 +6,7 @@ A results folder (``ria sweep`` output) holds ``ENV/METHOD/seedN/`` runs. For ea
 * :func:`study_clustering_table`: the K-means clustering scores of the contexts per method, in the
   paper's layout, for the training settings, the test settings or both pooled;
 * :func:`prediction_table`: the one-step prediction errors on the test and training settings;
-* :func:`paired_comparisons`: per-seed differences between two methods, a bootstrap interval
+* :func:`paired_comparisons`: per-seed differences between two methods, a Student-t interval
   of their mean and a verdict, for the pairs the paper ranks and for our own ablations;
 * :func:`plot_curves`: ARI and prediction error against gradient steps.
 
@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import textwrap
 from pathlib import Path
-from typing import NamedTuple
+from typing import Literal, NamedTuple
 
 import matplotlib
 import numpy as np
@@ -29,7 +29,13 @@ from matplotlib.figure import Figure
 from ria_core import paper
 from ria_core.files import atomic_write
 from ria_core.methods import METHODS
-from ria_core.results import bootstrap_ci, load_curves, load_results, paired_difference
+from ria_core.results import (
+    bootstrap_ci,
+    load_curves,
+    load_results,
+    paired_difference,
+    t_interval,
+)
 
 CLUSTER_METRICS: dict[str, str] = {
     "homogeneity": "homogeneity",
@@ -78,8 +84,10 @@ COMPARED: dict[str, tuple[str, bool]] = {
 }
 """Metrics of the paired comparisons -> (column of ``load_results``, higher is better)."""
 
+INTERVALS = ("t", "bootstrap")
+"""Allowed ``interval`` values of :func:`paired_comparisons`."""
 MIN_SEEDS = 2
-"""Fewest shared seeds for a verdict: one seed's "interval" is a single point."""
+"""Fewest shared seeds for a verdict: one seed has no spread to make an interval from."""
 
 
 def _method_order(methods: list[str] | np.ndarray) -> list[str]:
@@ -207,11 +215,12 @@ def paired_comparisons(
     df: pd.DataFrame,
     env: str,
     pairs: tuple[Pair, ...] = PAIRS,
-    n_resamples: int = 10_000,
     level: float = 0.95,
+    interval: Literal["t", "bootstrap"] = "t",
+    n_resamples: int = 10_000,
     bootstrap_seed: int = 0,
 ) -> pd.DataFrame:
-    """Seed-by-seed comparisons of ``env``'s methods, with bootstrap intervals and verdicts.
+    """Seed-by-seed comparisons of ``env``'s methods, with intervals and verdicts.
 
     Runs with the same seed share their data and initial draws, so each pair is compared on
     the seeds both methods have (``ria_core.results.paired_difference``). Pairs with a method
@@ -221,10 +230,18 @@ def paired_comparisons(
     ``ari_test``, ``ari_both``, ``pred_error_test``, ``pred_error_train``). Columns: ``method``,
     ``baseline``, ``metric``, ``higher_is_better``, ``paper_ranks`` (the paper reports the
     method better), ``n_seeds``, ``seeds`` and ``differences`` (tuples, ``method - baseline``
-    per shared seed), ``mean_diff``, ``ci_low`` and ``ci_high`` (the ``level`` percentile
-    bootstrap interval of the mean, :func:`ria_core.results.bootstrap_ci`) and ``verdict``
-    (:func:`verdict`; ``"undecided"`` below :data:`MIN_SEEDS` seeds).
+    per shared seed), ``mean_diff``, ``ci_low`` and ``ci_high`` (the ``level`` interval of the
+    mean difference) and ``verdict`` (:func:`verdict`; ``"undecided"`` below :data:`MIN_SEEDS`
+    seeds).
+
+    ``interval`` is ``"t"`` (Student's t, :func:`ria_core.results.t_interval`) or
+    ``"bootstrap"`` (percentile bootstrap with ``n_resamples`` resamples from
+    ``bootstrap_seed``, :func:`ria_core.results.bootstrap_ci`). The default is t: at the few
+    seeds of a study the bootstrap interval is too narrow and calls a difference where there
+    is none far more often than 1 - ``level``.
     """
+    if interval not in INTERVALS:
+        raise ValueError(f"unknown interval {interval!r}; allowed: {', '.join(INTERVALS)}")
     columns = [
         "method",
         "baseline",
@@ -250,7 +267,11 @@ def paired_comparisons(
             if diff.empty:
                 continue
             d = diff["difference"].to_numpy(dtype=float)
-            low, high = bootstrap_ci(d, n_resamples, level, bootstrap_seed)
+            low, high = (
+                t_interval(d, level)
+                if interval == "t"
+                else bootstrap_ci(d, n_resamples, level, bootstrap_seed)
+            )
             enough = len(d) >= MIN_SEEDS
             rows.append(
                 {
@@ -400,11 +421,12 @@ def _family_report(df: pd.DataFrame, env: str) -> str:
     parts.append(
         _note(
             "Paired comparisons: method - baseline per shared seed, the mean and its 95% "
-            "percentile bootstrap interval (10,000 resamples of the per-seed differences, "
-            "seed 0). ARI: higher is better; prediction error: lower is better. Verdict: "
-            "'agrees'/'contradicts' where the paper ranks the method first, else which is "
-            "better; 'undecided' when the interval contains 0. With 3-5 seeds the interval "
-            "is coarse (with 3 it is the range of the differences) and too narrow."
+            "Student-t interval (mean ± t * s / sqrt(n), n - 1 degrees of freedom, over the "
+            "per-seed differences). ARI: higher is better; prediction error: lower is better. "
+            "Verdict: 'agrees'/'contradicts' where the paper ranks the method first, else which "
+            "is better; 'undecided' when the interval contains 0. Not a percentile bootstrap: "
+            "at a few seeds it is too narrow and calls a difference between two identical "
+            "methods far more often than 5% of the time (chapter 8 of the book measures it)."
         )
         + "\n"
         + (

@@ -7,10 +7,12 @@ checkpoints (``model.pt``, ``data.npz``), which ``git`` ignores there.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from scipy import stats
 
 from ria_core import paper
 from ria_core.files import read_json
@@ -121,6 +123,46 @@ def paired_difference(
     return out.reset_index()[cols]
 
 
+def t_interval(
+    values: np.ndarray | list[float] | pd.Series, level: float = 0.95
+) -> tuple[float, float]:
+    """Student-t interval ``(low, high)`` of the mean of ``values``: ``mean ± t * s / sqrt(n)``.
+
+    ``s`` is the sample standard deviation (ddof=1) and ``t`` the ``(1 + level) / 2`` quantile
+    of Student's t with ``n - 1`` degrees of freedom. For differences that are roughly normal it
+    covers the true mean ``level`` of the time even at 3 seeds, where the percentile bootstrap
+    (:func:`bootstrap_ci`) does not (:func:`null_exclusion_rate` measures both). ``(nan, nan)``
+    for fewer than 2 values; ``(mean, mean)`` when all values are equal.
+    """
+    x = np.asarray(values, dtype=float)
+    if x.size < 2:
+        return (np.nan, np.nan)
+    half = float(stats.t.ppf((1 + level) / 2, x.size - 1) * x.std(ddof=1) / np.sqrt(x.size))
+    mean = float(x.mean())
+    return (mean - half, mean + half)
+
+
+def null_exclusion_rate(
+    interval: Callable[[np.ndarray], tuple[float, float]],
+    n: int,
+    trials: int = 2_000,
+    seed: int = 0,
+) -> float:
+    """How often ``interval`` excludes 0 when there is no difference at all.
+
+    Draws ``trials`` sets of ``n`` independent standard-normal "per-seed differences" (two
+    methods that are the same, up to noise) from a generator seeded with ``seed`` and returns
+    the fraction whose interval lies wholly above or below 0: the rate of false verdicts. A
+    95% interval should give about 0.05.
+    """
+    rng = np.random.default_rng(seed)
+    false = 0
+    for sample in rng.standard_normal((trials, n)):
+        low, high = interval(sample)
+        false += bool(low > 0 or high < 0)
+    return false / trials
+
+
 def bootstrap_ci(
     values: np.ndarray | list[float] | pd.Series,
     n_resamples: int = 10_000,
@@ -131,9 +173,10 @@ def bootstrap_ci(
 
     Draws ``n_resamples`` resamples of ``values`` with replacement from a generator seeded with
     ``seed`` (so the same input always gives the same interval) and returns the
-    ``(1 - level) / 2`` and ``(1 + level) / 2`` quantiles of their means. With the 3-5 seeds of
-    a sweep the interval is coarse: it can take only a few distinct values and it is narrower
-    than the true uncertainty. ``(nan, nan)`` for no values.
+    ``(1 - level) / 2`` and ``(1 + level) / 2`` quantiles of their means. With the few seeds of
+    a sweep it is too narrow: at 3 seeds it is the range of the values, and it excludes 0 for
+    about a quarter of comparisons between two identical methods (:func:`null_exclusion_rate`);
+    :func:`t_interval` is the one the verdicts use. ``(nan, nan)`` for no values.
     """
     x = np.asarray(values, dtype=float)
     if x.size == 0:

@@ -1,4 +1,4 @@
-"""`ria report`: tables, bootstrap intervals, verdicts and curves from hand-written results."""
+"""`ria report`: tables, intervals, verdicts and curves from hand-written results."""
 
 import json
 import math
@@ -17,7 +17,13 @@ from ria_core.report import (
     study_clustering_table,
     verdict,
 )
-from ria_core.results import bootstrap_ci, load_curves, load_results
+from ria_core.results import (
+    bootstrap_ci,
+    load_curves,
+    load_results,
+    null_exclusion_rate,
+    t_interval,
+)
 
 BOOK_RESULTS = Path(__file__).resolve().parents[1] / "results" / "book"
 
@@ -169,7 +175,7 @@ def test_verdict(low, high, higher_is_better, paper_ranks, expected):
 def test_paired_comparisons_verdicts_and_skipped_pairs(tmp_path):
     # ria beats no_intervention on training-settings ARI on every seed (agrees), has a higher
     # test error on every seed (contradicts: error is lower-is-better) and mixed test ARI.
-    for seed, (gain, test_ari) in enumerate([(0.1, 0.1), (0.2, -0.1), (0.3, 0.05)]):
+    for seed, (gain, test_ari) in enumerate([(0.19, 0.1), (0.2, -0.1), (0.21, 0.05)]):
         _write_run(tmp_path, "no_intervention", seed, test=0.1, ari=_splits(0.3, 0.3))
         _write_run(tmp_path, "ria", seed, test=0.1 + gain, ari=_splits(0.3 + gain, 0.3 + test_ari))
         _write_run(tmp_path, "ria_symmetric", seed, test=0.05, ari=_splits(0.3 + gain, 0.0))
@@ -182,10 +188,12 @@ def test_paired_comparisons_verdicts_and_skipped_pairs(tmp_path):
     ours = rows.loc[("ria", "no_intervention")]
     assert ours.loc["ari_train", "n_seeds"] == 3
     assert ours.loc["ari_train", "seeds"] == (0, 1, 2)
-    assert ours.loc["ari_train", "differences"] == pytest.approx((0.1, 0.2, 0.3))
+    assert ours.loc["ari_train", "differences"] == pytest.approx((0.19, 0.2, 0.21))
     assert ours.loc["ari_train", "mean_diff"] == pytest.approx(0.2)
+    # Student's t: 0.2 ± t(0.975, 2 dof) * s / sqrt(3), s = 0.01, t = 4.3027 (from a table).
+    half = 4.3027 * 0.01 / math.sqrt(3)
     assert (ours.loc["ari_train", "ci_low"], ours.loc["ari_train", "ci_high"]) == pytest.approx(
-        (0.1, 0.3)
+        (0.2 - half, 0.2 + half), abs=1e-5
     )
     assert ours.loc["ari_train", "verdict"] == "agrees"
     assert ours.loc["ari_test", "verdict"] == "undecided"
@@ -195,6 +203,48 @@ def test_paired_comparisons_verdicts_and_skipped_pairs(tmp_path):
     assert symmetric.loc["pred_error_test", "verdict"] == "first better"
     assert symmetric.loc["ari_test", "verdict"] == "second better"
     assert symmetric.loc["ari_train", "verdict"] == "undecided"
+
+
+def test_bootstrap_intervals_on_request_and_unknown_interval_refused(tmp_path):
+    for seed, gain in enumerate([0.1, 0.2, 0.3]):
+        _write_run(tmp_path, "no_intervention", seed, ari=_splits(0.3, 0.3))
+        _write_run(tmp_path, "ria", seed, ari=_splits(0.3 + gain, 0.3))
+    df = load_results(tmp_path)
+    rows = paired_comparisons(df, "pendulum", interval="bootstrap").set_index("metric")
+    # Three values: the percentile bootstrap interval is their range, and it excludes 0...
+    assert (rows.loc["ari_train", "ci_low"], rows.loc["ari_train", "ci_high"]) == pytest.approx(
+        (0.1, 0.3)
+    )
+    assert rows.loc["ari_train", "verdict"] == "agrees"
+    # ...where Student's t, 0.2 ± 4.3027 * 0.1 / sqrt(3), does not.
+    t_rows = paired_comparisons(df, "pendulum").set_index("metric")
+    assert t_rows.loc["ari_train", "ci_low"] == pytest.approx(0.2 - 4.3027 * 0.1 / 3**0.5, abs=1e-4)
+    assert t_rows.loc["ari_train", "verdict"] == "undecided"
+    with pytest.raises(ValueError, match="unknown interval 'wald'; allowed: t, bootstrap"):
+        paired_comparisons(df, "pendulum", interval="wald")
+
+
+def test_t_interval_on_known_inputs():
+    # mean 2, s = 1, t(0.975, 2 dof) = 4.3027: 2 ± 4.3027 / sqrt(3).
+    assert t_interval([1.0, 2.0, 3.0]) == pytest.approx((2 - 2.48418, 2 + 2.48418), abs=1e-4)
+    # 90%: t(0.95, 4 dof) = 2.1318; mean 0, s = sqrt(2.5).
+    low, high = t_interval([-2.0, -1.0, 0.0, 1.0, 2.0], level=0.9)
+    assert (low, high) == pytest.approx(
+        (-2.1318 * math.sqrt(2.5 / 5), 2.1318 * math.sqrt(0.5)), 1e-4
+    )
+    assert t_interval([0.25, 0.25, 0.25]) == (0.25, 0.25)
+    assert all(math.isnan(x) for x in t_interval([0.3]))
+
+
+def test_null_exclusion_rate_t_is_calibrated_and_bootstrap_is_not():
+    # Two identical methods: a 95% interval should call a difference about 5% of the time.
+    t_rate = null_exclusion_rate(t_interval, n=3, trials=4000, seed=1)
+    assert 0.04 < t_rate < 0.06, t_rate
+    boot = null_exclusion_rate(lambda d: bootstrap_ci(d, n_resamples=1000), n=3, trials=2000)
+    assert boot > 0.2, boot  # the range of 3 values excludes 0 with probability 1/4
+    assert null_exclusion_rate(t_interval, n=3, trials=500, seed=1) == null_exclusion_rate(
+        t_interval, n=3, trials=500, seed=1
+    )
 
 
 def test_one_shared_seed_gives_no_verdict(tmp_path):
