@@ -427,7 +427,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
     from ria_core.report import format_report, write_curves
 
     try:
-        text = format_report(args.folder)
+        text = format_report(args.folder, interval=args.interval)
     except ValueError as err:
         raise SystemExit(f"error: {err}") from None
     print(text)
@@ -749,6 +749,13 @@ def build_parser() -> argparse.ArgumentParser:
         "folder",
         type=_results_folder,
         help="results folder of `ria sweep` (ENV/METHOD/seedN/ runs)",
+    )
+    p.add_argument(
+        "--interval",
+        choices=["t", "bootstrap"],
+        default="t",
+        help="the paired comparisons' 95%% interval: Student's t (default) or the percentile "
+        "bootstrap (too narrow at a few seeds)",
     )
     p.set_defaults(func=_cmd_report)
     return parser

@@ -383,7 +383,7 @@ def _comparisons_text(table: pd.DataFrame) -> str:
     return readable.to_string(index=False)
 
 
-def _family_report(df: pd.DataFrame, env: str) -> str:
+def _family_report(df: pd.DataFrame, env: str, interval: Literal["t", "bootstrap"]) -> str:
     sub = _family(df, env)
     scales = ", ".join(sorted(map(str, sub["scale"].unique())))
     runs = f"{len(sub)} run" + ("s" if len(sub) != 1 else "")
@@ -417,16 +417,21 @@ def _family_report(df: pd.DataFrame, env: str) -> str:
         + as_text(prediction_table(df, env), ".3g").to_string()
     )
 
-    comparisons = paired_comparisons(df, env)
+    comparisons = paired_comparisons(df, env, interval=interval)
+    how = (
+        "Student-t interval (mean ± t * s / sqrt(n), n - 1 degrees of freedom, over the "
+        "per-seed differences)"
+        if interval == "t"
+        else "percentile bootstrap interval (10,000 resamples of the per-seed differences, "
+        "seed 0; too narrow at a few seeds: it calls a difference between two identical "
+        "methods far more often than 5% of the time)"
+    )
     parts.append(
         _note(
-            "Paired comparisons: method - baseline per shared seed, the mean and its 95% "
-            "Student-t interval (mean ± t * s / sqrt(n), n - 1 degrees of freedom, over the "
-            "per-seed differences). ARI: higher is better; prediction error: lower is better. "
-            "Verdict: 'agrees'/'contradicts' where the paper ranks the method first, else which "
-            "is better; 'undecided' when the interval contains 0. Not a percentile bootstrap: "
-            "at a few seeds it is too narrow and calls a difference between two identical "
-            "methods far more often than 5% of the time (chapter 8 of the book measures it)."
+            f"Paired comparisons: method - baseline per shared seed, the mean and its 95% {how}. "
+            "ARI: higher is better; prediction error: lower is better. Verdict: "
+            "'agrees'/'contradicts' where the paper ranks the method first, else which is "
+            "better; 'undecided' when the interval contains 0."
         )
         + "\n"
         + (
@@ -438,9 +443,10 @@ def _family_report(df: pd.DataFrame, env: str) -> str:
     return "\n\n".join(parts)
 
 
-def format_report(folder: str | Path) -> str:
+def format_report(folder: str | Path, interval: Literal["t", "bootstrap"] = "t") -> str:
     """The text of ``ria report FOLDER``: per family, the clustering tables (training, test,
-    pooled settings), the prediction-error table and the paired comparisons.
+    pooled settings), the prediction-error table and the paired comparisons (with ``interval``
+    intervals, see :func:`paired_comparisons`).
 
     ValueError naming the folder when it holds no ``ENV/METHOD/seedN/metrics.json`` run.
     """
@@ -450,5 +456,5 @@ def format_report(folder: str | Path) -> str:
             f"no runs in {folder}: expected ENV/METHOD/seedN/metrics.json (a `ria sweep` output)"
         )
     parts = [f"{len(df)} runs in {folder}"]
-    parts += [_family_report(df, env) for env in sorted(df["env"].unique())]
+    parts += [_family_report(df, env, interval) for env in sorted(df["env"].unique())]
     return "\n\n\n".join(parts)

@@ -280,6 +280,9 @@ def test_cli_report_prints_tables_and_writes_curves(tmp_path, capsys):
         "(no compared pair has both its methods here)",
     ):
         assert text in out
+    assert "Student-t interval" in " ".join(out.split())  # the notes are wrapped
+    assert main(["report", str(tmp_path), "--interval", "bootstrap"]) == 0
+    assert "percentile bootstrap interval" in " ".join(capsys.readouterr().out.split())
     curves = tmp_path / "pendulum" / "curves.png"
     assert curves.stat().st_size > 0
     assert f"wrote {curves}" in out
