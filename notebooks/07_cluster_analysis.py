@@ -467,7 +467,7 @@ assert table.loc[ria_name, ("ari", "ours")] < table.loc[ria_name, ("ari", "paper
 # the alternative).
 #
 # Chapter 8 answers the question with the stored **study**: the same analysis on models
-# trained until their learning curves are flat, 3-5 seeds per pendulum method, with intervals. Its
+# trained until their learning curves are flat, 5-10 seeds per pendulum method, with intervals. Its
 # pooled, train-only and test-only scores for `ria`, read from the stored runs:
 
 # %%
@@ -483,7 +483,7 @@ for split in ("train", "test", "both"):
 
 # %% tags=["remove-cell"]
 _seeds = study[study["env"] == "pendulum"].groupby("method")["seed"].nunique()
-assert _seeds.between(3, 5).all(), _seeds
+assert _seeds.between(5, 10).all(), _seeds
 
 # %% [markdown]
 # Pooling the training settings with the far-out test settings costs a lot of ARI: k-means

@@ -36,7 +36,7 @@
 #
 # - `results/study/` and `results/study_m1/`: the **study** (`--scale study`): the paper's
 #   networks, losses, $\beta$, batch and future segment ($M = 5$), 3,000 gradient steps on
-#   random-action data, no planner, so no returns; 3-5 seeds per method on
+#   random-action data, no planner, so no returns; 5-10 seeds per method on
 #   the pendulum, fewer on the MuJoCo families (the counts are printed below). Made by
 #   `results/study.sh` (a list of `ria sweep` commands; the training time it took is printed
 #   below) and read by `ria report results/study`.
@@ -67,12 +67,14 @@ from ria_core import (
     Config,
     Pair,
     as_text,
+    bootstrap_ci,
     cached_run,
     check,
     get_family,
     load_contexts,
     load_results,
     mean_std_table,
+    null_exclusion_rate,
     paired_comparisons,
     paired_difference,
     paper,
@@ -82,6 +84,7 @@ from ria_core import (
     prediction_table,
     solutions_enabled,
     study_clustering_table,
+    t_interval,
     with_paper,
 )
 
@@ -101,7 +104,7 @@ print(f"training time of the stored study runs: {hours:.1f} hours in all")
 
 # %% tags=["remove-cell"]
 _seeds = study.groupby(["env", "method"])["seed"].nunique()
-assert _seeds["pendulum"].between(3, 5).all(), _seeds["pendulum"]
+assert _seeds["pendulum"].between(5, 10).all(), _seeds["pendulum"]
 for _env in set(study["env"]) - {"pendulum"}:
     assert _seeds[_env].max() < _seeds["pendulum"].min(), _env  # fewer seeds on MuJoCo
     assert _seeds[_env].size < _seeds["pendulum"].size, _env  # and fewer methods
@@ -187,12 +190,46 @@ display(as_text(prediction_table(study, "pendulum"), fmt=".2e"))
 #
 # Runs with the same seed share their data and initial draws, so each pair of methods is
 # compared seed by seed: the mean of the per-seed differences (first method minus second)
-# and its 95% percentile bootstrap interval over seeds. For ARI higher is better, for errors
-# lower. Where the paper ranks the pair (RIA above its no-intervention ablation, CaDM and
-# TMCL), the verdict says whether our interval *agrees*, *contradicts* or leaves it
-# *undecided* (the interval contains 0); for our own pairs it says which is better. With 3 to
-# 5 seeds the interval is coarse (with 3 it is just the range of the differences): read an
-# "undecided" as "not shown at this many seeds", not as "equal".
+# and its 95% Student-t interval, $\bar d \pm t_{0.975,\,n-1}\, s / \sqrt n$ over the $n$
+# shared seeds. For ARI higher is better, for errors lower. Where the paper ranks the pair
+# (RIA above its no-intervention ablation, CaDM and TMCL), the verdict says whether our
+# interval *agrees*, *contradicts* or leaves it *undecided* (the interval contains 0); for our
+# own pairs it says which is better. Read an "undecided" as "not shown at this many seeds",
+# not as "equal".
+#
+# Why Student's t and not a bootstrap interval (which the first versions of this chapter
+# used): with few seeds a percentile bootstrap interval is too narrow. At 3 seeds it is just
+# the range of the differences, which excludes 0 whenever all three share a sign: one time in
+# four when the two methods are the same. The cell below simulates two identical methods
+# (standard-normal per-seed differences) and counts how often each 95% interval calls a
+# difference, which should be 5% of the time:
+
+# %%
+calibration = pd.DataFrame(
+    {
+        n: {
+            "Student t": null_exclusion_rate(t_interval, n, trials=2000),
+            "percentile bootstrap": null_exclusion_rate(
+                lambda d: bootstrap_ci(d, n_resamples=2000), n, trials=2000
+            ),
+        }
+        for n in (3, 5, 10)
+    }
+).T.rename_axis("seeds")
+display(calibration.round(3))
+
+# %% [markdown]
+# Student's t stays near 5% at every seed count; the bootstrap calls a difference between
+# identical methods far more often, the more so the fewer the seeds: nearly twice as often
+# as t at 10 seeds, about five times at 3. So the verdicts below use t
+# (`paired_comparisons(..., interval="bootstrap")` gives the other).
+
+# %% tags=["remove-cell"]
+_ratio = calibration["percentile bootstrap"] / calibration["Student t"]
+assert calibration["Student t"].between(0.03, 0.075).all(), calibration
+assert calibration["percentile bootstrap"].is_monotonic_decreasing, calibration
+assert 1.4 < _ratio[10] < 2.5 and 3.5 < _ratio[3] < 7, _ratio
+assert calibration.loc[3, "percentile bootstrap"] > 0.2, calibration
 
 # %%
 comparisons = paired_comparisons(study, "pendulum")
@@ -319,6 +356,53 @@ for env in other_families:
         assert (sub["pred_error_test"] > 1000 * sub["pred_error_train"]).any()
 
 # %% [markdown]
+# What else the two families show, over every stored run of each (the ranges are printed
+# below):
+#
+# - On **Cripple HalfCheetah** every method clusters the four training settings (which leg
+#   joint is crippled) almost perfectly, and the two test settings (joints never crippled in
+#   training) hardly better than chance: the context names the dynamics it was trained on,
+#   but does not tell two new ones apart.
+# - On **HalfCheetah** the contexts cluster poorly for every method, even on the training
+#   settings, far below `ria` on the pendulum (its lowest training-settings ARI there is
+#   printed beside).
+
+# %%
+for env in other_families:
+    sub = study[study["env"] == env]
+    print(
+        f"{env}: training-settings ARI {sub['cluster_train_ari'].min():.3f} to "
+        f"{sub['cluster_train_ari'].max():.3f}, test-settings ARI "
+        f"{sub['cluster_test_ari'].min():.3f} to {sub['cluster_test_ari'].max():.3f} "
+        f"({len(sub)} runs)"
+    )
+pendulum_ria = study[(study["env"] == "pendulum") & (study["method"] == "ria")]
+print(
+    f"pendulum, ria: training-settings ARI at least {pendulum_ria['cluster_train_ari'].min():.3f}"
+)
+central = pd.concat(
+    [
+        t[(t["method"] == "ria") & (t["baseline"] == "no_intervention")]
+        for t in family_comparisons.values()
+    ]
+)
+counts = central["verdict"].value_counts()
+print(
+    f"ria vs no_intervention on these families ({int(central['n_seeds'].max())} seeds at most): "
+    + ", ".join(f"{v}: {n}" for v, n in counts.items())
+    + f" of {len(central)} comparisons"
+)
+
+# %% tags=["remove-cell"]
+if "cripple_halfcheetah" in other_families:
+    _c = study[study["env"] == "cripple_halfcheetah"]
+    assert _c["cluster_train_ari"].min() > 0.95 and _c["cluster_test_ari"].max() < 0.15, _c
+if "halfcheetah" in other_families:
+    _h = study[study["env"] == "halfcheetah"]
+    assert _h["cluster_train_ari"].max() < 0.45, _h["cluster_train_ari"]
+    assert _h["cluster_train_ari"].max() < pendulum_ria["cluster_train_ari"].min() - 0.2
+
+# %% [markdown]
 # ### What each term does: the ablations
 #
 # If RIA's ordering does not reproduce, which term of the loss does what? Three switches,
@@ -408,35 +492,87 @@ assert min(panel_ari[("ria", "M = 5")], panel_ari[("no_intervention", "M = 5")])
 # %% [markdown]
 # ### What the study says
 #
-# The tables above, read together (each claim below is checked by a hidden assertion on the
-# stored runs, so it cannot drift from them):
+# The tables above, read together. Each claim below is checked by a hidden assertion on the
+# stored runs, so it cannot drift from them; the numbers behind them follow in a generated
+# list (mean difference of the first method minus the second, its 95% t interval, the seeds).
 #
 # - **Trained until their curves are flat, the contexts do cluster by environment**, for
 #   every method: `ria`'s training-settings ARI is far above what the short book-scale runs
 #   reached, yet well below the paper's 0.937.
-# - **Most of it comes from the future segment, not from the intervention.** With $M = 1$
-#   (each context predicts only its own next transition) the training-settings ARI drops for
-#   `ria` and collapses for `no_intervention`; with $M = 5$ the two are close.
-# - **The intervention helps where the context can carry redundant information.** At
-#   $M = 1$, `ria` clusters the training settings better than `no_intervention` and predicts
-#   better, on every seed. At $M = 5$ the lead on clustering the training settings shrinks to
-#   a few hundredths of ARI (the interval excludes 0, but only just), the lead on the test
-#   settings is not shown, and the lower prediction errors remain, on every seed.
-# - **The dist loss** makes no measurable difference to the clustering, of the training
-#   settings, the test settings or both pooled (`ria` vs `ria_no_dist`, 5 seeds), and costs a
-#   little prediction error, train and test.
-# - **Against the baselines,** the paper's ranking of RIA above TMCL holds on the clustering
-#   of training and test settings and on both prediction errors; above CaDM it holds on the
-#   clustering of training and test settings, while on the prediction errors the two cannot
-#   be told apart (both intervals contain 0).
+# - **Most of the clustering comes from the future segment, not from the intervention.** With
+#   $M = 1$ (each context predicts only its own next transition) the training-settings ARI
+#   drops for both methods: by about a tenth for `ria` and by half for `no_intervention`.
+# - **Without the future segment, the intervention makes the difference.** At $M = 1$, `ria`
+#   clusters the training settings far better than `no_intervention`, on every seed, and
+#   predicts better, train and test.
+# - **With it (the paper's $M = 5$), RIA's lead on clustering is not shown.** With 10 seeds no
+#   ARI interval of `ria` against `no_intervention` excludes 0: training, test or pooled
+#   settings. The lower test prediction error remains, with an interval that only just
+#   excludes 0. The paper's central claim, that the intervention makes the contexts cluster
+#   by environment, holds here only for a model that is not also trained to predict several
+#   steps ahead.
+# - **The dist loss** makes no measurable difference to the clustering (`ria` vs
+#   `ria_no_dist`, 5 seeds: no ARI interval excludes 0) and costs a little test prediction
+#   error.
 # - **The pooled clustering,** which mixes training settings with far-out test settings,
 #   orders nothing: no ranking of the paper is shown there.
 # - **The symmetric head**, although it is the only head that can express similarity (causes
-#   below), does not change `ria`'s clustering of the training settings or the pooled one
-#   measurably at this many seeds; it lifts the test-settings ARI by less than a hundredth
-#   (an interval that only just excludes 0) and costs a little prediction error, train and
-#   test. The encoder learns to cluster from the prediction loss over the future segment,
-#   not from the head.
+#   below), does not change `ria`'s clustering measurably at 5 seeds (no ARI interval excludes
+#   0) and costs a little training prediction error. The encoder learns to cluster from the
+#   prediction loss over the future segment, not from the head.
+# - **Against the baselines** the verdicts are generated, in the line after the list.
+
+
+# %%
+def finding(method, baseline, metric, table):
+    """One comparison in words: mean difference, 95% interval, seeds, verdict."""
+    row = comparison(method, baseline, metric, table)
+    return (
+        f"{METRIC_NAMES[metric]} {row['mean_diff']:+.3g} [{row['ci_low']:+.3g}, "
+        f"{row['ci_high']:+.3g}], {row['n_seeds']} seeds: *{row['verdict']}*"
+    )
+
+
+KEY_PAIRS = {
+    "`ria` - `no_intervention`, M = 5": ("ria", "no_intervention", comparisons),
+    "`ria` - `no_intervention`, M = 1": ("ria_m1", "no_intervention_m1", ablations),
+    "`ria`, M = 5 - M = 1": ("ria", "ria_m1", ablations),
+    "`no_intervention`, M = 5 - M = 1": ("no_intervention", "no_intervention_m1", ablations),
+    "`ria` - `ria_no_dist`": ("ria", "ria_no_dist", ablations),
+    "`ria_symmetric` - `ria`": ("ria_symmetric", "ria", ablations),
+    "`ria` - `cadm`": ("ria", "cadm", comparisons),
+    "`ria` - `tmcl`": ("ria", "tmcl", comparisons),
+}
+KEY_METRICS = ("ari_train", "ari_test", "ari_both", "pred_error_test", "pred_error_train")
+key_lines = [
+    f"- {title}: " + "; ".join(finding(m, b, metric, t) for metric in KEY_METRICS)
+    for title, (m, b, t) in KEY_PAIRS.items()
+]
+
+
+def baseline_sentence(baseline):
+    """Where the paper's ranking of ria above ``baseline`` holds, and where it is not shown."""
+    rows = ranked[ranked["baseline"] == baseline]
+    holds = [METRIC_NAMES[m] for m in rows.loc[rows["verdict"] == "agrees", "metric"]]
+    against = [METRIC_NAMES[m] for m in rows.loc[rows["verdict"] == "contradicts", "metric"]]
+    open_ = [METRIC_NAMES[m] for m in rows.loc[rows["verdict"] == "undecided", "metric"]]
+    n = int(rows["n_seeds"].max())
+    parts = [f"above `{baseline}` ({n} seeds) it holds on " + (", ".join(holds) or "nothing")]
+    if against:
+        parts.append("is contradicted on " + ", ".join(against))
+    if open_:
+        parts.append("is not shown on " + ", ".join(open_))
+    return "; ".join(parts)
+
+
+display(
+    Markdown(
+        "\n".join(key_lines)
+        + "\n\n**Against the baselines**, the paper's ranking of RIA: "
+        + "; ".join(baseline_sentence(b) for b in ("cadm", "tmcl"))
+        + "."
+    )
+)
 
 # %% tags=["remove-cell"]
 book_train_ari = mean_of(df, "ria", "cluster_train_ari")
@@ -451,37 +587,36 @@ def verdict_of(method, baseline, metric, table=ablations):
     return comparison(method, baseline, metric, table)["verdict"]
 
 
+# The future segment: both methods cluster better with it, no_intervention far more so.
 assert verdict_of("ria", "ria_m1", "ari_train") == "first better"
 assert verdict_of("no_intervention", "no_intervention_m1", "ari_train") == "first better"
 drop_ria = comparison("ria", "ria_m1", "ari_train", ablations)["mean_diff"]
 drop_none = comparison("no_intervention", "no_intervention_m1", "ari_train", ablations)["mean_diff"]
-assert drop_none > drop_ria > 0.1, (drop_ria, drop_none)
-for metric in ("ari_train", "pred_error_test", "pred_error_train"):
+assert 0.05 < drop_ria < 0.2 and 0.4 < drop_none < 0.6, (drop_ria, drop_none)
+# Without it, the intervention wins on training-settings clustering (every seed) and errors.
+m1_lead = comparison("ria_m1", "no_intervention_m1", "ari_train", ablations)
+assert m1_lead["verdict"] == "first better" and min(m1_lead["differences"]) > 0.1, m1_lead
+assert m1_lead["mean_diff"] > 0.3, m1_lead
+for metric in ("pred_error_test", "pred_error_train"):
     assert verdict_of("ria_m1", "no_intervention_m1", metric) == "first better", metric
-lead = comparison("ria", "no_intervention", "ari_train")
-assert lead["verdict"] == "agrees" and lead["mean_diff"] < 0.1 and lead["ci_low"] < 0.02, lead
-assert comparison("ria", "no_intervention", "ari_test")["verdict"] == "undecided"
-for metric in ("pred_error_test", "pred_error_train"):
-    assert comparison("ria", "no_intervention", metric)["verdict"] == "agrees", metric
-    assert max(comparison("ria", "no_intervention", metric)["differences"]) < 0, metric
-for metric in ("ari_train", "ari_test", "pred_error_test", "pred_error_train"):
-    assert comparison("ria", "tmcl", metric)["verdict"] == "agrees", metric
-for metric in ("ari_train", "ari_test"):
-    assert comparison("ria", "cadm", metric)["verdict"] == "agrees", metric
-for metric in ("pred_error_test", "pred_error_train"):
-    assert comparison("ria", "cadm", metric)["verdict"] == "undecided", metric
-assert (ranked.loc[ranked["metric"] == "ari_both", "verdict"] != "agrees").all()
-for metric in ("ari_train", "ari_both"):
-    assert comparison("ria_symmetric", "ria", metric)["verdict"] == "undecided", metric
-sym_test = comparison("ria_symmetric", "ria", "ari_test")
-assert sym_test["verdict"] == "first better" and 0 < sym_test["mean_diff"] < 0.01, sym_test
-assert sym_test["ci_low"] < 0.005, sym_test
-for metric in ("pred_error_test", "pred_error_train"):
-    assert comparison("ria_symmetric", "ria", metric)["verdict"] == "second better", metric
+# With it, no ARI lead; the test-error lead only just.
+lead = comparisons[
+    (comparisons["method"] == "ria") & (comparisons["baseline"] == "no_intervention")
+]
+assert (lead["n_seeds"] == 10).all(), lead
+for metric in ("ari_train", "ari_test", "ari_both"):
+    assert comparison("ria", "no_intervention", metric)["verdict"] == "undecided", metric
+test_lead = comparison("ria", "no_intervention", "pred_error_test")
+assert test_lead["verdict"] == "agrees", test_lead
+assert test_lead["ci_high"] > test_lead["mean_diff"] / 20, test_lead  # only just below 0
+# The dist loss and the symmetric head.
 for metric in ("ari_train", "ari_test", "ari_both"):
     assert verdict_of("ria", "ria_no_dist", metric) == "undecided", metric
-for metric in ("pred_error_test", "pred_error_train"):
-    assert verdict_of("ria", "ria_no_dist", metric) == "second better", metric
+    assert verdict_of("ria_symmetric", "ria", metric) == "undecided", metric
+assert verdict_of("ria", "ria_no_dist", "pred_error_test") == "second better"
+assert verdict_of("ria_symmetric", "ria", "pred_error_train") == "second better"
+# The pooled clustering shows no ranking of the paper.
+assert (ranked.loc[ranked["metric"] == "ari_both", "verdict"] != "agrees").all()
 
 # %% [markdown]
 # ## Why the book-scale runs could not show it: four root causes
