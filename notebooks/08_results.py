@@ -37,7 +37,7 @@
 # - `results/study/` and `results/study_m1/`: the **study** (`--scale study`): the paper's
 #   networks, losses, $\beta$, batch and future segment ($M = 5$), 3,000 gradient steps on
 #   random-action data, no planner, so no returns; 5-10 seeds per method on
-#   the pendulum, fewer on the MuJoCo families (the counts are printed below). Made by
+#   the pendulum, 1-5 on the MuJoCo families (the counts are printed below). Made by
 #   `results/study.sh` (a list of `ria sweep` commands; the training time it took is printed
 #   below) and read by `ria report results/study`.
 # - `results/book/`: an older sweep at the former book scale (770 gradient steps, one-step
@@ -106,7 +106,7 @@ print(f"training time of the stored study runs: {hours:.1f} hours in all")
 _seeds = study.groupby(["env", "method"])["seed"].nunique()
 assert _seeds["pendulum"].between(5, 10).all(), _seeds["pendulum"]
 for _env in set(study["env"]) - {"pendulum"}:
-    assert _seeds[_env].max() < _seeds["pendulum"].min(), _env  # fewer seeds on MuJoCo
+    assert _seeds[_env].between(1, 5).all(), _env  # fewer seeds on MuJoCo
     assert _seeds[_env].size < _seeds["pendulum"].size, _env  # and fewer methods
 # results/book: the former book preset, 770 gradient steps with one-step targets (M = 1).
 _book_cfg = Config.from_dict(
@@ -284,7 +284,8 @@ def verdict_sentences(table):
             if names:
                 parts.append(f"*{verdict}* on {', '.join(names)}")
         n = int(rows["n_seeds"].max())
-        lines.append(f"- `{method}` vs `{baseline}` ({n} seeds): " + "; ".join(parts) + ".")
+        seeds = f"{n} seed" + ("s" if n != 1 else "")
+        lines.append(f"- `{method}` vs `{baseline}` ({seeds}): " + "; ".join(parts) + ".")
     return "\n".join(lines)
 
 
@@ -557,12 +558,12 @@ def baseline_sentence(baseline):
     against = [METRIC_NAMES[m] for m in rows.loc[rows["verdict"] == "contradicts", "metric"]]
     open_ = [METRIC_NAMES[m] for m in rows.loc[rows["verdict"] == "undecided", "metric"]]
     n = int(rows["n_seeds"].max())
-    parts = [f"above `{baseline}` ({n} seeds) it holds on " + (", ".join(holds) or "nothing")]
+    parts = [f"holds on {', '.join(holds)}"] if holds else []
     if against:
         parts.append("is contradicted on " + ", ".join(against))
     if open_:
         parts.append("is not shown on " + ", ".join(open_))
-    return "; ".join(parts)
+    return f"above `{baseline}` ({n} seeds) it " + "; it ".join(parts)
 
 
 display(
