@@ -498,8 +498,9 @@ assert min(panel_ari[("ria", "M = 5")], panel_ari[("no_intervention", "M = 5")])
 # list (mean difference of the first method minus the second, its 95% t interval, the seeds).
 #
 # - **Trained until their curves are flat, the contexts do cluster by environment**, for
-#   every method: `ria`'s training-settings ARI is far above what the short book-scale runs
-#   reached, yet well below the paper's 0.937.
+#   every method: each method's mean training-settings ARI is at least 0.3 above what its short
+#   book-scale runs reached. `ria`'s is still well below the paper's 0.937, and the two
+#   baselines, CaDM and TMCL, cluster least.
 # - **Most of the clustering comes from the future segment, not from the intervention.** With
 #   $M = 1$ (each context predicts only its own next transition) the training-settings ARI
 #   drops for both methods: by about a tenth for `ria` and by half for `no_intervention`.
@@ -516,7 +517,7 @@ assert min(panel_ari[("ria", "M = 5")], panel_ari[("no_intervention", "M = 5")])
 #   `ria_no_dist`, 5 seeds: no ARI interval excludes 0) and costs a little test prediction
 #   error.
 # - **The pooled clustering,** which mixes training settings with far-out test settings,
-#   orders nothing: no ranking of the paper is shown there.
+#   separates RIA from TMCL only: against `no_intervention` and CaDM its intervals contain 0.
 # - **The symmetric head**, although it is the only head that can express similarity (causes
 #   below), does not change `ria`'s clustering measurably at 5 seeds (no ARI interval excludes
 #   0) and costs a little training prediction error. The encoder learns to cluster from the
@@ -581,7 +582,9 @@ study_train_ari = mean_of(study, "ria", "cluster_train_ari")
 assert study_train_ari > book_train_ari + 0.3, (book_train_ari, study_train_ari)
 assert study_train_ari < 0.937 - 0.1, study_train_ari
 for m in ("ria", "no_intervention", "true_label", "cadm", "tmcl"):
-    assert mean_of(study, m, "cluster_train_ari") > 0.5, m
+    assert mean_of(study, m, "cluster_train_ari") > mean_of(df, m, "cluster_train_ari") + 0.3, m
+_by_method = study[study["env"] == "pendulum"].groupby("method")["cluster_train_ari"].mean()
+assert set(_by_method.dropna().nsmallest(2).index) == {"cadm", "tmcl"}, _by_method
 
 
 def verdict_of(method, baseline, metric, table=ablations):
@@ -616,8 +619,9 @@ for metric in ("ari_train", "ari_test", "ari_both"):
     assert verdict_of("ria_symmetric", "ria", metric) == "undecided", metric
 assert verdict_of("ria", "ria_no_dist", "pred_error_test") == "second better"
 assert verdict_of("ria_symmetric", "ria", "pred_error_train") == "second better"
-# The pooled clustering shows no ranking of the paper.
-assert (ranked.loc[ranked["metric"] == "ari_both", "verdict"] != "agrees").all()
+# The pooled clustering ranks ria above tmcl only.
+_pooled = ranked[ranked["metric"] == "ari_both"].set_index("baseline")["verdict"]
+assert _pooled.to_dict() == {"no_intervention": "undecided", "cadm": "undecided", "tmcl": "agrees"}
 
 # %% [markdown]
 # ## Why the book-scale runs could not show it: four root causes

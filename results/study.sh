@@ -20,12 +20,23 @@ study --envs pendulum --methods ria,no_intervention --seeds 0,1,2 \
 study --envs pendulum --methods ria,no_intervention --seeds 3,4 --out results/study
 study --envs $FAMILIES --methods $CHEETAH --seeds 0 --out results/study
 study --envs halfcheetah --methods ria,no_intervention --seeds 1 --out results/study
-# ---- stored up to here (2026-12-16) except cripple_halfcheetah tmcl seed 0; of the lines
-# below, the two pendulum lines are stored (every pendulum method has seeds 0-4); the rest did
-# not fit the sessions' budgets ----
-study --envs cripple_halfcheetah --methods ria,no_intervention --seeds 1 --out results/study
-study --envs pendulum --methods ria_symmetric,cadm,tmcl --seeds 3,4 --out results/study
+# Seeds 3-4 of every other pendulum method.
 study --envs pendulum --methods $PENDULUM,ria_no_dist --seeds 3,4 --out results/study
-study --envs $FAMILIES --methods $CHEETAH --seeds 1,2 --out results/study
 study --envs pendulum --methods ria,no_intervention --seeds 3,4 \
     --out results/study_m1 --set future_length=1
+# More seeds of the central pair, where one seed's noise decides most verdicts.
+study --envs cripple_halfcheetah,halfcheetah --methods ria,no_intervention --seeds 1,2 \
+    --out results/study
+study --envs halfcheetah --methods ria_symmetric,cadm --seeds 1,2 --out results/study
+study --envs pendulum --methods ria,no_intervention --seeds 5,6,7,8,9 --out results/study
+study --envs pendulum --methods ria,no_intervention --seeds 5,6,7,8,9 \
+    --out results/study_m1 --set future_length=1
+study --envs halfcheetah,cripple_halfcheetah --methods ria,no_intervention --seeds 3,4 \
+    --out results/study
+study --envs pendulum --methods cadm,tmcl --seeds 5,6,7,8,9 --out results/study
+# ---- stored up to here (2026-12-16), except cripple_halfcheetah tmcl seed 0; the lines
+# below did not fit the sessions' budgets (TMCL on the MuJoCo families takes 20-45 minutes
+# per run on 2 cores) ----
+study --envs cripple_halfcheetah --methods tmcl --seeds 0 --out results/study
+study --envs cripple_halfcheetah --methods ria_symmetric,cadm --seeds 1,2 --out results/study
+study --envs $FAMILIES --methods tmcl --seeds 1,2 --out results/study
