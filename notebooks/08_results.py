@@ -613,7 +613,9 @@ for metric in ("ari_train", "ari_test", "ari_both"):
 test_lead = comparison("ria", "no_intervention", "pred_error_test")
 assert test_lead["verdict"] == "agrees", test_lead
 assert test_lead["ci_high"] > test_lead["mean_diff"] / 20, test_lead  # only just below 0
-# The dist loss and the symmetric head.
+# The dist loss and the symmetric head, at the 5 seeds the text names.
+for pair in (("ria", "ria_no_dist"), ("ria_symmetric", "ria")):
+    assert comparison(*pair, "ari_train", ablations)["n_seeds"] == 5, pair
 for metric in ("ari_train", "ari_test", "ari_both"):
     assert verdict_of("ria", "ria_no_dist", metric) == "undecided", metric
     assert verdict_of("ria_symmetric", "ria", metric) == "undecided", metric
