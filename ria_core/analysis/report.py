@@ -84,8 +84,28 @@ def anchor_label(contexts: Contexts) -> int:
     return int(contexts.labels[train][np.argmin(dist)])
 
 
-def context_report(result, contexts: Contexts, seed: int = 0) -> dict[str, Any]:
-    """Every score of the analysis, for contexts collected from ``result``'s model."""
+def pair_matrices(
+    result, Z: np.ndarray, seed: int = 0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """``(d, w, scores)`` of contexts ``Z [N, dz]``, each ``[N, N]``: the ACDE distances
+    (:func:`context_distances`), their similarity weights, and the relational head's scores
+    (None without a head)."""
+    d = context_distances(result, Z, seed=seed)
+    w = similarity_weights(torch.as_tensor(d, device="cpu")).cpu().numpy()
+    return d, w, head_scores(result, Z)
+
+
+def context_report(
+    result,
+    contexts: Contexts,
+    seed: int = 0,
+    pairs: tuple[np.ndarray, np.ndarray, np.ndarray | None] | None = None,
+) -> dict[str, Any]:
+    """Every score of the analysis, for contexts collected from ``result``'s model.
+
+    ``pairs`` is :func:`pair_matrices` of the same contexts and seed, when the caller has it
+    already (the ACDE matrix is the costly part); by default it is computed here.
+    """
     Z, labels, params = contexts
     train, test = ~contexts.is_test, contexts.is_test
     out: dict[str, Any] = {"n_contexts": len(Z), "settings": contexts.names}
@@ -95,16 +115,13 @@ def context_report(result, contexts: Contexts, seed: int = 0) -> dict[str, Any]:
     if test.any() and len(np.unique(labels[test])) > 1:
         out["clustering"]["test"] = cluster_scores(Z[test], labels[test], seed)
     out["probe_r2"] = probe_r2(Z, params, contexts.param_names, groups=contexts.traj_ids, seed=seed)
-    d = context_distances(result, Z, seed=seed)
+    d, w, scores = pairs if pairs is not None else pair_matrices(result, Z, seed)
     # Log distances suit scale parameters (mass, length); a family with a zero-valued parameter
     # (cripple_halfcheetah's joint index) is compared unlogged.
     out["acde_param_spearman"] = distance_rank_correlation(d, params, log=bool((params > 0).all()))
     out["variance"] = variance_decomposition(Z, labels, contexts.traj_ids)
     same_env = labels[:, None] == labels[None, :]
-    out["w_auroc"] = pair_auroc(
-        similarity_weights(torch.as_tensor(d, device="cpu")).cpu().numpy(), same_env
-    )
-    scores = head_scores(result, Z)
+    out["w_auroc"] = pair_auroc(w, same_env)
     out["head_auroc"] = None if scores is None else pair_auroc(scores, same_env)
     return out
 
@@ -121,7 +138,9 @@ def analyse_run(
     contexts = collect_contexts(
         result, "both", episodes_per_setting=episodes_per_setting, seed=seed
     )
-    report = context_report(result, contexts, seed=seed)
+    Z, labels, _ = contexts
+    pairs = pair_matrices(result, Z, seed)
+    report = context_report(result, contexts, seed=seed, pairs=pairs)
     report["method"] = result.config.method
     report["env"] = result.config.env
 
@@ -134,7 +153,6 @@ def analyse_run(
     # analyses of a stored run need no checkpoint.
     with atomic_write(out_dir / "contexts.npz", "wb") as fh:
         save_contexts(contexts, fh)
-    Z, labels, _ = contexts
     for method in ("pca", "tsne"):
         fig = plot_embedding(
             Z,
@@ -147,8 +165,7 @@ def analyse_run(
         )
         save(fig, f"{method}.png")
     anchor = anchor_label(contexts)
-    d = context_distances(result, Z, seed=seed)
-    w = similarity_weights(torch.as_tensor(d, device="cpu")).cpu().numpy()
+    _, w, scores = pairs
     first = int(np.flatnonzero(labels == anchor)[0])
     keep = np.arange(len(Z)) != first
     fig = plot_similarity_boxes(
@@ -159,7 +176,6 @@ def analyse_run(
         title=f"{result.config.method}: similarity w to an anchor ({contexts.names[anchor]})",
     )
     save(fig, "similarity.png")
-    scores = head_scores(result, Z)
     same_env = labels[:, None] == labels[None, :]
     fig = plot_pair_scores(
         w if scores is None else scores,
