@@ -163,9 +163,7 @@ def context_explorer(
         margin={"t": 80, "l": 60, "r": 20},
     )
     if frames[0] is not None:
-        lo, hi = frames[0]
-        fig.update_xaxes(range=[float(lo[0]), float(hi[0])])
-        fig.update_yaxes(range=[float(lo[1]), float(hi[1])])
+        fig.plotly_relayout(_ranges(frames[0]))  # the first method's view, as its menu entry
         fig.add_annotation(
             text="framed on the training settings: double-click to zoom out to every context",
             xref="paper",
