@@ -22,6 +22,7 @@ import time
 from pathlib import Path
 
 import torch
+from ria_step import synchronize
 
 from ria_core import Config
 from ria_core.envs import get_family
@@ -62,8 +63,7 @@ def main() -> None:
             agent = make_agent(model, cfg, seed=0)
             # Warm-up: first calls allocate buffers and pick kernels.
             collect("pendulum", "train", 1, agent, seed=0, max_steps=1)
-            if args.device.startswith("cuda"):
-                torch.cuda.synchronize()
+            synchronize(args.device)
             start = time.perf_counter()
             collect(
                 "pendulum",
@@ -74,8 +74,7 @@ def main() -> None:
                 batch_size=batch_size,
                 max_steps=steps,
             )
-            if args.device.startswith("cuda"):
-                torch.cuda.synchronize()
+            synchronize(args.device)
             times[name].append(time.perf_counter() - start)
     rows = [
         {
