@@ -96,7 +96,10 @@ def sync_pair(py_path: Path, source: Literal["py", "ipynb"] | None = None) -> st
         return None
     from_ipynb = nbformat.read(ipynb_path, as_version=4)
     py_cells, ipynb_cells = _cells(from_py), _cells(from_ipynb)
-    if py_cells != ipynb_cells and source is None:
+    if py_cells == ipynb_cells:
+        strip_outputs(ipynb_path)
+        return None
+    if source is None:
         committed_py = _committed_cells(py_path, "py:percent")
         committed_ipynb = _committed_cells(ipynb_path, "ipynb")
         py_edited, ipynb_edited = py_cells != committed_py, ipynb_cells != committed_ipynb
@@ -111,11 +114,11 @@ def sync_pair(py_path: Path, source: Literal["py", "ipynb"] | None = None) -> st
                 "Choose the side to keep: `make sync FROM=py` or `make sync FROM=ipynb`"
             )
         source = "ipynb" if ipynb_edited else "py"
-    if py_cells != ipynb_cells and source == "py":
+    if source == "py":
         # Keep the notebook's metadata, take every cell's source from the .py.
         from_ipynb.cells = from_py.cells
         nbformat.write(from_ipynb, ipynb_path)
-    elif py_cells != ipynb_cells:
+    else:
         jupytext.write(from_ipynb, py_path, fmt="py:percent")
     strip_outputs(ipynb_path)
     return None
