@@ -522,7 +522,7 @@ assert min(panel_ari[("ria", "M = 5")], panel_ari[("no_intervention", "M = 5")])
 #   below), does not change `ria`'s clustering measurably at 5 seeds (no ARI interval excludes
 #   0) and costs a little training prediction error. The encoder learns to cluster from the
 #   prediction loss over the future segment, not from the head.
-# - **Against the baselines** the verdicts are generated, in the line after the list.
+# - **Against the baselines** the verdicts are generated, in the lines after the list.
 
 
 # %%
@@ -552,27 +552,11 @@ key_lines = [
 ]
 
 
-def baseline_sentence(baseline):
-    """Where the paper's ranking of ria above ``baseline`` holds, and where it is not shown."""
-    rows = ranked[ranked["baseline"] == baseline]
-    holds = [METRIC_NAMES[m] for m in rows.loc[rows["verdict"] == "agrees", "metric"]]
-    against = [METRIC_NAMES[m] for m in rows.loc[rows["verdict"] == "contradicts", "metric"]]
-    open_ = [METRIC_NAMES[m] for m in rows.loc[rows["verdict"] == "undecided", "metric"]]
-    n = int(rows["n_seeds"].max())
-    parts = [f"holds on {', '.join(holds)}"] if holds else []
-    if against:
-        parts.append("is contradicted on " + ", ".join(against))
-    if open_:
-        parts.append("is not shown on " + ", ".join(open_))
-    return f"above `{baseline}` ({n} seeds) it " + "; it ".join(parts)
-
-
 display(
     Markdown(
         "\n".join(key_lines)
-        + "\n\n**Against the baselines**, the paper's ranking of RIA: "
-        + "; ".join(baseline_sentence(b) for b in ("cadm", "tmcl"))
-        + "."
+        + "\n\n**Against the baselines**, the paper's ranking of RIA:\n\n"
+        + verdict_sentences(ranked[ranked["baseline"].isin(["cadm", "tmcl"])])
     )
 )
 
