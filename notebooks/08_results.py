@@ -229,7 +229,7 @@ _ratio = calibration["percentile bootstrap"] / calibration["Student t"]
 assert calibration["Student t"].between(0.03, 0.075).all(), calibration
 assert calibration["percentile bootstrap"].is_monotonic_decreasing, calibration
 assert 1.4 < _ratio[10] < 2.5 and 3.5 < _ratio[3] < 7, _ratio
-assert calibration.loc[3, "percentile bootstrap"] > 0.2, calibration
+assert 0.2 < calibration.loc[3, "percentile bootstrap"] < 0.3, calibration  # one in four
 
 # %%
 comparisons = paired_comparisons(study, "pendulum")
