@@ -38,6 +38,7 @@ import torch
 from ria_step import PREDICTION_ONLY, synchronize, time_steps
 
 from ria_core import Config
+from ria_core.config import DEVICES
 from ria_core.data import TransitionDataset
 from ria_core.envs import get_family
 from ria_core.evaluation import pick_settings
@@ -100,7 +101,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=10, help="gradient steps timed per case")
     parser.add_argument("--plan-steps", type=int, default=2, help="real steps timed per case")
     parser.add_argument("--validate", action="store_true", help="also a real 2-iteration run")
-    parser.add_argument("--device", default="cpu", choices=["cpu", "cuda", "auto"])
+    parser.add_argument("--device", default="cpu", choices=DEVICES)
     parser.add_argument(
         "--scale",
         default="paper",
