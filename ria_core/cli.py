@@ -460,6 +460,12 @@ def _cmd_verify(args: argparse.Namespace) -> int:
     except (ValueError, FileNotFoundError) as err:
         raise SystemExit(f"error: {err}") from None
     print(text)
+    if args.record is not None:
+        from ria_core.files import write_json_atomic
+        from ria_core.verify import record
+
+        write_json_atomic(args.record, record(table, args.threads, args.rtol), default=float)
+        print(f"wrote {args.record}")
     return 0 if bool(table["same"].all()) else 1
 
 
@@ -849,6 +855,14 @@ def build_parser() -> argparse.ArgumentParser:
         type=_tolerance,
         default=0.0,
         help="relative difference a number may have and still count as reproduced (0: bit for bit)",
+    )
+    p.add_argument(
+        "--record",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="also write what was found (per run: figures reproduced, headline figures, the "
+        "processor and code) to this JSON file",
     )
     p.set_defaults(func=_cmd_verify)
     return parser

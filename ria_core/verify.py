@@ -11,7 +11,9 @@ that drift.
 
 from __future__ import annotations
 
+import datetime
 import math
+import platform
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -108,6 +110,49 @@ def compare(stored: dict[str, Any], rerun: dict[str, Any], rtol: float = 0.0) ->
             same = old == new
         rows.append({"figure": key, "stored": old, "rerun": new, "rel_diff": rel, "same": same})
     return pd.DataFrame(rows, columns=["figure", "stored", "rerun", "rel_diff", "same"])
+
+
+def processor() -> str:
+    """The CPU's model name (``lscpu``'s, from ``/proc/cpuinfo`` on Linux), else what
+    :func:`platform.processor` says: float results are bit-identical only on one kind."""
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.exists():
+        for line in cpuinfo.read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    return platform.processor() or platform.machine() or "unknown"
+
+
+def record(table: pd.DataFrame, threads: int | None, rtol: float) -> dict[str, Any]:
+    """What a :func:`verify` found, as a JSON-able record (``ria verify --record FILE``): for
+    each rerun run the figures compared, how many came back, the largest relative difference
+    and the :data:`HEADLINE` figures stored and rerun; and the code, processor and threads of
+    the rerun, so that a book can quote it and say where it was measured."""
+    from ria_core.runs import code_version
+
+    runs = []
+    for name, sub in table.groupby("run", sort=True):
+        head = sub[sub["figure"].isin(HEADLINE)]
+        runs.append(
+            {
+                "run": name,
+                "figures": len(sub),
+                "same": int(sub["same"].sum()),
+                "largest_rel_diff": float(np.nan_to_num(sub["rel_diff"].max())),
+                "headline": {
+                    r["figure"]: {"stored": r["stored"], "rerun": r["rerun"]}
+                    for _, r in head.iterrows()
+                },
+            }
+        )
+    return {
+        "code_version": code_version(),
+        "processor": processor(),
+        "threads": threads,
+        "rtol": rtol,
+        "date": datetime.date.today().isoformat(),
+        "runs": runs,
+    }
 
 
 def _is_number(x: Any) -> bool:

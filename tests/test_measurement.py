@@ -206,9 +206,17 @@ def test_verify_reproduces_a_stored_run_and_catches_a_changed_one(tmp_path, caps
     stored = json.loads(metrics.read_text())
     stored["prediction_error"]["test"] *= 1.5
     metrics.write_text(json.dumps(stored))
-    assert main(["verify", str(out), "--sample", "1"]) == 1
+    record = tmp_path / "verify.json"
+    assert main(["verify", str(out), "--sample", "1", "--record", str(record)]) == 1
     text = capsys.readouterr().out
     assert "metrics.json:prediction_error.test" in text and "differs by" in text
+    found = json.loads(record.read_text())
+    (run,) = found["runs"]
+    assert run["run"] == "pendulum/ria/seed0" and run["same"] == run["figures"] - 1
+    assert run["largest_rel_diff"] == pytest.approx(1 / 3)  # the stored figure was 1.5x
+    changed = run["headline"]["metrics.json:prediction_error.test"]
+    assert changed["stored"] == pytest.approx(1.5 * changed["rerun"])
+    assert found["threads"] is None and found["processor"]
 
 
 def test_a_verdict_that_rides_on_the_last_point_is_fragile(tmp_path):
