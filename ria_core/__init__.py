@@ -42,6 +42,7 @@ PUBLIC: dict[str, tuple[str, str]] = {
     "pair_masks": ("ria_core.analysis", "pair_masks"),
     "plot_acde_blocks": ("ria_core.analysis", "plot_acde_blocks"),
     "plot_cost_curves": ("ria_core.analysis", "plot_cost_curves"),
+    "plot_planner_budget": ("ria_core.analysis", "plot_planner_budget"),
     "plot_distance_to_similarity": ("ria_core.analysis", "plot_distance_to_similarity"),
     "plot_embedding": ("ria_core.analysis", "plot_embedding"),
     "plot_embedding_grid": ("ria_core.analysis", "plot_embedding_grid"),

@@ -25,6 +25,7 @@ from .plots import (
     plot_embedding,
     plot_embedding_grid,
     plot_pair_scores,
+    plot_planner_budget,
     plot_scores_bar,
     plot_similarity_boxes,
     plot_state_effect,
@@ -84,4 +85,5 @@ __all__ = [
     "plot_distance_to_similarity",
     "plot_state_effect",
     "plot_subsample_errors",
+    "plot_planner_budget",
 ]

@@ -911,3 +911,93 @@ def plot_distance_to_similarity(
     right.set(xlabel=rf"$w$ ($\beta$ = {beta})", ylabel="density", title="similarity by pair")
     right.legend(fontsize=8)
     return fig
+
+
+# --- figure of chapter 6: how big a planner ------------------------------------------------------
+
+BUDGET_SPLIT_COLOURS: dict[str, str] = {"train": "#1f77b4", "test": "#d62728"}
+"""Colour of each split in :func:`plot_planner_budget`."""
+
+
+def plot_planner_budget(
+    result: Mapping,
+    cost: str = "model_cpu_s_per_env_step",
+    ax: Axes | None = None,
+    title: str | None = None,
+) -> Figure:
+    """Oracle MPC return against the planner's cost, one point per budget and split.
+
+    Args:
+        result: the JSON of ``bench/planner_budget.py`` (``bench/results/planner_budget.json``):
+            its ``budgets`` (each with ``name``, ``returns[split]["mean"]`` and the cost
+            figures), ``paper_budget``, ``chosen`` and ``tolerance``.
+        cost: which cost of a budget goes on the (log) x axis: ``model_cpu_s_per_env_step``
+            (a learned model of the book preset, the cost that decides the budget),
+            ``oracle_cpu_s_per_env_step`` or ``evaluations_per_env_step``.
+        ax: axes to draw on; default a new figure.
+        title: axes title.
+
+    Returns:
+        The figure. Per split (train, then test) ``ax.collections`` holds the budgets' points,
+        then the paper planner's star and the chosen budget's ring; a dashed line per split
+        marks the tolerance below the paper planner's return; each budget is labelled
+        ``H/P/I`` beside its test point.
+    """
+    budgets = list(result["budgets"])
+    if not budgets:
+        raise ValueError("result holds no budgets")
+    if cost not in budgets[0]:
+        options = [k for k in budgets[0] if k.endswith("per_env_step")]
+        raise ValueError(f"cost must be one of {options}, got {cost!r}")
+    by_name = {b["name"]: b for b in budgets}
+    paper, chosen = by_name[result["paper_budget"]], by_name[result["chosen"]["name"]]
+    tol = float(result["tolerance"])
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(7.0, 4.2), layout="constrained")
+    fig = ax.figure
+    x = np.array([b[cost] for b in budgets], dtype=float)
+    for split, colour in BUDGET_SPLIT_COLOURS.items():
+        y = np.array([b["returns"][split]["mean"] for b in budgets], dtype=float)
+        ax.scatter(x, y, s=22, color=colour, label=f"{split} settings")
+        ref = paper["returns"][split]["mean"]
+        ax.scatter([paper[cost]], [ref], s=170, marker="*", color=colour, edgecolors="k", zorder=3)
+        ax.scatter(
+            [chosen[cost]],
+            [chosen["returns"][split]["mean"]],
+            s=150,
+            facecolors="none",
+            edgecolors="k",
+            linewidths=1.4,
+            zorder=3,
+        )
+        ax.axhline(ref - tol * abs(ref), color=colour, ls="--", lw=0.8)
+    for b, xb in zip(budgets, x, strict=True):
+        label = f"{b['horizon']}/{b['population']}/{b['iterations']}"
+        ax.annotate(
+            label,
+            (xb, b["returns"]["test"]["mean"]),
+            xytext=(4, -9),
+            textcoords="offset points",
+            fontsize=6.5,
+            color="0.3",
+        )
+    ax.set_xscale("log")
+    names = {
+        "model_cpu_s_per_env_step": "CPU s per env step, learned book-scale model, one thread",
+        "oracle_cpu_s_per_env_step": "CPU seconds per env step, oracle (one thread)",
+        "evaluations_per_env_step": "model evaluations per env step",
+    }
+    ax.set(xlabel=names.get(cost, cost), ylabel="mean oracle return (higher is better)")
+    handles = [
+        Line2D([], [], ls="", marker="o", color=c, label=f"{s} settings")
+        for s, c in BUDGET_SPLIT_COLOURS.items()
+    ]
+    handles += [
+        Line2D([], [], ls="", marker="*", ms=11, color="0.6", mec="k", label="paper planner"),
+        Line2D([], [], ls="", marker="o", ms=10, mfc="none", mec="k", label="chosen budget"),
+        Line2D([], [], ls="--", color="0.4", lw=0.8, label=f"{tol:.0%} below the paper's"),
+    ]
+    ax.legend(handles=handles, fontsize=7, loc="best")
+    if title is not None:
+        ax.set_title(title, fontsize=10)
+    return fig
