@@ -424,7 +424,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from ria_core.report import format_report, write_curves
+    from ria_core.report import format_report, write_curves, write_return_curves
 
     try:
         text = format_report(args.folder, interval=args.interval)
@@ -443,7 +443,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
             print(table.to_string(index=False))
             print(f"fragile: {int(table['fragile'].sum())} of {len(table)}")
     paths = write_curves(args.folder)
-    for path in paths:
+    for path in paths + write_return_curves(args.folder):
         print(f"wrote {path}")
     if not paths:
         print("no learning curves to plot (runs record them with curve_points > 0)")

@@ -161,6 +161,11 @@ class Config:
     """Points of the learning curve recorded during training (``curve.csv``: gradient steps,
     train/test/pooled ARI of the contexts, train/test prediction error), evenly spaced over
     the run's gradient steps; 0: none."""
+    return_curve: bool = False
+    """After every iteration of Algorithm 1, evaluate the zero-shot test returns with the final
+    evaluation's protocol and seed, and record them (``train.json``'s iterations,
+    ``metrics.json``'s ``return_curve``): the paper's Figure 4. The last point is the final
+    evaluation itself, so the curve costs one evaluation per earlier iteration."""
     measurement: Literal["legacy", "balanced"] = "legacy"
     """How a run is measured. ``balanced`` (the study): contexts of held-out episodes
     (``ria_core.rollout.HELDOUT_SEEDS``) in a grid of training settings
@@ -253,6 +258,8 @@ class Config:
             raise ValueError(f"future_length must be >= 1, got {self.future_length}")
         if self.curve_points < 0:
             raise ValueError(f"curve_points must be >= 0, got {self.curve_points}")
+        if self.return_curve and not self.eval_returns:
+            raise ValueError("return_curve=True needs eval_returns=True (it evaluates returns)")
         if self.beta <= 0:
             raise ValueError(f"beta must be > 0, got {self.beta}")
         if self.model.history_features not in ("obs_act_delta", "delta_act"):

@@ -22,6 +22,8 @@ TMCL the head it chooses at test time from the same history (adapted or the mean
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import torch
 
@@ -82,6 +84,35 @@ def evaluate_returns(
         progress=progress,
     )
     return summarise_returns(trajs, spec.test_groups if split == "test" else [settings]), trajs
+
+
+RETURN_SEED_OFFSET = 10_000
+"""The zero-shot evaluation of a run with seed ``s`` plans from master seed ``s + 10,000``:
+every method of one seed meets the same test episodes, and no training episode."""
+
+
+def returns_seed(config: Config) -> int:
+    """The master seed of ``config``'s zero-shot evaluation (:data:`RETURN_SEED_OFFSET`)."""
+    return config.seed + RETURN_SEED_OFFSET
+
+
+class ReturnCurve:
+    """The paper's Figure 4 for one run: the zero-shot test return after every iteration of
+    Algorithm 1, with the run's own evaluation protocol and seed (:func:`evaluate_returns`).
+
+    Pass it to :func:`ria_core.training.train` as ``on_iteration``: each iteration's row then
+    holds ``test_return`` (the :func:`summarise_returns` summary) and ``return_seconds``. The
+    last row's summary is the run's final evaluation (:func:`ria_core.runs.evaluate_run` reads
+    it instead of planning again).
+    """
+
+    def __init__(self, config: Config) -> None:
+        self.config = config
+
+    def __call__(self, iteration: int, model: ContextualDynamics) -> dict:
+        t0 = time.perf_counter()
+        summary, _ = evaluate_returns(model, self.config, seed=returns_seed(self.config))
+        return {"test_return": summary, "return_seconds": time.perf_counter() - t0}
 
 
 def summarise_returns(trajs: list[Trajectory], groups: list[list[int]]) -> dict:

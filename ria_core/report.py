@@ -37,10 +37,14 @@ from ria_core.results import (
     load_curves,
     load_estimates,
     load_results,
+    load_return_curves,
     load_setting_errors,
+    load_setting_returns,
+    mean_std_table,
     paired_difference,
     t_interval,
     t_p_value,
+    with_paper,
 )
 
 CLUSTER_METRICS: dict[str, str] = {
@@ -102,6 +106,22 @@ MEASURED: dict[str, tuple[str, bool]] = {
 the primary measure (kNN accuracy) and the paper's ARI on the training and the test
 settings, and the test prediction error in the model's normalised space. With the three
 pairs the paper ranks they make the family of 15 comparisons that Holm's correction covers."""
+
+RETURN_PAIRS: tuple[Pair, ...] = (
+    Pair("ria", "no_intervention", True),
+    Pair("ria", "cadm", True),
+    Pair("ria", "tmcl", True),
+    Pair("ria", "tmcl_no_adapt", True),
+    Pair("ria", "pets", True),
+    Pair("ria", "true_label", False),
+)
+"""The comparisons of zero-shot test returns: the paper reports RIA above its
+no-intervention ablation, CaDM, TMCL (with and without its adaptation) and PETS (Table 1 and
+Figure 4), and "comparable" to the true-label oracle, which it does not rank."""
+
+RETURNED: dict[str, tuple[str, bool]] = {"test_return": ("test_return", True)}
+"""The measure of the return comparisons: a run's mean zero-shot return over its test
+episodes (higher is better)."""
 
 INTERVALS = ("t", "bootstrap")
 CORRECTIONS = ("holm", "none")
@@ -726,6 +746,121 @@ def _measured_report(
     return "\n\n".join(parts)
 
 
+def returns_table(df: pd.DataFrame, env: str) -> pd.DataFrame:
+    """The paper's Table 1 for ``env``: per method, the mean and std over seeds (ddof=0) of
+    each run's mean zero-shot test return, the seed count, and the paper's figure where it
+    gives one (``paper.TEST_RETURNS``), methods in the study's order."""
+    table = mean_std_table(df, "test_return", env, digits=1)
+    if table.empty:
+        return table
+    table = with_paper(table, paper.TEST_RETURNS.get(env, {}))
+    return table.loc[_method_order(list(table.index))]
+
+
+def setting_returns_table(folder: str | Path, env: str) -> pd.DataFrame:
+    """Mean zero-shot return over seeds per test setting (rows, labelled by their parameter
+    values) and method (columns): where a method wins or loses."""
+    returns = load_setting_returns(folder)
+    if returns.empty or env not in set(returns["env"]):
+        return pd.DataFrame()
+    sub = returns[returns["env"] == env]
+    table = sub.pivot_table(index="setting", columns="method", values="test_return")
+    table = table[_method_order(list(table.columns))]
+    from ria_core.envs import get_family
+
+    settings = get_family(env).settings("test")
+    table.index = [" ".join(f"{v:g}" for v in settings[i].values()) for i in table.index]
+    table.index.name = " ".join(settings[0])
+    return table
+
+
+def return_comparisons(df: pd.DataFrame, env: str) -> pd.DataFrame:
+    """The paired comparisons of :data:`RETURN_PAIRS` on test return (:func:`paired_comparisons`
+    with Holm's correction over the pairs the paper ranks)."""
+    return paired_comparisons(df, env, pairs=RETURN_PAIRS, metrics=RETURNED)
+
+
+def _return_curves_figure(curves: pd.DataFrame, env: str) -> Figure:
+    methods = _method_order(curves["method"].unique())
+    cmap = matplotlib.colormaps["tab10" if len(methods) <= 10 else "tab20"]
+    fig = Figure(figsize=(7.5, 4), layout="constrained")
+    ax = fig.subplots()
+    for i, method in enumerate(methods):
+        stats = (
+            curves[curves["method"] == method]
+            .groupby("iteration")["test_return"]
+            .agg(["mean", "min", "max"])
+        )
+        colour = cmap(i % cmap.N)
+        ax.plot(stats.index, stats["mean"], color=colour, marker="o", ms=3, label=method)
+        ax.fill_between(
+            stats.index, stats["min"], stats["max"], color=colour, alpha=0.2, linewidth=0
+        )
+    ax.set(
+        xlabel="iteration of Algorithm 1 (0: random-action data only)",
+        ylabel="test return (higher is better)",
+        title=f"{env}: zero-shot return on the test settings, mean over seeds (band: min to max)",
+    )
+    ax.legend(loc="lower right", fontsize="small")
+    return fig
+
+
+def plot_return_curves(folder: str | Path, env: str) -> Figure:
+    """Test return against iteration (the paper's Figure 4) for ``env``'s runs in ``folder``:
+    one line per method, the mean over seeds, with a band from the smallest to the largest
+    seed. ValueError when no run of ``env`` recorded a return curve."""
+    curves = _family(load_return_curves(folder), env)
+    if curves.empty:
+        raise ValueError(
+            f"no return curve for {env!r} in {folder}: runs record one with return_curve=True"
+        )
+    return _return_curves_figure(curves, env)
+
+
+def write_return_curves(folder: str | Path) -> list[Path]:
+    """Save :func:`plot_return_curves` as ``FOLDER/ENV/returns.png`` for every family with a
+    return curve; returns the paths written."""
+    curves = load_return_curves(folder)
+    paths = []
+    for env in sorted(curves["env"].unique()) if not curves.empty else []:
+        path = Path(folder) / env / "returns.png"
+        with atomic_write(path, "wb") as fh:
+            _return_curves_figure(_family(curves, env), env).savefig(fh, format="png", dpi=120)
+        paths.append(path)
+    return paths
+
+
+def _returns_report(folder: str | Path, df: pd.DataFrame, env: str) -> str:
+    """The zero-shot returns part of a family's report (runs with ``eval_returns``)."""
+    table = returns_table(df, env)
+    parts = [
+        _note(
+            "Zero-shot test returns (the paper's Table 1): each run's mean return over its test "
+            "episodes, mean ± std over seeds (ddof=0), the paper's figure beside ours."
+        )
+        + "\n"
+        + table.to_string(float_format=lambda x: f"{x:.1f}")
+    ]
+    settings = setting_returns_table(folder, env)
+    if not settings.empty:
+        parts.append(
+            "Test return per test setting (mean over seeds):\n"
+            + settings.to_string(float_format=lambda x: f"{x:.0f}")
+        )
+    comparisons = return_comparisons(df, env)
+    parts.append(
+        _note(
+            "Paired comparisons of test return (method - baseline per shared seed, higher is "
+            "better): the 95% Student-t interval and the Holm-corrected one over the pairs "
+            "the paper ranks, from which the verdict is read. The paper calls RIA and the "
+            "true-label oracle comparable and does not rank them."
+        )
+        + "\n"
+        + (_corrected_text(comparisons) if not comparisons.empty else "(no compared pair)")
+    )
+    return "\n\n".join(parts)
+
+
 def format_report(
     folder: str | Path,
     interval: Literal["t", "bootstrap"] = "t",
@@ -752,4 +887,6 @@ def format_report(
             parts.append(head + "\n\n" + _measured_report(folder, df, estimates, env, read_at))
         else:
             parts.append(_family_report(df, env, interval))
+        if sub["test_return"].notna().any():
+            parts.append(f"=== {env}: zero-shot returns ===\n\n" + _returns_report(folder, df, env))
     return "\n\n\n".join(parts)

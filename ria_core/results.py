@@ -371,3 +371,36 @@ def load_setting_errors(folder: str | Path) -> pd.DataFrame:
                     }
                 )
     return pd.DataFrame(rows)
+
+
+def load_return_curves(folder: str | Path) -> pd.DataFrame:
+    """One row per run and iteration of the runs that recorded a return curve
+    (``Config.return_curve``): ``env``, ``method``, ``seed``, ``iteration``, ``transitions``
+    (data collected by then), ``test_return`` and ``test_return_std`` (over the run's test
+    episodes). Empty when no run has one."""
+    rows = []
+    for metrics_path in _metrics_files(folder):
+        m = read_json(metrics_path)
+        for point in m.get("return_curve") or []:
+            rows.append({"env": m["env"], "method": m["method"], "seed": m["seed"], **point})
+    return pd.DataFrame(rows)
+
+
+def load_setting_returns(folder: str | Path) -> pd.DataFrame:
+    """One row per run and evaluated test setting: ``env``, ``method``, ``seed``, ``setting``
+    (index into the family's test settings) and ``test_return`` (the mean over that setting's
+    episodes). Empty when no run evaluated returns."""
+    rows = []
+    for metrics_path in _metrics_files(folder):
+        m = read_json(metrics_path)
+        for setting, value in ((m.get("test_return") or {}).get("per_setting") or {}).items():
+            rows.append(
+                {
+                    "env": m["env"],
+                    "method": m["method"],
+                    "seed": m["seed"],
+                    "setting": int(setting),
+                    "test_return": value,
+                }
+            )
+    return pd.DataFrame(rows)

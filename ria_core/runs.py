@@ -47,11 +47,13 @@ from typing import Any
 from ria_core.analysis.report import analyse_run
 from ria_core.config import Config, cache_dir
 from ria_core.evaluation import (
+    ReturnCurve,
     error_summary,
     evaluate_returns,
     measurement_data,
     open_loop_errors,
     prediction_error,
+    returns_seed,
     transition_errors,
 )
 from ria_core.files import DamagedRunError, read_json, write_json_atomic
@@ -151,9 +153,12 @@ def evaluate_run(result: TrainResult, progress: bool = False, write: bool = True
     config = result.config
     t0 = time.perf_counter()
     returns = None
-    if config.eval_returns:
+    curve = [r for r in result.iterations if "test_return" in r]
+    if config.eval_returns and config.return_curve and curve:
+        returns = curve[-1]["test_return"]  # the curve's last point is this evaluation
+    elif config.eval_returns:
         returns, _ = evaluate_returns(
-            result.model, config, seed=config.seed + 10_000, progress=progress
+            result.model, config, seed=returns_seed(config), progress=progress
         )
     t_returns = time.perf_counter() - t0
     t0 = time.perf_counter()
@@ -198,6 +203,16 @@ def evaluate_run(result: TrainResult, progress: bool = False, write: bool = True
     }
     if detail is not None:
         metrics["prediction_error_detail"] = detail
+    if curve:
+        metrics["return_curve"] = [
+            {
+                "iteration": r["iteration"],
+                "transitions": r["transitions"],
+                "test_return": r["test_return"]["mean"],
+                "test_return_std": r["test_return"]["std"],
+            }
+            for r in curve
+        ]
     metrics["provenance"] = provenance(result)
     if write and result.run_dir is not None:
         write_json_atomic(result.run_dir / METRICS, metrics)
@@ -220,7 +235,8 @@ def run(
     """
     out = Path(out)
     prepare_run_dir(out, config, force)
-    result = train(config, run_dir=out, progress=progress)
+    hook = ReturnCurve(config) if config.eval_returns and config.return_curve else None
+    result = train(config, run_dir=out, progress=progress, on_iteration=hook)
     metrics = evaluate_run(result, progress=progress, write=False)
     if analyse and get_method(config.method).uses_context:
         analyse_folder(out)

@@ -16,7 +16,9 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -32,6 +34,7 @@ from ria_core.envs import get_family
 from ria_core.factory import action_bounds as action_bounds
 from ria_core.factory import build_model, make_agent, resolve_device
 from ria_core.methods import get_method
+from ria_core.model import ContextualDynamics
 from ria_core.objective import LOSS_TERMS, compute_losses
 from ria_core.rollout import RandomPolicy, collect
 from ria_core.run_folder import RunWriter, TrainResult
@@ -69,12 +72,19 @@ def train(
     config: Config,
     run_dir: str | Path | None = None,
     progress: bool = True,
+    on_iteration: Callable[[int, ContextualDynamics], dict[str, Any]] | None = None,
 ) -> TrainResult:
     """Run Algorithm 1 for ``config`` and return the trained model with its data.
 
     Iteration 0 collects with random actions; later iterations with the MPC agent (or random
     actions again when ``config.collect == "random"``). After each collection the model trains
     ``config.epochs_per_iteration`` epochs over all data so far, with no re-initialisation.
+
+    ``on_iteration(iteration, model)``, when given, is called after each iteration's training
+    (the model in eval mode); what it returns is added to that iteration's row of
+    ``result.iterations`` (and ``train.json``). :class:`ria_core.evaluation.ReturnCurve` is
+    one: the test return after every iteration. It must not draw from the trainer's random
+    streams (the planner has its own generator), so that it does not change the training.
     """
     config.validate()
     start = time.perf_counter()
@@ -164,6 +174,8 @@ def train(
             "collect_seconds": t_collect,
             "train_seconds": time.perf_counter() - t1,
         }
+        if on_iteration is not None:
+            it_row.update(on_iteration(it, model))
         result.iterations.append(it_row)
         bar.set_postfix(
             loss=f"{result.losses[-1]['total']:.3f}", ret=f"{it_row['collect_return']:.0f}"

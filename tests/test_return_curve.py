@@ -1,0 +1,50 @@
+"""The return curve (the paper's Figure 4 for one run): the test return after every iteration
+of Algorithm 1, recorded without changing the training, its last point the final evaluation."""
+
+import json
+
+import pytest
+
+from ria_core import Config
+from ria_core.runs import run
+
+SMOKE = {"iterations": 3, "eval_settings": 2, "eval_episodes_per_setting": 1}
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    root = tmp_path_factory.mktemp("returns")
+    out = {}
+    for curve in (False, True):
+        cfg = Config.for_scale("smoke", method="ria", seed=3, return_curve=curve, **SMOKE)
+        metrics = run(cfg, root / f"curve{curve}", progress=False)
+        out[curve] = (metrics, root / f"curve{curve}")
+    return out
+
+
+def test_every_iteration_has_a_test_return_and_the_last_is_the_final_evaluation(runs):
+    metrics, folder = runs[True]
+    rows = json.loads((folder / "train.json").read_text())["iterations"]
+    assert [r["iteration"] for r in rows] == [0, 1, 2]
+    assert all(r["test_return"]["episodes"] == 2 and r["return_seconds"] > 0 for r in rows)
+    curve = metrics["return_curve"]
+    assert [p["iteration"] for p in curve] == [0, 1, 2]
+    assert [p["test_return"] for p in curve] == [r["test_return"]["mean"] for r in rows]
+    stored = json.loads((folder / "metrics.json").read_text())
+    assert stored["test_return"] == rows[-1]["test_return"]
+    # More data after every iteration: the curve's x axis.
+    assert curve[0]["transitions"] < curve[1]["transitions"] < curve[2]["transitions"]
+
+
+def test_the_curve_does_not_change_the_training_or_the_final_return(runs):
+    (plain, plain_dir), (curved, curved_dir) = runs[False], runs[True]
+    assert "return_curve" not in plain
+    assert (plain_dir / "losses.csv").read_text() == (curved_dir / "losses.csv").read_text()
+    # The same model, planning from the same seed: the same final evaluation, planned once.
+    assert plain["test_return"] == curved["test_return"]
+    assert plain["prediction_error"] == curved["prediction_error"]
+
+
+def test_a_return_curve_needs_returns():
+    with pytest.raises(ValueError, match="return_curve=True needs eval_returns=True"):
+        Config.for_scale("smoke", return_curve=True, eval_returns=False)
