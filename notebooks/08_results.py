@@ -22,10 +22,10 @@
 #
 # - whether RIA's contexts cluster by environment better than its ablations and baselines
 #   when the models are trained long enough (the **study**), with seeds and intervals;
-# - how the paper's {cite:p}`guo2022relational` tables (clustering of $\hat z$, test prediction
-#   error, zero-shot returns) compare with what this code measures;
-# - why the first, 770-step runs of this book (`results/book`, an older preset than the
-#   book's) could not show the effect, in four measured root causes;
+# - how the paper's {cite:p}`guo2022relational` clustering and test prediction error tables
+#   compare with what this code measures (its zero-shot returns, Table 1, are not tested here);
+# - why the first runs of this book (770 gradient steps, one-step targets) could not show the
+#   effect: four root causes;
 # - how to produce such tables yourself with one resumable command and `ria report`.
 #
 # **You need** chapters 5-7 (training, planning, cluster analysis).
@@ -56,10 +56,8 @@ from ria_core import (
     get_family,
     load_contexts,
     load_results,
-    mean_std_table,
     null_exclusion_rate,
     paired_comparisons,
-    paired_difference,
     paper,
     pick_settings,
     plot_curves,
@@ -69,13 +67,10 @@ from ria_core import (
     solutions_enabled,
     study_clustering_table,
     t_interval,
-    with_paper,
 )
 
-RESULTS = Path("..") / "results" / "book"
 STUDY = Path("..") / "results" / "study"
 STUDY_M1 = Path("..") / "results" / "study_m1"
-df = load_results(RESULTS) if RESULTS.exists() else pd.DataFrame()
 study = load_results(STUDY)
 study_m1 = load_results(STUDY_M1) if STUDY_M1.exists() else pd.DataFrame()
 METRIC_NAMES = {
@@ -234,36 +229,43 @@ assert len(_changed) == 6 and (_changed["verdict"] == "undecided").all(), _chang
 # The rest of the chapter is the machinery behind this figure: where the runs come from, what
 # each method switches on, the study's tables, why Student-t intervals and what the
 # correction does, the learning curves, the MuJoCo families, what each term of the loss does
-# (the ablations), why the book's first runs could not show any of it, and the older sweep's
-# zero-shot returns.
+# (the ablations), why the book's first runs could not show any of it, and why no returns
+# are compared.
 #
 # ## Where the numbers come from
 #
-# Two stored result folders, each made by `ria sweep` (every run folder holds its
-# `config.json`, seed, code version and metrics; rerunning a stored config gives its metrics):
+# The stored results are the **study**, made by `ria sweep` at the study preset (`--scale
+# study`; every run folder holds its `config.json`, seed, code version and metrics; rerunning
+# a stored config gives its metrics), in two folders:
 #
-# - `results/study/` and `results/study_m1/`: the **study** (`--scale study`): the paper's
-#   networks, losses, $\beta$, batch and future segment ($M = 5$), 3,000 gradient steps on
-#   random-action data, no planner, so no returns; 5-10 seeds per method on
-#   the pendulum, 1-5 on the MuJoCo families (the counts are printed below). Made by
-#   `results/study.sh` (a list of `ria sweep` commands; the training time it took is printed
-#   below) and read by `ria report results/study`.
-# - `results/book/`: an older sweep at the former book scale (770 gradient steps, one-step
-#   targets), with zero-shot returns:
+# - `results/study/`: the paper's networks, losses, $\beta$, batch and future segment
+#   ($M = 5$), 3,000 gradient steps on random-action data, no planner, so no returns; 5-10
+#   seeds per method on the pendulum, 1-5 on the MuJoCo families (the counts are printed
+#   below);
+# - `results/study_m1/`: the same preset with one-step targets ($M = 1$), for the ablation of
+#   the future segment.
 #
-# ```bash
-# ria sweep --envs pendulum \
-#     --methods ria,no_intervention,true_label,pets,cadm,tmcl,tmcl_no_adapt,ria_backward \
-#     --seeds 0,1,2 --scale book --out results/book
-# ```
-#
-# `ria sweep` skips runs that are already complete, so it can be stopped and resumed. Below,
-# the stored results are read as they are; the last section recomputes the current scale's
-# numbers live from the cached runs of chapters 5-7.
+# They were made by the `ria sweep` commands kept, commented out, in the last part of
+# `results/study.sh` (the earlier study; the training time it took is printed below) and are
+# read by `ria report results/study`. `ria sweep` skips runs that are already complete, so it
+# can be stopped and resumed. The runs span several code versions; the lines below print the
+# preset and the number of code versions in each folder (each run's `metrics.json` names its
+# own, as `code_version`).
+# An older sweep at the former book preset (770 gradient steps, one-step targets) has been
+# retired, since the book no longer uses that preset. Below, the stored results are read as
+# they are; the last section recomputes the current scale's numbers live from the cached runs
+# of chapters 5-7.
 
 # %% tags=["hide-input"]
-print(f"{len(df)} stored book-scale runs in {RESULTS}")
 print(f"{len(study)} stored study runs in {STUDY}, {len(study_m1)} in {STUDY_M1}")
+for root, frame in ((STUDY, study), (STUDY_M1, study_m1)):
+    versions = frame["code_version"]
+    say(
+        f"{root}: preset {', '.join(sorted(frame['scale'].unique()))}; "
+        f"{versions.nunique()} code versions, {int(versions.str.endswith('+dirty').sum())} of the "
+        f"{len(frame)} runs from a tree with uncommitted changes",
+        indent="  ",
+    )
 for env, runs in study.groupby("env"):
     counts = runs.groupby("method")["seed"].count()
     say(f"{env}: " + ", ".join(f"{m} x{n}" for m, n in counts.items()), indent="  ")
@@ -276,12 +278,15 @@ assert _seeds["pendulum"].between(5, 10).all(), _seeds["pendulum"]
 for _env in set(study["env"]) - {"pendulum"}:
     assert _seeds[_env].between(1, 5).all(), _env  # fewer seeds on MuJoCo
     assert _seeds[_env].size < _seeds["pendulum"].size, _env  # and fewer methods
-# results/book: the former book preset, 770 gradient steps with one-step targets (M = 1).
-_book_cfg = Config.from_dict(
-    json.loads((RESULTS / "pendulum" / "ria" / "seed0" / "config.json").read_text())
+# Both folders at the study preset, results/study_m1 with one-step targets (M = 1).
+for _root, _frame in ((STUDY, study), (STUDY_M1, study_m1)):
+    assert (_frame["scale"] == "study").all() and _frame["code_version"].notna().all(), _root
+    assert _frame["code_version"].nunique() > 1, _root  # "several code versions"
+_m1_cfg = Config.from_dict(
+    json.loads((STUDY_M1 / "pendulum" / "ria" / "seed0" / "config.json").read_text())
 )
-assert _book_cfg.gradient_steps(200) == 770 and _book_cfg.future_length == 1, _book_cfg
-assert (df[df["env"] == "pendulum"].groupby("method")["seed"].nunique() == 3).all()
+assert _m1_cfg.future_length == 1 and _m1_cfg.gradient_steps(200) == 3000, _m1_cfg
+assert set(study_m1["method"]) == {"ria", "no_intervention"}, set(study_m1["method"])
 
 # %% [markdown]
 # ## The methods: one trainer, different switches
@@ -663,9 +668,9 @@ assert min(panel_ari[("ria", "M = 5")], panel_ari[("no_intervention", "M = 5")])
 # stored runs, so it cannot drift from them; the numbers behind them follow in a generated
 # list (mean difference of the first method minus the second, its 95% t interval, the seeds).
 #
-# - **After 3,000 steps the contexts do cluster by environment**, for every method: each
-#   method's mean training-settings ARI is at least 0.3 above what its 770-step runs of
-#   `results/book` (the book's first preset) reached. `ria`'s is still well below the
+# - **After 3,000 steps the contexts cluster by environment, but far from perfectly**, for
+#   every method with a context: each one's mean training-settings ARI lies between 0.45 and
+#   0.8 (an ARI of 0 is what a random assignment scores, 1 a perfect one). `ria`'s is well below the
 #   paper's 0.937, and the two baselines, CaDM and TMCL, cluster least.
 # - **Most of the clustering comes from the future segment, not from the intervention.** With
 #   $M = 1$ (each context predicts only its own next transition) the training-settings ARI
@@ -727,13 +732,10 @@ display(
 )
 
 # %% tags=["remove-cell"]
-book_train_ari = mean_of(df, "ria", "cluster_train_ari")
 study_train_ari = mean_of(study, "ria", "cluster_train_ari")
-assert study_train_ari > book_train_ari + 0.3, (book_train_ari, study_train_ari)
 assert study_train_ari < 0.937 - 0.1, study_train_ari
-for m in ("ria", "no_intervention", "true_label", "cadm", "tmcl"):
-    assert mean_of(study, m, "cluster_train_ari") > mean_of(df, m, "cluster_train_ari") + 0.3, m
 _by_method = study[study["env"] == "pendulum"].groupby("method")["cluster_train_ari"].mean()
+assert _by_method.dropna().between(0.45, 0.8).all(), _by_method  # every method with contexts
 assert set(_by_method.dropna().nsmallest(2).index) == {"cadm", "tmcl"}, _by_method
 
 
@@ -849,15 +851,16 @@ assert len(family) == 15 and list(MEASURED)[0] == "knn_train"
 #   same data, and `ria verify` reruns sampled configs figure by figure.
 
 # %% [markdown]
-# ## Why the first 770-step runs could not show it: four root causes
+# ## Why the book's first runs could not show it: four root causes
 #
 # The first versions of this book trained every model for 770 gradient steps with one-step
 # targets ($M = 1$) and the paper's concat head, and their outputs contradicted the paper:
 # the true-label oracle clustered worst, the head's logits did not separate pair types, the
 # ACDE ranked two trajectories of one setting as farther apart than trajectories of
-# different settings, and the dist loss rose. Each has a measured cause. The table below puts
-# the older book-scale sweep (`results/book`, 770 steps, $M = 1$: column "book") beside the
-# study (3,000 steps, $M = 5$: column "study"), mean over seeds:
+# different settings, and the dist loss rose. The stored sweep of those runs has been retired
+# with their preset, so what follows is history: the causes found, each told with what the
+# library's tests and the study measure today. The study's means over seeds of the measures
+# the causes refer to, on the pendulum:
 
 # %% tags=["hide-input"]
 probe_columns = {
@@ -866,15 +869,13 @@ probe_columns = {
     "w_auroc": "AUROC of w",
     "head_auroc": "AUROC of the head",
 }
-side_by_side = {}
-for name, frame in (("book", df), ("study", study)):
-    if frame.empty:
-        continue
-    sub = frame[frame["env"] == "pendulum"]
-    means = sub.groupby("method")[list(probe_columns)].mean().rename(columns=probe_columns)
-    side_by_side[name] = means
-causes = pd.concat(side_by_side, axis=1).swaplevel(axis=1)
-causes = causes.loc[[m for m in METHODS if m in causes.index], list(probe_columns.values())]
+causes = (
+    study[study["env"] == "pendulum"]
+    .groupby("method")[list(probe_columns)]
+    .mean()
+    .rename(columns=probe_columns)
+)
+causes = causes.loc[[m for m in METHODS if m in causes.index]]
 display(causes.round(3))
 
 
@@ -887,27 +888,31 @@ display(causes.round(3))
 # relation loss then gives $\hat z$ no gradient at all (`tests/test_head_gradient.py`: the
 # gradient to $\hat z$ is about $10^{-14}$ for the concat head, about $0.1$ for the symmetric
 # head, whose logit falls with $\|P\hat z_i - P\hat z_j\|^2$). That is why the head's logits
-# did not separate pair types (chapter 4) and why its AUROC sits near chance in both sweeps
-# (the last column), while the symmetric head's is far above it.
+# did not separate pair types (chapter 4), and why, even after 3,000 steps, the concat head's
+# AUROC stays below 0.7 (the last column; 0.5 is chance) while the symmetric head's is far
+# above it.
 
 # %% tags=["remove-cell"]
+_head = causes["AUROC of the head"].dropna()
+assert (_head[[m for m in _head.index if not m.endswith("_symmetric")]] < 0.7).all(), _head
 for m in ("ria", "no_intervention", "true_label"):
     assert mean_of(study, m, "head_auroc") < 0.7, (m, mean_of(study, m, "head_auroc"))
-    assert mean_of(df, m, "head_auroc") < 0.7, m
     sym = f"{m}_symmetric"
     assert mean_of(study, sym, "head_auroc") > mean_of(study, m, "head_auroc") + 0.1, m
 
 # %% [markdown]
-# **2. Why the oracle was worst.** `true_label` is told which samples share an environment,
-# but it learns from that label only through the same concat head (cause 1), which cannot
-# use it, and through its dist loss; at 770 steps that was not enough to beat the others
-# (book column). In the study, trained long enough, `true_label` clusters the training
-# settings about as well as the others, and with the symmetric head it predicts better on
-# every seed (the ablation table above).
+# **2. Why the oracle had no advantage.** `true_label` is told which samples share an
+# environment, but it learns from that label only through the same concat head (cause 1),
+# which cannot use it, and through its dist loss. In the study, trained long enough,
+# `true_label` clusters the training settings about as well as `ria`, not better, and with
+# the symmetric head it predicts better on every seed (the ablation table above).
 
 # %% tags=["remove-cell"]
-assert mean_of(df, "true_label", "cluster_ari") < mean_of(df, "ria", "cluster_ari")
 assert mean_of(study, "true_label", "cluster_train_ari") > 0.6
+_oracle_gap = mean_of(study, "true_label", "cluster_train_ari") - mean_of(
+    study, "ria", "cluster_train_ari"
+)
+assert -0.1 < _oracle_gap <= 0, _oracle_gap
 assert verdict_of("true_label_symmetric", "true_label", "pred_error_test") == "first better"
 assert (
     max(
@@ -922,16 +927,17 @@ assert (
 #
 # **3. Why the ACDE ranked one batch the wrong way round.** Chapter 3's batch is one draw. The
 # AUROC of $w$ says how often a same-environment pair is more similar than a
-# different-environment pair over *all* pairs: well above chance but far from 1 in the
-# short runs, so single batches can invert; it rises with training (study column). The
-# ablations' rows show it rises for methods without any intervention too: the separation of
-# environments by the ACDE comes from the model learning to use $\hat z$, not from the
-# intervention term.
+# different-environment pair over *all* pairs. In the study it is well above chance but below
+# 0.9 for every method, so a single batch can still rank a pair the wrong way round. It is
+# about as high for the methods without any intervention (`no_intervention` and
+# `no_intervention_symmetric`, within 0.03 of `ria`): the separation of environments by the
+# ACDE comes from the model learning to use $\hat z$, not from the intervention term.
 
 # %% tags=["remove-cell"]
-for m in ("ria", "no_intervention"):
-    assert mean_of(df, m, "w_auroc") < mean_of(study, m, "w_auroc"), m
-assert 0.5 < mean_of(df, "ria", "w_auroc") < 0.8
+_w = causes["AUROC of w"].dropna()
+assert _w.between(0.7, 0.9).all(), _w
+for m in ("no_intervention", "no_intervention_symmetric"):
+    assert abs(_w[m] - _w["ria"]) < 0.03, (m, _w[m], _w["ria"])
 
 # %% [markdown]
 # **4. Why the dist loss rose.** Every ACDE starts near 0, because an untrained $\hat f$
@@ -947,114 +953,15 @@ assert 0.5 < mean_of(df, "ria", "w_auroc") < 0.8
 # $M = 1$ ablation above.
 
 # %% [markdown]
-# ## The older book-scale sweep: returns and the same tables
+# ## Returns: not compared here
 #
-# The study evaluates no returns (it has no planner). The older sweep of `results/book`
-# (770 gradient steps, $M = 1$, the book's small planner) did, and its tables follow; its
-# clustering and prediction errors are superseded by the study above.
-#
-# ### Zero-shot returns on the unseen test settings (the paper's Table 1)
-#
-# Mean return over the test episodes of a run, then mean and standard deviation over seeds.
-# The paper's PETS, ReBAL and GrBAL numbers are copied by the paper from CaDM's paper; ReBAL
-# and GrBAL are out of scope here. The paper's `true_label` and `tmcl_no_adapt` numbers appear
-# only in its figures, so those cells are empty.
+# The study trains on random-action data and runs no planner, so it measures no returns, and
+# the paper's Table 1 (zero-shot returns on the unseen test settings) is not tested in this
+# chapter. The returns of the current book-scale models are measured live, with the book's
+# planner, in chapter 6 and in the next section.
 
-# %%
-returns = with_paper(
-    mean_std_table(df, "test_return", "pendulum", 1), paper.TEST_RETURNS["pendulum"]
-)
-returns
-
-# %% tags=["hide-input"]
-if not returns.empty:
-    fig, ax = plt.subplots(figsize=(7, 3.2))
-    order = returns.sort_values("mean").index
-    ax.barh(order, returns.loc[order, "mean"], xerr=returns.loc[order, "std"], label="ours")
-    ax.scatter(returns.loc[order, "paper"], order, color="k", marker="D", zorder=3, label="paper")
-    ax.set_xlabel("test return (higher is better)")
-    ax.legend(loc="lower right")
-    ax.set_title("Pendulum, zero-shot on unseen settings")
-    plt.show()
-
-# %% [markdown]
-# ### One-step prediction error on the test settings
-#
-# Our metric (chapter 5): the mean squared error, in raw observation space, of the
-# ensemble-mean next-state prediction on held-out random-action transitions. The paper's
-# appendix reports a "prediction error" without defining its space or data, so only the
-# ordering of methods, not the scale, is comparable.
-
-# %%
-pred = with_paper(
-    mean_std_table(df, "pred_error_test", "pendulum", 5), paper.PREDICTION_ERROR["pendulum"]
-)
-pred
-
-# %% [markdown]
-# ### Clustering of $\hat z$ (the paper's appendix table)
-#
-# k-means with as many clusters as environments, on contexts from the settings of
-# `analysis_settings` (chapter 7), scored against the true environment. We show the adjusted
-# Rand index (ARI) and the v-measure; the paper's homogeneity column holds only 0 or 1 and
-# cannot be right, so it is left out.
-
-# %%
-clusters = {}
-for metric in ("ari", "v_measure"):
-    paper_values = {m: v[metric] for m, v in paper.CLUSTERING["pendulum"].items()}
-    clusters[metric] = with_paper(
-        mean_std_table(df, f"cluster_{metric}", "pendulum", 3), paper_values
-    )
-pd.concat(clusters, axis=1) if not df.empty else pd.DataFrame()
-
-# %% [markdown]
-# ### Does the backward model help RIA?
-#
-# The authors' released code trains a backward model $b(s', a, \hat z) \to s - s'$ beside $f$
-# and averages its ACDE with the forward one before turning distances into the weights $w$
-# (the paper does not mention it). `ria_backward` is exactly that; `ria` is the paper's
-# description. Runs with the same seed collect in the same settings, so we compare them seed
-# by seed: a positive return difference or a negative error difference favours the backward
-# model.
-
-# %%
-for column in ("test_return", "pred_error_test", "cluster_ari"):
-    diff = paired_difference(df, column, "pendulum", "ria_backward", "ria")
-    if diff.empty:
-        print(f"{column}: no seed with both runs stored")
-        continue
-    d = diff["difference"]
-    say(
-        f"{column}, ria_backward - ria per seed: {d.round(4).tolist()}; "
-        f"mean {d.mean():+.4f}, std {d.std(ddof=0):.4f} over {len(d)} seeds"
-    )
-
-# %% [markdown]
-# ### Where the book-scale sweep disagrees with the paper
-#
-# The stored tables above are at the **former book scale**, far shorter than the paper's
-# protocol; the first lines below print both budgets, the stored sweep's from its own
-# `config.json` and the paper's from the library's preset. Then the gap for RIA, so the text
-# never states a number the code did not produce.
-
-# %% tags=["hide-input"]
-for name, c in (("stored sweep", _book_cfg), ("paper", Config.for_scale("paper"))):
-    say(
-        f"{name}: {c.iterations} iterations x {c.episodes_per_iteration} episodes "
-        f"(collect: {c.collect}), {c.epochs_per_iteration} epochs per iteration, "
-        f"at most {c.max_steps_per_epoch or 'all'} steps per epoch: "
-        f"{c.gradient_steps(200):,} gradient steps"
-    )
-if not df.empty and "ria" in returns.index:
-    ours, theirs = returns.loc["ria", "mean"], returns.loc["ria", "paper"]
-    print(f"RIA test return: ours {ours:.1f} vs paper {theirs:.1f} ({ours - theirs:+.1f})")
-if not df.empty and "cluster_ari" in df:
-    ari = clusters["ari"]
-    for method in ("ria", "no_intervention"):
-        if method in ari.index:
-            row = ari.loc[method]
-            print(f"{method} ARI: ours {row['mean']:.3f} vs paper {row['paper']:.3f}")
+# %% tags=["remove-cell"]
+assert study["test_return"].isna().all() and study_m1["test_return"].isna().all()
 
 # %% [markdown]
 # ## The current scale, live
@@ -1076,6 +983,10 @@ for method in ("ria", "no_intervention", "true_label"):
         }
     )
 pd.DataFrame(live).set_index("method").round(4)
+
+# %% tags=["remove-cell"]
+# The returns of the current scale's models are measured here, live (section "Returns").
+assert all(pd.notna(row["test return"]) for row in live), live
 
 # %% [markdown]
 # ## Exercises
@@ -1104,10 +1015,11 @@ if check("ratio", ratio, 0.15, tol=0.005, hint=hint_1):
 # %% [markdown]
 # ### Exercise 2: is the difference bigger than the spread?
 #
-# With three seeds per method (`results/book`), a difference of means means little unless it
-# exceeds the spread. Compute, from the stored `returns` table, whether RIA's mean return exceeds
-# `no_intervention`'s by more than the larger of their two standard deviations (a crude but
-# honest check). Set `clear_win` to True or False (or to None when the table is empty).
+# A difference of means means little unless it exceeds the spread over seeds. From the stored
+# study (the pendulum rows of `study`, column `cluster_train_ari`), compute whether `ria`'s
+# mean training-settings ARI exceeds `no_intervention`'s by more than the larger of their two
+# standard deviations over seeds (pandas' `std`, with `ddof=1`; a crude check, which the paired
+# intervals above refine). Set `clear_win` to True or False.
 
 # %%
 clear_win = "?"  # your code
@@ -1115,31 +1027,33 @@ clear_win = "?"  # your code
 # %% tags=["hide-cell"]
 # Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
 if solutions_enabled():
-    if {"ria", "no_intervention"} <= set(returns.index):
-        gap = returns.loc["ria", "mean"] - returns.loc["no_intervention", "mean"]
-        spread = max(returns.loc["ria", "std"], returns.loc["no_intervention", "std"])
-        clear_win = bool(gap > spread)
-    else:
-        clear_win = None
+    ari = study[study["env"] == "pendulum"].groupby("method")["cluster_train_ari"]
+    means, stds = ari.mean(), ari.std()
+    gap = means["ria"] - means["no_intervention"]
+    clear_win = bool(gap > max(stds["ria"], stds["no_intervention"]))
 
 # %%
-expected_win = None
-if {"ria", "no_intervention"} <= set(returns.index):
-    spread = max(returns.loc["ria", "std"], returns.loc["no_intervention", "std"])
-    expected_win = bool(
-        returns.loc["ria", "mean"] - returns.loc["no_intervention", "mean"] > spread
-    )
+_train_ari = study[study["env"] == "pendulum"].groupby("method")["cluster_train_ari"]
+_spread = max(_train_ari.std()["ria"], _train_ari.std()["no_intervention"])
+expected_win = bool(_train_ari.mean()["ria"] - _train_ari.mean()["no_intervention"] > _spread)
 hint_2 = "compare the gap of the two means with the larger of their two standard deviations"
-if check("clear_win", clear_win, expected_win, allow_none=True, hint=hint_2):
-    print("RIA beats no_intervention by more than the seed spread:", clear_win)
+if check("clear_win", clear_win, expected_win, hint=hint_2):
+    print("ria beats no_intervention by more than the seed spread:", clear_win)
 
 # %% [markdown]
 # ## Summary
 #
-# - `ria sweep` produces the stored result tables; every run folder records its configuration,
-#   seed and code version, and a stopped sweep resumes where it left off.
-# - The tables put our pendulum numbers beside the paper's. At book scale our runs are far
-#   shorter than the paper's protocol; the printed gaps above are what that costs.
+# - `ria sweep` produces the stored result tables; every run folder records its preset,
+#   configuration, seed and code version, and a stopped sweep resumes where it left off.
+# - The study (3,000 gradient steps, the paper's future segment $M = 5$, 10 seeds for each
+#   pair the paper ranks on the pendulum) puts our clustering and prediction errors beside the
+#   paper's. With Holm-corrected intervals RIA's lead holds over CaDM on training-settings
+#   clustering and over TMCL on the training error; over its no-intervention ablation it is
+#   not shown on any of the five measures.
+# - Most of the clustering comes from the future segment; only without it ($M = 1$) does the
+#   intervention clearly improve the clustering.
+# - No returns are compared: the study runs no planner, and the paper's Table 1 is not tested
+#   in this chapter.
 # - Prediction errors are comparable only in their ordering, since the paper does not define
 #   its metric; the paper's homogeneity column is unreliable and left out.
 #

@@ -25,7 +25,7 @@ from ria_core.results import (
     t_interval,
 )
 
-BOOK_RESULTS = Path(__file__).resolve().parents[1] / "results" / "book"
+STUDY_RESULTS = Path(__file__).resolve().parents[1] / "results" / "study"
 
 
 def _scores(ari: float) -> dict[str, float]:
@@ -323,11 +323,11 @@ def test_empty_folder_is_a_clear_error(tmp_path):
         main(["report", str(tmp_path / "missing")])
 
 
-@pytest.mark.skipif(not BOOK_RESULTS.exists(), reason="no stored book results")
-def test_format_report_on_the_book_results():
-    text = format_report(BOOK_RESULTS)
-    assert "=== pendulum" in text
-    assert "Paired comparisons" in text and "ria_backward" in text
+@pytest.mark.skipif(not STUDY_RESULTS.exists(), reason="no stored study results")
+def test_format_report_on_the_study_results():
+    text = format_report(STUDY_RESULTS)
+    assert "=== pendulum" in text and "=== halfcheetah" in text
+    assert "Paired comparisons" in text and "ria_symmetric" in text
 
 
 def test_load_losses_reads_complete_runs_only_and_tags_them(tmp_path):

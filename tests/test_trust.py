@@ -165,16 +165,17 @@ def test_a_folder_without_metrics_json_is_incomplete(analysed_sweep, tmp_path):
     assert find_damage(run_dir) is None  # every file there is whole
 
 
-def test_committed_results_without_checkpoints_stay_complete_and_readable():
-    """Result folders from before these guarantees: metrics.json and analysis.json, no marker,
-    no checkpoints."""
+@pytest.mark.parametrize("folder", ["study", "study_balanced"])
+def test_committed_results_without_checkpoints_stay_complete_and_readable(folder):
+    """The committed result folders (metrics.json and analysis.json, the checkpoints not
+    committed) count as complete and read back whole."""
     from ria_core.results import load_results
 
-    runs = sorted((ROOT / "results" / "book").glob("*/*/seed*"))
+    runs = sorted((ROOT / "results" / folder).glob("*/*/seed*"))
     if not runs:
-        pytest.skip("no committed results")
+        pytest.skip(f"no committed results in results/{folder}")
     assert all(is_complete(d, analysis=(d / "analysis.json").exists()) for d in runs)
-    assert len(load_results(ROOT / "results" / "book")) == len(runs)
+    assert len(load_results(ROOT / "results" / folder)) == len(runs)
 
 
 # ---------------------------------------------------------------------- 4. damaged files
