@@ -78,18 +78,20 @@ BUDGETS = [
     PAPER,
     (30, 100, 5),
     (30, 100, 3),
+    (30, 100, 2),
+    (30, 50, 3),
+    (40, 100, 3),
+    (40, 50, 3),
+    (25, 100, 3),
     (20, 200, 3),
-    (20, 100, 5),
     (20, 100, 3),
-    (20, 100, 2),
     (20, 50, 3),
     (15, 100, 3),
-    (15, 50, 3),
     (10, 100, 3),
-    (10, 50, 2),
 ]
-"""The grid: horizons 10-30, 50-200 candidates, 2-5 iterations, around the paper's planner and
-the (20, 100, 3) of the issue's timing."""
+"""The grid: horizons 10-40, 50-200 candidates, 2-5 iterations, around the paper's planner and
+the (20, 100, 3) of the issue's timing; denser at horizons of 25 and more, since a first run
+(horizons 10-30) found every shorter horizon far below the paper's on the training settings."""
 QUICK_BUDGETS = [PAPER, (20, 100, 3), (10, 50, 2)]
 SEED = 10_000
 """Master seed of the episodes and seed of the planner's draws (``evaluate_returns``'s)."""
@@ -140,7 +142,12 @@ def git_commit() -> str:
 
 
 def oracle_run(split: str, ids: list[int], cfg: PlannerConfig, max_steps: int | None) -> dict:
-    """Oracle MPC on the settings ``ids`` of ``split`` (one batch): returns and cost."""
+    """Oracle MPC on the settings ``ids`` of ``split`` (one batch): returns and cost.
+
+    The oracle scores all environments in one pass (``max_rows=None``): its physics is
+    elementwise, so the cache-sized chunks that speed up a network's matrix products only add
+    calls (about 2.7x the time at the paper's budget here), and the returns are the same."""
+    cfg = dataclasses.replace(cfg, max_rows=None)
     spec = get_family("pendulum")
     settings = spec.settings(split)
     low, high = spec.action_bounds()
@@ -327,12 +334,12 @@ def bfloat16_decisions(
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--episodes", type=int, default=2, help="episodes per setting")
+    parser.add_argument("--episodes", type=int, default=4, help="episodes per setting")
     parser.add_argument("--max-steps", type=int, default=None, help="cut episodes (quick)")
     parser.add_argument("--tolerance", type=float, default=0.03)
     parser.add_argument("--cost-envs", type=int, default=16, help="envs batched for the cost")
     parser.add_argument("--cost-steps", type=int, default=1, help="real steps timed per budget")
-    parser.add_argument("--bf16-states", type=int, default=16)
+    parser.add_argument("--bf16-states", type=int, default=8)
     parser.add_argument("--quick", action="store_true", help="3 budgets, 10-step episodes")
     parser.add_argument("--out", default=str(Path(__file__).parent / "results"))
     args = parser.parse_args()
