@@ -32,7 +32,7 @@ from ria_core.methods import METHODS
 from ria_core.planning.cem import CEMConfig
 from ria_core.planning.mpc import PlannerConfig
 
-SCALES = ("smoke", "book", "study", "paper")
+SCALES = ("smoke", "book", "study", "returns", "paper")
 """Allowed problem sizes: ``smoke`` for CI (seconds), ``book`` for the built book (minutes),
 ``study`` for the model-learning study (the paper's networks and losses, many gradient steps,
 random-action data, no planner; minutes per run), ``paper`` for the paper's protocol (hours)."""
@@ -549,6 +549,52 @@ STUDY_FAMILY: dict[str, dict[str, Any]] = {
 episodes per test setting (32,000 transitions on HalfCheetah), not pendulum's 10."""
 
 
+RETURNS_PLANNER = PlannerConfig(
+    horizon=30,
+    particles=20,
+    cem=CEMConfig(population=50, elites=12, iterations=3, alpha=0.1),
+)
+"""The ``returns`` preset's planner: the paper's horizon of 30 with 50 candidates and 3 CEM
+iterations, a fifth of the paper planner's model evaluations (bench/planner_budget.py and
+``bench/results/planner_budget.json``, chapter 6). The horizon is what the pendulum cannot do
+without: below 30 the true-dynamics planner loses 12-55% of its return on the training
+settings; at 30, fewer candidates and iterations cost it about 1% there and 12% on the test
+settings, against the paper planner's 5x cost."""
+
+
+def _returns() -> Config:
+    # Algorithm 1 as the paper runs it, at a budget these CPUs afford: iteration 0 collects with
+    # random actions, every later one with the MPC agent in freshly drawn training settings, and
+    # the model trains on all data so far; the study's networks, losses, beta and M = 5. The
+    # planner (collection and evaluation) costs most: RETURNS_PLANNER. Every iteration ends with
+    # the zero-shot return on the test settings (return_curve), the paper's Figure 4, from which
+    # the iterations were chosen (chapter 8).
+    return Config(
+        iterations=5,
+        episodes_per_iteration=5,
+        collect="mpc",
+        epochs_per_iteration=6,
+        steps_per_epoch=100,
+        batch_size=128,
+        segments_per_trajectory=8,
+        future_length=5,
+        acde_states=32,
+        acde_members=1,
+        tmcl_warmup_iterations=2,
+        model=ModelConfig(),
+        planner=RETURNS_PLANNER,
+        eval_returns=True,
+        eval_episodes_per_setting=1,
+        return_curve=True,
+        eval_transitions=2000,
+        open_loop_horizon=20,
+        measurement="balanced",
+        analysis_episodes=5,
+        analysis_contexts=10,
+        threads=1,
+    )
+
+
 def _paper() -> Config:
     # The paper's protocol (tables.json: hyperparameters_paper and _reference_code).
     return Config(
@@ -572,4 +618,10 @@ def _paper() -> Config:
     )
 
 
-_PRESETS = {"smoke": _smoke, "book": _book, "study": _study, "paper": _paper}
+_PRESETS = {
+    "smoke": _smoke,
+    "book": _book,
+    "study": _study,
+    "returns": _returns,
+    "paper": _paper,
+}
