@@ -43,6 +43,7 @@ to the fewer measured seconds. Writes ``bench/results/planner_budget.json`` and
                                                   # niced thread beside other jobs)
     python bench/planner_budget.py --quick        # 3 budgets, 10-step episodes: checks the
                                                   # script (writes planner_budget-quick.json)
+    python bench/planner_budget.py --replot       # redraw the PNG from the stored JSON
 """
 
 from __future__ import annotations
@@ -332,6 +333,12 @@ def bfloat16_decisions(
     return out
 
 
+def save_figure(result: dict, path: Path) -> None:
+    """The figure of ``result`` (``plot_planner_budget``), saved as ``path``."""
+    fig = plot_planner_budget(result, title="pendulum, true-physics MPC: return against cost")
+    fig.savefig(path, dpi=130)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=4, help="episodes per setting")
@@ -342,7 +349,14 @@ def main() -> None:
     parser.add_argument("--bf16-states", type=int, default=8)
     parser.add_argument("--quick", action="store_true", help="3 budgets, 10-step episodes")
     parser.add_argument("--out", default=str(Path(__file__).parent / "results"))
+    parser.add_argument(
+        "--replot", action="store_true", help="only redraw the PNG from the stored JSON"
+    )
     args = parser.parse_args()
+    if args.replot:
+        stem = Path(args.out) / ("planner_budget" + ("-quick" if args.quick else ""))
+        save_figure(json.loads(stem.with_suffix(".json").read_text()), stem.with_suffix(".png"))
+        return
     torch.set_num_threads(1)
     budgets = QUICK_BUDGETS if args.quick else BUDGETS
     if args.quick:
@@ -516,8 +530,7 @@ def main() -> None:
     out.mkdir(parents=True, exist_ok=True)
     stem = "planner_budget" + ("-quick" if args.quick else "")
     (out / f"{stem}.json").write_text(json.dumps(result, indent=2) + "\n")
-    fig = plot_planner_budget(result, title="pendulum, true-physics MPC: return against cost")
-    fig.savefig(out / f"{stem}.png", dpi=130)
+    save_figure(result, out / f"{stem}.png")
 
     print(
         f"\n{'budget':<13}{'evals':>9}{'model s':>9}{'x paper':>8}{'train':>9}{'test':>9}"

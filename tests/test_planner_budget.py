@@ -41,20 +41,36 @@ def _result() -> dict:
 
 def test_plot_planner_budget_marks_paper_and_chosen_budgets():
     result = _result()
-    fig = plot_planner_budget(result)
-    ax = fig.axes[0]
-    # Per split: the budgets' points, the paper's star, the chosen ring.
-    assert len(ax.collections) == 6
-    train_points = ax.collections[0].get_offsets()
-    assert train_points.shape == (3, 2)
-    assert list(train_points[:, 1]) == [-200.0, -203.0, -260.0]
-    assert list(ax.collections[1].get_offsets()[0]) == [1.1, -200.0]  # paper star, train
-    assert list(ax.collections[5].get_offsets()[0]) == [0.2, -283.0]  # chosen ring, test
-    # The tolerance lines sit 3% below the paper planner's return of each split.
-    levels = sorted(line.get_ydata()[0] for line in ax.lines if line.get_linestyle() == "--")
-    assert levels == pytest.approx([-280.0 * 1.03, -200.0 * 1.03])
-    assert ax.get_xscale() == "log"
-    assert [t.get_text() for t in ax.texts] == ["30/200/5", "20/100/3", "10/50/2"]
+    fig = plot_planner_budget(result, floor=-0.2)
+    train_ax, test_ax = fig.axes[:2]
+    # Below the floor of -20%: the cheapest budget on the training settings (-30%), none on
+    # the test settings (-17.9%).
+    for ax, under in ((train_ax, [0.04]), (test_ax, [])):
+        # The budgets' points, the paper's star, the chosen ring.
+        assert len(ax.collections) == 3
+        assert ax.get_xscale() == "log"
+        assert [t.get_text() for t in ax.texts] == ["30/200/5", "20/100/3", "10/50/2"]
+        # The triangles below the floor, then the zero and tolerance lines.
+        below, zero, tol = ax.lines
+        assert list(below.get_xdata()) == under
+        assert zero.get_ydata()[0] == 0.0 and tol.get_ydata()[0] == pytest.approx(-0.03)
+    # Changes against the paper planner: 0, -1.5%, and -30% drawn on the floor of -20%.
+    train = train_ax.collections[0].get_offsets()
+    assert list(train[:, 1]) == pytest.approx([0.0, -0.015, -0.2])
+    assert list(train_ax.collections[1].get_offsets()[0]) == [1.1, 0.0]  # paper star
+    ring = test_ax.collections[2].get_offsets()[0]
+    assert list(ring) == pytest.approx([0.2, -3.0 / 280.0])  # chosen ring, test panel
+    assert [ax.get_title() for ax in (train_ax, test_ax)] == ["train settings", "test settings"]
+    plt.close(fig)
+
+
+def test_plot_planner_budget_labels_avoid_each_other():
+    """Two budgets at one point get their labels at different offsets."""
+    result = _result()
+    twin = {**result["budgets"][1], "name": "H20 P100 I4", "iterations": 4}
+    fig = plot_planner_budget({**result, "budgets": [*result["budgets"], twin]})
+    texts = fig.axes[0].texts
+    assert texts[1].xyann != texts[3].xyann
     plt.close(fig)
 
 
@@ -65,5 +81,11 @@ def test_plot_planner_budget_other_costs_and_bad_input():
     plt.close(fig)
     with pytest.raises(ValueError, match="cost must be one of"):
         plot_planner_budget(result, cost="seconds")
+    with pytest.raises(ValueError, match="floor must be below"):
+        plot_planner_budget(result, floor=-0.01)
     with pytest.raises(ValueError, match="no budgets"):
         plot_planner_budget({**result, "budgets": []})
+    fig, ax = plt.subplots()
+    with pytest.raises(ValueError, match="two axes"):
+        plot_planner_budget(result, axes=[ax])
+    plt.close(fig)

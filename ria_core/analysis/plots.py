@@ -7,7 +7,7 @@ Close figures you no longer need (``plt.close(fig)``): pyplot keeps every open f
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from typing import TYPE_CHECKING, Literal
 
 import matplotlib.pyplot as plt
@@ -17,6 +17,7 @@ from matplotlib.axes import Axes
 from matplotlib.colors import BoundaryNorm, ListedColormap
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
+from matplotlib.ticker import PercentFormatter
 from sklearn.decomposition import PCA
 from sklearn.manifold import TSNE
 
@@ -918,86 +919,141 @@ def plot_distance_to_similarity(
 BUDGET_SPLIT_COLOURS: dict[str, str] = {"train": "#1f77b4", "test": "#d62728"}
 """Colour of each split in :func:`plot_planner_budget`."""
 
+BUDGET_COSTS: dict[str, str] = {
+    "model_cpu_s_per_env_step": "CPU s per env step, learned book-scale model, one thread",
+    "oracle_cpu_s_per_env_step": "CPU s per env step, oracle, one thread",
+    "evaluations_per_env_step": "model evaluations per env step",
+}
+"""The costs :func:`plot_planner_budget` can put on its x axis, with their axis labels."""
+
 
 def plot_planner_budget(
     result: Mapping,
     cost: str = "model_cpu_s_per_env_step",
-    ax: Axes | None = None,
+    floor: float = -0.6,
+    axes: Sequence[Axes] | None = None,
     title: str | None = None,
 ) -> Figure:
-    """Oracle MPC return against the planner's cost, one point per budget and split.
+    """Oracle MPC return against the planner's cost, one point per budget; a panel per split.
+
+    The y axis is the change of a budget's mean return against the paper planner's,
+    ``(R - R_paper) / |R_paper|`` (0: as good; -3%: 3% lower), so that the panels share it.
 
     Args:
         result: the JSON of ``bench/planner_budget.py`` (``bench/results/planner_budget.json``):
-            its ``budgets`` (each with ``name``, ``returns[split]["mean"]`` and the cost
-            figures), ``paper_budget``, ``chosen`` and ``tolerance``.
-        cost: which cost of a budget goes on the (log) x axis: ``model_cpu_s_per_env_step``
-            (a learned model of the book preset, the cost that decides the budget),
-            ``oracle_cpu_s_per_env_step`` or ``evaluations_per_env_step``.
-        ax: axes to draw on; default a new figure.
-        title: axes title.
+            its ``budgets`` (each with ``name``, ``horizon``, ``population``, ``iterations``,
+            ``returns[split]["mean"]`` and the costs of :data:`BUDGET_COSTS`),
+            ``paper_budget``, ``chosen`` and ``tolerance``.
+        cost: the cost on the (log) x axis, a key of :data:`BUDGET_COSTS`: by default the
+            seconds of a learned model of the book preset, the cost that decides the budget.
+        floor: the lowest change drawn; a budget further below is drawn on this line as a
+            downward triangle.
+        axes: two axes to draw the train and the test panel on; default a new figure.
+        title: figure title.
 
     Returns:
-        The figure. Per split (train, then test) ``ax.collections`` holds the budgets' points,
-        then the paper planner's star and the chosen budget's ring; a dashed line per split
-        marks the tolerance below the paper planner's return; each budget is labelled
-        ``H/P/I`` beside its test point.
+        The figure. In each panel (train, then test) ``ax.collections`` holds the budgets'
+        points (at ``floor`` for those below it), the paper planner's star and the chosen
+        budget's ring; ``ax.lines`` the triangles of the budgets below the floor, the zero line
+        and the tolerance line; ``ax.texts`` the labels ``H/P/I``, in the order of
+        ``result["budgets"]``, each placed where it overlaps no label before it if it can.
     """
     budgets = list(result["budgets"])
     if not budgets:
         raise ValueError("result holds no budgets")
-    if cost not in budgets[0]:
-        options = [k for k in budgets[0] if k.endswith("per_env_step")]
-        raise ValueError(f"cost must be one of {options}, got {cost!r}")
+    if cost not in BUDGET_COSTS:
+        raise ValueError(f"cost must be one of {list(BUDGET_COSTS)}, got {cost!r}")
+    tol = float(result["tolerance"])
+    if not floor < -tol:
+        raise ValueError(f"floor must be below minus the tolerance, got {floor}")
     by_name = {b["name"]: b for b in budgets}
     paper, chosen = by_name[result["paper_budget"]], by_name[result["chosen"]["name"]]
-    tol = float(result["tolerance"])
-    if ax is None:
-        fig, ax = plt.subplots(figsize=(7.0, 4.2), layout="constrained")
-    fig = ax.figure
+    if axes is None:
+        fig, axes = plt.subplots(1, 2, figsize=(9.5, 4.2), sharey=True, layout="constrained")
+    if len(axes) != 2:
+        raise ValueError(f"axes must be two axes (train, test), got {len(axes)}")
+    fig = axes[0].figure
     x = np.array([b[cost] for b in budgets], dtype=float)
-    for split, colour in BUDGET_SPLIT_COLOURS.items():
-        y = np.array([b["returns"][split]["mean"] for b in budgets], dtype=float)
-        ax.scatter(x, y, s=22, color=colour, label=f"{split} settings")
+
+    def change(b: Mapping, split: str) -> float:
         ref = paper["returns"][split]["mean"]
-        ax.scatter([paper[cost]], [ref], s=170, marker="*", color=colour, edgecolors="k", zorder=3)
+        return (b["returns"][split]["mean"] - ref) / abs(ref)
+
+    changes = {s: np.array([change(b, s) for b in budgets]) for s in BUDGET_SPLIT_COLOURS}
+    top = max(0.1, max(float(c.max()) for c in changes.values()) + 0.05)
+    for ax, (split, colour) in zip(axes, BUDGET_SPLIT_COLOURS.items(), strict=True):
+        y = changes[split]
+        below = y < floor
+        ax.scatter(x, np.maximum(y, floor), s=24, color=colour)
+        ax.plot(x[below], np.full(below.sum(), floor), "v", color=colour, ms=7)
+        ax.scatter([paper[cost]], [0.0], s=170, marker="*", color=colour, edgecolors="k", zorder=3)
         ax.scatter(
             [chosen[cost]],
-            [chosen["returns"][split]["mean"]],
+            [max(change(chosen, split), floor)],
             s=150,
             facecolors="none",
             edgecolors="k",
             linewidths=1.4,
             zorder=3,
         )
-        ax.axhline(ref - tol * abs(ref), color=colour, ls="--", lw=0.8)
-    for b, xb in zip(budgets, x, strict=True):
-        label = f"{b['horizon']}/{b['population']}/{b['iterations']}"
-        ax.annotate(
-            label,
-            (xb, b["returns"]["test"]["mean"]),
-            xytext=(4, -9),
-            textcoords="offset points",
-            fontsize=6.5,
-            color="0.3",
-        )
-    ax.set_xscale("log")
-    names = {
-        "model_cpu_s_per_env_step": "CPU s per env step, learned book-scale model, one thread",
-        "oracle_cpu_s_per_env_step": "CPU seconds per env step, oracle (one thread)",
-        "evaluations_per_env_step": "model evaluations per env step",
-    }
-    ax.set(xlabel=names.get(cost, cost), ylabel="mean oracle return (higher is better)")
+        ax.axhline(0.0, color="0.5", lw=0.6)
+        ax.axhline(-tol, color="k", ls="--", lw=0.8)
+        ax.set_xscale("log")
+        ax.set_ylim(floor - 0.05, top)
+        ax.yaxis.set_major_formatter(PercentFormatter(1.0))
+        ax.set_title(f"{split} settings", fontsize=9)
+        ax.set_xlabel(BUDGET_COSTS[cost], fontsize=8)
+        labels = [f"{b['horizon']}/{b['population']}/{b['iterations']}" for b in budgets]
+        _place_labels(ax, x, np.maximum(y, floor), labels)
+    axes[0].set_ylabel("mean return vs the paper planner's")
     handles = [
-        Line2D([], [], ls="", marker="o", color=c, label=f"{s} settings")
-        for s, c in BUDGET_SPLIT_COLOURS.items()
-    ]
-    handles += [
+        Line2D([], [], ls="", marker="v", color="0.5", label=f"below {floor:.0%}"),
         Line2D([], [], ls="", marker="*", ms=11, color="0.6", mec="k", label="paper planner"),
         Line2D([], [], ls="", marker="o", ms=10, mfc="none", mec="k", label="chosen budget"),
-        Line2D([], [], ls="--", color="0.4", lw=0.8, label=f"{tol:.0%} below the paper's"),
+        Line2D([], [], ls="--", color="k", lw=0.8, label=f"{tol:.0%} below the paper's"),
     ]
-    ax.legend(handles=handles, fontsize=7, loc="best")
+    axes[1].legend(
+        handles=handles,
+        fontsize=7,
+        loc="lower right",
+        title="labels: horizon/candidates/iterations",
+        title_fontsize=7,
+    )
     if title is not None:
-        ax.set_title(title, fontsize=10)
+        fig.suptitle(title, fontsize=10)
     return fig
+
+
+def _place_labels(ax: Axes, x: np.ndarray, y: np.ndarray, labels: list[str]) -> None:
+    """Label each point ``(x, y)``, at the first of a few offsets where the label's box (its
+    size estimated from the font) overlaps no earlier label, else at the first offset."""
+    fontsize = 6.5
+    height = fontsize * 1.2
+    offsets = [(3, 3), (3, -10), (-3, 3), (-3, -10), (3, 11), (3, -18), (-3, 11), (-3, -18)]
+    to_points = ax.transData.transform  # display pixels; converted to points below
+    scale = 72.0 / ax.figure.dpi
+    placed: list[tuple[float, float, float, float]] = []
+    for xi, yi, text in zip(x, y, labels, strict=True):
+        px, py = (v * scale for v in to_points((xi, yi)))
+        width = fontsize * 0.6 * len(text)
+        choice = offsets[0]
+        for dx, dy in offsets:
+            left = px + dx if dx >= 0 else px + dx - width
+            box = (left, py + dy, left + width, py + dy + height)
+            if not any(
+                box[0] < b[2] and b[0] < box[2] and box[1] < b[3] and b[1] < box[3] for b in placed
+            ):
+                choice = (dx, dy)
+                break
+        dx, dy = choice
+        left = px + dx if dx >= 0 else px + dx - width
+        placed.append((left, py + dy, left + width, py + dy + height))
+        ax.annotate(
+            text,
+            (xi, yi),
+            xytext=(dx, dy),
+            textcoords="offset points",
+            ha="left" if dx >= 0 else "right",
+            fontsize=fontsize,
+            color="0.3",
+        )
