@@ -36,14 +36,17 @@ every test setting would take hours.
 Choice rule (``choose``): the cheapest budget, by model evaluations per environment step, whose
 mean oracle return on the training settings and on the test settings are each at most
 ``--tolerance`` (3%) below the paper planner's (H 30, 200 candidates, 5 iterations); ties go
-to the fewer measured seconds. Writes ``bench/results/planner_budget.json`` and
+to the fewer measured seconds. The JSON also names the cheapest budget within tolerance on
+each split alone (``cheapest_within_tolerance``): MPC collects in the training settings and is
+evaluated in the test settings. Writes ``bench/results/planner_budget.json`` and
 ``planner_budget.png`` (return against cost, one point per budget and split).
 
     nice python bench/planner_budget.py           # the stored run (about 25 minutes, one
                                                   # niced thread beside other jobs)
     python bench/planner_budget.py --quick        # 3 budgets, 10-step episodes: checks the
                                                   # script (writes planner_budget-quick.json)
-    python bench/planner_budget.py --replot       # redraw the PNG from the stored JSON
+    python bench/planner_budget.py --replot       # no measuring: the rule applied again to
+                                                  # the stored JSON, and its PNG redrawn
 """
 
 from __future__ import annotations
@@ -184,12 +187,40 @@ def model_step_cost(model, cfg: Config, ids: list[int], steps: int) -> dict:
     return {"cpu_s_per_env_step": cpu / n, "wall_s_per_env_step": wall / n}
 
 
-def choose(rows: list[dict], tolerance: float) -> dict:
+def choose(rows: list[dict], tolerance: float, splits: tuple[str, ...] = ("train", "test")) -> dict:
     """The cheapest budget (model evaluations per env step, then measured model seconds) whose
-    mean train and test oracle returns are each at most ``tolerance`` below the paper
-    planner's, i.e. ``(R - R_paper) / |R_paper| >= -tolerance`` on both splits."""
-    ok = [r for r in rows if r["within_tolerance"]]
+    mean oracle return on each of ``splits`` is at most ``tolerance`` below the paper
+    planner's, i.e. ``(R - R_paper) / |R_paper| >= -tolerance`` (the paper planner itself
+    always qualifies). The rule of this bench takes both splits."""
+    ok = [r for r in rows if all(r["change_vs_paper"][s] >= -tolerance for s in splits)]
     return min(ok, key=lambda r: (r["evaluations_per_env_step"], r["model_cpu_s_per_env_step"]))
+
+
+def apply_rule(result: dict) -> dict:
+    """Mark each budget of ``result`` within tolerance or not, and record the rule's choice
+    (``chosen``) and, for comparison, the cheapest budget within tolerance on each split alone
+    (``cheapest_within_tolerance``: the training settings are where MPC collects, the test
+    settings where it is evaluated). Only the stored measurements are read."""
+    rows, tol = result["budgets"], result["tolerance"]
+    for row in rows:
+        row["within_tolerance"] = all(c >= -tol for c in row["change_vs_paper"].values())
+    best = choose(rows, tol)
+    result["chosen"] = {
+        "name": best["name"],
+        "horizon": best["horizon"],
+        "population": best["population"],
+        "elites": best["elites"],
+        "iterations": best["iterations"],
+        "particles": best["particles"],
+        "model_cost_vs_paper": best["model_cost_vs_paper"],
+        "change_vs_paper": best["change_vs_paper"],
+    }
+    result["cheapest_within_tolerance"] = {
+        "train and test (the rule)": best["name"],
+        "train": choose(rows, tol, ("train",))["name"],
+        "test": choose(rows, tol, ("test",))["name"],
+    }
+    return result
 
 
 def paired_change(row: dict, paper: dict, split: str) -> tuple[float, float]:
@@ -350,12 +381,18 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="3 budgets, 10-step episodes")
     parser.add_argument("--out", default=str(Path(__file__).parent / "results"))
     parser.add_argument(
-        "--replot", action="store_true", help="only redraw the PNG from the stored JSON"
+        "--replot",
+        action="store_true",
+        help="measure nothing: apply the choice rule to the stored JSON's measurements again, "
+        "rewrite its choice fields and redraw the PNG",
     )
     args = parser.parse_args()
     if args.replot:
         stem = Path(args.out) / ("planner_budget" + ("-quick" if args.quick else ""))
-        save_figure(json.loads(stem.with_suffix(".json").read_text()), stem.with_suffix(".png"))
+        result = apply_rule(json.loads(stem.with_suffix(".json").read_text()))
+        stem.with_suffix(".json").write_text(json.dumps(result, indent=2) + "\n")
+        save_figure(result, stem.with_suffix(".png"))
+        print(f"chosen: {result['chosen']['name']}; {result['cheapest_within_tolerance']}")
         return
     torch.set_num_threads(1)
     budgets = QUICK_BUDGETS if args.quick else BUDGETS
@@ -426,11 +463,11 @@ def main() -> None:
             )
             change, se = paired_change(row, paper, split)
             row["change_vs_paper"][split], row["change_se"][split] = change, se
-        row["within_tolerance"] = all(c >= -args.tolerance for c in row["change_vs_paper"].values())
         row["model_cost_vs_paper"] = (
             row["model_cpu_s_per_env_step"] / paper["model_cpu_s_per_env_step"]
         )
-    best = choose(rows, args.tolerance)
+    chosen_name = apply_rule({"budgets": rows, "tolerance": args.tolerance})["chosen"]["name"]
+    best = next(r for r in rows if r["name"] == chosen_name)
     chosen_cfg = planner(best["horizon"], best["population"], best["iterations"])
     print(f"chosen: {best['name']} ({best['model_cost_vs_paper']:.2f} x the paper's cost)")
 
@@ -513,19 +550,10 @@ def main() -> None:
         "planner's: (R - R_paper) / |R_paper| >= -tolerance",
         "paper_budget": name_of(PAPER),
         "budgets": rows,
-        "chosen": {
-            "name": best["name"],
-            "horizon": best["horizon"],
-            "population": best["population"],
-            "elites": best["elites"],
-            "iterations": best["iterations"],
-            "particles": PARTICLES,
-            "model_cost_vs_paper": best["model_cost_vs_paper"],
-            "change_vs_paper": best["change_vs_paper"],
-        },
         "bfloat16": bfloat16,
         "seconds": time.perf_counter() - started,
     }
+    apply_rule(result)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     stem = "planner_budget" + ("-quick" if args.quick else "")
