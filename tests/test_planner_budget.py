@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import pytest
 
-from ria_core import plot_planner_budget
+from ria_core import Config, plot_planner_budget
+
+BENCH = Path(__file__).resolve().parent.parent / "bench" / "results" / "planner_budget.json"
 
 
 def _result() -> dict:
@@ -89,3 +94,43 @@ def test_plot_planner_budget_other_costs_and_bad_input():
     with pytest.raises(ValueError, match="two axes"):
         plot_planner_budget(result, axes=[ax])
     plt.close(fig)
+
+
+def _knobs(planner) -> tuple[int, int, int, int, int]:
+    cem = planner.cem
+    return (planner.horizon, cem.population, cem.elites, cem.iterations, planner.particles)
+
+
+def _row_knobs(row: dict) -> tuple[int, int, int, int, int]:
+    keys = ("horizon", "population", "elites", "iterations", "particles")
+    return tuple(row[k] for k in keys)
+
+
+def test_the_stored_choice_follows_the_rule_and_names_library_planners():
+    """``bench/results/planner_budget.json``: its choice is what the rule gives on its own
+    measurements (recomputed here), and the library's planners are the budgets it names: the
+    paper preset's is the rule's choice (within 3% on both splits), the ``returns`` preset's
+    the cheapest within 3% on the training settings alone."""
+    result = json.loads(BENCH.read_text())
+    rows = {b["name"]: b for b in result["budgets"]}
+    tol = result["tolerance"]
+    paper = rows[result["paper_budget"]]
+
+    def cheapest(splits):
+        ok = []
+        for b in rows.values():
+            changes = [
+                (b["returns"][s]["mean"] - paper["returns"][s]["mean"])
+                / abs(paper["returns"][s]["mean"])
+                for s in splits
+            ]
+            if min(changes) >= -tol:
+                ok.append(b)
+        return min(ok, key=lambda b: (b["evaluations_per_env_step"], b["model_cpu_s_per_env_step"]))
+
+    assert cheapest(("train", "test"))["name"] == result["chosen"]["name"]
+    assert cheapest(("train",))["name"] == result["cheapest_within_tolerance"]["train"]
+    assert cheapest(("test",))["name"] == result["cheapest_within_tolerance"]["test"]
+    assert _row_knobs(result["chosen"]) == _knobs(Config.for_scale("paper").planner)
+    train_pick = rows[result["cheapest_within_tolerance"]["train"]]
+    assert _row_knobs(train_pick) == _knobs(Config.for_scale("returns").planner)
