@@ -62,6 +62,7 @@ from ria_core import (
     make_agent,
     method_colors,
     pick_settings,
+    plot_planner_budget,
     solutions_enabled,
     summarise_returns,
 )
@@ -458,6 +459,172 @@ print("settings where ria beats the true-physics planner:", ria_wins or "none")
 # physics" bounds the cost of *model* error on average, not the return of every episode; the
 # paper's longer horizon (30 steps) and larger population (200) reduce such planner failures.
 #
+# ## How big a planner?
+#
+# The paper's planner ($H = 30$, 200 candidates, 5 CEM iterations) costs about a second of CPU
+# per real step of every environment with a learned model of this book's size, and a protocol
+# that collects its data with MPC and evaluates every test setting pays that at every step.
+# How much of it does the pendulum need? With the true physics a budget's return measures the
+# planner alone. `bench/planner_budget.py` ran the true-physics planner on a 3 x 3 grid of
+# training settings (mass and length in {0.75, 1.0, 1.25}) and on all 16 test settings, four
+# episodes each from fixed seeds (the same start states for every budget), for 13 budgets
+# $(H, n_{\mathrm{cand}}, \text{iterations})$, elites a quarter of the candidates; and it timed
+# each budget planning 16 environments with a learned model of the book's networks, on one
+# thread. We read the JSON that `nice python bench/planner_budget.py` wrote
+# (`bench/results/planner_budget.json`; `bench/README.md` names the machine). The changes are
+# against the paper planner's mean return, $(R - R_{\mathrm{paper}}) / |R_{\mathrm{paper}}|$,
+# with the standard error of the paired per-episode differences.
+
+# %%
+budget_file = Path("..") / "bench" / "results" / "planner_budget.json"
+budget = json.loads(budget_file.read_text())
+budget_rows = {b["name"]: b for b in budget["budgets"]}
+
+
+def change_text(b, split):
+    """A budget's change against the paper planner on ``split``, with its standard error."""
+    return f"{b['change_vs_paper'][split]:+.1%} ± {b['change_se'][split]:.1%}"
+
+
+print(
+    f"{budget['processor']}, torch {budget['torch']}, {budget['torch_threads']} thread, "
+    f"{budget['date']}; {budget['episodes_per_setting']} episodes per setting"
+)
+display(
+    pd.DataFrame(
+        {
+            "H/cand/iter": f"{b['horizon']}/{b['population']}/{b['iterations']}",
+            "s per step (model)": round(b["model_cpu_s_per_env_step"], 3),
+            "x paper": round(b["model_cost_vs_paper"], 2),
+            "train return": round(b["returns"]["train"]["mean"], 1),
+            "test return": round(b["returns"]["test"]["mean"], 1),
+            "train change": change_text(b, "train"),
+            "test change": change_text(b, "test"),
+        }
+        for b in budget["budgets"]
+    ).set_index("H/cand/iter")
+)
+fig = plot_planner_budget(budget, title="true-physics MPC on pendulum: return against cost")
+plt.show()
+print("the rule:", budget["rule"], f"(tolerance {budget['tolerance']:.0%})")
+print("cheapest within tolerance:", budget["cheapest_within_tolerance"])
+
+# %% tags=["remove-cell"]
+_paper_b = budget_rows[budget["paper_budget"]]
+_ch = {n: b["change_vs_paper"] for n, b in budget_rows.items()}
+_se = {n: b["change_se"] for n, b in budget_rows.items()}
+_h = {n: b["horizon"] for n, b in budget_rows.items()}
+assert (_paper_b["horizon"], _paper_b["population"], _paper_b["iterations"]) == (30, 200, 5)
+assert len(budget_rows) == 13 and budget["episodes_per_setting"] == 4
+assert len(budget["settings"]["train"]) == 9 and len(budget["settings"]["test"]) == 16
+assert {s["mass"] for s in budget["settings"]["train"]} == {0.75, 1.0, 1.25}
+assert {s["length"] for s in budget["settings"]["train"]} == {0.75, 1.0, 1.25}
+# "about a second of CPU per real step" for the paper planner, learned book-sized model
+assert 0.7 < _paper_b["model_cpu_s_per_env_step"] < 1.3, _paper_b["model_cpu_s_per_env_step"]
+assert budget["cost_model"]["envs_batched"] == 16 and budget["torch_threads"] == 1
+
+# %% [markdown]
+# What the table and the figure show:
+#
+# - **The horizon is the knob that matters.** Every horizon under 30 loses more than 10% of the
+#   paper planner's return on the training settings, and no number of candidates makes up for
+#   it: at $H = 20$, 200 candidates do no better than 50. At $H = 30$ or 40 every budget of the
+#   grid stays within 3% of the paper's there, down to 50 candidates and 3 iterations at about a
+#   fifth of its cost.
+# - **The test settings ask for more.** There every budget but the paper's own loses more than
+#   8%, and a longer horizon loses more than a third. With four episodes per setting the
+#   standard errors are a few percent: the loss of 100 candidates with 5 iterations at $H = 30$
+#   is within 1.5 of them, the other budgets at $H = 30$ lie 2.5 or more below.
+# - **So by the rule, within 3% on both splits, the choice is the paper planner itself**: no
+#   cheaper budget of the grid qualifies. The cheapest budget within 3% on the training
+#   settings alone, where MPC collects its data, is $H = 30$ with 50 candidates and 3
+#   iterations; it is the planner of the `returns` preset (`Config.for_scale("returns")`),
+#   which accepts its loss on the test settings for a fifth of the cost.
+#
+# Why the test settings resist a cheap planner shows per setting: no single horizon suits them
+# all.
+
+# %%
+_cols = {"20/100/3": "H20 P100 I3", "30/200/5 (paper)": "H30 P200 I5"}
+_cols.update({"30/50/3": "H30 P50 I3", "40/100/3": "H40 P100 I3"})
+per_setting_budget = pd.DataFrame(
+    {
+        "mass": [s["mass"] for s in budget["settings"]["test"]],
+        "length": [s["length"] for s in budget["settings"]["test"]],
+        **{
+            label: [
+                round(budget_rows[name]["returns"]["test"]["per_setting"][str(s["id"])])
+                for s in budget["settings"]["test"]
+            ]
+            for label, name in _cols.items()
+        },
+    },
+    index=pd.Index([s["id"] for s in budget["settings"]["test"]], name="test setting"),
+)
+display(per_setting_budget)
+returns_planner = Config.for_scale("returns").planner
+print("returns preset's planner:", returns_planner)
+
+# %% tags=["remove-cell"]
+# "Every horizon under 30 loses more than 10% on the training settings"
+assert all(_ch[n]["train"] < -0.10 for n in _ch if _h[n] < 30), _ch
+# "at H = 20, 200 candidates do no better than 50"
+assert _ch["H20 P200 I3"]["train"] <= _ch["H20 P50 I3"]["train"]
+# "At H = 30 or 40 every budget stays within 3% there"
+assert all(_ch[n]["train"] >= -0.03 for n in _ch if _h[n] >= 30), _ch
+# "down to 50 candidates and 3 iterations at about a fifth of its cost"
+assert 0.15 < budget_rows["H30 P50 I3"]["model_cost_vs_paper"] < 0.25
+# "every budget but the paper's loses more than 8% on the test settings"
+assert all(_ch[n]["test"] < -0.08 for n in _ch if n != "H30 P200 I5"), _ch
+# "a longer horizon loses more than a third"
+assert all(_ch[n]["test"] < -1 / 3 for n in _ch if _h[n] > 30), _ch
+# "standard errors of a few percent; 100/5 within 1.5 of them, the other H 30 budgets 2.5+"
+assert all(0.01 < _se[n]["test"] < 0.07 for n in _ch if _h[n] == 30 and n != "H30 P200 I5")
+assert -_ch["H30 P100 I5"]["test"] < 1.5 * _se["H30 P100 I5"]["test"]
+for _n in ("H30 P100 I3", "H30 P100 I2", "H30 P50 I3"):
+    assert -_ch[_n]["test"] > 2.5 * _se[_n]["test"], (_n, _ch[_n], _se[_n])
+# "by the rule the choice is the paper planner"; the train-only choice is the returns planner
+assert budget["chosen"]["name"] == "H30 P200 I5" == budget["paper_budget"]
+_cheap = budget["cheapest_within_tolerance"]
+assert _cheap["train"] == "H30 P50 I3" and _cheap["test"] == "H30 P200 I5", _cheap
+_t = budget_rows[_cheap["train"]]
+assert (returns_planner.horizon, returns_planner.cem.population) == (30, 50)
+assert (returns_planner.cem.iterations, returns_planner.cem.elites) == (3, _t["elites"])
+
+# %% [markdown]
+# The horizon is a length of time, $H \times 0.05$ s, and the right one depends on the
+# pendulum. The two shortest test pendulums (length 0.2, which swing fastest) earn more with
+# $H = 20$ than with the paper's 30, and less again with 40; the light, long ones (mass 0.4 to
+# 0.7, length 1.3 to 1.8), which must be pumped, need the long horizon: each of them loses with
+# $H = 20$ and gains with 40. A budget cheaper than the paper's loses on one kind or the other,
+# and the test settings, far from the training box in both directions, hold both kinds.
+#
+# **bfloat16.** The planner's `precision="bfloat16"` runs the model's matrix products in
+# bfloat16. The true physics has none, so its plans and returns are exactly unchanged (the
+# bench checked it; `tests/test_oracle.py` too); what bfloat16 would change is a learned model's
+# arithmetic. On this CPU, which has no bfloat16 units, it is emulated: the bench measured a
+# learned book-scale model's planner step about 14 times slower in bfloat16, while the
+# decisions barely moved (in states of real test episodes, a trained book-scale `ria` model's
+# candidate returns differed by well under 1% in the median and the elites were nearly the
+# same), so on such a CPU float32 is the only sensible choice (`precision="auto"` picks it).
+
+# %% tags=["remove-cell"]
+_ps = per_setting_budget
+_short = _ps.index[_ps["length"] == 0.2]
+_long_light = _ps.index[(_ps["mass"] >= 0.4) & (_ps["mass"] <= 0.7) & (_ps["length"] >= 1.3)]
+assert len(_short) == 2 and len(_long_light) == 6
+assert (_ps.loc[_short, "20/100/3"] > _ps.loc[_short, "30/200/5 (paper)"]).all()
+assert (_ps.loc[_short, "40/100/3"] < _ps.loc[_short, "30/200/5 (paper)"]).all()
+assert (_ps.loc[_long_light, "20/100/3"] < _ps.loc[_long_light, "30/200/5 (paper)"]).all()
+assert (_ps.loc[_long_light, "40/100/3"] > _ps.loc[_long_light, "30/200/5 (paper)"]).all()
+_bf = budget["bfloat16"]
+assert _bf["oracle"]["max_abs_episode_difference"] == 0.0
+assert not _bf["native_bfloat16_on_this_cpu"]
+assert 10 < _bf["first_action"]["bfloat16_over_float32"] < 20, _bf["first_action"]
+assert _bf["candidate_returns"]["median_relative_difference"] < 0.01
+assert _bf["candidate_returns"]["mean_elite_overlap"] > 0.9
+
+# %% [markdown]
 # ## One episode up close: a light and a heavy pendulum
 #
 # We pick the lightest and the heaviest test pendulums and watch the RIA agent in each, beside
