@@ -12,6 +12,7 @@ figure is meaningless while a sweep shares the cores).
 from __future__ import annotations
 
 import argparse
+import datetime
 import json
 import os
 import platform
@@ -23,8 +24,9 @@ import torch
 
 from ria_core.analysis.report import analyse_run
 from ria_core.config import Config
-from ria_core.runs import evaluate_run
+from ria_core.runs import code_version, evaluate_run
 from ria_core.training import train
+from ria_core.verify import processor
 
 
 def main() -> None:
@@ -57,6 +59,10 @@ def main() -> None:
         "seconds_per_step": (t1 - t0) / steps,
         "final": {"pred_error_test": metrics["prediction_error"]["test"]},
         "machine": platform.machine(),
+        "processor": processor(),
+        "measurement": config.measurement,
+        "date": datetime.date.today().isoformat(),
+        "commit": code_version(),
         "cpus": os.cpu_count(),
         "threads": torch.get_num_threads(),
         "torch": torch.__version__,

@@ -14,6 +14,7 @@ Example::
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import functools
 import hashlib
@@ -555,11 +556,14 @@ RETURNS_PLANNER = PlannerConfig(
     cem=CEMConfig(population=50, elites=12, iterations=3, alpha=0.1),
 )
 """The ``returns`` preset's planner: the paper's horizon of 30 with 50 candidates and 3 CEM
-iterations, a fifth of the paper planner's model evaluations (bench/planner_budget.py and
-``bench/results/planner_budget.json``, chapter 6). The horizon is what the pendulum cannot do
-without: below 30 the true-dynamics planner loses 12-55% of its return on the training
-settings; at 30, fewer candidates and iterations cost it about 1% there and 12% on the test
-settings, against the paper planner's 5x cost."""
+iterations, 15% of the paper planner's model evaluations per step (19% of its measured
+seconds; bench/planner_budget.py, ``bench/results/planner_budget.json``, chapter 6). The
+horizon is what the pendulum cannot do without: below 30 the true-dynamics planner loses 12%
+(H 25) to 300% (H 10) of its return on the training settings; at 30, fewer candidates and
+iterations cost it about 1% there and 12% on the test settings. The paper's planner is the
+only budget within 3% on both, at five times this one's cost, which a CPU run cannot afford
+(chapter 6 gives the figures): with the true dynamics, this planner's test return is 12%
+below the paper planner's, the same planner for every method."""
 
 
 def _returns() -> Config:
@@ -582,7 +586,7 @@ def _returns() -> Config:
         acde_members=1,
         tmcl_warmup_iterations=2,
         model=ModelConfig(),
-        planner=RETURNS_PLANNER,
+        planner=copy.deepcopy(RETURNS_PLANNER),  # each config its own, not the constant
         eval_returns=True,
         eval_episodes_per_setting=1,
         return_curve=True,
