@@ -19,6 +19,7 @@ parts:
       - file: notebooks/07_cluster_analysis
       - file: notebooks/08_results
       - file: notebooks/09_your_own_family
+      - file: notebooks/10_reproduce
   - caption: Reference
     chapters:
       - file: notation

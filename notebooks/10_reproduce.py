@@ -1,0 +1,213 @@
+# ---
+# jupyter:
+#   jupytext:
+#     cell_metadata_filter: tags,-all
+#     formats: ipynb,py:percent
+#     notebook_metadata_filter: kernelspec,jupytext
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.8
+#   kernelspec:
+#     display_name: Python 3
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # Reproduce a result
+#
+# **You will learn**
+#
+# - the commands that remake one cell of the study on your machine: the pendulum, `ria`
+#   against its no-intervention ablation, 10 seeds each, measured as chapter 8 fixes before
+#   the study's re-run ("how it will be read");
+# - how long that takes on a 2-core machine without a GPU;
+# - the numbers you should get, with intervals, and what to expect on another kind of CPU.
+#
+# **You need** a clone of this repository and `make install` (or `pip install -e .`); chapter
+# 8 for what the measures mean.
+#
+# Nothing here is trained while the book builds: the page reads the stored runs of
+# `results/study_balanced/`, made by the commands below.
+
+# %% tags=["hide-input"]
+import json
+from pathlib import Path
+
+import pandas as pd
+from IPython.display import Markdown, display
+
+from ria_core import (
+    ESTIMATE_POINTS,
+    MEASURED,
+    Config,
+    Pair,
+    load_estimates,
+    load_results,
+    mean_std_table,
+    paired_comparisons,
+)
+
+STUDY = Path("..") / "results" / "study_balanced"
+CELL = ("ria", "no_intervention")
+PAIR = Pair(*CELL, True)
+ENV = "pendulum"
+NAMES = {
+    "knn_train": "kNN accuracy, training settings",
+    "knn_test": "kNN accuracy, test settings",
+    "ari_train": "ARI, training settings",
+    "ari_test": "ARI, test settings",
+    "pred_error_norm_test": "test prediction error (normalised)",
+}
+runs = load_results(STUDY)
+runs = runs[(runs["env"] == ENV) & runs["method"].isin(CELL)]
+estimates = load_estimates(STUDY)
+estimates = estimates[(estimates["env"] == ENV) & estimates["method"].isin(CELL)]
+seeds = sorted(set(estimates["seed"]))
+
+# %% [markdown]
+# ## The commands
+#
+# One command trains and measures the twenty runs (two methods, ten seeds), two at a time.
+# It is resumable: stop it whenever you like and run it again, and it does only what is
+# missing. A second command reads them back:
+#
+# ```bash
+# .venv/bin/ria sweep --scale study --envs pendulum --methods ria,no_intervention \
+#     --seeds 0,1,2,3,4,5,6,7,8,9 --jobs 2 --out runs/reproduce
+# .venv/bin/ria report runs/reproduce
+# ```
+#
+# `--scale study` is the study's preset: the paper's networks, losses, $\beta$, batch and
+# future segment, random-action data, no planner, and the measurement that chapter 8 fixes
+# before its runs (held-out episodes, kNN accuracy, K-means with 50 restarts, balanced
+# prediction errors). The preset, from the library:
+
+# %% tags=["hide-input"]
+cfg = Config.for_scale("study", env=ENV)
+print(
+    f"{cfg.gradient_steps(200):,} gradient steps, batch {cfg.batch_size}, beta {cfg.beta}, "
+    f"M = {cfg.future_length}, measurement {cfg.measurement!r}, threads {cfg.threads}"
+)
+
+# %% tags=["remove-cell"]
+assert cfg.measurement == "balanced" and cfg.threads == 1 and cfg.future_length == 5
+assert not cfg.eval_returns  # "no planner"
+assert cfg.kmeans_restarts == 50 and cfg.collect == "random"
+
+# %% [markdown]
+# To check stored runs rather than remake the cell, rerun a sample of them at the current code
+# and compare every figure of their `metrics.json` and `analysis.json`, one by one (each rerun
+# takes as long as one run; `--record FILE` also stores what it found):
+#
+# ```bash
+# .venv/bin/ria verify results/study_balanced --sample 3
+# ```
+#
+# ## How long it takes
+#
+# The stored runs' own training times say little: they shared the cores with other work. One
+# run of each method was timed on an otherwise idle 2-core machine, both at once, as `--jobs 2`
+# runs them (one thread each):
+#
+# ```bash
+# python bench/study_run.py --method ria & python bench/study_run.py --method no_intervention; wait
+# ```
+
+# %% tags=["hide-input"]
+BENCH = Path("..") / "bench" / "results"
+bench = {m: json.loads((BENCH / f"study_run-pendulum-{m}.json").read_text()) for m in CELL}
+for m, b in bench.items():
+    print(
+        f"{m}: {b['seconds']['total'] / 60:.1f} minutes "
+        f"({b['processor']}, {b['threads']} thread, {b['date']})"
+    )
+total = 10 * max(b["seconds"]["total"] for b in bench.values()) / 60
+print(f"the 20 runs, two at a time: about {total:.0f} minutes")
+
+# %% tags=["remove-cell"]
+assert all(b["threads"] == 1 and b["measurement"] == "balanced" for b in bench.values())
+assert all(b["gradient_steps"] == cfg.gradient_steps(200) for b in bench.values())
+
+# %% [markdown]
+# On a machine of this kind, then, the cell takes about the time printed above; a laptop with
+# more cores can run more at once (`--jobs`) without changing a number, since each run keeps
+# its one thread. Each run's value is read as the study reads it: the mean of a measure over
+# the last three points of the run's learning curve.
+#
+# ## The numbers you should get
+#
+# Mean ± standard deviation over the ten seeds of each method:
+
+# %% tags=["hide-input"]
+table = pd.concat(
+    {
+        NAMES[m]: mean_std_table(estimates, column, ENV, digits=4)
+        .drop(columns="seeds")
+        .apply(lambda r: f"{r['mean']:.3g} ± {r['std']:.2g}", axis=1)
+        for m, (column, _) in MEASURED.items()
+    },
+    axis=1,
+).T
+display(table)
+chance = runs.groupby("method")[["chance_train", "chance_test"]].first().iloc[0]
+print(
+    f"chance level of the kNN accuracy: {chance['chance_train']:.3f} on the training settings, "
+    f"{chance['chance_test']:.3f} on the test settings"
+)
+
+# %% tags=["remove-cell"]
+assert ESTIMATE_POINTS == 3
+assert seeds == list(range(10)), seeds
+assert (estimates.groupby("method")["seed"].nunique() == 10).all()
+# "far above chance" below
+assert (estimates["knn_train"] > 4 * chance["chance_train"]).all()
+assert (estimates["knn_test"] > 4 * chance["chance_test"]).all()
+
+# %% [markdown]
+# Both methods name the setting from its context far above chance. The difference that
+# matters is paired: runs of one seed share their data, so each seed gives one difference,
+# `ria` minus `no_intervention`. Its mean, the raw 95% Student-t interval, and the interval
+# widened by Holm's correction over the five measures (chapter 8):
+
+# %% tags=["hide-input"]
+cell = paired_comparisons(estimates, ENV, pairs=(PAIR,), metrics=MEASURED)
+shown = cell.assign(
+    measure=cell["metric"].map(NAMES),
+    mean=cell["mean_diff"].map("{:+.3g}".format),
+    raw=[f"[{a:+.3g}, {b:+.3g}]" for a, b in zip(cell["ci_low"], cell["ci_high"], strict=True)],
+    holm=[
+        f"[{a:+.3g}, {b:+.3g}]"
+        for a, b in zip(cell["ci_low_corrected"], cell["ci_high_corrected"], strict=True)
+    ],
+).set_index("measure")[["n_seeds", "mean", "raw", "holm", "verdict"]]
+display(shown.rename(columns={"raw": "95% interval", "holm": "Holm interval"}))
+
+WORDS = {
+    "agrees": "`ria` is better, as the paper says",
+    "contradicts": "`no_intervention` is better, against the paper",
+    "undecided": "not shown at ten seeds (the corrected interval contains 0)",
+}
+display(
+    Markdown(
+        "\n".join(f"- {NAMES[r['metric']]}: {WORDS[r['verdict']]}." for _, r in cell.iterrows())
+    )
+)
+
+# %% tags=["remove-cell"]
+assert len(cell) == 5 and (cell["n_seeds"] == 10).all(), cell
+assert (cell["ci_low_corrected"] <= cell["ci_low"]).all()
+assert (cell["ci_high_corrected"] >= cell["ci_high"]).all()
+assert cell["unpaired_seeds"].map(len).eq(0).all()  # every seed trained both on one dataset
+
+# %% [markdown]
+# ## On another machine
+#
+# Float sums are not associative, so another kind of CPU (with other vector instructions), or
+# another thread count, rounds differently, and a model trained there follows another path
+# from the same seed: expect each of your runs to differ from the stored one in its later
+# digits and often more, since training amplifies small differences. Compare the verdicts,
+# not the digits. `ria verify --threads 2` measures that drift on your own machine, by
+# rerunning stored configs with another thread count.
