@@ -478,26 +478,25 @@ display(Markdown(text))
 # When can the order invert? When the ACDE separates settings only weakly. The analysis of
 # chapter 7 measures that on many contexts: the AUROC of the similarity $w$ for telling
 # same-environment pairs from different-environment pairs (0.5 is chance, 1 a perfect
-# separation). The stored runs of `ria` under `results/` give it for two budgets: the book
-# scale as it was when those runs were made (an older, shorter preset than this build's) and
-# the longer `study` scale of chapter 8.
+# separation). The stored study runs of `ria` under `results/` (chapter 8) give it for
+# 3,000 gradient steps, with the paper's future segment ($M = 5$, `results/study`) and
+# without it ($M = 1$, `results/study_m1`, each context predicting only its own next
+# transition).
 
 # %%
 STORED = Path("..") / "results"
 frames = []
-for stored_scale in ("book", "study"):
-    runs = load_results(STORED / stored_scale)
+for folder in ("study_m1", "study"):
+    runs = load_results(STORED / folder)
     runs = runs[(runs["env"] == "pendulum") & (runs["method"] == "ria")]
-    steps = load_losses(STORED / stored_scale).groupby(["env", "method", "seed"])["steps"].sum()
+    steps = load_losses(STORED / folder).groupby(["env", "method", "seed"])["steps"].sum()
     frames.append(
         runs.assign(
             **{
-                "stored runs": stored_scale,
-                # read_config fills fields a run predates with their defaults: runs made before
-                # future_length existed predicted one transition (M = 1).
+                "stored runs": f"results/{folder}",
                 "M (future transitions)": [
                     read_config(
-                        STORED / stored_scale / "pendulum" / "ria" / f"seed{seed}" / "config.json"
+                        STORED / folder / "pendulum" / "ria" / f"seed{seed}" / "config.json"
                     ).future_length
                     for seed in runs["seed"]
                 ],
@@ -519,23 +518,17 @@ w_table = stored_w.groupby("stored runs").agg(
 w_table.round(3)
 
 # %% tags=["remove-cell"]
-assert set(w_table.index) == {"book", "study"}, w_table
-assert w_table.loc["book", "M (future transitions)"] == 1, w_table
-assert w_table.loc["study", "M (future transitions)"] > 1, w_table
-assert w_table.loc["book", "gradient steps"] < w_table.loc["study", "gradient steps"], w_table
-assert 0.6 < w_table.loc["book", "w AUROC, mean"] < 0.8, w_table  # "about 0.7" (summary)
-assert w_table.loc["study", "w AUROC, mean"] > w_table.loc["book", "w AUROC, mean"], w_table
+_m1, _m5 = w_table.loc["results/study_m1"], w_table.loc["results/study"]
+assert _m1["M (future transitions)"] == 1 and _m5["M (future transitions)"] == 5, w_table
+assert _m1["gradient steps"] == _m5["gradient steps"] == 3000, w_table
+assert 0.7 < _m1["w AUROC, mean"] < _m5["w AUROC, mean"] < 0.9, w_table  # "about 0.8", "below 0.9"
 
 # %% [markdown]
-# At the older book preset, with one-step targets and fewer gradient steps, the AUROC of $w$ is
-# far from 1: many same-setting pairs are farther apart than many different-setting pairs, so a
-# batch with one or two same-setting pairs can easily show the order inverted (the count above
-# says how often this build's model does). The stored study runs, which train longer and
-# predict the $M$ transitions after each window, have a higher mean AUROC than those older runs
-# (the table). The table compares these two stored sets only: this build's own model, trained
-# at the current book preset (which predicts $M$ transitions too), is measured the same way in
-# chapter 7, and which of the two changes matters, the longer training or the future segment,
-# is measured in chapter 8.
+# After 3,000 gradient steps the AUROC of $w$ is about 0.8 with or without the future
+# segment, a little higher with it, and below 0.9 in both: many same-setting pairs are still
+# farther apart than many different-setting pairs, so a batch with one or two same-setting
+# pairs can show the order inverted (the count above says how often this build's model does).
+# This build's own model, trained at the book preset, is measured the same way in chapter 7.
 
 # %% [markdown]
 # ## How the $B \times B$ matrix is computed
@@ -886,11 +879,10 @@ if check("answer_3", answer_3, expected_3, tol=1e-4, hint=hint_3):
 #   injection, by `model.pairwise_mean` (trunk on the $n_{\mathrm{acde}}$ states, a broadcast
 #   for the context) and `pairwise_l1`; a per-pair loop is much slower. With
 #   $n_{\mathrm{acde}} = B$ the cost grows as $B^2$.
-# - How well the ACDE separates settings depends on the training: the stored runs of an older,
-#   shorter book preset reach an AUROC of $w$ of only about 0.7, so a batch with few
-#   same-setting pairs can put two trajectories of one setting farther apart than different
-#   settings; the stored `study` runs reach a higher AUROC. The chapter counts how often this
-#   build's model inverts the order.
+# - The ACDE separates settings only partly: the stored study runs reach an AUROC of $w$ of
+#   about 0.8 after 3,000 gradient steps, so a batch with few same-setting pairs can put two
+#   trajectories of one setting farther apart than different settings. The chapter counts how
+#   often this build's model inverts the order.
 # - Averaging over a random subset of `n_states` states is unbiased, with a relative error
 #   that shrinks like $\sqrt{(n_{\mathrm{acde}} - n) / (n (n_{\mathrm{acde}} - 1))}$.
 # - `similarity_weights` turns distances into $w = \exp(-d / (\beta\,\mathrm{std}(d)))$, a

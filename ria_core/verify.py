@@ -114,7 +114,7 @@ def compare(stored: dict[str, Any], rerun: dict[str, Any], rtol: float = 0.0) ->
 
 def processor() -> str:
     """The CPU's model name (``lscpu``'s, from ``/proc/cpuinfo`` on Linux), else what
-    :func:`platform.processor` says: float results are bit-identical only on one kind."""
+    ``platform.processor()`` says: float results are bit-identical only on one kind."""
     cpuinfo = Path("/proc/cpuinfo")
     if cpuinfo.exists():
         for line in cpuinfo.read_text().splitlines():
