@@ -24,8 +24,8 @@
 # - model-predictive control (MPC): how the agent plans with a learned model and the known
 #   reward, with the context $\hat z$ inferred once per real step from the real history, and
 #   how TS-$\infty$ particles carry the ensemble's uncertainty;
-# - what the planner achieves with the *true* pendulum physics, an upper bound for any
-#   learned model;
+# - what the planner achieves with the *true* pendulum physics: a reference for the learned
+#   models (not necessarily a ceiling, as the section shows);
 # - the zero-shot returns of the trained models on the unseen test settings, beside the
 #   paper's table, and what one episode of a light and a heavy unseen pendulum looks like.
 #

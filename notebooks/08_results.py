@@ -674,7 +674,8 @@ assert min(panel_ari[("ria", "M = 5")], panel_ari[("no_intervention", "M = 5")])
 #   paper's 0.937, and the two baselines, CaDM and TMCL, cluster least.
 # - **Most of the clustering comes from the future segment, not from the intervention.** With
 #   $M = 1$ (each context predicts only its own next transition) the training-settings ARI
-#   drops for both methods: by about a tenth for `ria` and by half for `no_intervention`.
+#   drops for both methods: by about 0.1 (in ARI points) for `ria` and by about 0.5 for
+#   `no_intervention`, most of its value.
 # - **Without the future segment, the intervention makes the difference.** At $M = 1$, `ria`
 #   clusters the training settings far better than `no_intervention`, on every seed, and
 #   predicts better, train and test.
@@ -749,6 +750,7 @@ assert verdict_of("no_intervention", "no_intervention_m1", "ari_train") == "firs
 drop_ria = comparison("ria", "ria_m1", "ari_train", ablations)["mean_diff"]
 drop_none = comparison("no_intervention", "no_intervention_m1", "ari_train", ablations)["mean_diff"]
 assert 0.05 < drop_ria < 0.2 and 0.4 < drop_none < 0.6, (drop_ria, drop_none)
+assert drop_none > 0.5 * mean_of(study, "no_intervention", "cluster_train_ari")  # "most of it"
 # Without it, the intervention wins on training-settings clustering (every seed) and errors.
 m1_lead = comparison("ria_m1", "no_intervention_m1", "ari_train", ablations)
 assert m1_lead["verdict"] == "first better" and min(m1_lead["differences"]) > 0.1, m1_lead
@@ -784,13 +786,28 @@ assert _pooled.to_dict() == {"no_intervention": "undecided", "cadm": "undecided"
 # episodes in each of five training settings and one setting per test group, prediction
 # errors on the first settings of a split, and runs from many commits. With five settings
 # its ARI takes only a few values: a clustering that merges two settings and splits another
-# in half scores about 0.71, whichever settings they are (computed below), so a verdict read
+# in half scores about 0.71, whichever settings they are (the first lines below compute it for
+# three such clusterings of 40 contexts per setting), so a verdict read
 # from it can change with the step it is read at. The study is
 # being re-run, at one commit, with a measurement fixed in the library before the runs
 # (`Config.measurement = "balanced"`, the study preset's), and it will be read by the rules
 # below, whatever the runs say. The preset's knobs, from the library:
 
 # %%
+import numpy as np
+from sklearn.metrics import adjusted_rand_score
+
+true_setting = np.repeat(np.arange(5), 40)  # five settings, 40 contexts each
+merge_split_ari = {}
+for merged, split in ((0, 4), (2, 0), (1, 4)):
+    clusters = true_setting.copy()
+    clusters[true_setting == merged + 1] = merged  # two settings in one cluster...
+    clusters[(true_setting == split) & (np.arange(200) % 2 == 0)] = merged + 1  # ...one in two
+    merge_split_ari[(merged, split)] = adjusted_rand_score(true_setting, clusters)
+    print(
+        f"settings {merged} and {merged + 1} merged, setting {split} split in two: "
+        f"ARI {merge_split_ari[(merged, split)]:.3f}"
+    )
 
 measure_cfg = Config.for_scale("study")
 measure_knobs = {
@@ -810,15 +827,7 @@ print(f"compared measures: {', '.join(MEASURED)}")
 print(f"Holm family: {len(family)} comparisons (the pairs the paper ranks x the measures)")
 
 # %% tags=["remove-cell"]
-import numpy as np
-from sklearn.metrics import adjusted_rand_score
-
-_true = np.repeat(np.arange(5), 40)
-for _merged, _split in ((0, 4), (2, 0), (1, 4)):
-    _pred = _true.copy()
-    _pred[_true == _merged + 1] = _merged  # two settings in one cluster...
-    _pred[(_true == _split) & (np.arange(200) % 2 == 0)] = _merged + 1  # ...one in two
-    assert round(adjusted_rand_score(_true, _pred), 2) == 0.71
+assert all(round(v, 2) == 0.71 for v in merge_split_ari.values()), merge_split_ari
 assert measure_cfg.measurement == "balanced" and measure_cfg.threads == 1
 assert measure_cfg.analysis_grid == 3 and measure_cfg.analysis_episodes == 5
 assert measure_cfg.kmeans_restarts == 50 and measure_cfg.heldout_test_episodes == 10
@@ -925,7 +934,8 @@ assert (
 
 # %% [markdown]
 #
-# **3. Why the ACDE ranked one batch the wrong way round.** Chapter 3's batch is one draw. The
+# **3. Why the ACDE can rank a batch the wrong way round.** One batch is one draw (chapter 3
+# counts how often this build's model inverts the order over many batches). The
 # AUROC of $w$ says how often a same-environment pair is more similar than a
 # different-environment pair over *all* pairs. In the study it is well above chance but below
 # 0.9 for every method, so a single batch can still rank a pair the wrong way round. It is

@@ -170,7 +170,9 @@ assert (estimates["knn_test"] > 4 * chance["chance_test"]).all()
 # Both methods name the setting from its context far above chance. The difference that
 # matters is paired: runs of one seed share their data, so each seed gives one difference,
 # `ria` minus `no_intervention`. Its mean, the raw 95% Student-t interval, and the interval
-# widened by Holm's correction over the five measures (chapter 8):
+# widened by Holm's correction over the five measures of this cell. (Chapter 8 fixes a family
+# of fifteen, these five measures for each of three pairs; the other two pairs' runs, CaDM's
+# and TMCL's, are still being made, and until they are, chapter 8 reads the earlier study.)
 
 # %% tags=["hide-input"]
 cell = paired_comparisons(estimates, ENV, pairs=(PAIR,), metrics=MEASURED)
