@@ -602,13 +602,28 @@ assert (returns_planner.cem.iterations, returns_planner.cem.elites) == (3, _t["e
 # **bfloat16.** The planner's `precision="bfloat16"` runs the model's matrix products in
 # bfloat16. The true physics has none, so its plans and returns are exactly unchanged (the
 # bench checked it; `tests/test_oracle.py` too); what bfloat16 would change is a learned model's
-# arithmetic. On this CPU, which has no bfloat16 units, it is emulated: the bench measured a
-# learned book-scale model's planner step about 14 times slower in bfloat16, while the
-# decisions barely moved (in states of real test episodes, a trained book-scale `ria` model's
-# candidate returns differed by well under 1% in the median and the elites were nearly the
-# same), so on such a CPU float32 is the only sensible choice (`precision="auto"` picks it).
+# arithmetic. On the bench's CPU, which has no bfloat16 units, it is emulated: the bench
+# measured a learned book-scale model's planner step about 14 times slower in bfloat16 (the
+# first line below), while the decisions barely moved (in states of real test episodes, a
+# trained book-scale `ria` model's candidate returns differed by well under 1% in the median
+# and the elites were nearly the same), so on such a CPU float32 is the only sensible choice
+# (`precision="auto"` picks it). The batching benchmark earlier in this chapter was measured
+# on another machine, where bfloat16 ran about twice as fast as float32 (the second line):
+# only a CPU with native bfloat16 units does that.
+
+# %%
+print(
+    "planner step, bfloat16 / float32 time, planner-budget bench: "
+    f"{budget['bfloat16']['first_action']['bfloat16_over_float32']:.1f}x"
+)
+if bench_file.exists():
+    speedups = bench["speedup_over_one_at_a_time_float32"]
+    bf16_gain = speedups["batched, bfloat16"] / speedups["batched, float32"]
+    print(f"batched planning, bfloat16 speed-up over float32, batching bench: {bf16_gain:.1f}x")
 
 # %% tags=["remove-cell"]
+if bench_file.exists():
+    assert 1.5 < bf16_gain < 2.5, speedups  # "about twice as fast"
 _ps = per_setting_budget
 _short = _ps.index[_ps["length"] == 0.2]
 _long_light = _ps.index[(_ps["mass"] >= 0.4) & (_ps["mass"] <= 0.7) & (_ps["length"] >= 1.3)]
