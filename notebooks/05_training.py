@@ -939,7 +939,7 @@ for name in METHODS:
     print(
         f"{name:16s} error {h} steps ahead: train {curve['train'][h - 1]:.4g}"
         f"  test {curve['test'][h - 1]:.4g}"
-        f"  (x{curve['test'][h - 1] / curve['test'][0]:.0f} the one-step test error)"
+        f"  (x{curve['test'][h - 1] / curve['test'][0]:.0f} the error after one open-loop step)"
     )
 
 # %% tags=["remove-cell"]

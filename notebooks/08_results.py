@@ -55,6 +55,7 @@ from ria_core import (
     check,
     get_family,
     load_contexts,
+    load_curves,
     load_results,
     null_exclusion_rate,
     paired_comparisons,
@@ -479,6 +480,32 @@ display(Markdown(verdict_sentences(comparisons)))
 # %%
 fig = plot_curves(STUDY, "pendulum")
 display(fig)
+curve_means = (
+    load_curves(STUDY)
+    .query("env == 'pendulum'")
+    .groupby(["method", "steps"])["ari_train"]
+    .mean()
+    .unstack("method")
+)
+for method in ("ria", "cadm", "tmcl"):
+    say(
+        f"{method}: mean training-settings ARI {curve_means.loc[1800.0, method]:.2f} at 1,800 "
+        f"steps, {curve_means.loc[3000.0, method]:.2f} at 3,000"
+    )
+
+# %% [markdown]
+# Not every method has levelled off by 3,000 steps. `ria`'s mean ARI is about where it was
+# at 1,800 steps, but CaDM's falls over the last third of the run and TMCL's still rises
+# (the lines above). So any verdict on CaDM's or TMCL's ARI depends on the step it is read
+# at: `ria`'s lead over CaDM at the final step, in the comparisons above, comes from that late
+# fall. The re-run at the end of the chapter reads every run at the mean of its last three
+# curve points instead, and counts which runs converged.
+
+# %% tags=["remove-cell"]
+_ari = curve_means
+assert abs(_ari.loc[3000.0, "ria"] - _ari.loc[1800.0, "ria"]) < 0.03  # "about where it was"
+assert _ari.loc[3000.0, "cadm"] < _ari.loc[1800.0, "cadm"] - 0.15  # "falls"
+assert _ari.loc[3000.0, "tmcl"] > _ari.loc[1800.0, "tmcl"] + 0.1  # "still rises"
 
 # %% [markdown]
 # ### HalfCheetah and Cripple HalfCheetah

@@ -112,6 +112,7 @@ PUBLIC: dict[str, tuple[str, str]] = {
     "study_clustering_table": ("ria_core.report", "study_clustering_table"),
     "bootstrap_ci": ("ria_core.results", "bootstrap_ci"),
     "load_losses": ("ria_core.results", "load_losses"),
+    "load_curves": ("ria_core.results", "load_curves"),
     "load_estimates": ("ria_core.results", "load_estimates"),
     "load_results": ("ria_core.results", "load_results"),
     "mean_std_table": ("ria_core.results", "mean_std_table"),
