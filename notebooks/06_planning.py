@@ -148,20 +148,25 @@ print(
     "distance of the last elites' mean from the higher bump:",
     round(float((last_elites.mean(0) - PEAKS[0]).norm()), 3),
 )
+first_elites = populations[0][toy_objective(populations[0]).topk(toy_cfg.elites).indices]
+nearer_higher = (first_elites - PEAKS[0]).norm(dim=1) < (first_elites - PEAKS[1]).norm(dim=1)
+print(f"share of the first elites nearer the higher bump: {nearer_higher.float().mean():.2f}")
 
 # %% tags=["remove-cell"]
 assert all(b < a for a, b in zip(spread, spread[1:], strict=False)), spread  # concentrates
 assert spread[0] > 0.4, spread  # the first population covers much of the square
 assert float((last_elites.mean(0) - PEAKS[0]).norm()) < 0.3  # on the higher bump
 assert float((solution - PEAKS[0]).norm()) < 0.3, solution
+assert 0.5 < float(nearer_higher.float().mean()) < 1.0  # "most ... and some on the lower one"
 assert toy_cfg == Config.for_scale("paper").planner.cem  # the default is the paper's
 
 # %% [markdown]
-# The first population covers much of the square; the elites sit on the higher bump, and each
-# refit concentrates the next population around them (the standard deviations above shrink
-# from one iteration to the next). CEM is a *local* search in this sense:
-# had the first elites landed on the lower bump, it would have settled there. In MPC the
-# "candidates" are whole action sequences and $J$ is their predicted return.
+# The first population covers much of the square; most of its elites sit on the higher bump
+# and some on the lower one (the share printed above). Each refit centres the next population
+# on the elites' mean and shrinks it (the standard deviations above fall from one iteration to
+# the next), so the minority on the lower bump is left behind. CEM is a *local* search in this
+# sense: had most of the first elites landed on the lower bump, it would have settled there.
+# In MPC the "candidates" are whole action sequences and $J$ is their predicted return.
 #
 # ## Model-predictive control
 #
