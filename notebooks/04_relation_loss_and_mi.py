@@ -387,8 +387,9 @@ assert abs(res.ratio_mean - 1) < 0.2, res
 # - **Large MI** is the hard case {cite:p}`mcallester2020formal`: joint pairs lie where product
 #   pairs are exponentially rare (about $e^{-I}$ of them), so the classifier sees few informative
 #   negatives. Below, with $\rho = 0.9$ and a growing number of dimensions $D$, the estimate follows
-#   the truth at $D = 1$ and falls far behind it at the largest $D$, while `ratio_mean` grows well
-#   above 1. The DV value, which needs the average of $e^f$ over product pairs (dominated by rare,
+#   the truth at $D = 1$ and falls far behind it at the largest $D$; in between it may err
+#   either way, and `ratio_mean` ends far above 1, not necessarily rising steadily on the way.
+#   The DV value, which needs the average of $e^f$ over product pairs (dominated by rare,
 #   huge terms), falls even further short there (the table below the figure gives the numbers). More
 #   samples and more negatives per positive (`n_neg_ratio`) push the limit out.
 
@@ -425,7 +426,7 @@ dim_table.round(3)
 
 # %% tags=["remove-cell"]
 dim_truth = dim_table["truth"].to_numpy()
-# First follows the truth (D = 1), then falls behind (largest D) while ratio_mean grows.
+# First follows the truth (D = 1), then falls behind (largest D); ratio_mean ends far above 1.
 assert abs(dim_est[0] - dim_truth[0]) < 0.1 + 0.15 * dim_truth[0], dim_table
 assert dim_est[-1] < 0.8 * dim_truth[-1], dim_table
 assert dim_ratio[-1] > 1.5 and dim_ratio[-1] > 1.5 * dim_ratio[0], dim_table
