@@ -567,35 +567,23 @@ below the paper planner's, the same planner for every method."""
 
 
 def _returns() -> Config:
-    # Algorithm 1 as the paper runs it, at a budget these CPUs afford: iteration 0 collects with
-    # random actions, every later one with the MPC agent in freshly drawn training settings, and
-    # the model trains on all data so far; the study's networks, losses, beta and M = 5. The
-    # planner (collection and evaluation) costs most: RETURNS_PLANNER. Every iteration ends with
-    # the zero-shot return on the test settings (return_curve), the paper's Figure 4, from which
-    # the iterations were chosen (chapter 8).
-    return Config(
+    # Algorithm 1 as the paper runs it, at a budget these CPUs afford: the study's networks,
+    # losses, beta, M = 5 and measurement, but iteration 0 collects with random actions and every
+    # later one with the MPC agent in freshly drawn training settings, the model training on all
+    # data so far. The planner (collection and evaluation) costs most: RETURNS_PLANNER. Every
+    # iteration ends with the zero-shot return on the test settings (return_curve), the paper's
+    # Figure 4; the iteration count is provisional until pilot return curves settle it.
+    return _study().replace(
         iterations=5,
         episodes_per_iteration=5,
         collect="mpc",
         epochs_per_iteration=6,
-        steps_per_epoch=100,
-        batch_size=128,
-        segments_per_trajectory=8,
-        future_length=5,
-        acde_states=32,
-        acde_members=1,
         tmcl_warmup_iterations=2,
-        model=ModelConfig(),
         planner=copy.deepcopy(RETURNS_PLANNER),  # each config its own, not the constant
         eval_returns=True,
         eval_episodes_per_setting=1,
         return_curve=True,
-        eval_transitions=2000,
-        open_loop_horizon=20,
-        measurement="balanced",
-        analysis_episodes=5,
-        analysis_contexts=10,
-        threads=1,
+        curve_points=0,
     )
 
 

@@ -18,6 +18,7 @@ functions instead of recomputing the numbers.
 from __future__ import annotations
 
 import textwrap
+from collections.abc import Callable
 from pathlib import Path
 from typing import Literal, NamedTuple
 
@@ -454,12 +455,19 @@ def plot_curves(folder: str | Path, env: str) -> Figure:
 def write_curves(folder: str | Path) -> list[Path]:
     """Save :func:`plot_curves` as ``FOLDER/ENV/curves.png`` for every family in ``folder``
     with a curve; returns the paths written (none when no run has a curve)."""
-    curves = load_curves(folder)
+    return _write_per_family(folder, load_curves(folder), _curves_figure, "curves.png")
+
+
+def _write_per_family(
+    folder: str | Path, curves: pd.DataFrame, figure: Callable, name: str
+) -> list[Path]:
+    """Save ``figure(family's rows, env)`` as ``FOLDER/ENV/name`` for every family in
+    ``curves``; returns the paths written."""
     paths = []
     for env in sorted(curves["env"].unique()) if not curves.empty else []:
-        path = Path(folder) / env / "curves.png"
+        path = Path(folder) / env / name
         with atomic_write(path, "wb") as fh:  # a reader never sees half a figure
-            _curves_figure(_family(curves, env), env).savefig(fh, format="png", dpi=120)
+            figure(_family(curves, env), env).savefig(fh, format="png", dpi=120)
         paths.append(path)
     return paths
 
@@ -820,14 +828,9 @@ def plot_return_curves(folder: str | Path, env: str) -> Figure:
 def write_return_curves(folder: str | Path) -> list[Path]:
     """Save :func:`plot_return_curves` as ``FOLDER/ENV/returns.png`` for every family with a
     return curve; returns the paths written."""
-    curves = load_return_curves(folder)
-    paths = []
-    for env in sorted(curves["env"].unique()) if not curves.empty else []:
-        path = Path(folder) / env / "returns.png"
-        with atomic_write(path, "wb") as fh:
-            _return_curves_figure(_family(curves, env), env).savefig(fh, format="png", dpi=120)
-        paths.append(path)
-    return paths
+    return _write_per_family(
+        folder, load_return_curves(folder), _return_curves_figure, "returns.png"
+    )
 
 
 def _returns_report(folder: str | Path, df: pd.DataFrame, env: str) -> str:
