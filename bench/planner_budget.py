@@ -56,7 +56,6 @@ import dataclasses
 import datetime
 import json
 import os
-import platform
 import subprocess
 import sys
 import time
@@ -75,6 +74,7 @@ from ria_core.factory import build_model, make_agent
 from ria_core.planning import CEMConfig, CEMOptimizer, MPCAgent, PlannerConfig, TruePendulumModel
 from ria_core.rollout import collect, history_window
 from ria_core.training import train
+from ria_core.verify import processor
 
 PAPER = (30, 200, 5)
 """The paper's planner: horizon, candidates, CEM iterations."""
@@ -112,18 +112,6 @@ def planner(horizon: int, population: int, iterations: int, **kw) -> PlannerConf
 def name_of(budget: tuple[int, int, int]) -> str:
     h, p, i = budget
     return f"H{h} P{p} I{i}"
-
-
-def processor() -> str:
-    """The processor's model name from ``lscpu`` (``platform.processor()`` if it fails)."""
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
-    except (OSError, subprocess.CalledProcessError):
-        return platform.processor() or "unknown"
-    for line in out.splitlines():
-        if line.startswith("Model name:"):
-            return line.split(":", 1)[1].strip()
-    return platform.processor() or "unknown"
 
 
 def git_commit() -> str:

@@ -154,7 +154,7 @@ def evaluate_run(result: TrainResult, progress: bool = False, write: bool = True
     t0 = time.perf_counter()
     returns = None
     curve = [r for r in result.iterations if "test_return" in r]
-    if config.eval_returns and config.return_curve and curve:
+    if config.return_curve and curve:  # validate(): return_curve implies eval_returns
         returns = curve[-1]["test_return"]  # the curve's last point is this evaluation
     elif config.eval_returns:
         returns, _ = evaluate_returns(
@@ -235,7 +235,7 @@ def run(
     """
     out = Path(out)
     prepare_run_dir(out, config, force)
-    hook = ReturnCurve(config) if config.eval_returns and config.return_curve else None
+    hook = ReturnCurve(config) if config.return_curve else None
     result = train(config, run_dir=out, progress=progress, on_iteration=hook)
     metrics = evaluate_run(result, progress=progress, write=False)
     if analyse and get_method(config.method).uses_context:
