@@ -506,6 +506,9 @@ _ari = curve_means
 assert abs(_ari.loc[3000.0, "ria"] - _ari.loc[1800.0, "ria"]) < 0.03  # "about where it was"
 assert _ari.loc[3000.0, "cadm"] < _ari.loc[1800.0, "cadm"] - 0.15  # "falls"
 assert _ari.loc[3000.0, "tmcl"] > _ari.loc[1800.0, "tmcl"] + 0.1  # "still rises"
+# "ria's lead over CaDM at the final step comes from that late fall": small at 1,800 steps.
+assert _ari.loc[1800.0, "ria"] - _ari.loc[1800.0, "cadm"] < 0.1
+assert _ari.loc[3000.0, "ria"] - _ari.loc[3000.0, "cadm"] > 0.2
 
 # %% [markdown]
 # ### HalfCheetah and Cripple HalfCheetah

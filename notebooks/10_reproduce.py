@@ -129,6 +129,12 @@ print(f"the 20 runs, two at a time: about {total:.0f} minutes")
 
 # %% tags=["remove-cell"]
 assert all(b["threads"] == 1 and b["measurement"] == "balanced" for b in bench.values())
+# "the stored runs' own training times say little": they took far longer than on a free machine.
+_bench_train = {
+    m: b["seconds"]["train (incl. collection and learning-curve probes)"] for m, b in bench.items()
+}
+_stored_train = runs.groupby("method")["train_seconds"].median()
+assert all(_stored_train[m] > 1.5 * _bench_train[m] for m in CELL), (_stored_train, _bench_train)
 assert all(b["gradient_steps"] == cfg.gradient_steps(200) for b in bench.values())
 
 # %% [markdown]
