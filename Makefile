@@ -21,8 +21,12 @@ BOOK_FLAGS := -W -n --keep-going
 # to whichever worker is free (--dist loadgroup), except that a module marked
 # xdist_group (test_runs, test_trust: their module fixtures train runs) stays on one worker.
 TEST_JOBS ?= auto
-# The book's shared models are trained this many at a time before the notebooks run.
+# Before Jupyter Book runs, the book's shared models are trained, then its notebooks executed,
+# this many at a time (ria_core.book_runs), into the build's jupyter-cache, which Jupyter Book
+# reads (execute_notebooks: cache) and make empties before every build.
 BOOK_JOBS ?= 2
+NOTEBOOK_CACHE := book/_build/.jupyter_cache
+SMOKE_CACHE := book/_build/smoke/_build/.jupyter_cache
 # The exercises' solution cells run only with RIA_SOLUTIONS=1 (ria_core.exercises): the
 # notebooks, book-smoke and book targets set it, so CI and the built book check and show them;
 # a reader's Run All leaves the exercises to the reader.
@@ -67,7 +71,8 @@ notebooks: $(STAMP)
 ## make book-smoke: the book at smoke scale, its shared models trained first, BOOK_JOBS at a time.
 book-smoke: $(STAMP)
 	rm -rf book/_build/smoke
-	RIA_SCALE=smoke $(BIN)/python -m ria_core.book_runs --jobs $(BOOK_JOBS)
+	RIA_SCALE=smoke RIA_SOLUTIONS=1 $(BIN)/python -m ria_core.book_runs --jobs $(BOOK_JOBS) \
+		--notebooks book/notebooks --cache $(SMOKE_CACHE)
 	RIA_SCALE=smoke RIA_SOLUTIONS=1 $(BIN)/jupyter-book build book $(BOOK_FLAGS) --path-output book/_build/smoke
 
 ## make book-offline: the smoke build loads no script, style sheet or font from outside the book.
@@ -76,8 +81,9 @@ book-offline: $(STAMP)
 
 ## make book: execute every notebook at book scale and build the HTML into book/_build/html.
 book: $(STAMP)
-	rm -rf book/_build/html book/_build/jupyter_execute book/_build/.doctrees
-	RIA_SCALE=book $(BIN)/python -m ria_core.book_runs --jobs $(BOOK_JOBS)
+	rm -rf book/_build/html book/_build/jupyter_execute book/_build/.doctrees $(NOTEBOOK_CACHE)
+	RIA_SCALE=book RIA_SOLUTIONS=1 $(BIN)/python -m ria_core.book_runs --jobs $(BOOK_JOBS) \
+		--notebooks book/notebooks --cache $(NOTEBOOK_CACHE)
 	RIA_SCALE=book RIA_SOLUTIONS=1 $(BIN)/jupyter-book build book $(BOOK_FLAGS)
 
 ## make sync: after editing a notebook's .py (or .ipynb), update its twin and strip outputs.

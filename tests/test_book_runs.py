@@ -41,3 +41,42 @@ def test_main_rejects_bad_jobs(capsys):
     with pytest.raises(SystemExit):
         book_runs.main(["--jobs", "0"])
     assert "--jobs must be a positive integer, got 0" in capsys.readouterr().err
+
+
+def _notebook(path, *sources):
+    import nbformat
+
+    nb = nbformat.v4.new_notebook()
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3"}
+    nb.cells = [nbformat.v4.new_code_cell(s) for s in sources]
+    nbformat.write(nb, path)
+    return path
+
+
+def test_execute_notebooks_caches_what_the_build_will_match(tmp_path):
+    # Jupyter Book (execute_notebooks: cache) takes a notebook's outputs from the cache when its
+    # code matches: the executed outputs must be there, and a failed notebook must not be.
+    import nbformat
+    from jupyter_cache import get_cache
+
+    good = _notebook(tmp_path / "good.ipynb", "x = 6 * 7", "print(x)")
+    bad = _notebook(tmp_path / "bad.ipynb", "raise RuntimeError('no')")
+    cache = tmp_path / "cache"
+    seconds = book_runs.execute_notebooks([good, bad], cache, jobs=2, timeout=120)
+    assert seconds[str(bad)] is None and seconds[str(good)] > 0
+    store = get_cache(str(cache))
+    with pytest.raises(KeyError):
+        store.match_cache_notebook(nbformat.read(bad, as_version=4))
+    _, merged = store.merge_match_into_notebook(nbformat.read(good, as_version=4))
+    assert merged.cells[1].outputs[0]["text"] == "42\n"
+
+
+def test_execute_notebooks_names_a_missing_notebook(tmp_path):
+    with pytest.raises(FileNotFoundError, match="nope.ipynb"):
+        book_runs.execute_notebooks([tmp_path / "nope.ipynb"], tmp_path / "cache")
+
+
+def test_main_wants_notebooks_and_cache_together(capsys, tmp_path):
+    with pytest.raises(SystemExit):
+        book_runs.main(["--notebooks", str(tmp_path)])
+    assert "--notebooks and --cache go together" in capsys.readouterr().err
