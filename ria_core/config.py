@@ -167,6 +167,12 @@ class Config:
     evaluation's protocol and seed, and record them (``train.json``'s iterations,
     ``metrics.json``'s ``return_curve``): the paper's Figure 4. The last point is the final
     evaluation itself, so the curve costs one evaluation per earlier iteration."""
+    curve_settings: int | None = None
+    """With ``return_curve``: evaluate every point of the curve on only this many test
+    settings, spread over the groups as ``eval_settings`` spreads them (the same settings and
+    episodes at every iteration), and the final evaluation separately on ``eval_settings``.
+    None: every point on the final evaluation's settings, the last point being that
+    evaluation."""
     measurement: Literal["legacy", "balanced"] = "legacy"
     """How a run is measured. ``balanced`` (the study): contexts of held-out episodes
     (``ria_core.rollout.HELDOUT_SEEDS``) in a grid of training settings
@@ -261,6 +267,14 @@ class Config:
             raise ValueError(f"curve_points must be >= 0, got {self.curve_points}")
         if self.return_curve and not self.eval_returns:
             raise ValueError("return_curve=True needs eval_returns=True (it evaluates returns)")
+        if self.curve_settings is not None:
+            if not self.return_curve:
+                raise ValueError(
+                    f"curve_settings={self.curve_settings} needs return_curve=True (it sizes "
+                    "the return curve's evaluations)"
+                )
+            if self.curve_settings < 1:
+                raise ValueError(f"curve_settings must be >= 1 or None, got {self.curve_settings}")
         if self.beta <= 0:
             raise ValueError(f"beta must be > 0, got {self.beta}")
         if self.model.history_features not in ("obs_act_delta", "delta_act"):

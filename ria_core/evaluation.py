@@ -101,17 +101,24 @@ class ReturnCurve:
     Algorithm 1, with the run's own evaluation protocol and seed (:func:`evaluate_returns`).
 
     Pass it to :func:`ria_core.training.train` as ``on_iteration``: each iteration's row then
-    holds ``test_return`` (the :func:`summarise_returns` summary) and ``return_seconds``. The
-    last row's summary is the run's final evaluation (:func:`ria_core.runs.evaluate_run` reads
-    it instead of planning again).
+    holds ``test_return`` (the :func:`summarise_returns` summary) and ``return_seconds``. Without
+    ``config.curve_settings`` the last row's summary is the run's final evaluation
+    (:func:`ria_core.runs.evaluate_run` reads it instead of planning again); with it, every
+    point is planned on that many settings (the final evaluation then plans on its own).
     """
 
     def __init__(self, config: Config) -> None:
         self.config = config
+        # The curve's own protocol: the final one, on fewer settings if curve_settings says so.
+        self.curve_config = (
+            config
+            if config.curve_settings is None
+            else config.replace(eval_settings=config.curve_settings)
+        )
 
     def __call__(self, iteration: int, model: ContextualDynamics) -> dict:
         t0 = time.perf_counter()
-        summary, _ = evaluate_returns(model, self.config, seed=returns_seed(self.config))
+        summary, _ = evaluate_returns(model, self.curve_config, seed=returns_seed(self.config))
         return {"test_return": summary, "return_seconds": time.perf_counter() - t0}
 
 

@@ -154,8 +154,10 @@ def evaluate_run(result: TrainResult, progress: bool = False, write: bool = True
     t0 = time.perf_counter()
     returns = None
     curve = [r for r in result.iterations if "test_return" in r]
-    if config.return_curve and curve:  # validate(): return_curve implies eval_returns
-        returns = curve[-1]["test_return"]  # the curve's last point is this evaluation
+    # validate(): return_curve implies eval_returns. The curve's last point is this evaluation
+    # unless the curve plans on fewer settings (curve_settings).
+    if config.return_curve and curve and config.curve_settings is None:
+        returns = curve[-1]["test_return"]
     elif config.eval_returns:
         returns, _ = evaluate_returns(
             result.model, config, seed=returns_seed(config), progress=progress
@@ -210,6 +212,7 @@ def evaluate_run(result: TrainResult, progress: bool = False, write: bool = True
                 "transitions": r["transitions"],
                 "test_return": r["test_return"]["mean"],
                 "test_return_std": r["test_return"]["std"],
+                "settings": len(r["test_return"]["per_setting"]),
             }
             for r in curve
         ]

@@ -15,8 +15,11 @@ SMOKE = {"iterations": 3, "eval_settings": 2, "eval_episodes_per_setting": 1}
 def runs(tmp_path_factory):
     root = tmp_path_factory.mktemp("returns")
     out = {}
-    for curve in (False, True):
-        cfg = Config.for_scale("smoke", method="ria", seed=3, return_curve=curve, **SMOKE)
+    for curve in (False, True, "subset"):
+        extra = {"return_curve": bool(curve)}
+        if curve == "subset":
+            extra["curve_settings"] = 1
+        cfg = Config.for_scale("smoke", method="ria", seed=3, **extra, **SMOKE)
         metrics = run(cfg, root / f"curve{curve}", progress=False)
         out[curve] = (metrics, root / f"curve{curve}")
     return out
@@ -43,6 +46,30 @@ def test_the_curve_does_not_change_the_training_or_the_final_return(runs):
     # The same model, planning from the same seed: the same final evaluation, planned once.
     assert plain["test_return"] == curved["test_return"]
     assert plain["prediction_error"] == curved["prediction_error"]
+
+
+def test_a_curve_on_fewer_settings_plans_its_own_points_and_the_final_evaluation(runs):
+    (plain, plain_dir), (subset, subset_dir) = runs[False], runs["subset"]
+    rows = json.loads((subset_dir / "train.json").read_text())["iterations"]
+    # One setting at every point, always the same one; the final evaluation on both settings.
+    assert all(r["test_return"]["episodes"] == 1 for r in rows)
+    assert len({tuple(r["test_return"]["per_setting"]) for r in rows}) == 1
+    assert [p["settings"] for p in subset["return_curve"]] == [1, 1, 1]
+    assert subset["test_return"]["episodes"] == 2
+    assert subset["test_return"] == plain["test_return"]  # the same model, the same protocol
+    assert (plain_dir / "losses.csv").read_text() == (subset_dir / "losses.csv").read_text()
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        ({"curve_settings": 2}, "curve_settings=2 needs return_curve=True"),
+        ({"curve_settings": 0, "return_curve": True}, "curve_settings must be >= 1 or None"),
+    ],
+)
+def test_curve_settings_is_checked(overrides, message):
+    with pytest.raises(ValueError, match=message):
+        Config.for_scale("smoke", **overrides)
 
 
 def test_a_return_curve_needs_returns():
