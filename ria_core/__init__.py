@@ -121,6 +121,8 @@ PUBLIC: dict[str, tuple[str, str]] = {
     "t_interval": ("ria_core.results", "t_interval"),
     "with_paper": ("ria_core.results", "with_paper"),
     "verdict_robustness": ("ria_core.robustness", "verdict_robustness"),
+    "load_robustness": ("ria_core.robustness", "load_robustness"),
+    "write_robustness": ("ria_core.robustness", "write_robustness"),
     "collect": ("ria_core.rollout", "collect"),
     "RandomPolicy": ("ria_core.rollout", "RandomPolicy"),
     "cached_run": ("ria_core.runs", "cached_run"),

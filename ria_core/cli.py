@@ -433,15 +433,16 @@ def _cmd_report(args: argparse.Namespace) -> int:
     print(text)
     if args.robustness:
         from ria_core.results import load_results
-        from ria_core.robustness import verdict_robustness
+        from ria_core.robustness import write_robustness
 
         for env in sorted(load_results(args.folder)["env"].unique()):
-            table = verdict_robustness(args.folder, env, rerun_folder=args.rerun)
+            table, path = write_robustness(args.folder, env, rerun_folder=args.rerun)
             if table.empty:
                 continue
             print(f"\n=== {env}: the paper-ranked verdicts under other readings ===")
             print(table.to_string(index=False))
             print(f"fragile: {int(table['fragile'].sum())} of {len(table)}")
+            print(f"wrote {path}")
     paths = write_curves(args.folder)
     for path in paths + write_return_curves(args.folder):
         print(f"wrote {path}")

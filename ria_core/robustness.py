@@ -18,6 +18,7 @@ A comparison whose verdict differs between readings is *fragile*: the book names
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +26,7 @@ import pandas as pd
 
 from ria_core.analysis.clustering import kmeans_solutions
 from ria_core.analysis.contexts import load_contexts
+from ria_core.files import read_json, write_json_atomic
 from ria_core.report import MEASURED, paired_comparisons
 from ria_core.results import load_curves, load_estimates, load_results
 from ria_core.run_folder import run_dir_for
@@ -105,3 +107,49 @@ def verdict_robustness(
     names = [c for c in table.columns if c in readings]
     table["fragile"] = table[names].nunique(axis=1, dropna=False) > 1
     return table.reset_index(drop=True)
+
+
+ROBUSTNESS_FILE = "robustness.json"
+"""Where :func:`write_robustness` stores a family's table: ``FOLDER/ENV/robustness.json``."""
+
+
+def write_robustness(
+    folder: str | Path, env: str, rerun_folder: str | Path | None = None
+) -> tuple[pd.DataFrame, Path]:
+    """:func:`verdict_robustness`, stored in ``FOLDER/ENV/robustness.json`` with the runs it
+    read (``[method, seed]`` pairs) and the rerun folder's name, so that a reader of the file
+    (chapter 8) can tell whether it still describes the folder's runs."""
+    table = verdict_robustness(folder, env, rerun_folder=rerun_folder)
+    runs = load_results(folder)
+    runs = runs[runs["env"] == env].sort_values(["method", "seed"])
+    record = {
+        "env": env,
+        "runs": [[m, int(s)] for m, s in zip(runs["method"], runs["seed"], strict=True)],
+        "rerun_folder": None if rerun_folder is None else Path(rerun_folder).name,
+        "table": json.loads(table.to_json(orient="records")),
+    }
+    path = Path(folder) / env / ROBUSTNESS_FILE
+    write_json_atomic(path, record)
+    return table, path
+
+
+def load_robustness(folder: str | Path, env: str) -> pd.DataFrame:
+    """The table :func:`write_robustness` stored for ``env``, after checking that it was made
+    from the runs the folder holds now (else ValueError, naming the command that remakes it)."""
+    path = Path(folder) / env / ROBUSTNESS_FILE
+    if not path.exists():
+        raise FileNotFoundError(f"no {path}: run `ria report {folder} --robustness`")
+    record = read_json(path)
+    runs = load_results(folder)
+    runs = runs[runs["env"] == env].sort_values(["method", "seed"])
+    now = [[m, int(s)] for m, s in zip(runs["method"], runs["seed"], strict=True)]
+    if record["runs"] != now:
+        gone = len([r for r in record["runs"] if r not in now])
+        new = len([r for r in now if r not in record["runs"]])
+        raise ValueError(
+            f"{path} describes other runs than {folder} holds ({new} new, {gone} gone): run "
+            f"`ria report {folder} --robustness` again"
+        )
+    table = pd.DataFrame(record["table"])
+    table.attrs["rerun_folder"] = record["rerun_folder"]
+    return table

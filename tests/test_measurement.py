@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from ria_core.analysis.clustering import kmeans_solutions, knn_accuracy, silhouette
@@ -235,3 +236,20 @@ def test_a_verdict_that_rides_on_the_last_point_is_fragile(tmp_path):
     assert table.loc["knn_train", "final"] == "undecided"
     assert table.loc["knn_train", "neighbour"] == "agrees"
     assert bool(table.loc["knn_train", "fragile"])
+
+
+def test_the_stored_robustness_table_knows_which_runs_it_read(tmp_path):
+    from ria_core.robustness import load_robustness, write_robustness
+
+    base = [{"steps": float(s), "knn_train": 0.5} for s in range(4)]
+    for seed in range(3):
+        _fake_run(tmp_path, "ria", seed, [dict(p, knn_train=0.8 + 0.01 * seed) for p in base])
+        _fake_run(tmp_path, "no_intervention", seed, base)
+    table, path = write_robustness(tmp_path, "pendulum")
+    assert path == tmp_path / "pendulum" / "robustness.json"
+    read = load_robustness(tmp_path, "pendulum")
+    pd.testing.assert_frame_equal(read, table, check_dtype=False)
+    # A run added after the table was written: the table no longer describes the folder.
+    _fake_run(tmp_path, "ria", 3, base)
+    with pytest.raises(ValueError, match=r"1 new, 0 gone.*--robustness` again"):
+        load_robustness(tmp_path, "pendulum")
