@@ -380,8 +380,8 @@ assert abs(bias) > 100 * confounded["ols"][1], (bias, confounded)
 #    estimates $\mathbb{E}[S_{t+1} \mid s, a, \hat z]$, eq. 4 with $\hat z$ in place of $Z$, and
 #    that is the mechanism when
 #    - (a) **$\hat z$ determines $Z$**: every history of one environment gives the same
-#      $\hat z$ (what the dist loss asks for), and different environments different ones. Then
-#      conditioning on $\hat z$ is conditioning on $Z$, which blocks the back-door path
+#      $\hat z$ (what the {term}`dist loss` asks for), and different environments different
+#      ones. Then conditioning on $\hat z$ is conditioning on $Z$, which blocks the back-door path
 #      $S_t \leftarrow Z \to S_{t+1}$, and eq. 4 with $\hat z$ is eq. 4 with $Z$;
 #    - (b) **no confounder between $(S_t, A_t)$ and $S_{t+1}$** (the section above), so that
 #      eq. 4 is eq. 3;

@@ -399,7 +399,7 @@ assert len({t.env_id for t in dataset.trajectories}) >= 0.75 * dataset.n_traject
 # %% [markdown]
 # How to read the figure. If the context encoder and the model had learned what the paper
 # hopes, the matrix would be dark in the diagonal blocks (two windows of one trajectory have
-# the same direct effect, which the dist loss asks for) and would get brighter away from the
+# the same direct effect, which the {term}`dist loss` asks for) and would get brighter away from the
 # diagonal, since neighbouring blocks have similar torque gains. The printout above says how
 # far that holds for *this* model: the ratio of the mean distance between trajectories to the
 # one within, the distance between two trajectories of one setting (when the batch happens to
@@ -582,9 +582,13 @@ assert (d_members.mean(0) - d)[off].min() > -1e-6
 #
 # ### What it costs as the batch grows
 #
-# In training, the states and the contexts come from the same mini-batch, so
-# $n_{\mathrm{acde}} = B$ and the grid has $B^2$ cells: the cost grows quadratically. We time
-# three ways to fill it, all without gradients, keeping the best of a few repetitions:
+# In training the contexts come from the mini-batch, so the grid has $B^2$ cells for every one
+# of the $n_{\mathrm{acde}}$ states: uncapped (`acde_states=None`, the smoke preset), the states
+# are the batch's own $B \cdot M$ transitions and the cost grows quadratically in $B$ and more;
+# the book and study presets cap them at 32 states and one ensemble member (the next section,
+# "Cheaper: a subset of the states", measures what that costs in accuracy). Here we take
+# $n_{\mathrm{acde}} = B$ states and time three ways to fill the grid, all without gradients,
+# keeping the best of a few repetitions:
 #
 # - a per-pair Python loop, the straightforward translation of eq. 5 (two model calls on the
 #   $n_{\mathrm{acde}}$ states for each of the $B(B-1)/2$ pairs);

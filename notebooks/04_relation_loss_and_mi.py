@@ -210,7 +210,7 @@ assert w.numpy()[same_env_other_traj].min() > w.numpy()[env[:, None] != env[None
 # only pairs are negatives with target $t$: each is minimal at $h = t$. The dotted line of each
 # colour is that least value, the loss at $h = t$, which is $H(t)$: a soft target keeps a loss
 # above 0 even for a head that predicts it exactly, so an eq. 6 loss is read against its base
-# rate and its floor, not against 0 or $\log 2$ (chapter 5 draws them beside the training
+# rate and its floor, not against 0 or $\log 2$ (chapter 5 draws the base rate beside the training
 # curves).
 
 # %%

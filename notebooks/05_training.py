@@ -386,10 +386,12 @@ assert (
 # ## How a batch is built
 #
 # Eqs. 2 and 6 need *positive* pairs: two contexts from the same trajectory. A batch of $B$
-# samples drawn uniformly from $|\mathcal{B}|$ transitions would almost never contain two from
-# one trajectory. `SegmentSampler` therefore draws $B / n_{\mathrm{seg}}$ distinct trajectories
-# and $n_{\mathrm{seg}}$ = `segments_per_trajectory` time steps from each, every sample with
-# its own history window $\tau_{t-k:t-1}$. The paper's implementation section says the same:
+# samples drawn uniformly from $|\mathcal{B}|$ transitions holds such pairs only by chance: with
+# $n$ trajectories of equal length about one pair in $n$ is positive (one in 40 with 40
+# trajectories, one in 400 with 400), a share that shrinks as the data grow.
+# `SegmentSampler` therefore draws $B / n_{\mathrm{seg}}$ distinct trajectories and
+# $n_{\mathrm{seg}}$ = `segments_per_trajectory` time steps from each, every sample with its
+# own history window $\tau_{t-k:t-1}$. The paper's implementation section says the same:
 # "the trajectory segments are randomly sampled from the same trajectory" (as in TMCL,
 # {cite:p}`seo2020trajectory`).
 #
@@ -419,7 +421,7 @@ sampler = SegmentSampler(
 )
 batch = ria_result.dataset.batch(sampler.sample_index(), future_length=cfg.future_length)
 print("obs", tuple(batch.obs.shape), "act", tuple(batch.act.shape))
-print("history", tuple(batch.history.shape), "= [B, k, 2 ds + da]")
+print("history", tuple(batch.history.shape), "= [B, k, 2 D_s + D_a]")
 print("future_obs", tuple(batch.future_obs.shape), "= [B, M, ds]")
 print("distinct trajectories in the batch:", len(np.unique(batch.traj.numpy())))
 print("distinct settings in the batch:    ", len(np.unique(batch.env_id.numpy())))
@@ -607,8 +609,8 @@ plt.show()
 #
 # ### The relation loss against its base rate
 #
-# The table gives each run's mean target and base rate per iteration, and the lines below it
-# compare each relation loss with its base rate.
+# The table gives each run's mean target and base rate per iteration, and the lines printed
+# above it compare each relation loss with its base rate.
 
 # %%
 slots = cfg.batch_size // cfg.segments_per_trajectory  # distinct trajectories a batch asks for
@@ -764,7 +766,7 @@ if SCALE != "smoke":  # a smoke run takes a few dozen steps: too short to learn 
 # above), the ratio falls while the raw dist loss need not: contexts of one trajectory end up
 # far closer, *relative to the spread of all contexts*, than they started, even when the raw
 # number grows with the model's use of $\hat z$. The stored study runs (chapter 8) show it
-# over 3,000 steps, those of them that log `acde_all` (the line under the table says which
+# over 3,000 steps, those of them that log `acde_all` (the line above the table says which
 # seeds; the earlier runs were made before the trainer logged it):
 
 # %%

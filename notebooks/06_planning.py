@@ -157,15 +157,16 @@ assert all(b < a for a, b in zip(spread, spread[1:], strict=False)), spread  # c
 assert spread[0] > 0.4, spread  # the first population covers much of the square
 assert float((last_elites.mean(0) - PEAKS[0]).norm()) < 0.3  # on the higher bump
 assert float((solution - PEAKS[0]).norm()) < 0.3, solution
-assert 0.5 < float(nearer_higher.float().mean()) < 1.0  # "most ... and some on the lower one"
+assert 0.5 < float(nearer_higher.float().mean()) < 0.7  # "split ..., slightly more on the higher"
 assert toy_cfg == Config.for_scale("paper").planner.cem  # the default is the paper's
 
 # %% [markdown]
-# The first population covers much of the square; most of its elites sit on the higher bump
-# and some on the lower one (the share printed above). Each refit centres the next population
-# on the elites' mean and shrinks it (the standard deviations above fall from one iteration to
-# the next), so the minority on the lower bump is left behind. CEM is a *local* search in this
-# sense: had most of the first elites landed on the lower bump, it would have settled there.
+# The first population covers much of the square, and its elites split between the two bumps,
+# slightly more of them on the higher one (the share printed above). Each refit centres the
+# next population on the elites' mean and shrinks it (the standard deviations above fall from
+# one iteration to the next), and the side with more elites pulls the mean its way, so the
+# elites on the lower bump are left behind. CEM is a *local* search in this sense: had more of
+# the first elites landed on the lower bump, it would have settled there.
 # In MPC the "candidates" are whole action sequences and $J$ is their predicted return.
 #
 # ## Model-predictive control
@@ -412,7 +413,7 @@ print(f"paper, pendulum test returns: {TEST_RETURNS['pendulum']}")
 # cannot beat it has gained nothing from its model, and every return in the paper's table lies
 # well above it. With `cfg.eval_settings` test settings and `cfg.eval_episodes_per_setting`
 # episodes each, every group's mean and standard deviation come from the few episodes printed
-# under the table: two at book scale (two settings per group, one episode each). The $\pm$ of
+# above the table: two at book scale (two settings per group, one episode each). The $\pm$ of
 # two episodes is half the distance between their returns, not a spread to rely on, and a
 # group's mean is the mean of two numbers. More episodes would cost a planner run per episode
 # and method in every build of the book; the paper's protocol (`Config.for_scale("paper")`, and

@@ -314,8 +314,8 @@ display(pd.DataFrame(by_split).T.round(3))
 # within 2% of the best inertia. The **leave-one-trajectory-out k-nearest-neighbour accuracy**
 # (`knn_accuracy`) has no such choice: each context is classified by the settings of its 5
 # nearest contexts *from other episodes*, so it moves by one context at a time as the contexts
-# move, and chance is one over the number of settings. Chapter 8's study uses it as its primary
-# measure, with the paper's K-means scores beside it.
+# move, and chance is one over the number of settings. Chapter 8's re-run of the study uses it
+# as its primary measure, with the paper's K-means scores beside it.
 
 # %%
 measure_rows = {}
@@ -401,7 +401,7 @@ for m in ANALYSED:
 
 # %% [markdown]
 # Whether the red box stands out, as in the paper's figure, depends on how well the models
-# have learned to use $\hat z$: the lines under the figure say, at this build's scale, for which
+# have learned to use $\hat z$: the lines above the figure say, at this build's scale, for which
 # methods the anchor's own setting has the highest median similarity, and which setting wins
 # for the others. A setting that wins instead is one whose contexts the model treats like the
 # anchor's: $w$ measures what $f$ does with $\hat z$ (eq. 5), not the distance between the
