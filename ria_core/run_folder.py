@@ -8,11 +8,13 @@ A run folder holds
 * ``curve.csv``: the learning curve (``ria_core.curve.CURVE_COLUMNS``), when one is recorded;
 * ``model.pt``: the weights and constructor arguments, after every iteration;
 * ``data.npz``: every trajectory collected;
-* ``train.json``: the wall time and one row per iteration;
+* ``iterations.json``: the rows of the iterations done so far, rewritten after each one, so
+  that a run stopped half-way keeps them (its return curve, say);
+* ``train.json``: the wall time and one row per iteration, when training ends;
 * ``analysis.json``: the scores of the contexts, beside its figures (``ria analyse``);
 * ``metrics.json``: the evaluation (``ria run``), written last: it marks a run complete.
 
-:func:`ria_core.training.train` writes the first six through a :class:`RunWriter`; what
+:func:`ria_core.training.train` writes the first seven through a :class:`RunWriter`; what
 "complete" and "whole" mean is in :mod:`ria_core.runs`. Every file is written whole to a
 temporary name and then moved into place (:mod:`ria_core.files`), so no reader ever sees part
 of one. A folder of runs (``ria sweep``'s output) holds one run folder per
@@ -46,6 +48,7 @@ LOSSES = "losses.csv"
 CURVE = "curve.csv"
 MODEL = "model.pt"
 DATA = "data.npz"
+ITERATIONS = "iterations.json"
 TRAIN = "train.json"
 ANALYSIS = "analysis.json"
 METRICS = "metrics.json"
@@ -136,6 +139,11 @@ class RunWriter:
         if self.run_dir is not None:
             model.save(self.run_dir / MODEL)  # both saves are atomic
             dataset.save(self.run_dir / DATA)
+
+    def iteration(self, rows: list[dict[str, Any]]) -> None:
+        """Write the rows of the iterations done so far (``iterations.json``)."""
+        if self.run_dir is not None:
+            write_json_atomic(self.run_dir / ITERATIONS, rows)
 
     def finish(self, info: dict[str, Any]) -> None:
         """Write ``train.json`` (:data:`JSON_KEYS`)."""

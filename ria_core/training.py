@@ -177,6 +177,7 @@ def train(
         if on_iteration is not None:
             it_row.update(on_iteration(it, model))
         result.iterations.append(it_row)
+        writer.iteration(result.iterations)
         bar.set_postfix(
             loss=f"{result.losses[-1]['total']:.3f}", ret=f"{it_row['collect_return']:.0f}"
         )

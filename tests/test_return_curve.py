@@ -35,6 +35,8 @@ def test_every_iteration_has_a_test_return_and_the_last_is_the_final_evaluation(
     assert [p["test_return"] for p in curve] == [r["test_return"]["mean"] for r in rows]
     stored = json.loads((folder / "metrics.json").read_text())
     assert stored["test_return"] == rows[-1]["test_return"]
+    # Written after every iteration too, so a run stopped half-way keeps its curve so far.
+    assert json.loads((folder / "iterations.json").read_text()) == rows
     # More data after every iteration: the curve's x axis.
     assert curve[0]["transitions"] < curve[1]["transitions"] < curve[2]["transitions"]
 
