@@ -56,7 +56,11 @@ from ria_core import (
     get_family,
     load_contexts,
     load_curves,
+    load_estimates,
     load_results,
+    load_robustness,
+    load_setting_errors,
+    mean_std_table,
     null_exclusion_rate,
     paired_comparisons,
     paper,
@@ -146,26 +150,27 @@ VERDICT_WORDS = {
 }
 
 
-def pair_list(rows, table):
+def pair_list(rows, table, metric_names=None):
     """The comparisons of ``rows`` by pair: "`ria` vs `cadm` on pooled ARI, ..."."""
+    metric_names = metric_names or METRIC_NAMES
     parts = []
     for (method, baseline), sub in rows.groupby(["method", "baseline"], sort=False):
         total = int(((table["method"] == method) & (table["baseline"] == baseline)).sum())
-        names = [METRIC_NAMES[m] for m in sub["metric"]]
+        names = [metric_names[m] for m in sub["metric"]]
         what = f"all {total} metrics" if len(sub) == total > 1 else ", ".join(names)
         parts.append(f"`{method}` vs `{baseline}` on {what}")
     return "; ".join(parts)
 
 
-def answer_sentences(table):
+def answer_sentences(table, metric_names=None):
     """One sentence per corrected verdict of ``table``, then one on where the raw intervals
-    read differently."""
+    read differently (``metric_names``: the measures' names, default the earlier study's)."""
     n = len(table)
     lines = []
     for verdict in ("agrees", "contradicts", "undecided"):
         rows = table[table["verdict"] == verdict]
         where = (
-            f"in {len(rows)} of the {n} comparisons: {pair_list(rows, table)}"
+            f"in {len(rows)} of the {n} comparisons: {pair_list(rows, table, metric_names)}"
             if len(rows)
             else f"in none of the {n} comparisons"
         )
@@ -179,7 +184,7 @@ def answer_sentences(table):
             f"- Read from the raw 95% intervals (as the tables and the text below read them), "
             f"{len(changed)} of the {n} verdicts differ, each {after} after the correction: "
             + "; ".join(
-                f"*{raw}* for {pair_list(sub, table)}"
+                f"*{raw}* for {pair_list(sub, table, metric_names)}"
                 for raw, sub in changed.groupby("verdict_raw", sort=False)
             )
             + "."
@@ -227,6 +232,14 @@ _changed = answer[answer["verdict"] != answer["verdict_raw"]]
 assert len(_changed) == 6 and (_changed["verdict"] == "undecided").all(), _changed
 
 # %% [markdown]
+# This figure reads the **earlier study**: one K-means fit of five training settings at each
+# run's final step, and runs from many commits. The study's **re-run**, at one commit with a
+# measurement fixed before its runs, has its first pendulum pairs in (`ria` against
+# `no_intervention` and CaDM): on its primary measure, the kNN accuracy of the setting, it
+# shows the lead of `ria` over `no_intervention` that this figure does not; it no longer
+# shows the lead over CaDM on the training-settings ARI; and CaDM's test prediction error is
+# lower than `ria`'s, against the paper (section "The re-run so far").
+#
 # The rest of the chapter is the machinery behind this figure: where the runs come from, what
 # each method switches on, the study's tables, why Student-t intervals and what the
 # correction does, the learning curves, the MuJoCo families, what each term of the loss does
@@ -498,8 +511,8 @@ for method in ("ria", "cadm", "tmcl"):
 # at 1,800 steps, but CaDM's falls over the last third of the run and TMCL's still rises
 # (the lines above). So any verdict on CaDM's or TMCL's ARI depends on the step it is read
 # at: `ria`'s lead over CaDM at the final step, in the comparisons above, comes from that late
-# fall. The re-run at the end of the chapter reads every run at the mean of its last three
-# curve points instead, and counts which runs converged.
+# fall. The re-run (section "The re-run so far") reads every run at the mean of its last
+# three curve points instead, and counts which runs converged.
 
 # %% tags=["remove-cell"]
 _ari = curve_means
@@ -713,8 +726,9 @@ assert min(panel_ari[("ria", "M = 5")], panel_ari[("no_intervention", "M = 5")])
 #   ARI interval of `ria` against `no_intervention` excludes 0: training, test or pooled
 #   settings. The lower test prediction error remains, with an interval that only just
 #   excludes 0. The paper's central claim, that the intervention makes the contexts cluster
-#   by environment, holds here only for a model that is not also trained to predict several
-#   steps ahead.
+#   by environment, holds in the earlier study only for a model that is not also trained to
+#   predict several steps ahead; the re-run's primary measure, the kNN accuracy, does show the
+#   lead at $M = 5$ (section "The re-run so far").
 # - **The dist loss** makes no measurable difference to the clustering (`ria` vs
 #   `ria_no_dist`, 5 seeds: no ARI interval excludes 0) and costs a little test prediction
 #   error.
@@ -868,9 +882,9 @@ assert len(family) == 15 and list(MEASURED)[0] == "knn_train"
 # - **What is measured.** Contexts of held-out episodes (seeds no training run uses), five per
 #   setting, in a grid of nine training settings that spans the training box (mass and length
 #   in {0.75, 1.0, 1.25}; every setting of a one-parameter family) and in *every* test setting;
-#   prediction errors on every setting of each split, the same number of episodes in each (ten
-#   per pendulum test setting, as the paper evaluates), raw and in the model's normalised space,
-#   mean, median and per setting.
+#   prediction errors on every setting of each split, the same number of episodes in every
+#   setting of a split (one per pendulum training setting, of 121; ten per test setting, as the
+#   paper evaluates), raw and in the model's normalised space, mean, median and per setting.
 # - **The primary measure** is the leave-one-trajectory-out 5-nearest-neighbour accuracy of the
 #   setting from $\hat z$ (chapter 7): it moves by one context at a time, so no verdict can
 #   ride on a K-means flip. The paper's five K-means scores stand beside it, best of 50
@@ -888,6 +902,256 @@ assert len(family) == 15 and list(MEASURED)[0] == "knn_train"
 # - **Provenance:** every run records its commit, whether the tree was clean and a digest of its
 #   training data; `ria report` names the commits and flags any pair that did not train on the
 #   same data, and `ria verify` reruns sampled configs figure by figure.
+
+# %% [markdown]
+# ## The re-run so far: the pendulum at one commit
+#
+# The re-run's first runs are stored in `results/study_balanced/`, made by
+# `results/study.sh` from a clean checkout of one commit and read here by the rules just
+# fixed. So far it holds the pendulum's `ria`, `no_intervention` and CaDM; TMCL, the other
+# variants, the $M = 1$ pair and the MuJoCo families follow in the script's order, and until
+# they are in, the sections above (the earlier study) stay the chapter's account of them. What
+# the folder holds, and from which code:
+
+# %% tags=["hide-input"]
+BALANCED = Path("..") / "results" / "study_balanced"
+b_runs = load_results(BALANCED)
+b_runs = b_runs[b_runs["env"] == "pendulum"]
+balanced = load_estimates(BALANCED)
+balanced = balanced[balanced["env"] == "pendulum"]
+print(
+    f"{len(b_runs)} runs: "
+    + ", ".join(f"{m} x{n}" for m, n in b_runs.groupby("method")["seed"].nunique().items())
+)
+print(
+    f"commits: {', '.join(c[:10] for c in sorted(b_runs['commit'].unique()))}; "
+    f"clean tree: {bool(b_runs['clean'].all())}; measurement: "
+    f"{', '.join(sorted(b_runs['measurement'].unique()))}"
+)
+B_NAMES = {
+    "knn_train": "kNN accuracy, training settings",
+    "knn_test": "kNN accuracy, test settings",
+    "ari_train": "ARI, training settings",
+    "ari_test": "ARI, test settings",
+    "pred_error_norm_test": "test prediction error (normalised)",
+}
+b_table = pd.concat(
+    {
+        B_NAMES[m]: mean_std_table(balanced, column, "pendulum", digits=4)
+        .drop(columns="seeds")
+        .apply(lambda r: f"{r['mean']:.3g} ± {r['std']:.2g}", axis=1)
+        for m, (column, _) in MEASURED.items()
+    },
+    axis=1,
+).T
+display(b_table)
+CONVERGED = {m: f"converged_{column}" for m, (column, _) in MEASURED.items()}
+converged = {m: int(balanced[c].sum()) for m, c in CONVERGED.items()}
+say(
+    f"converged (moved by less than {CONVERGED_CHANGE:.0%} over the last 20% of the steps), "
+    f"of {len(balanced)} runs: " + ", ".join(f"{B_NAMES[m]} {n}" for m, n in converged.items())
+)
+
+# %% tags=["remove-cell"]
+# "Not every run has converged": the word "flat" is not used of these runs.
+assert min(converged.values()) < len(balanced), converged
+assert b_runs["commit"].nunique() == 1 and b_runs["clean"].all()
+assert (b_runs["measurement"] == "balanced").all() and (b_runs["scale"] == "study").all()
+assert {"ria", "no_intervention", "cadm"} <= set(b_runs["method"]), set(b_runs["method"])
+assert "tmcl" not in set(b_runs["method"])  # "TMCL ... follow"
+
+# %% [markdown]
+# Not every run has converged on every measure by the criterion fixed above (the counts
+# printed), so none of them is called flat here.
+#
+# The paired comparisons the paper ranks, for the pairs whose runs are in, each read from its
+# Holm-corrected interval (over the comparisons present: ten of the fifteen until TMCL's runs
+# are in, which will widen the intervals a little):
+
+# %% tags=["hide-input"]
+b_pairs = tuple(p for p in PAIRS if p.paper_ranks and p.baseline in set(balanced["method"]))
+b_answer = paired_comparisons(
+    balanced,
+    "pendulum",
+    pairs=b_pairs,
+    metrics=MEASURED,
+    digests=b_runs[["env", "method", "seed", "data_digest", "collect"]],
+)
+display(
+    plot_forest(
+        b_answer, B_NAMES, raw_label="raw 95% interval", corrected_label="Holm-corrected interval"
+    )
+)
+display(Markdown(answer_sentences(b_answer, B_NAMES)))
+
+# %% tags=["remove-cell"]
+assert b_answer["unpaired_seeds"].map(len).eq(0).all()  # every pair trained on one dataset
+assert (b_answer[b_answer["baseline"] == "no_intervention"]["n_seeds"] == 10).all()
+_b = b_answer.set_index(["baseline", "metric"])["verdict"]
+# The sentences below: the primary measure shows RIA's lead over no_intervention, on both
+# splits; CaDM's test error is lower than ria's (the paper reversed); nothing else is decided.
+_decided = [
+    ("no_intervention", "knn_train"),
+    ("no_intervention", "knn_test"),
+    ("cadm", "pred_error_norm_test"),
+]
+assert _b["no_intervention", "knn_train"] == _b["no_intervention", "knn_test"] == "agrees"
+assert _b["cadm", "pred_error_norm_test"] == "contradicts", _b
+assert (_b.drop(index=_decided) == "undecided").all(), _b
+assert (b_answer["n_seeds"] == 10).all(), b_answer["n_seeds"]
+_d = b_answer.set_index(["baseline", "metric"])["mean_diff"]
+assert 0.03 < _d["no_intervention", "knn_train"] < 0.07, _d
+assert 0.03 < _d["no_intervention", "knn_test"] < 0.07, _d
+assert _d["cadm", "pred_error_norm_test"] > 0  # CaDM's test error lower on average
+
+# %% [markdown]
+# With the measurement fixed before the runs, then, **the intervention's lead shows on the
+# primary measure**: `ria`'s contexts name the setting more often than `no_intervention`'s,
+# by 3 to 7 points of accuracy (the mean differences above), on the training and on the test
+# settings, with corrected intervals that exclude 0. It does not show on the ARI, nor on the
+# test prediction error, whose corrected intervals contain 0. **Against CaDM the paper's
+# ranking is reversed on the test prediction error**: CaDM's normalised one-step error on the
+# test settings is lower than `ria`'s, with a corrected interval that excludes 0; on the
+# clustering nothing is decided. Per test setting (the mean over the ten seeds of each
+# method), CaDM's error is the lowest of the three methods' in most settings, the extreme
+# ones included, so no single setting makes the difference:
+#
+# %% tags=["hide-input"]
+setting_errors = load_setting_errors(BALANCED)
+setting_errors = setting_errors[
+    (setting_errors["env"] == "pendulum") & (setting_errors["split"] == "test")
+]
+per_setting = setting_errors.pivot_table(
+    index="setting", columns="method", values="normalised", aggfunc="mean"
+)
+test_settings = get_family("pendulum").settings("test")
+per_setting.index = [
+    f"mass {test_settings[i]['mass']:g}, length {test_settings[i]['length']:g}"
+    for i in per_setting.index
+]
+cadm_lower = int((per_setting["cadm"] < per_setting["ria"]).sum())
+display(per_setting[["ria", "no_intervention", "cadm"]].map("{:.3g}".format))
+say(
+    f"CaDM's error is below ria's in {cadm_lower} of the {len(per_setting)} test settings; "
+    f"the median ratio CaDM / ria is {(per_setting['cadm'] / per_setting['ria']).median():.2f}"
+)
+
+# %% tags=["remove-cell"]
+assert cadm_lower >= 12 and len(per_setting) == 16, (cadm_lower, len(per_setting))
+_lowest = per_setting[["ria", "no_intervention", "cadm"]].idxmin(axis=1)
+assert (_lowest == "cadm").sum() > len(per_setting) / 2, _lowest.value_counts()
+_extreme = per_setting["ria"].nlargest(2).index  # the two settings that dominate the mean
+assert (per_setting.loc[_extreme, "cadm"] < per_setting.loc[_extreme, "ria"]).all()
+
+# %% [markdown]
+# **Does the verdict survive a second look?** The same comparisons read at the final step
+# alone, one curve point earlier, and with K-means refitted from other random starts
+# (`ria report results/study_balanced --robustness`, which stores this table in
+# `pendulum/robustness.json`; the rerun with other float rounding is not in yet):
+
+# %% tags=["hide-input"]
+robust = load_robustness(BALANCED, "pendulum")
+readings = [c for c in ("estimate", "final", "neighbour", "refit", "rerun") if c in robust]
+display(
+    robust.assign(measure=robust["metric"].map(B_NAMES)).set_index(
+        ["method", "baseline", "measure"]
+    )[readings + ["fragile"]]
+)
+fragile = robust[robust["fragile"]]
+display(
+    Markdown(
+        f"{len(fragile)} of the {len(robust)} verdicts change under another reading"
+        + (
+            ": "
+            + "; ".join(
+                f"`{r['method']}` vs `{r['baseline']}` on {B_NAMES[r['metric']]} "
+                + "("
+                + ", ".join(f"{c}: *{r[c]}*" for c in readings)
+                + ")"
+                for _, r in fragile.iterrows()
+            )
+            + "."
+            if len(fragile)
+            else "."
+        )
+    )
+)
+
+# %% tags=["remove-cell"]
+assert robust.attrs["rerun_folder"] is None and "rerun" not in robust
+_r = robust.set_index(["baseline", "metric"])
+# "fragile": the training-settings kNN lead holds on the study's estimator and one point
+# earlier, not at the final step alone; the test-settings lead holds on every reading.
+assert list(fragile["metric"]) == ["knn_train"] and set(fragile["baseline"]) == {"no_intervention"}
+assert _r.loc[("no_intervention", "knn_train"), "final"] == "undecided"
+assert (_r.loc[("no_intervention", "knn_test"), readings] == "agrees").all()
+
+# %% [markdown]
+# So the lead on the training settings is **fragile**: it holds on the mean of the last three
+# curve points, the estimator fixed before the runs, and one point earlier, but not at the
+# final step alone, whose interval reaches 0. The lead on the test settings, the settings no
+# run trained on, holds on every reading.
+#
+# **What changed from the earlier study.** The earlier study's figure at the top of the
+# chapter compared the same pairs on the ARIs and the raw test error; the re-run reads the
+# ARIs on nine training settings and every test setting, best of 50 K-means restarts,
+# averaged over three curve points, and the error on every setting. Verdict by verdict, on
+# the measures both have:
+
+# %% tags=["hide-input"]
+SAME_MEASURE = {
+    "ari_train": "ari_train",
+    "ari_test": "ari_test",
+    "pred_error_test": "pred_error_norm_test",
+}
+_old = answer.set_index(["baseline", "metric"])["verdict"]
+changes = pd.DataFrame(
+    [
+        {
+            "pair": f"ria − {b}",
+            "measure": B_NAMES[new],
+            "earlier study": _old.get((b, old), "—"),
+            "re-run": _b[(b, new)],
+        }
+        for b in sorted({p.baseline for p in b_pairs})
+        for old, new in SAME_MEASURE.items()
+    ]
+).set_index(["pair", "measure"])
+display(changes)
+changed = changes[changes["earlier study"] != changes["re-run"]]
+cadm_ari = mean_std_table(balanced, "ari_train", "pendulum")["mean"]
+old_cadm_ari = mean_std_table(study, "cluster_train_ari", "pendulum")["mean"]
+
+# %% tags=["remove-cell"]
+# Two verdicts changed, both against CaDM: the training-settings ARI lead is undecided now,
+# and the test error, undecided before, now contradicts the paper.
+_changed = {tuple(i): (r["earlier study"], r["re-run"]) for i, r in changed.iterrows()}
+assert _changed == {
+    ("ria − cadm", B_NAMES["ari_train"]): ("agrees", "undecided"),
+    ("ria − cadm", B_NAMES["pred_error_norm_test"]): ("undecided", "contradicts"),
+}, _changed
+# Why the ARI one: CaDM's training-settings ARI was far below ria's in the earlier study and
+# is level with it now (within 0.05).
+assert old_cadm_ari["ria"] - old_cadm_ari["cadm"] > 0.15, old_cadm_ari
+assert abs(cadm_ari["ria"] - cadm_ari["cadm"]) < 0.05, cadm_ari
+# Why the error one: the earlier study's raw interval already had CaDM lower (the mean
+# difference had the same sign); the balanced data of every setting narrow it.
+_old_err = answer.set_index(["baseline", "metric"]).loc[("cadm", "pred_error_test")]
+assert _old_err["mean_diff"] > 0 and _d["cadm", "pred_error_norm_test"] > 0
+
+# %% [markdown]
+# Two verdicts changed, both against CaDM. The earlier study's lead of `ria` over CaDM on the
+# training-settings ARI is not shown by the re-run: the earlier figure read CaDM at one
+# K-means fit of five settings at the final step, where CaDM's clustering flipped between
+# solutions late in training (the learning curves above); averaged over three curve points,
+# nine settings and 50 restarts, CaDM's mean training-settings ARI is level with `ria`'s (the
+# table above), where the earlier study had it far below. And the test prediction error,
+# undecided in the earlier study (whose mean difference already had CaDM's error the lower),
+# now reverses the paper's ranking: measured on every test setting with ten episodes each,
+# CaDM predicts the unseen settings better than `ria`. The other verdicts on these measures
+# are unchanged, and the re-run adds one the earlier study could not give: the kNN
+# accuracy's lead of `ria` over `no_intervention`.
+
 
 # %% [markdown]
 # ## Why the book's first runs could not show it: four root causes
@@ -925,11 +1189,11 @@ display(causes.round(3))
 # \text{logit}(b,a)$, so it can never score both "same" pairs above both "different" pairs.
 # On balanced, perfectly clustered contexts its best fit is the base rate: $u = v = 0$, and the
 # relation loss then gives $\hat z$ no gradient at all (`tests/test_head_gradient.py`: the
-# gradient to $\hat z$ is about $10^{-14}$ for the concat head, about $0.1$ for the symmetric
-# head, whose logit falls with $\|P\hat z_i - P\hat z_j\|^2$). That is why the head's logits
-# did not separate pair types (chapter 4), and why, even after 3,000 steps, the concat head's
-# AUROC stays below 0.7 (the last column; 0.5 is chance) while the symmetric head's is far
-# above it.
+# gradient to $\hat z$ is below $10^{-14}$ for the concat head (chapter 4 prints it), about
+# $0.1$ for the symmetric head, whose logit falls with $\|P\hat z_i - P\hat z_j\|^2$). That is
+# why the head's logits did not separate pair types (chapter 4), and why, even after 3,000
+# steps, the concat head's AUROC stays below 0.7 (the last column; 0.5 is chance) while the
+# symmetric head's is far above it.
 
 # %% tags=["remove-cell"]
 _head = causes["AUROC of the head"].dropna()
@@ -944,7 +1208,7 @@ for m in ("ria", "no_intervention", "true_label"):
 # environment, but it learns from that label only through the same concat head (cause 1),
 # which cannot use it, and through its dist loss. In the study, trained long enough,
 # `true_label` clusters the training settings about as well as `ria`, not better, and with
-# the symmetric head it predicts better on every seed (the ablation table above).
+# the symmetric head it has the lower test error (the ablation table above).
 
 # %% tags=["remove-cell"]
 assert mean_of(study, "true_label", "cluster_train_ari") > 0.6
@@ -1087,11 +1351,17 @@ if check("clear_win", clear_win, expected_win, hint=hint_2):
 #   configuration, seed and code version, and a stopped sweep resumes where it left off.
 # - The study (3,000 gradient steps, the paper's future segment $M = 5$, 10 seeds for each
 #   pair the paper ranks on the pendulum) puts our clustering and prediction errors beside the
-#   paper's. With Holm-corrected intervals RIA's lead holds over CaDM on training-settings
-#   clustering and over TMCL on the training error; over its no-intervention ablation it is
-#   not shown on any of the five measures.
-# - Most of the clustering comes from the future segment; only without it ($M = 1$) does the
-#   intervention clearly improve the clustering.
+#   paper's. In this earlier study, with Holm-corrected intervals, RIA's lead holds over CaDM
+#   on training-settings clustering and over TMCL on the training error; over its
+#   no-intervention ablation it is not shown on any of the five measures.
+# - The study's re-run at one commit, with its measurement fixed before the runs, so far holds
+#   the pendulum's `ria`, `no_intervention` and CaDM. RIA's lead over `no_intervention` shows
+#   on its primary measure, the kNN accuracy of the setting, on the test settings and on the
+#   training settings (there fragile: not at the final step alone); its lead over CaDM on the
+#   training-settings ARI is no longer shown, and CaDM predicts the test settings better than
+#   RIA (the paper's ranking reversed, in most of the 16 test settings).
+# - Most of the clustering comes from the future segment; in the earlier study only without
+#   it ($M = 1$) does the intervention clearly improve the ARI.
 # - No returns are compared: the study runs no planner, and the paper's Table 1 is not tested
 #   in this chapter.
 # - Prediction errors are comparable only in their ordering, since the paper does not define

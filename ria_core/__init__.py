@@ -115,6 +115,7 @@ PUBLIC: dict[str, tuple[str, str]] = {
     "load_curves": ("ria_core.results", "load_curves"),
     "load_estimates": ("ria_core.results", "load_estimates"),
     "load_results": ("ria_core.results", "load_results"),
+    "load_setting_errors": ("ria_core.results", "load_setting_errors"),
     "mean_std_table": ("ria_core.results", "mean_std_table"),
     "null_exclusion_rate": ("ria_core.results", "null_exclusion_rate"),
     "paired_difference": ("ria_core.results", "paired_difference"),
