@@ -692,10 +692,13 @@ for ax in list(axes.flat)[1 : len(available)]:
 plt.show()
 
 # %% [markdown]
-# With $M = 5$ both methods place the contexts of each training setting together; with
-# $M = 1$ the clusters smear, and far more for `no_intervention` than for `ria`: the
-# intervention holds the settings apart when the context is free to carry what is local to
-# its window.
+# Read the panels with their ARIs (in the titles), since a two-dimensional projection hides
+# much: with $M = 5$ both methods separate most of the settings, neighbouring settings
+# overlapping in places (ARI above 0.6 for both); with $M = 1$ the ARI drops for both, and
+# far more for `no_intervention`, whose contexts smear across the settings, than for `ria`,
+# whose projection looks little changed while K-means splits its overlapping settings
+# worse. The intervention holds the settings apart when the context is free to carry what
+# is local to its window.
 
 # %% tags=["remove-cell"]
 assert len(available) == 4, available
