@@ -587,7 +587,11 @@ def _returns() -> Config:
     # later one with the MPC agent in freshly drawn training settings, the model training on all
     # data so far. The planner (collection and evaluation) costs most: RETURNS_PLANNER. Every
     # iteration ends with the zero-shot return on the test settings (return_curve), the paper's
-    # Figure 4; the iteration count is provisional until pilot return curves settle it.
+    # Figure 4. The iteration count is provisional. It is to be read from the pilot's return
+    # curves (ria and pets, seed 0, 8 iterations, each point on 4 test settings, one per group:
+    # `--set iterations=8 --set curve_settings=4`) by a rule fixed before they ran: the
+    # smallest count after which ria's curve stays within 10% of its best point, capped by the
+    # budget of 20 minutes of one core per run.
     return _study().replace(
         iterations=5,
         episodes_per_iteration=5,
