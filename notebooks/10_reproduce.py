@@ -177,8 +177,8 @@ assert (estimates["knn_test"] > 4 * chance["chance_test"]).all()
 # matters is paired: runs of one seed share their data, so each seed gives one difference,
 # `ria` minus `no_intervention`. Its mean, the raw 95% Student-t interval, and the interval
 # widened by Holm's correction over the five measures of this cell. (Chapter 8 fixes a family
-# of fifteen, these five measures for each of three pairs; the other two pairs' runs, CaDM's
-# and TMCL's, are still being made, and until they are, chapter 8 reads the earlier study.)
+# of fifteen, these five measures for each of three pairs: CaDM's runs are in, and chapter 8
+# reads them in "The re-run so far"; TMCL's are still being made.)
 
 # %% tags=["hide-input"]
 cell = paired_comparisons(estimates, ENV, pairs=(PAIR,), metrics=MEASURED)
