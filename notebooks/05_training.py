@@ -287,7 +287,7 @@ for method, curve in pilot_curves.items():
     falls = -before["ari_train"].diff()
     dip = int(falls.idxmax())
     changes[method] = {
-        "steps at the budget": int(at["steps"]),
+        "steps of the point read at the budget (the last within 100 past it)": int(at["steps"]),
         "last step": int(curve["steps"].iloc[-1]),
         "ARI at step 0": float(curve["ari_train"].iloc[0]),
         "ARI at the first point": float(curve["ari_train"].iloc[1]),
@@ -344,7 +344,15 @@ for method, c in changes.items():
     assert c["largest later change in test error (relative)"] < 0.15, (method, c)
     assert c["last step"] >= 2 * budget_steps, (method, c)
 _moves_before = [
-    (pilot_curves[m].loc[pilot_curves[m]["steps"] < c["steps at the budget"], col].iloc[1:])
+    (
+        pilot_curves[m]
+        .loc[
+            pilot_curves[m]["steps"]
+            < c["steps of the point read at the budget (the last within 100 past it)"],
+            col,
+        ]
+        .iloc[1:]
+    )
     .diff()
     .abs()
     .max()
@@ -357,13 +365,26 @@ assert max(_moves_before) > 0.05, _moves_before
 _c = changes["ria"]
 assert _c["largest fall of the ARI before the budget"] > 0.1, _c
 _r = pilot_curves["ria"]
-_dip = int((-_r.loc[_r["steps"] < _c["steps at the budget"], "ari_train"].diff()).idxmax())
+_dip = int(
+    (
+        -_r.loc[
+            _r["steps"] < _c["steps of the point read at the budget (the last within 100 past it)"],
+            "ari_train",
+        ].diff()
+    ).idxmax()
+)
 assert abs(_r["ari_train"][_dip + 1] - _r["ari_train"][_dip - 1]) < 0.05, _r
 assert all(int(c["steps"].iloc[1]) == 600 for c in pilot_curves.values())
 # "Its pooled ARI settles below its peak": at the budget, 0.05 or more below the peak before it.
-_before = _r[_r["steps"] < _c["steps at the budget"]]
+_before = _r[
+    _r["steps"] < _c["steps of the point read at the budget (the last within 100 past it)"]
+]
 assert (
-    _before["ari_both"].max() - _r.loc[_r["steps"] == _c["steps at the budget"], "ari_both"].item()
+    _before["ari_both"].max()
+    - _r.loc[
+        _r["steps"] == _c["steps of the point read at the budget (the last within 100 past it)"],
+        "ari_both",
+    ].item()
     > 0.05
 )
 
