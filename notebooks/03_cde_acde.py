@@ -228,8 +228,9 @@ assert abs(cde_pair.mean()) < 0.6 * float(d_scm[3, 0])
 #
 # The ACDE also depends on *which* states are averaged over. Below, the same pair of contexts
 # ($z^i = 1$, $z^j = -1$) is compared on the states visited by each environment separately:
-# the environment $z = -1$ lives around the sign change, where the two contexts act alike,
-# the environment $z = +1$ far from it. This is why the paper takes the states from the data
+# the states of the environment $z = -1$ lie nearer the sign change, where the two contexts
+# act alike, than those of $z = +1$, so the same pair is closer on them (a smaller ACDE, not a
+# small one). This is why the paper takes the states from the data
 # (the mini-batch) and not from an arbitrary distribution: the distance is measured where the
 # model will be used and where it was trained.
 
