@@ -95,7 +95,9 @@ def say(text, indent=""):
 
 def narrow(table):
     """A comparisons table as a narrow one to display: indexed by pair and metric (each pair
-    named once), the interval in one column, three significant digits."""
+    named once), the interval in one column, three significant digits. Its verdicts are read
+    from the raw 95% interval, and the column says so (the chapter's opening figure reads the
+    Holm-corrected ones)."""
     return (
         table.assign(
             pair=table["method"] + " − " + table["baseline"],
@@ -107,7 +109,7 @@ def narrow(table):
             ],
         )
         .set_index(["pair", "metric"])[["seeds", "mean", "interval", "verdict"]]
-        .rename(columns={"interval": "95% interval"})
+        .rename(columns={"interval": "95% interval", "verdict": "verdict (raw interval)"})
     )
 
 
