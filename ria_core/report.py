@@ -788,6 +788,15 @@ def return_comparisons(df: pd.DataFrame, env: str) -> pd.DataFrame:
     return paired_comparisons(df, env, pairs=RETURN_PAIRS, metrics=RETURNED)
 
 
+def _curve_points_text(curves: pd.DataFrame) -> str:
+    """What a point of the return curves is: the mean over seeds, and on how many settings."""
+    text = "mean over seeds (band: min to max)"
+    if "settings" in curves and curves["settings"].notna().any():
+        counts = sorted({int(n) for n in curves["settings"].dropna()})
+        text += f"; each point on {' or '.join(map(str, counts))} test settings"
+    return text
+
+
 def _return_curves_figure(curves: pd.DataFrame, env: str) -> Figure:
     methods = _method_order(curves["method"].unique())
     cmap = matplotlib.colormaps["tab10" if len(methods) <= 10 else "tab20"]
@@ -807,7 +816,7 @@ def _return_curves_figure(curves: pd.DataFrame, env: str) -> Figure:
     ax.set(
         xlabel="iteration of Algorithm 1 (0: random-action data only)",
         ylabel="test return (higher is better)",
-        title=f"{env}: zero-shot return on the test settings, mean over seeds (band: min to max)",
+        title=f"{env}: zero-shot test return after each iteration\n" + _curve_points_text(curves),
     )
     ax.legend(loc="lower right", fontsize="small")
     return fig
