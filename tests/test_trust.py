@@ -165,7 +165,9 @@ def test_a_folder_without_metrics_json_is_incomplete(analysed_sweep, tmp_path):
     assert find_damage(run_dir) is None  # every file there is whole
 
 
-@pytest.mark.parametrize("folder", ["study", "study_balanced", "study_balanced_m1", "returns_pilot"])
+@pytest.mark.parametrize(
+    "folder", ["study", "study_balanced", "study_balanced_m1", "returns_pilot"]
+)
 def test_committed_results_without_checkpoints_stay_complete_and_readable(folder):
     """The committed result folders (metrics.json and analysis.json, the checkpoints not
     committed) count as complete and read back whole."""
