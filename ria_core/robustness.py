@@ -109,6 +109,13 @@ def verdict_robustness(
     return table.reset_index(drop=True)
 
 
+def _runs_read(folder: str | Path, env: str) -> list[list]:
+    """The ``[method, seed]`` pairs of ``env``'s runs in ``folder``, sorted."""
+    runs = load_results(folder)
+    runs = runs[runs["env"] == env].sort_values(["method", "seed"])
+    return [[m, int(s)] for m, s in zip(runs["method"], runs["seed"], strict=True)]
+
+
 ROBUSTNESS_FILE = "robustness.json"
 """Where :func:`write_robustness` stores a family's table: ``FOLDER/ENV/robustness.json``."""
 
@@ -120,11 +127,9 @@ def write_robustness(
     read (``[method, seed]`` pairs) and the rerun folder's name, so that a reader of the file
     (chapter 8) can tell whether it still describes the folder's runs."""
     table = verdict_robustness(folder, env, rerun_folder=rerun_folder)
-    runs = load_results(folder)
-    runs = runs[runs["env"] == env].sort_values(["method", "seed"])
     record = {
         "env": env,
-        "runs": [[m, int(s)] for m, s in zip(runs["method"], runs["seed"], strict=True)],
+        "runs": _runs_read(folder, env),
         "rerun_folder": None if rerun_folder is None else Path(rerun_folder).name,
         "table": json.loads(table.to_json(orient="records")),
     }
@@ -140,9 +145,7 @@ def load_robustness(folder: str | Path, env: str) -> pd.DataFrame:
     if not path.exists():
         raise FileNotFoundError(f"no {path}: run `ria report {folder} --robustness`")
     record = read_json(path)
-    runs = load_results(folder)
-    runs = runs[runs["env"] == env].sort_values(["method", "seed"])
-    now = [[m, int(s)] for m, s in zip(runs["method"], runs["seed"], strict=True)]
+    now = _runs_read(folder, env)
     if record["runs"] != now:
         gone = len([r for r in record["runs"] if r not in now])
         new = len([r for r in now if r not in record["runs"]])
