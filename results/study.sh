@@ -15,9 +15,8 @@ OUT=${OUT:-results/study_balanced}
 study() { $RIA sweep --scale study --jobs 2 "$@"; }
 SEEDS10=0,1,2,3,4,5,6,7,8,9
 SEEDS5=0,1,2,3,4
-# Stored so far (2026-12-17, all at commit 3ca2abe): the first two lines whole (pendulum ria,
-# no_intervention and cadm, 10 seeds each) and, of the M = 1 line, ria seeds 0-9 and
-# no_intervention seeds 0-7.
+# Stored so far (2026-12-18, all at commit 3ca2abe): the first three lines whole (pendulum ria,
+# no_intervention and cadm, 10 seeds each, and the M = 1 pair, 10 seeds each).
 study --envs pendulum --methods ria,no_intervention --seeds $SEEDS10 --out $OUT
 study --envs pendulum --methods cadm --seeds $SEEDS10 --out $OUT
 study --envs pendulum --methods ria,no_intervention --seeds $SEEDS10 --out ${OUT}_m1 \
