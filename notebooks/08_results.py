@@ -44,6 +44,7 @@ from ria_core import (
     CONVERGED_CHANGE,
     ESTIMATE_POINTS,
     MEASURED,
+    MEASURED_NAMES,
     METHODS,
     PAIRS,
     SPREAD_INERTIA,
@@ -61,6 +62,7 @@ from ria_core import (
     load_robustness,
     load_setting_errors,
     mean_std_table,
+    measured_table,
     null_exclusion_rate,
     paired_comparisons,
     paper,
@@ -933,28 +935,14 @@ print(
     f"clean tree: {bool(b_runs['clean'].all())}; measurement: "
     f"{', '.join(sorted(b_runs['measurement'].unique()))}"
 )
-B_NAMES = {
-    "knn_train": "kNN accuracy, training settings",
-    "knn_test": "kNN accuracy, test settings",
-    "ari_train": "ARI, training settings",
-    "ari_test": "ARI, test settings",
-    "pred_error_norm_test": "test prediction error (normalised)",
-}
-b_table = pd.concat(
-    {
-        B_NAMES[m]: mean_std_table(balanced, column, "pendulum", digits=4)
-        .drop(columns="seeds")
-        .apply(lambda r: f"{r['mean']:.3g} ± {r['std']:.2g}", axis=1)
-        for m, (column, _) in MEASURED.items()
-    },
-    axis=1,
-).T
+b_table = measured_table(balanced, "pendulum")
 display(b_table)
 CONVERGED = {m: f"converged_{column}" for m, (column, _) in MEASURED.items()}
 converged = {m: int(balanced[c].sum()) for m, c in CONVERGED.items()}
 say(
     f"converged (moved by less than {CONVERGED_CHANGE:.0%} over the last 20% of the steps), "
-    f"of {len(balanced)} runs: " + ", ".join(f"{B_NAMES[m]} {n}" for m, n in converged.items())
+    f"of {len(balanced)} runs: "
+    + ", ".join(f"{MEASURED_NAMES[m]} {n}" for m, n in converged.items())
 )
 
 # %% tags=["remove-cell"]
@@ -984,10 +972,13 @@ b_answer = paired_comparisons(
 )
 display(
     plot_forest(
-        b_answer, B_NAMES, raw_label="raw 95% interval", corrected_label="Holm-corrected interval"
+        b_answer,
+        MEASURED_NAMES,
+        raw_label="raw 95% interval",
+        corrected_label="Holm-corrected interval",
     )
 )
-display(Markdown(answer_sentences(b_answer, B_NAMES)))
+display(Markdown(answer_sentences(b_answer, MEASURED_NAMES)))
 
 # %% tags=["remove-cell"]
 assert b_answer["unpaired_seeds"].map(len).eq(0).all()  # every pair trained on one dataset
@@ -1058,7 +1049,7 @@ assert (per_setting.loc[_extreme, "cadm"] < per_setting.loc[_extreme, "ria"]).al
 robust = load_robustness(BALANCED, "pendulum")
 readings = [c for c in ("estimate", "final", "neighbour", "refit", "rerun") if c in robust]
 display(
-    robust.assign(measure=robust["metric"].map(B_NAMES)).set_index(
+    robust.assign(measure=robust["metric"].map(MEASURED_NAMES)).set_index(
         ["method", "baseline", "measure"]
     )[readings + ["fragile"]]
 )
@@ -1069,7 +1060,7 @@ display(
         + (
             ": "
             + "; ".join(
-                f"`{r['method']}` vs `{r['baseline']}` on {B_NAMES[r['metric']]} "
+                f"`{r['method']}` vs `{r['baseline']}` on {MEASURED_NAMES[r['metric']]} "
                 + "("
                 + ", ".join(f"{c}: *{r[c]}*" for c in readings)
                 + ")"
@@ -1114,7 +1105,7 @@ changes = pd.DataFrame(
     [
         {
             "pair": f"ria − {b}",
-            "measure": B_NAMES[new],
+            "measure": MEASURED_NAMES[new],
             "earlier study": _old.get((b, old), "—"),
             "re-run": _b[(b, new)],
         }
@@ -1132,8 +1123,8 @@ old_cadm_ari = mean_std_table(study, "cluster_train_ari", "pendulum")["mean"]
 # and the test error, undecided before, now contradicts the paper.
 _changed = {tuple(i): (r["earlier study"], r["re-run"]) for i, r in changed.iterrows()}
 assert _changed == {
-    ("ria − cadm", B_NAMES["ari_train"]): ("agrees", "undecided"),
-    ("ria − cadm", B_NAMES["pred_error_norm_test"]): ("undecided", "contradicts"),
+    ("ria − cadm", MEASURED_NAMES["ari_train"]): ("agrees", "undecided"),
+    ("ria − cadm", MEASURED_NAMES["pred_error_norm_test"]): ("undecided", "contradicts"),
 }, _changed
 # Why the ARI one: CaDM's training-settings ARI was far below ria's in the earlier study and
 # is level with it now (within 0.05).

@@ -36,17 +36,17 @@
 import json
 from pathlib import Path
 
-import pandas as pd
 from IPython.display import Markdown, display
 
 from ria_core import (
     ESTIMATE_POINTS,
     MEASURED,
+    MEASURED_NAMES,
     Config,
     Pair,
     load_estimates,
     load_results,
-    mean_std_table,
+    measured_table,
     paired_comparisons,
 )
 
@@ -54,13 +54,6 @@ STUDY = Path("..") / "results" / "study_balanced"
 CELL = ("ria", "no_intervention")
 PAIR = Pair(*CELL, True)
 ENV = "pendulum"
-NAMES = {
-    "knn_train": "kNN accuracy, training settings",
-    "knn_test": "kNN accuracy, test settings",
-    "ari_train": "ARI, training settings",
-    "ari_test": "ARI, test settings",
-    "pred_error_norm_test": "test prediction error (normalised)",
-}
 runs = load_results(STUDY)
 runs = runs[(runs["env"] == ENV) & runs["method"].isin(CELL)]
 estimates = load_estimates(STUDY)
@@ -148,15 +141,7 @@ assert all(b["gradient_steps"] == cfg.gradient_steps(200) for b in bench.values(
 # Mean ± standard deviation over the ten seeds of each method:
 
 # %% tags=["hide-input"]
-table = pd.concat(
-    {
-        NAMES[m]: mean_std_table(estimates, column, ENV, digits=4)
-        .drop(columns="seeds")
-        .apply(lambda r: f"{r['mean']:.3g} ± {r['std']:.2g}", axis=1)
-        for m, (column, _) in MEASURED.items()
-    },
-    axis=1,
-).T
+table = measured_table(estimates, ENV)
 display(table)
 chance = runs.groupby("method")[["chance_train", "chance_test"]].first().iloc[0]
 print(
@@ -183,7 +168,7 @@ assert (estimates["knn_test"] > 4 * chance["chance_test"]).all()
 # %% tags=["hide-input"]
 cell = paired_comparisons(estimates, ENV, pairs=(PAIR,), metrics=MEASURED)
 shown = cell.assign(
-    measure=cell["metric"].map(NAMES),
+    measure=cell["metric"].map(MEASURED_NAMES),
     mean=cell["mean_diff"].map("{:+.3g}".format),
     raw=[f"[{a:+.3g}, {b:+.3g}]" for a, b in zip(cell["ci_low"], cell["ci_high"], strict=True)],
     holm=[
@@ -200,7 +185,9 @@ WORDS = {
 }
 display(
     Markdown(
-        "\n".join(f"- {NAMES[r['metric']]}: {WORDS[r['verdict']]}." for _, r in cell.iterrows())
+        "\n".join(
+            f"- {MEASURED_NAMES[r['metric']]}: {WORDS[r['verdict']]}." for _, r in cell.iterrows()
+        )
     )
 )
 

@@ -103,6 +103,8 @@ PUBLIC: dict[str, tuple[str, str]] = {
     "Pair": ("ria_core.report", "Pair"),
     "PAIRS": ("ria_core.report", "PAIRS"),
     "MEASURED": ("ria_core.report", "MEASURED"),
+    "MEASURED_NAMES": ("ria_core.report", "MEASURED_NAMES"),
+    "measured_table": ("ria_core.report", "measured_table"),
     "ESTIMATE_POINTS": ("ria_core.results", "ESTIMATE_POINTS"),
     "CONVERGED_CHANGE": ("ria_core.results", "CONVERGED_CHANGE"),
     "SPREAD_INERTIA": ("ria_core.analysis.clustering", "SPREAD_INERTIA"),

@@ -108,6 +108,30 @@ the primary measure (kNN accuracy) and the paper's ARI on the training and the t
 settings, and the test prediction error in the model's normalised space. With the three
 pairs the paper ranks they make the family of 15 comparisons that Holm's correction covers."""
 
+MEASURED_NAMES: dict[str, str] = {
+    "knn_train": "kNN accuracy, training settings",
+    "knn_test": "kNN accuracy, test settings",
+    "ari_train": "ARI, training settings",
+    "ari_test": "ARI, test settings",
+    "pred_error_norm_test": "test prediction error (normalised)",
+}
+"""How tables and sentences name the measures of :data:`MEASURED`."""
+
+
+def measured_table(estimates: pd.DataFrame, env: str) -> pd.DataFrame:
+    """The measures of :data:`MEASURED` (rows, named by :data:`MEASURED_NAMES`) per method
+    (columns), each cell ``"mean ± std"`` over seeds of ``estimates`` (``load_estimates``)."""
+    return pd.concat(
+        {
+            MEASURED_NAMES[m]: mean_std_table(estimates, column, env, digits=4)
+            .drop(columns="seeds")
+            .apply(lambda r: f"{r['mean']:.3g} ± {r['std']:.2g}", axis=1)
+            for m, (column, _) in MEASURED.items()
+        },
+        axis=1,
+    ).T
+
+
 RETURN_PAIRS: tuple[Pair, ...] = (
     Pair("ria", "no_intervention", True),
     Pair("ria", "cadm", True),
