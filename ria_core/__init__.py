@@ -125,6 +125,7 @@ PUBLIC: dict[str, tuple[str, str]] = {
     "with_paper": ("ria_core.results", "with_paper"),
     "verdict_robustness": ("ria_core.robustness", "verdict_robustness"),
     "load_robustness": ("ria_core.robustness", "load_robustness"),
+    "rerun_drift": ("ria_core.robustness", "rerun_drift"),
     "write_robustness": ("ria_core.robustness", "write_robustness"),
     "collect": ("ria_core.rollout", "collect"),
     "RandomPolicy": ("ria_core.rollout", "RandomPolicy"),

@@ -67,6 +67,31 @@ def with_reruns(estimates: pd.DataFrame, reruns: pd.DataFrame) -> pd.DataFrame:
     return pd.concat([kept, reruns], ignore_index=True)
 
 
+def rerun_drift(folder: str | Path, rerun_folder: str | Path) -> pd.DataFrame:
+    """How far the runs of ``rerun_folder`` (the same configs made with other float rounding)
+    moved from their originals in ``folder``: one row per run found in both and measure of
+    :data:`ria_core.report.MEASURED`, with ``env``, ``method``, ``seed``, ``metric``, the
+    ``original`` and ``rerun`` estimates and ``drift`` (rerun - original)."""
+    key = ["env", "method", "seed"]
+    original, rerun = load_estimates(folder), load_estimates(rerun_folder)
+    columns = [*key, "metric", "original", "rerun", "drift"]
+    if original.empty or rerun.empty:
+        return pd.DataFrame(columns=columns)
+    both = original.merge(rerun, on=key, suffixes=("_original", "_rerun"))
+    rows = [
+        {
+            **{k: r[k] for k in key},
+            "metric": metric,
+            "original": r[f"{column}_original"],
+            "rerun": r[f"{column}_rerun"],
+            "drift": r[f"{column}_rerun"] - r[f"{column}_original"],
+        }
+        for _, r in both.iterrows()
+        for metric, (column, _) in MEASURED.items()
+    ]
+    return pd.DataFrame(rows, columns=columns)
+
+
 def neighbour_step(folder: str | Path) -> float | None:
     """The curve step just before the last one shared by the folder's runs (None without)."""
     curves = load_curves(folder)

@@ -253,3 +253,16 @@ def test_the_stored_robustness_table_knows_which_runs_it_read(tmp_path):
     _fake_run(tmp_path, "ria", 3, base)
     with pytest.raises(ValueError, match=r"1 new, 0 gone.*--robustness` again"):
         load_robustness(tmp_path, "pendulum")
+
+
+def test_rerun_drift_pairs_each_rerun_with_its_original(tmp_path):
+    from ria_core.robustness import rerun_drift
+
+    original, rerun = tmp_path / "original", tmp_path / "rerun"
+    for seed in range(2):
+        _fake_run(original, "ria", seed, [{"steps": 1.0, "knn_train": 0.5 + 0.1 * seed}])
+    _fake_run(rerun, "ria", 1, [{"steps": 1.0, "knn_train": 0.625}])  # seed 1 only
+    drift = rerun_drift(original, rerun).set_index("metric")
+    assert list(drift["seed"].unique()) == [1]  # seed 0 has no rerun
+    assert drift.loc["knn_train", "original"] == pytest.approx(0.6)
+    assert drift.loc["knn_train", "drift"] == pytest.approx(0.025)
