@@ -846,6 +846,38 @@ def _return_curves_figure(curves: pd.DataFrame, env: str) -> Figure:
     return fig
 
 
+PLATEAU_TOLERANCE = 0.1
+"""The returns protocol's rule (fixed before its pilot ran): a curve has reached its plateau at
+the first iteration from which every point lies within this fraction of the best point's
+magnitude below the best."""
+
+
+def iterations_to_plateau(
+    returns: list[float] | np.ndarray, tolerance: float = PLATEAU_TOLERANCE
+) -> tuple[int | None, bool]:
+    """The iteration count a return curve asks for, by the rule of :data:`PLATEAU_TOLERANCE`.
+
+    ``returns`` are the test returns after iterations 0, 1, ... Returns ``(n, still_rising)``:
+    ``n`` the smallest number of iterations after which the curve stays within ``tolerance``
+    times ``|best|`` of its best point (None when it falls out of that band again after
+    reaching it), and ``still_rising`` whether the best point is the last one, in which case
+    ``n`` is only a lower bound: a longer run might climb further.
+    """
+    values = np.asarray(returns, dtype=float)
+    if values.ndim != 1 or len(values) == 0 or not np.isfinite(values).all():
+        raise ValueError(f"returns must be a non-empty list of finite numbers, got {returns!r}")
+    if not 0 <= tolerance < 1:
+        raise ValueError(f"tolerance must be in [0, 1), got {tolerance!r}")
+    best = values.max()
+    inside = values >= best - tolerance * abs(best)
+    still_rising = bool(values.argmax() == len(values) - 1)
+    if not inside[-1]:
+        return None, still_rising
+    outside = np.flatnonzero(~inside)
+    first = 0 if len(outside) == 0 else int(outside[-1]) + 1
+    return first + 1, still_rising
+
+
 def plot_return_curves(folder: str | Path, env: str) -> Figure:
     """Test return against iteration (the paper's Figure 4) for ``env``'s runs in ``folder``:
     one line per method, the mean over seeds, with a band from the smallest to the largest

@@ -12,6 +12,7 @@ from ria_core.cli import main
 from ria_core.report import (
     RETURN_PAIRS,
     format_report,
+    iterations_to_plateau,
     plot_return_curves,
     return_comparisons,
     returns_table,
@@ -108,3 +109,28 @@ def test_a_folder_without_return_curves_says_so(tmp_path):
     metrics.write_text(json.dumps(m))
     with pytest.raises(ValueError, match="return_curve=True"):
         plot_return_curves(tmp_path, "pendulum")
+
+
+@pytest.mark.parametrize(
+    ("returns", "expected"),
+    [
+        # best last (-500): -520 is within 10% of it, -600 is not -> 3 iterations, still rising
+        ([-1000, -600, -520, -500], (3, True)),
+        # best at iteration 1, then the curve falls out of the band again: no count
+        ([-1000, -500, -520, -700], (None, False)),
+        # inside the band from the start
+        ([-105, -100, -102], (1, False)),
+        # positive returns: the band is below the best by 10% of it
+        ([10.0, 95.0, 100.0, 91.0], (2, False)),
+    ],
+)
+def test_iterations_to_plateau_reads_the_rule_by_hand(returns, expected):
+    assert iterations_to_plateau(returns) == expected
+
+
+@pytest.mark.parametrize(
+    ("returns", "tolerance"), [([], 0.1), ([1.0, float("nan")], 0.1), ([1.0], 1.5)]
+)
+def test_iterations_to_plateau_rejects_bad_input(returns, tolerance):
+    with pytest.raises(ValueError, match="returns must be|tolerance must be"):
+        iterations_to_plateau(returns, tolerance)
