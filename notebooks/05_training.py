@@ -68,6 +68,7 @@ from ria_core import (
     load_losses,
     method_colors,
     open_loop_errors,
+    pick_settings,
     plot_gradient_flow,
     prediction_error,
     relation_base_rates,
@@ -843,6 +844,43 @@ for name, row in final.items():
 # prediction and $\hat z$ is encoded from the transition's real history. The held-out data are
 # random-action episodes, fresh ones in the train settings and in the *test* settings, which no
 # model has seen.
+#
+# Which test settings the held-out episodes cover sets the size of this number more than the
+# model does: a squared error is dominated by the settings furthest out, the heavy, short
+# pendulums of the last group (mass 1.6 to 1.8, length 0.2 to 0.4, chapter 1). This build's
+# test error averages `cfg.eval_transitions` transitions in the test settings printed next,
+# chosen by `pick_settings` from this scale's `eval_settings`. Chapter 8's earlier study took
+# its test error from one episode in each of the first ten test settings in list order, which
+# leave that group out, and its re-run from every test setting in the model's normalised
+# space; so the three test errors of the book are not on one scale, and a smaller number
+# there does not mean a better model than this one.
+
+# %%
+_test = spec.settings("test")
+eval_test_ids = pick_settings(cfg, "test")
+print(
+    "test settings of this table: "
+    + ", ".join(
+        f"{i} (mass {_test[i]['mass']:g}, length {_test[i]['length']:g})" for i in eval_test_ids
+    )
+)
+heavy_group = [i for i, s in enumerate(_test) if s["mass"] >= 1.6]
+print(
+    f"the heaviest group (settings {heavy_group[0]}-{heavy_group[-1]}) is in:",
+    bool(set(heavy_group) & set(eval_test_ids)),
+)
+
+# %% tags=["remove-cell"]
+# "the heavy, short pendulums of the last group (mass 1.6 to 1.8, length 0.2 to 0.4)"
+assert {(_test[i]["mass"], _test[i]["length"]) for i in heavy_group} == {
+    (1.6, 0.2),
+    (1.6, 0.4),
+    (1.8, 0.2),
+    (1.8, 0.4),
+}
+assert heavy_group == list(range(len(_test) - 4, len(_test)))  # the last group
+# "the first ten test settings in list order leave that group out"
+assert not set(heavy_group) & set(range(10))
 
 # %%
 rows = []
@@ -992,7 +1030,7 @@ for name in METHODS:
 ria_model = runs["ria"][0].model
 fresh_test = heldout_data(cfg, "test", seed=cfg.seed + 50_000)
 one_step = {
-    "every transition (the table's average)": prediction_error(ria_model, fresh_test),
+    "every transition (as the table averages)": prediction_error(ria_model, fresh_test),
     "every step with a full window, t >= k": open_loop_errors(
         ria_model, fresh_test, 1, starts_per_traj=spec.episode_length
     )[0],

@@ -46,6 +46,7 @@ import torch
 from IPython.display import display
 
 from ria_core import (
+    PLATEAU_TOLERANCE,
     TEST_RETURNS,
     CEMConfig,
     CEMOptimizer,
@@ -59,10 +60,15 @@ from ria_core import (
     collect,
     current_scale,
     get_family,
+    iterations_to_plateau,
+    load_results,
+    load_return_curves,
+    load_setting_returns,
     make_agent,
     method_colors,
     pick_settings,
     plot_planner_budget,
+    plot_return_curves,
     solutions_enabled,
     summarise_returns,
 )
@@ -644,6 +650,94 @@ assert not _bf["native_bfloat16_on_this_cpu"]
 assert 10 < _bf["first_action"]["bfloat16_over_float32"] < 20, _bf["first_action"]
 assert _bf["candidate_returns"]["median_relative_difference"] < 0.01
 assert _bf["candidate_returns"]["mean_elite_overlap"] > 0.9
+
+# %% [markdown]
+# ## How many iterations? A pilot, read by a rule fixed before it ran
+#
+# The `returns` preset (`Config.for_scale("returns")`) runs Algorithm 1 with the planner just
+# chosen: iteration 0 collects 5 episodes with random actions, every later iteration 5 more
+# with the MPC agent in freshly drawn training settings, and the model trains on all the data
+# so far, with the study's networks, losses, $\beta$ and $M = 5$. How many iterations does a
+# fair zero-shot return need? We read it from return curves (test return after each
+# iteration, the paper's Figure 4), by a rule fixed before any curve was run: **the smallest
+# number of iterations after which `ria`'s curve stays within 10% of its best point**
+# (`iterations_to_plateau`), capped by a budget of 20 minutes a run.
+#
+# The pilot: `ria` and `pets`, seed 0, eight iterations, each curve point on 4 test settings
+# (the first of each group), then the final evaluation on all 16, stored in
+# `results/returns_pilot/` (`ria sweep --scale returns --envs pendulum --methods ria,pets
+# --seeds 0 --set iterations=8 --set curve_settings=4 --out results/returns_pilot`, at commit
+# 460934c, clean tree):
+
+# %% tags=["hide-input"]
+PILOT = Path("..") / "results" / "returns_pilot"
+pilot_curves = load_return_curves(PILOT)
+pilot_curves = pilot_curves[pilot_curves["env"] == "pendulum"]
+display(plot_return_curves(PILOT, "pendulum"))
+plt.close("all")
+pilot_table = pilot_curves.pivot_table(index="iteration", columns="method", values="test_return")
+display(pilot_table.round(0))
+plateau = {m: iterations_to_plateau(pilot_table[m].to_numpy()) for m in pilot_table}
+for m, (n, rising) in plateau.items():
+    print(
+        f"{m}: iterations by the rule: "
+        + ("none (the curve leaves the band again)" if n is None else str(n))
+        + (", best point the last: a lower bound" if rising else "")
+    )
+pilot_runs = load_results(PILOT).set_index("method")
+pilot_final = {m: float(pilot_runs.loc[m, "test_return"]) for m in ("ria", "pets")}
+print(
+    "final return on all 16 test settings: "
+    + ", ".join(f"{m} {v:.0f}" for m, v in pilot_final.items())
+    + f" (paper: RIA {TEST_RETURNS['pendulum']['RIA']:.1f}, "
+    + f"PETS {TEST_RETURNS['pendulum']['PETS']:.1f})"
+)
+pilot_settings = load_setting_returns(PILOT).pivot_table(
+    index="setting", columns="method", values="test_return"
+)
+ria_ahead = int((pilot_settings["ria"] > pilot_settings["pets"]).sum())
+print(f"ria's return above pets' in {ria_ahead} of the {len(pilot_settings)} test settings")
+pilot_minutes = {}
+for m in ("ria", "pets"):
+    _it = json.loads((PILOT / "pendulum" / m / "seed0" / "iterations.json").read_text())
+    _parts = {
+        part: sum(i.get(f"{part}_seconds") or 0.0 for i in _it)
+        for part in ("collect", "train", "return")
+    }
+    _metrics = json.loads((PILOT / "pendulum" / m / "seed0" / "metrics.json").read_text())
+    _parts["final"] = _metrics["wall_time"]["evaluate_returns"]
+    pilot_minutes[m] = {k: round(v / 60, 1) for k, v in _parts.items()}
+display(pd.DataFrame(pilot_minutes).T.rename(columns={"return": "curve points"}))
+
+# %% tags=["remove-cell"]
+assert PLATEAU_TOLERANCE == 0.1  # "within 10% of its best point"
+assert len(pilot_table) == 8 and set(pilot_table) == {"ria", "pets"}
+assert (pilot_curves["settings"].iloc[:-1] == 4).all() or (pilot_curves["settings"] == 4).all()
+assert plateau["ria"] == (8, True), plateau  # "at least 8: its best point is its last"
+assert plateau["pets"][0] is None, plateau  # "leaves the band again"
+assert pilot_table["pets"].idxmax() < 7  # pets' best before the last iteration
+assert pilot_final["ria"] > pilot_final["pets"]
+assert ria_ahead == len(pilot_settings) == 16
+_total = {m: sum(v.values()) for m, v in pilot_minutes.items()}
+assert all(t > 40 for t in _total.values()), _total  # "over 40 minutes a run", "twice the budget"
+assert all(v["collect"] + v["return"] > 2 * v["train"] for v in pilot_minutes.values())
+
+# %% [markdown]
+# What the pilot shows, and what it does not:
+#
+# - **`ria`'s curve was still rising at the eighth iteration**: its best point is its last, so
+#   the rule asks for at least 8 iterations and cannot yet say how many more. `pets` reached
+#   its best point earlier and fell out of the 10% band again, so the rule gives no count for
+#   it; one seed and 4 settings per point make each point noisy.
+# - On all 16 test settings after eight iterations, `ria` earned more than `pets` in every
+#   setting, and both lie near the paper's figures (printed). That is one seed of each: not a
+#   verdict, which needs the stored table's seeds and the paired intervals of chapter 8.
+# - **The cost decides the protocol.** A pilot run took over 40 minutes of one core (the last
+#   table, in minutes; the runs shared the machine with other jobs, so these are upper
+#   bounds), twice the 20-minute budget, and planning, the MPC collection and the curve
+#   points, took most of it, not the training. Eight iterations at this planner do not fit;
+#   the returns table waits for a protocol that does, chosen from a benchmark on a machine
+#   that does nothing else, and the book will say what that protocol gives up.
 
 # %% [markdown]
 # ## One episode up close: a light and a heavy pendulum

@@ -996,16 +996,16 @@ assert _b["cadm", "pred_error_norm_test"] == "contradicts", _b
 assert (_b.drop(index=_decided) == "undecided").all(), _b
 assert (b_answer["n_seeds"] == 10).all(), b_answer["n_seeds"]
 _d = b_answer.set_index(["baseline", "metric"])["mean_diff"]
-assert 0.03 < _d["no_intervention", "knn_train"] < 0.07, _d
-assert 0.03 < _d["no_intervention", "knn_test"] < 0.07, _d
+assert 0.04 < _d["no_intervention", "knn_train"] < 0.07, _d  # "by 4 to 7 points"
+assert 0.04 < _d["no_intervention", "knn_test"] < 0.07, _d
 assert _d["cadm", "pred_error_norm_test"] > 0  # CaDM's test error lower on average
 
 # %% [markdown]
 # With the measurement fixed before the runs, then, **the intervention's lead shows on the
 # primary measure**: `ria`'s contexts name the setting more often than `no_intervention`'s,
-# by 3 to 7 points of accuracy (the mean differences above), on the training and on the test
-# settings, with corrected intervals that exclude 0. It does not show on the ARI, nor on the
-# test prediction error, whose corrected intervals contain 0. **Against CaDM the paper's
+# by 4 to 7 points of accuracy on average (the mean differences above), on the training and
+# on the test settings, with corrected intervals that exclude 0. It does not show on the ARI,
+# nor on the test prediction error, whose corrected intervals contain 0. **Against CaDM the paper's
 # ranking is reversed on the test prediction error**: CaDM's normalised one-step error on the
 # test settings is lower than `ria`'s, with a corrected interval that excludes 0; on the
 # clustering nothing is decided. Per test setting (the mean over the ten seeds of each
@@ -1080,12 +1080,18 @@ _r = robust.set_index(["baseline", "metric"])
 # earlier, not at the final step alone; the test-settings lead holds on every reading.
 assert list(fragile["metric"]) == ["knn_train"] and set(fragile["baseline"]) == {"no_intervention"}
 assert _r.loc[("no_intervention", "knn_train"), "final"] == "undecided"
+# "the refit reading is the final step's": its kNN accuracy is the final reading's, unrefitted
+assert _r.loc[("no_intervention", "knn_train"), "refit"] == "undecided"
+_knn = robust[robust["metric"].str.startswith("knn")]
+assert (_knn["refit"] == _knn["final"]).all(), _knn
 assert (_r.loc[("no_intervention", "knn_test"), readings] == "agrees").all()
 
 # %% [markdown]
 # So the lead on the training settings is **fragile**: it holds on the mean of the last three
 # curve points, the estimator fixed before the runs, and one point earlier, but not at the
-# final step alone, whose interval reaches 0. The lead on the test settings, the settings no
+# final step alone, whose interval reaches 0. (The refit reading is the final step with the
+# ARIs' K-means refitted; the kNN accuracy involves no K-means, so under it the kNN verdicts
+# are the final step's.) The lead on the test settings, the settings no
 # run trained on, holds on every reading.
 #
 # **What changed from the earlier study.** The earlier study's figure at the top of the

@@ -114,6 +114,7 @@ PUBLIC: dict[str, tuple[str, str]] = {
     "iterations_to_plateau": ("ria_core.report", "iterations_to_plateau"),
     "PLATEAU_TOLERANCE": ("ria_core.report", "PLATEAU_TOLERANCE"),
     "load_return_curves": ("ria_core.results", "load_return_curves"),
+    "load_setting_returns": ("ria_core.results", "load_setting_returns"),
     "prediction_table": ("ria_core.report", "prediction_table"),
     "study_clustering_table": ("ria_core.report", "study_clustering_table"),
     "bootstrap_ci": ("ria_core.results", "bootstrap_ci"),

@@ -575,7 +575,8 @@ iterations, 15% of the paper planner's model evaluations per step (19% of its me
 seconds; bench/planner_budget.py, ``bench/results/planner_budget.json``, chapter 6). The
 horizon is what the pendulum cannot do without: below 30 the true-dynamics planner loses 12%
 (H 25) to 300% (H 10) of its return on the training settings; at 30, fewer candidates and
-iterations cost it about 1% there and 12% on the test settings. The paper's planner is the
+iterations leave it within about 2% of the paper planner there (this one 1.4% above it, within
+one standard error) but lose 12% on the test settings. The paper's planner is the
 only budget within 3% on both, at five times this one's cost, which a CPU run cannot afford
 (chapter 6 gives the figures): with the true dynamics, this planner's test return is 12%
 below the paper planner's, the same planner for every method."""
