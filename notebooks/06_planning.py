@@ -552,6 +552,12 @@ assert budget["cost_model"]["envs_batched"] == 16 and budget["torch_threads"] ==
 #   settings alone, where MPC collects its data, is $H = 30$ with 50 candidates and 3
 #   iterations; it is the planner of the `returns` preset (`Config.for_scale("returns")`),
 #   which accepts its loss on the test settings for a fifth of the cost.
+# - **The seconds are one timed step per budget**, and they follow the model evaluations per
+#   step ($H \times n_{\mathrm{cand}} \times$ iterations $\times E$) except at 30/50/3: it
+#   reads the same seconds as 40/50/3 and 20/100/3, which make a third more evaluations
+#   (30,000 against 22,500) and agree with each other. One timed step is a noisy clock; the
+#   rule orders budgets by evaluations and uses the seconds only to break ties, so the choice
+#   does not depend on it. By evaluations, 30/50/3 costs 15% of the paper planner.
 #
 # Why the test settings resist a cheap planner shows per setting: no single horizon suits them
 # all.
@@ -602,6 +608,16 @@ assert _cheap["train"] == "H30 P50 I3" and _cheap["test"] == "H30 P200 I5", _che
 _t = budget_rows[_cheap["train"]]
 assert (returns_planner.horizon, returns_planner.cem.population) == (30, 50)
 assert (returns_planner.cem.iterations, returns_planner.cem.elites) == (3, _t["elites"])
+# "one timed step per budget"; "the same seconds as 40/50/3 and 20/100/3, a third more
+# evaluations"; "the rule orders by evaluations"; "15% of the paper planner by evaluations"
+assert budget["cost_model"]["steps_timed"] == 1
+_ev = {n: b["evaluations_per_env_step"] for n, b in budget_rows.items()}
+_sec = {n: b["model_cpu_s_per_env_step"] for n, b in budget_rows.items()}
+assert _ev["H40 P50 I3"] == _ev["H20 P100 I3"] == 30_000 and _ev["H30 P50 I3"] == 22_500
+for _n in ("H40 P50 I3", "H20 P100 I3"):
+    assert abs(_sec["H30 P50 I3"] / _sec[_n] - 1) < 0.02, _sec
+assert budget["rule"].startswith("the cheapest budget (model evaluations per env step")
+assert _ev["H30 P50 I3"] / _ev["H30 P200 I5"] == 0.15
 
 # %% [markdown]
 # The horizon is a length of time, $H \times 0.05$ s, and the right one depends on the
