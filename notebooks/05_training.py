@@ -254,10 +254,12 @@ print(f"ratio:      {paper_data / ours_data:7.1f} x data, {paper_steps / ours_st
 # The book's runs are short, and the paper's take hours. For chapter 8's study we need runs
 # long enough that what they show is no longer changing, and no longer. We measured it: two
 # pilot pendulum runs (`ria` and `ria_symmetric`, the study preset run for twice its budget)
-# recorded a learning curve: the k-means ARI (as many clusters as settings) of the contexts of
-# the training settings, and the one-step prediction error on the unseen test settings, after
-# every few epochs. Made by `python bench/study_budget.py --methods ria,ria_symmetric --jobs 2`
-# and stored in `bench/results/study_budget.json`:
+# recorded a learning curve: the k-means ARI (the adjusted Rand index of a k-means clustering
+# with as many clusters as settings: 1 when the clusters are the settings, about 0 by chance;
+# chapter 7 defines it) of the contexts of the training settings, and the one-step prediction
+# error on the unseen test settings, after every few epochs. Made by
+# `python bench/study_budget.py --methods ria,ria_symmetric --jobs 2` and stored in
+# `bench/results/study_budget.json`:
 
 # %%
 pilot = json.loads((Path("..") / "bench" / "results" / "study_budget.json").read_text())

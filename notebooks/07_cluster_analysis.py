@@ -311,7 +311,8 @@ display(pd.DataFrame(by_split).T.round(3))
 # solutions can be almost equally good and still group the settings differently. So the ARI
 # of one fit is partly a property of the fit, not of the contexts. `kmeans_solutions` runs 50
 # single-start fits and reports, beside the best one's ARI, its range over every solution
-# within 2% of the best inertia. The **leave-one-trajectory-out k-nearest-neighbour accuracy**
+# within 2% of the best inertia (the within-cluster sum of squared distances to the
+# centres, which K-means minimises). The **leave-one-trajectory-out k-nearest-neighbour accuracy**
 # (`knn_accuracy`) has no such choice: each context is classified by the settings of its 5
 # nearest contexts *from other episodes*, so it moves by one context at a time as the contexts
 # move, and chance is one over the number of settings. Chapter 8's re-run of the study uses it

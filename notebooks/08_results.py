@@ -253,8 +253,11 @@ assert len(_changed) == 6 and (_changed["verdict"] == "undecided").all(), _chang
 # ## Where the numbers come from
 #
 # The stored results are the **study**, made by `ria sweep` at the study preset (`--scale
-# study`; every run folder holds its `config.json`, seed, code version and metrics; rerunning
-# a stored config gives its metrics), in two folders:
+# study`; every run folder holds its `config.json`, seed, code version and metrics), in two
+# folders. Rerunning a stored config gives its metrics only at the code that made it, and a
+# run from a tree with uncommitted changes names no such code: that is why these folders are
+# being replaced by the re-run below, every run of which comes from one clean commit and is
+# checked by `ria verify`:
 #
 # - `results/study/`: the paper's networks, losses, $\beta$, batch and future segment
 #   ($M = 5$), 3,000 gradient steps on random-action data, no planner, so no returns; 5-10
