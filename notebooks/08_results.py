@@ -71,6 +71,7 @@ from ria_core import (
     plot_embedding,
     plot_forest,
     prediction_table,
+    rerun_drift,
     solutions_enabled,
     study_clustering_table,
     t_interval,
@@ -918,10 +919,11 @@ assert len(family) == 15 and list(MEASURED)[0] == "knn_train"
 #
 # The re-run's first runs are stored in `results/study_balanced/`, made by
 # `results/study.sh` from a clean checkout of one commit and read here by the rules just
-# fixed. So far it holds the pendulum's `ria`, `no_intervention` and CaDM; TMCL, the other
-# variants, the $M = 1$ pair and the MuJoCo families follow in the script's order, and until
-# they are in, the sections above (the earlier study) stay the chapter's account of them. What
-# the folder holds, and from which code:
+# fixed. So far it holds the pendulum's `ria`, `no_intervention` and CaDM; the $M = 1$ pair
+# is stored beside it (`results/study_balanced_m1/`, not yet read here); TMCL, the other
+# variants and the MuJoCo families follow in the script's order, and until they are in, the
+# sections above (the earlier study) stay the chapter's account of them. What the folder
+# holds, and from which code:
 
 # %% tags=["hide-input"]
 BALANCED = Path("..") / "results" / "study_balanced"
@@ -1044,9 +1046,13 @@ assert (per_setting.loc[_extreme, "cadm"] < per_setting.loc[_extreme, "ria"]).al
 
 # %% [markdown]
 # **Does the verdict survive a second look?** The same comparisons read at the final step
-# alone, one curve point earlier, and with K-means refitted from other random starts
-# (`ria report results/study_balanced --robustness`, which stores this table in
-# `pendulum/robustness.json`; the rerun with other float rounding is not in yet):
+# alone, one curve point earlier, with K-means refitted from other random starts, and with
+# six runs made again with other float rounding (`ria report results/study_balanced
+# --robustness --rerun results/study_balanced_t2`, which stores this table in
+# `pendulum/robustness.json`). The rerun is `ria` and `no_intervention`, seeds 0-2, trained
+# on two threads instead of one (`--set threads=2`): the same data, summed in another order,
+# as another CPU would sum it; the rerun reading puts those six runs in place of their
+# originals:
 
 # %% tags=["hide-input"]
 robust = load_robustness(BALANCED, "pendulum")
@@ -1077,7 +1083,7 @@ display(
 )
 
 # %% tags=["remove-cell"]
-assert robust.attrs["rerun_folder"] is None and "rerun" not in robust
+assert robust.attrs["rerun_folder"] == "study_balanced_t2" and "rerun" in robust
 _r = robust.set_index(["baseline", "metric"])
 # "fragile": the training-settings kNN lead holds on the study's estimator and one point
 # earlier, not at the final step alone; the test-settings lead holds on every reading.
@@ -1088,14 +1094,75 @@ assert _r.loc[("no_intervention", "knn_train"), "refit"] == "undecided"
 _knn = robust[robust["metric"].str.startswith("knn")]
 assert (_knn["refit"] == _knn["final"]).all(), _knn
 assert (_r.loc[("no_intervention", "knn_test"), readings] == "agrees").all()
+assert (robust["rerun"] == robust["estimate"]).all()  # "no verdict changed" (below)
 
 # %% [markdown]
 # So the lead on the training settings is **fragile**: it holds on the mean of the last three
 # curve points, the estimator fixed before the runs, and one point earlier, but not at the
 # final step alone, whose interval reaches 0. (The refit reading is the final step with the
 # ARIs' K-means refitted; the kNN accuracy involves no K-means, so under it the kNN verdicts
-# are the final step's.) The lead on the test settings, the settings no
-# run trained on, holds on every reading.
+# are the final step's.) The lead on the test settings, the settings no run trained on, holds
+# on every reading.
+#
+# **What another machine gives.** How far the six reruns moved from their originals, per
+# measure (`rerun_drift`), beside the spread of the same measure between the ten seeds of a
+# method (the standard deviation, averaged over the two methods):
+
+# %% tags=["hide-input"]
+RERUN = Path("..") / "results" / "study_balanced_t2"
+drift = rerun_drift(BALANCED, RERUN)
+drift = drift[drift["env"] == "pendulum"]
+_rerun_runs = load_results(RERUN)
+_central = balanced[balanced["method"].isin(set(drift["method"]))]
+drift_table = pd.DataFrame(
+    {
+        MEASURED_NAMES[m]: {
+            "median |drift|": drift.loc[drift["metric"] == m, "drift"].abs().median(),
+            "largest |drift|": drift.loc[drift["metric"] == m, "drift"].abs().max(),
+            "seed-to-seed std": _central.groupby("method")[column].std(ddof=1).mean(),
+        }
+        for m, (column, _) in MEASURED.items()
+    }
+).T
+drift_table["median / std"] = drift_table["median |drift|"] / drift_table["seed-to-seed std"]
+
+
+def _threads(folder, run):
+    """The thread count a run's config.json records."""
+    path = Path(folder) / run["env"] / run["method"] / f"seed{run['seed']}" / "config.json"
+    return json.loads(path.read_text())["threads"]
+
+
+_pairs = _rerun_runs.merge(b_runs, on=["env", "method", "seed"], suffixes=("_rerun", ""))
+_pairs["threads_rerun"] = [_threads(RERUN, r) for _, r in _pairs.iterrows()]
+_pairs["threads"] = [_threads(BALANCED, r) for _, r in _pairs.iterrows()]
+print(
+    f"{len(_pairs)} reruns ({', '.join(sorted(set(_pairs['method'])))}; seeds "
+    f"{', '.join(str(s) for s in sorted(set(_pairs['seed'])))}): threads "
+    f"{sorted(set(_pairs['threads_rerun']))} against {sorted(set(_pairs['threads']))}, "
+    f"same data: {bool((_pairs['data_digest_rerun'] == _pairs['data_digest']).all())}"
+)
+display(drift_table.map("{:.3g}".format))
+
+# %% tags=["remove-cell"]
+assert len(_pairs) == 6 and (_pairs["data_digest_rerun"] == _pairs["data_digest"]).all()
+assert (_pairs["threads_rerun"] == 2).all() and (_pairs["threads"] == 1).all()
+assert _pairs["commit_rerun"].eq(_pairs["commit"]).all()  # same code, other rounding
+assert (drift["drift"] != 0).all()  # "every measure of every rerun moved"
+_ratio = drift_table["median / std"]
+_clustering = [MEASURED_NAMES[m] for m in ("knn_train", "knn_test", "ari_train", "ari_test")]
+assert _ratio[_clustering].between(0.5, 1.25).all(), _ratio  # "from half to about once"
+assert _ratio[MEASURED_NAMES["pred_error_norm_test"]] < 0.2, _ratio  # "a small part"
+
+# %% [markdown]
+# Every measure of every rerun moved: a run is bit for bit the same only at the thread count
+# and on the kind of CPU that made it (`ria verify` checks that), not on another. On the
+# clustering measures a rerun's typical move is comparable to the spread between seeds (from
+# about half of it to about once, the last column); on the test error it is a small part of
+# it. So a reader who reruns a stored config on another machine should expect each run's
+# clustering numbers to differ as if it were another seed, and only the verdicts, read from
+# ten paired seeds, to carry over: with the six reruns in place of their originals, no verdict
+# changed (the rerun column above).
 #
 # **What changed from the earlier study.** The earlier study's figure at the top of the
 # chapter compared the same pairs on the ARIs and the raw test error; the re-run reads the
