@@ -15,12 +15,17 @@ OUT=${OUT:-results/study_balanced}
 study() { $RIA sweep --scale study --jobs 2 "$@"; }
 SEEDS10=0,1,2,3,4,5,6,7,8,9
 SEEDS5=0,1,2,3,4
-# Stored so far (2026-12-18, all at commit 3ca2abe): the first three lines whole (pendulum ria,
-# no_intervention and cadm, 10 seeds each, and the M = 1 pair, 10 seeds each).
+# Stored so far (2026-12-18, all at commit 3ca2abe): the first four lines whole (pendulum ria,
+# no_intervention and cadm, 10 seeds each; the M = 1 pair, 10 seeds each; the float-rounding
+# rerun).
 study --envs pendulum --methods ria,no_intervention --seeds $SEEDS10 --out $OUT
 study --envs pendulum --methods cadm --seeds $SEEDS10 --out $OUT
 study --envs pendulum --methods ria,no_intervention --seeds $SEEDS10 --out ${OUT}_m1 \
     --set future_length=1
+# The rerun with other float rounding (chapter 8; `ria report $OUT --robustness --rerun
+# ${OUT}_t2`): the central pair's seeds 0-2 again, each run on two threads, one at a time.
+$RIA sweep --scale study --jobs 1 --envs pendulum --methods ria,no_intervention --seeds 0,1,2 \
+    --out ${OUT}_t2 --set threads=2
 study --envs pendulum --methods tmcl --seeds $SEEDS10 --out $OUT
 study --envs pendulum --seeds $SEEDS5 --out $OUT \
     --methods ria_symmetric,no_intervention_symmetric,true_label,true_label_symmetric,pets,ria_no_dist
