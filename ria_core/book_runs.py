@@ -76,10 +76,25 @@ NOTEBOOK_TIMEOUT = 1800
 """Seconds a notebook cell may run, as ``execute.timeout`` in ``book/_config.yml``."""
 
 
-def _execute(path: str, timeout: int) -> tuple[str, object, float, str | None]:
-    """Execute the notebook at ``path`` in its folder; (path, notebook, seconds, error or None)."""
+THREAD_VARIABLES = ("OMP_NUM_THREADS", "MKL_NUM_THREADS")
+"""Environment variables that set a notebook kernel's torch (and BLAS) thread count."""
+
+
+def kernel_threads(jobs: int) -> int:
+    """Threads for each notebook kernel when ``jobs`` run at once: the cores shared out, at
+    least one. Two kernels of two threads each on two cores run far slower than two of one:
+    their threads wait on each other (a build measured chapter 4 at 42 s and at 118 s)."""
+    return max(1, (os.cpu_count() or 1) // jobs)
+
+
+def _execute(path: str, timeout: int, threads: int) -> tuple[str, object, float, str | None]:
+    """Execute the notebook at ``path`` in its folder, its kernel on ``threads`` threads;
+    (path, notebook, seconds, error or None)."""
     import nbformat
     from jupyter_cache.executors.utils import single_nb_execution
+
+    for name in THREAD_VARIABLES:  # the kernel inherits this process's environment
+        os.environ[name] = str(threads)
 
     notebook = nbformat.read(path, as_version=4)
     result = single_nb_execution(
@@ -93,7 +108,8 @@ def execute_notebooks(
 ) -> dict[str, float | None]:
     """Execute ``notebooks``, ``jobs`` at a time, into the jupyter-cache at ``cache``.
 
-    The longest notebooks (by file size, a fair proxy here) start first. Returns, per notebook
+    The longest notebooks (by file size, a fair proxy here) start first, each kernel on
+    :func:`kernel_threads` threads. Returns, per notebook
     path, the seconds it took, or None for one that failed (it is not cached; the book build
     executes it again and reports the error). Only this process writes to the cache.
     """
@@ -109,7 +125,10 @@ def execute_notebooks(
     order = sorted((str(p) for p in notebooks), key=lambda p: -Path(p).stat().st_size)
     seconds: dict[str, float | None] = {}
     with ProcessPoolExecutor(max_workers=jobs) as pool:
-        for path, notebook, took, error in pool.map(_execute, order, [timeout] * len(order)):
+        threads = [kernel_threads(jobs)] * len(order)
+        for path, notebook, took, error in pool.map(
+            _execute, order, [timeout] * len(order), threads
+        ):
             name = Path(path).name
             if error is not None:
                 print(f"{name}: failed here; the book build will run it again and report it")

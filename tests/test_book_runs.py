@@ -71,6 +71,30 @@ def test_execute_notebooks_caches_what_the_build_will_match(tmp_path):
     assert merged.cells[1].outputs[0]["text"] == "42\n"
 
 
+@pytest.mark.parametrize(
+    ("cores", "jobs", "threads"), [(2, 2, 1), (16, 2, 8), (2, 1, 2), (1, 4, 1)]
+)
+def test_kernels_share_the_cores_out(monkeypatch, cores, jobs, threads):
+    monkeypatch.setattr(book_runs.os, "cpu_count", lambda: cores)
+    assert book_runs.kernel_threads(jobs) == threads
+
+
+def test_a_kernel_runs_on_its_share_of_the_threads(tmp_path, monkeypatch):
+    # One thread: torch takes fewer threads than cores from OMP_NUM_THREADS, never more.
+    if (book_runs.os.cpu_count() or 1) < 2:
+        pytest.skip("one core: a kernel has one thread whatever the environment says")
+    monkeypatch.setattr(book_runs, "kernel_threads", lambda jobs: 1)
+    nb = _notebook(tmp_path / "t.ipynb", "import torch", "print(torch.get_num_threads())")
+    book_runs.execute_notebooks([nb], tmp_path / "cache", jobs=1, timeout=120)
+    import nbformat
+    from jupyter_cache import get_cache
+
+    _, merged = get_cache(str(tmp_path / "cache")).merge_match_into_notebook(
+        nbformat.read(nb, as_version=4)
+    )
+    assert merged.cells[1].outputs[0]["text"] == "1\n"  # torch's default here: every core
+
+
 def test_execute_notebooks_names_a_missing_notebook(tmp_path):
     with pytest.raises(FileNotFoundError, match="nope.ipynb"):
         book_runs.execute_notebooks([tmp_path / "nope.ipynb"], tmp_path / "cache")
