@@ -484,8 +484,8 @@ def _smoke() -> Config:
 def _book() -> Config:
     # The paper's networks and future segment, fewer iterations and epochs, a lighter planner.
     # 1,540 gradient steps: the learning curves of the study (chapter 5) show the contexts
-    # clustering by environment by then. Training takes 1.5 (no_intervention) to 2.8 (CaDM)
-    # minutes a run on one core of a 2-core AMD EPYC machine, 8.3 minutes for the book's six
+    # clustering by environment by then. Training takes 1.4 (no_intervention) to 2.7 (CaDM)
+    # minutes a run on one core of a 2-core AMD EPYC machine, 8 minutes for the book's six
     # runs two at a time, evaluations included (README: measured on a fresh clone).
     return Config(
         iterations=4,
