@@ -408,7 +408,7 @@ if solutions_enabled():
     print("largest change of the observation per joint:", np.round(effect, 4))
 
 # %%
-hint_3 = "that joint still works: the crippled one changes the observation least"
+hint_3 = "not that one: the crippled joint is the one whose torque changes the observation least"
 if check("answer_3", answer_3, hidden_info["params"]["crippled_joint"], hint=hint_3):
     print(f"joint {answer_3} is crippled")
 

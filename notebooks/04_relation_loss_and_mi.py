@@ -301,7 +301,8 @@ for target, (floor, least) in floors.items():
 # `gaussian_mi` computes it and `sample_correlated_gaussians` draws the data. We compare the
 # heads of the classifier: an MLP on $[x, y]$ (`"mlp"`); the paper's relational head, one linear
 # layer on $[x, y]$ (`"concat"`); and, at book scale only (the smoke build leaves it out to save
-# time), the library's distance-based head $b - s \lVert P x - P y \rVert^2$ (`"symmetric"`).
+# time), the library's distance-based head
+# $b - \operatorname{softplus}(s) \lVert P x - P y \rVert^2$ (`"symmetric"`).
 
 # %%
 estimates = {head: [] for head in HEADS}

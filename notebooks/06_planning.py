@@ -78,8 +78,8 @@ cfg = Config.for_scale()
 spec = get_family(cfg.env)
 low, high = action_bounds(cfg.env)
 EVAL_SEED = cfg.seed + 10_000  # the seed `cached_run` evaluates returns with: same episodes
-# Planning with a learned ensemble costs seconds per real step on a laptop CPU, so the close-up
-# episodes at the end are cut short (the returns table uses full 200-step episodes).
+# Planning with a learned ensemble is the slow part of an episode on a laptop CPU, so the
+# close-up episodes at the end are cut short (the returns table uses full 200-step episodes).
 CLOSE_UP_STEPS = 20 if SCALE == "smoke" else 100
 print("scale:", SCALE, "| env:", cfg.env, "| planner:", cfg.planner)
 
@@ -244,6 +244,8 @@ assert counter.encode_calls == 1
 assert len(counter.predict_rows) == _plan.horizon * _plan.cem.iterations
 _rows = counter.ensemble_size * n_envs * _plan.cem.population
 assert {int(np.prod(r)) for r in counter.predict_rows} == {_rows}, counter.predict_rows[0]
+assert counter.ensemble_size == 1
+assert tuple(counter.predict_rows[0]) == (1, n_envs * _plan.cem.population)
 _paper = Config.for_scale("paper")
 assert (_paper.planner.horizon, _paper.planner.cem.population) == (30, 200)
 assert (_paper.planner.cem.iterations, _paper.planner.particles) == (5, 20)
@@ -252,7 +254,9 @@ assert (_paper.model.ensemble_size, _paper.model.n_hidden, _paper.model.hidden_d
 # %% [markdown]
 # One real step: one `encode`, and $H \times$ (CEM iterations) model steps, each on
 # $E \times n \times n_{\mathrm{cand}}$ rows (members, environments, candidates): every candidate
-# of every environment is rolled out in one batch.
+# of every environment is rolled out in one batch. The true physics counted here has one
+# "member" ($E = 1$, printed rows $[E, n \cdot n_{\mathrm{cand}}]$); a learned ensemble has one
+# block of rows per member.
 #
 # ### What a real step costs at the paper's scale
 #
@@ -507,7 +511,7 @@ display(
         {
             "H/cand/iter": f"{b['horizon']}/{b['population']}/{b['iterations']}",
             "s per step (model)": round(b["model_cpu_s_per_env_step"], 3),
-            "x paper": round(b["model_cost_vs_paper"], 2),
+            "x paper (seconds)": round(b["model_cost_vs_paper"], 2),
             "train return": round(b["returns"]["train"]["mean"], 1),
             "test return": round(b["returns"]["test"]["mean"], 1),
             "train change": change_text(b, "train"),
@@ -750,10 +754,58 @@ assert all(v["collect"] + v["return"] > 2 * v["train"] for v in pilot_minutes.va
 #   verdict, which needs the stored table's seeds and the paired intervals of chapter 8.
 # - **The cost decides the protocol.** A pilot run took over 40 minutes of one core (the last
 #   table, in minutes; the runs shared the machine with other jobs, so these are upper
-#   bounds), twice the 20-minute budget, and planning, the MPC collection and the curve
-#   points, took most of it, not the training. Eight iterations at this planner do not fit;
-#   the returns table waits for a protocol that does, chosen from a benchmark on a machine
-#   that does nothing else, and the book will say what that protocol gives up.
+#   bounds), and planning, the MPC collection and the curve points, took most of it, not the
+#   training. What a run costs on a machine that does nothing else is measured next.
+#
+# `python bench/returns_cost.py` ran the `returns` preset for two iterations on an otherwise
+# idle machine, one thread, and timed each phase from the run's own clocks
+# (`bench/results/returns_cost.json`); every iteration after the first costs the same, so the
+# phases project the cost of a run of $N$ iterations, with a curve point after each iteration
+# (the figure above) or without (only the final evaluation on every test setting):
+
+# %% tags=["hide-input"]
+cost = json.loads((Path("..") / "bench" / "results" / "returns_cost.json").read_text())
+print(
+    f"{cost['processor']}, {cost['threads']} thread, {cost['date']}; "
+    f"curve points on {cost['curve_settings']} settings, final evaluation on "
+    f"{cost['test_settings']}"
+)
+phase_minutes = {
+    k: round(v / 60, 1) for k, v in cost["seconds"].items() if k != "whole run, measured"
+}
+display(pd.DataFrame(phase_minutes, index=["minutes"]))
+projection = pd.DataFrame(cost["projection"]).T.astype(float).round(1)
+projection.index = projection.index.astype(int).rename("iterations")
+display(projection.T)
+fits = {
+    label: int(projection.index[projection[label] <= cost["budget_minutes"]].max())
+    for label in projection.columns
+}
+print(f"most iterations within {cost['budget_minutes']:.0f} minutes: {fits}")
+
+# %% tags=["remove-cell"]
+_cols = list(projection.columns)
+_with, _without = _cols[0], _cols[1]
+assert "with a curve point" in _with and "without" in _without
+assert cost["threads"] == 1 and cost["test_settings"] == 16 and cost["budget_minutes"] == 20
+_ph = cost["seconds"]
+# "planning, not training, takes most of it": collection and a curve point each cost more
+# than an iteration's training, and the final evaluation more than any other phase
+assert _ph["MPC collection"] > 2 * _ph["train"] and _ph["curve point"] > 2 * _ph["train"]
+assert _ph["final evaluation"] > max(_ph["MPC collection"], _ph["curve point"])
+assert fits[_with] == 3 and fits[_without] == 5, fits  # the bullets below
+assert projection.loc[8, _with] > 35 and projection.loc[8, _without] > 25
+assert _ph["final evaluation"] / 60 > 6  # "more than 6 minutes"
+
+# %% [markdown]
+# So within the 20 minutes a run has, the protocol affords **3 iterations with a curve point
+# after each, or 5 with only the final evaluation**; the final evaluation on all 16 test
+# settings, one episode each, takes more than 6 minutes by itself. The rule asks for at least
+# 8 iterations, which would cost more than 35 minutes with the curve and more than 25 without.
+# The budget and the rule cannot both hold with this planner. What the stored returns table
+# gives up, fewer iterations than the curve asks for, a curve on fewer points, a cheaper
+# planner, or a longer budget, is a choice that has to be made and stated before its runs; it
+# is not made yet, and no returns table is stored.
 
 # %% [markdown]
 # ## One episode up close: a light and a heavy pendulum

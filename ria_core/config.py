@@ -2,8 +2,9 @@
 
 The problem size is set by the ``RIA_SCALE`` environment variable, read only by
 :func:`current_scale`: ``smoke`` (CI, seconds), ``book`` (the built book, minutes), ``study``
-(the paper's model learning without its planner: minutes per run, the stored study of
-``results/study``) or ``paper`` (the paper's protocol, hours). Notebooks and scripts ask for
+(the paper's model learning without its planner: minutes per run, the stored study),
+``returns`` (Algorithm 1 with MPC collection and zero-shot test returns, with a planner sized
+for a CPU) or ``paper`` (the paper's protocol, hours). Notebooks and scripts ask for
 their configuration with ``Config.for_scale()`` and never hard-code sizes, so one variable
 rescales everything.
 
@@ -36,7 +37,8 @@ from ria_core.planning.mpc import PlannerConfig
 SCALES = ("smoke", "book", "study", "returns", "paper")
 """Allowed problem sizes: ``smoke`` for CI (seconds), ``book`` for the built book (minutes),
 ``study`` for the model-learning study (the paper's networks and losses, many gradient steps,
-random-action data, no planner; minutes per run), ``paper`` for the paper's protocol (hours)."""
+random-action data, no planner; minutes per run), ``returns`` for Algorithm 1 with MPC
+collection and zero-shot returns (chapter 6), ``paper`` for the paper's protocol (hours)."""
 
 
 DEVICES = ("cpu", "cuda", "auto")

@@ -813,8 +813,13 @@ def return_comparisons(df: pd.DataFrame, env: str) -> pd.DataFrame:
 
 
 def _curve_points_text(curves: pd.DataFrame) -> str:
-    """What a point of the return curves is: the mean over seeds, and on how many settings."""
-    text = "mean over seeds (band: min to max)"
+    """What a point of the return curves is: the mean over seeds (or one seed's return), and
+    on how many settings."""
+    seeds = curves.groupby("method")["seed"].nunique()
+    if seeds.max() == 1:
+        text = "one seed per method"
+    else:
+        text = "mean over seeds (band: min to max)"
     if "settings" in curves and curves["settings"].notna().any():
         counts = sorted({int(n) for n in curves["settings"].dropna()})
         text += f"; each point on {' or '.join(map(str, counts))} test settings"
