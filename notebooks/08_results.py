@@ -726,10 +726,12 @@ assert min(panel_ari[("ria", "M = 5")], panel_ari[("no_intervention", "M = 5")])
 #   every method with a context: each one's mean training-settings ARI lies between 0.45 and
 #   0.8 (an ARI of 0 is what a random assignment scores, 1 a perfect one). `ria`'s is well below the
 #   paper's 0.937, and the two baselines, CaDM and TMCL, cluster least.
-# - **Most of the clustering comes from the future segment, not from the intervention.** With
+# - **Without the intervention, most of the clustering comes from the future segment.** With
 #   $M = 1$ (each context predicts only its own next transition) the training-settings ARI
-#   drops for both methods: by about 0.1 (in ARI points) for `ria` and by about 0.5 for
-#   `no_intervention`, most of its value.
+#   drops for both methods: by about 0.5 (in ARI points) for `no_intervention`, most of its
+#   value, but only by about 0.1 for `ria`, which keeps most of its value. Either the future
+#   segment or the intervention gives most of the clustering; with both, the intervention's
+#   lead on the ARI is not shown (below).
 # - **Without the future segment, the intervention makes the difference.** At $M = 1$, `ria`
 #   clusters the training settings far better than `no_intervention`, on every seed, and
 #   predicts better, train and test.
@@ -806,6 +808,7 @@ drop_ria = comparison("ria", "ria_m1", "ari_train", ablations)["mean_diff"]
 drop_none = comparison("no_intervention", "no_intervention_m1", "ari_train", ablations)["mean_diff"]
 assert 0.05 < drop_ria < 0.2 and 0.4 < drop_none < 0.6, (drop_ria, drop_none)
 assert drop_none > 0.5 * mean_of(study, "no_intervention", "cluster_train_ari")  # "most of it"
+assert drop_ria < 0.5 * mean_of(study, "ria", "cluster_train_ari")  # "keeps most of its value"
 # Without it, the intervention wins on training-settings clustering (every seed) and errors.
 m1_lead = comparison("ria_m1", "no_intervention_m1", "ari_train", ablations)
 assert m1_lead["verdict"] == "first better" and min(m1_lead["differences"]) > 0.1, m1_lead
@@ -1432,7 +1435,8 @@ if check("clear_win", clear_win, expected_win, hint=hint_2):
 #   training settings (there fragile: not at the final step alone); its lead over CaDM on the
 #   training-settings ARI is no longer shown, and CaDM predicts the test settings better than
 #   RIA (the paper's ranking reversed, in most of the 16 test settings).
-# - Most of the clustering comes from the future segment; in the earlier study only without
+# - Without the intervention most of the clustering comes from the future segment, and with
+#   the intervention most of it stays without the segment; in the earlier study only without
 #   it ($M = 1$) does the intervention clearly improve the ARI.
 # - No returns are compared: the study runs no planner, and the paper's Table 1 is not tested
 #   in this chapter.
