@@ -1017,8 +1017,8 @@ assert _d["cadm", "pred_error_norm_test"] > 0  # CaDM's test error lower on aver
 # ranking is reversed on the test prediction error**: CaDM's normalised one-step error on the
 # test settings is lower than `ria`'s, with a corrected interval that excludes 0; on the
 # clustering nothing is decided. Per test setting (the mean over the ten seeds of each
-# method), CaDM's error is the lowest of the three methods' in most settings, the extreme
-# ones included, so no single setting makes the difference:
+# method), CaDM's error is the lowest of the three methods' in most settings, the two
+# settings whose errors dominate the mean included, so no single setting makes the difference:
 #
 # %% tags=["hide-input"]
 setting_errors = load_setting_errors(BALANCED)
