@@ -411,7 +411,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     except (ValueError, FileExistsError, ClusterError) as err:
         raise SystemExit(f"error: {err}") from None
     for row in rows:
-        print(f"{row['status']:>8}  {row['run_dir']}")
+        print(f"{row['status']:>9}  {row['run_dir']}")
         if "damaged" in row:
             print(f"          (redone: {row['damaged']})")
     lost = sum(row["status"] == "lost" for row in rows)

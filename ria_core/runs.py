@@ -44,6 +44,8 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+import torch
+
 from ria_core.analysis.report import analyse_run
 from ria_core.config import Config, cache_dir
 from ria_core.evaluation import (
@@ -240,11 +242,43 @@ def run(
     prepare_run_dir(out, config, force)
     hook = ReturnCurve(config) if config.return_curve else None
     result = train(config, run_dir=out, progress=progress, on_iteration=hook)
+    return _finish(result, analyse, progress)
+
+
+def finish_trained(run_dir: Path, analyse: bool = False, progress: bool = True) -> dict:
+    """Evaluate (and, with ``analyse``, analyse) the run trained in ``run_dir`` whose
+    evaluation never ended (:func:`trained_not_evaluated`), from its checkpoint; write
+    ``metrics.json`` last, as :func:`run` does.
+
+    A sweep stopped after a run's training but before its ``metrics.json`` thus loses only the
+    evaluation, not hours of training; the metrics are those :func:`run` would have written,
+    since :func:`run` evaluates the same weights (``model.pt`` holds them exactly).
+    """
+    result = load_run(run_dir)
+    if result.config.threads is not None:
+        torch.set_num_threads(result.config.threads)  # as train() had, for the same float sums
+    return _finish(result, analyse, progress)
+
+
+def _finish(result: TrainResult, analyse: bool, progress: bool) -> dict:
+    """Evaluate, analyse, then write ``metrics.json``, which marks the run complete."""
+    out = result.run_dir
     metrics = evaluate_run(result, progress=progress, write=False)
-    if analyse and get_method(config.method).uses_context:
+    if analyse and get_method(result.config.method).uses_context:
         analyse_folder(out)
     write_json_atomic(out / METRICS, metrics)
     return metrics
+
+
+def trained_not_evaluated(run_dir: Path, config: Config) -> bool:
+    """Whether ``run_dir`` holds a finished training of ``config`` (``train.json``, written when
+    training ends, the checkpoint and the data, every file whole) without ``metrics.json``."""
+    run_dir = Path(run_dir)
+    return (
+        not (run_dir / METRICS).exists()
+        and _whole(run_dir, (CONFIG, TRAIN, MODEL, DATA))
+        and stored_config_matches(run_dir / CONFIG, config)
+    )
 
 
 def analyse_folder(run_dir: Path) -> None:

@@ -45,10 +45,12 @@ from ria_core.runs import (
     code_digest,
     complete_but_for_analysis,
     find_damage,
+    finish_trained,
     is_complete,
     run,
     run_lock,
     stored_config_matches,
+    trained_not_evaluated,
 )
 
 if TYPE_CHECKING:
@@ -105,7 +107,9 @@ def _one(config: Config, run_dir: Path, threads: int | None, analyse: bool, wait
 
     ``"ran"``: trained, evaluated (and analysed) here. ``"skipped"``: found complete once the
     lock was held (another sweep did it). ``"analysed"``: complete but for its analysis, which
-    was added. ``"busy"``: another process holds the lock and ``wait`` is False.
+    was added. ``"evaluated"``: trained but stopped before its ``metrics.json``, so evaluated
+    (and analysed) from its checkpoint. ``"busy"``: another process holds the lock and
+    ``wait`` is False.
     """
     needs_analysis = analyse and get_method(config.method).uses_context
     with run_lock(run_dir, wait=wait) as held:
@@ -121,6 +125,10 @@ def _one(config: Config, run_dir: Path, threads: int | None, analyse: bool, wait
             return "analysed"
         if threads is not None:
             config = config.replace(threads=threads)
+        if trained_not_evaluated(run_dir, config):
+            # Stopped between the end of training and metrics.json: evaluate, do not retrain.
+            finish_trained(run_dir, analyse=needs_analysis, progress=False)
+            return "evaluated"
         run(config, run_dir, force=True, progress=False, analyse=needs_analysis)
         return "ran"
 
@@ -139,7 +147,8 @@ def sweep(
 ) -> list[dict]:
     """Run every (env, method, seed) not yet complete; return one status row per run.
 
-    Each row has ``run_dir``, ``status`` (``"ran"``, ``"skipped"`` or ``"analysed"``, see
+    Each row has ``run_dir``, ``status`` (``"ran"``, ``"skipped"``, ``"evaluated"`` or
+    ``"analysed"``, see
     :func:`_one`; on a cluster also ``"lost"``: Dask gave up on the run because the workers
     that ran it died, and its folder is left for the next sweep to redo) and, for a run redone
     because a file of it was damaged, ``damaged``: the one-line message that names the file.

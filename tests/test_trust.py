@@ -243,6 +243,31 @@ def test_a_damaged_analysis_is_redone_without_retraining(analysed_sweep, tmp_pat
     )
 
 
+@pytest.mark.parametrize("method", ["ria", "pets"])
+def test_a_run_stopped_after_training_is_evaluated_not_retrained(
+    analysed_sweep, tmp_path, capsys, method
+):
+    """A sweep stopped between a run's train.json and its metrics.json (hours of TMCL training
+    on the study's scale) resumes with the evaluation only, and writes the metrics (and the
+    analysis) an uninterrupted sweep wrote."""
+    original = _run_dirs(analysed_sweep[0])[method]
+    run_dir = _run_dirs(tmp_path)[method]
+    shutil.copytree(original, run_dir)
+    for name in ("metrics.json", "analysis.json"):
+        (run_dir / name).unlink(missing_ok=True)  # as a kill after training leaves the folder
+    stamps = {n: (run_dir / n).stat().st_mtime_ns for n in ("model.pt", "data.npz", "train.json")}
+    capsys.readouterr()
+    assert main([*SWEEP, "--methods", method, "--out", str(tmp_path)]) == 0
+    assert capsys.readouterr().out.split()[0] == "evaluated"
+    assert {n: (run_dir / n).stat().st_mtime_ns for n in stamps} == stamps
+    assert is_complete(run_dir, _configs()[method], analysis=method == "ria")
+    assert _metrics(run_dir) == _metrics(original)
+    if method == "ria":
+        assert json.loads((run_dir / "analysis.json").read_text()) == json.loads(
+            (original / "analysis.json").read_text()
+        )
+
+
 # ---------------------------------------------------------------------- 3. fault injection
 class _Forker:
     """``ria`` processes forked from a warm interpreter (``tests/sweep_child.py --serve``)."""
