@@ -35,6 +35,7 @@ from pathlib import Path
 import torch
 
 from ria_core.config import Config
+from ria_core.evaluation import projected_run_seconds
 from ria_core.run_folder import ITERATIONS
 from ria_core.runs import code_version, run
 from ria_core.verify import processor
@@ -44,14 +45,10 @@ BUDGET_MINUTES = 20.0
 
 
 def project(phases: dict[str, float], iterations: int, curve: bool) -> float:
-    """Seconds of a run of ``iterations`` iterations, from the seconds per phase (see above)."""
-    per_iteration = phases["train"] + (phases["curve point"] if curve else 0.0)
-    return (
-        iterations * per_iteration
-        + (iterations - 1) * phases["MPC collection"]
-        + phases["final evaluation"]
-        + phases["analysis"]
-    )
+    """Seconds of a run of ``iterations`` iterations, from the seconds per phase (see above),
+    with a curve point after every iteration or none (``projected_run_seconds``)."""
+    config = Config.for_scale("returns", iterations=iterations, curve_every=1)
+    return projected_run_seconds(phases, config.replace(return_curve=curve, curve_settings=None))
 
 
 def main() -> None:

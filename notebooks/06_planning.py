@@ -67,8 +67,10 @@ from ria_core import (
     make_agent,
     method_colors,
     pick_settings,
+    planned_curve_points,
     plot_planner_budget,
     plot_return_curves,
+    projected_run_seconds,
     solutions_enabled,
     summarise_returns,
 )
@@ -686,8 +688,9 @@ assert _bf["candidate_returns"]["mean_elite_overlap"] > 0.9
 # The pilot: `ria` and `pets`, seed 0, eight iterations, each curve point on 4 test settings
 # (the first of each group), then the final evaluation on all 16, stored in
 # `results/returns_pilot/` (`ria sweep --scale returns --envs pendulum --methods ria,pets
-# --seeds 0 --set iterations=8 --set curve_settings=4 --out results/returns_pilot`, at commit
-# 460934c, clean tree):
+# --seeds 0 --set iterations=8 --set curve_settings=4 --set curve_every=1 --out
+# results/returns_pilot`, at commit 460934c, clean tree; `curve_every=1`, a point after every
+# iteration, was the preset's only curve then):
 
 # %% tags=["hide-input"]
 PILOT = Path("..") / "results" / "returns_pilot"
@@ -804,8 +807,65 @@ assert _ph["final evaluation"] / 60 > 6  # "more than 6 minutes"
 # 8 iterations, which would cost more than 35 minutes with the curve and more than 25 without.
 # The budget and the rule cannot both hold with this planner. What the stored returns table
 # gives up, fewer iterations than the curve asks for, a curve on fewer points, a cheaper
-# planner, or a longer budget, is a choice that has to be made and stated before its runs; it
-# is not made yet, and no returns table is stored.
+# planner, or a longer budget, is a choice that has to be made and stated before its runs.
+
+# %% [markdown]
+# ## The protocol of the returns table, and how it will be read (fixed before its runs)
+#
+# **The choice: fewer iterations, and a curve on fewer points.** A cheaper planner would
+# change what every return means (the budget above was chosen as the cheapest one the true
+# physics says costs nothing), and a longer budget would not fit the table's 35 runs on two
+# cores. So the `returns` preset runs **5 iterations**, with a curve point after iterations 0
+# and 2 on 4 test settings (one per group, `curve_every=2`, `curve_settings=4`), the last
+# point read from the final evaluation on all 16 test settings, one episode each; the
+# episodes (their seeds) are the same for every method. Its cost, projected from the measured
+# phases above (`projected_run_seconds`):
+
+# %% tags=["hide-input"]
+chosen = Config.for_scale("returns")
+chosen_minutes = projected_run_seconds(cost["seconds"], chosen) / 60
+print(
+    f"returns preset: {chosen.iterations} iterations, {planned_curve_points(chosen)} planned "
+    f"curve points on {chosen.curve_settings} settings (curve_every={chosen.curve_every}), "
+    f"final evaluation on all 16: {chosen_minutes:.1f} minutes of one core"
+)
+pilot_at_chosen = pilot_table.loc[chosen.iterations - 1]
+print(
+    f"the pilot after iteration {chosen.iterations - 1} (4 settings): "
+    + ", ".join(f"{m} {v:.0f}" for m, v in pilot_at_chosen.items())
+    + "; after iteration 7: "
+    + ", ".join(f"{m} {v:.0f}" for m, v in pilot_table.iloc[-1].items())
+)
+
+# %% tags=["remove-cell"]
+assert chosen.iterations == 5 and planned_curve_points(chosen) == 2
+assert chosen.curve_every == 2 and chosen.curve_settings == 4 and chosen.eval_settings is None
+assert chosen.eval_episodes_per_setting == 1
+assert 20 < chosen_minutes < 21.5  # "about 21 minutes, 5% over the 20"
+assert chosen.iterations < plateau["ria"][0]  # fewer than the rule asks for
+assert pilot_at_chosen["ria"] > pilot_at_chosen["pets"]
+assert pilot_table["ria"].iloc[-1] > pilot_at_chosen["ria"]  # ria still climbs after it
+
+# %% [markdown]
+# About 21 minutes of one core, 5% over the budget: the one overrun we accept, for a curve
+# with three points instead of none. **What it gives up:** the table compares the methods
+# after 5 iterations of Algorithm 1 (5 random-action and 20 MPC episodes), where the pilot's
+# `ria` curve was still climbing (printed: its return rose further by iteration 7). It
+# measures which method plans best from a small amount of data on unseen dynamics, not
+# which one ends highest; the paper's Table 1 is read after 20 iterations of 10 episodes.
+# A method that learns more slowly but ends higher would rank lower here than in the paper.
+#
+# **How the table will be read, decided now.** For each comparison the paper ranks (RIA
+# above no-intervention, CaDM, TMCL with and without its adaptation, and PETS), the paired
+# difference of the mean test return, RIA minus the other method, over the seeds both ran
+# (the same data seed and evaluation episodes per seed); a 95% Student-t interval, corrected
+# with Holm's method over those five comparisons, the machinery of chapter 8. The verdict:
+# **agrees** with the paper when the corrected interval lies above zero, **contradicts** it
+# when below, **undecided** otherwise; RIA against the true-label oracle is shown and not
+# ranked, as the paper calls them comparable. Seeds: 10 for `ria`, 5 for every other method
+# (`results/returns.sh`); while fewer are stored, chapter 8 says how many each verdict rests
+# on. The spread of returns over settings and episodes that chapter 8 prints says what the
+# paper's 10 episodes per setting would add.
 
 # %% [markdown]
 # ## One episode up close: a light and a heavy pendulum

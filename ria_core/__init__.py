@@ -75,6 +75,8 @@ PUBLIC: dict[str, tuple[str, str]] = {
     "grid": ("ria_core.envs.settings", "grid"),
     "positive": ("ria_core.envs.spec", "positive"),
     "evaluate_returns": ("ria_core.evaluation", "evaluate_returns"),
+    "planned_curve_points": ("ria_core.evaluation", "planned_curve_points"),
+    "projected_run_seconds": ("ria_core.evaluation", "projected_run_seconds"),
     "heldout_data": ("ria_core.evaluation", "heldout_data"),
     "open_loop_errors": ("ria_core.evaluation", "open_loop_errors"),
     "prediction_error": ("ria_core.evaluation", "prediction_error"),

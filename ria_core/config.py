@@ -175,6 +175,12 @@ class Config:
     episodes at every iteration), and the final evaluation separately on ``eval_settings``.
     None: every point on the final evaluation's settings, the last point being that
     evaluation."""
+    curve_every: int = 1
+    """With ``return_curve``: plan a point of the curve only after iterations 0, k, 2k, ...
+    (k = ``curve_every``). 1: after every iteration, the last included (the returns pilot's
+    protocol). k > 1: never after the last iteration, whose point is read from the final
+    evaluation instead (its episodes in the curve's settings), so no model is planned twice;
+    this is how the ``returns`` preset affords a curve."""
     measurement: Literal["legacy", "balanced"] = "legacy"
     """How a run is measured. ``balanced`` (the study): contexts of held-out episodes
     (``ria_core.rollout.HELDOUT_SEEDS``) in a grid of training settings
@@ -277,6 +283,13 @@ class Config:
                 )
             if self.curve_settings < 1:
                 raise ValueError(f"curve_settings must be >= 1 or None, got {self.curve_settings}")
+        if self.curve_every < 1:
+            raise ValueError(f"curve_every must be >= 1, got {self.curve_every}")
+        if self.curve_every > 1 and not self.return_curve:
+            raise ValueError(
+                f"curve_every={self.curve_every} needs return_curve=True (it spaces the return "
+                "curve's points)"
+            )
         if self.beta <= 0:
             raise ValueError(f"beta must be > 0, got {self.beta}")
         if self.model.history_features not in ("obs_act_delta", "delta_act"):
@@ -590,11 +603,13 @@ def _returns() -> Config:
     # later one with the MPC agent in freshly drawn training settings, the model training on all
     # data so far. The planner (collection and evaluation) costs most: RETURNS_PLANNER. Every
     # iteration ends with the zero-shot return on the test settings (return_curve), the paper's
-    # Figure 4. The iteration count is provisional. It is to be read from the pilot's return
-    # curves (ria and pets, seed 0, 8 iterations, each point on 4 test settings, one per group:
-    # `--set iterations=8 --set curve_settings=4`) by a rule fixed before they ran: the
-    # smallest count after which ria's curve stays within 10% of its best point, capped by the
-    # budget of 20 minutes of one core per run.
+    # Figure 4, on fewer points. The pilot's return curves (ria and pets, seed 0, 8 iterations,
+    # each point on 4 test settings: `--set iterations=8 --set curve_settings=4`), read by a
+    # rule fixed before they ran, asked for at least 8 iterations (ria still rising); the
+    # budget of 20 minutes of one core per run (bench/returns_cost.py) affords 5 with a curve
+    # point after iterations 0 and 2 on 4 test settings (one per group), the last point read
+    # from the final evaluation on all 16. Chapter 6 states this choice and what it gives up:
+    # the table compares the methods after 5 iterations, not at the end of their curves.
     return _study().replace(
         iterations=5,
         episodes_per_iteration=5,
@@ -605,6 +620,8 @@ def _returns() -> Config:
         eval_returns=True,
         eval_episodes_per_setting=1,
         return_curve=True,
+        curve_settings=4,
+        curve_every=2,
         curve_points=0,
     )
 

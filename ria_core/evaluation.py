@@ -104,7 +104,9 @@ class ReturnCurve:
     holds ``test_return`` (the :func:`summarise_returns` summary) and ``return_seconds``. Without
     ``config.curve_settings`` the last row's summary is the run's final evaluation
     (:func:`ria_core.runs.evaluate_run` reads it instead of planning again); with it, every
-    point is planned on that many settings (the final evaluation then plans on its own).
+    point is planned on that many settings (the final evaluation then plans on its own). With
+    ``config.curve_every`` = k > 1 only iterations 0, k, 2k, ... before the last are planned,
+    and the last point is read from the final evaluation (:func:`final_curve_point`).
     """
 
     def __init__(self, config: Config) -> None:
@@ -116,10 +118,72 @@ class ReturnCurve:
             else config.replace(eval_settings=config.curve_settings)
         )
 
+    def plans_after(self, iteration: int) -> bool:
+        """Whether a point is planned after ``iteration`` (``config.curve_every``)."""
+        every = self.config.curve_every
+        if every == 1:
+            return True
+        return iteration % every == 0 and iteration < self.config.iterations - 1
+
+    def settings(self) -> list[int]:
+        """The test settings every point of the curve plans in."""
+        return pick_settings(self.curve_config)
+
     def __call__(self, iteration: int, model: ContextualDynamics) -> dict:
+        if not self.plans_after(iteration):
+            return {}
         t0 = time.perf_counter()
         summary, _ = evaluate_returns(model, self.curve_config, seed=returns_seed(self.config))
         return {"test_return": summary, "return_seconds": time.perf_counter() - t0}
+
+
+def planned_curve_points(config: Config) -> int:
+    """How many points of the return curve are planned in a run of ``config`` (0 without
+    ``return_curve``; see :class:`ReturnCurve` and ``config.curve_every``)."""
+    if not config.return_curve:
+        return 0
+    curve = ReturnCurve(config)
+    return sum(curve.plans_after(i) for i in range(config.iterations))
+
+
+def projected_run_seconds(phases: dict[str, float], config: Config) -> float:
+    """Seconds a run of ``config`` takes, projected from the measured seconds per phase of
+    ``bench/returns_cost.py`` (``"train"``: one iteration's training, ``"MPC collection"``: one
+    iteration's collection, ``"curve point"``, ``"final evaluation"``, ``"analysis"``).
+
+    Every iteration trains; every one after the first collects with the planner (the first
+    collects with random actions, which costs next to nothing); each planned curve point
+    (:func:`planned_curve_points`) plans once more; then the final evaluation and the analysis.
+    This holds while an iteration costs the same whatever its index, as measured there.
+    """
+    n = config.iterations
+    return (
+        n * phases["train"]
+        + (n - 1) * phases["MPC collection"]
+        + planned_curve_points(config) * phases["curve point"]
+        + phases["final evaluation"]
+        + phases["analysis"]
+    )
+
+
+def final_curve_point(config: Config, final: dict, transitions: int) -> dict:
+    """The return curve's last point read from the final evaluation ``final`` (a
+    :func:`summarise_returns` summary), for ``config.curve_every`` > 1: the mean and std of its
+    per-setting returns over the curve's settings, in the layout of ``metrics.json``'s
+    ``return_curve`` rows."""
+    settings = ReturnCurve(config).settings()
+    missing = [i for i in settings if i not in final["per_setting"]]
+    if missing:
+        raise ValueError(f"the final evaluation has no return in the curve's settings {missing}")
+    values = np.array([final["per_setting"][i] for i in settings])
+    return {
+        "iteration": config.iterations - 1,
+        "transitions": transitions,
+        "test_return": float(values.mean()),
+        "test_return_std": float(values.std()),
+        "settings": len(settings),
+        "from_final_evaluation": True,
+    }
 
 
 def summarise_returns(trajs: list[Trajectory], groups: list[list[int]]) -> dict:

@@ -52,6 +52,7 @@ from ria_core.evaluation import (
     ReturnCurve,
     error_summary,
     evaluate_returns,
+    final_curve_point,
     measurement_data,
     open_loop_errors,
     prediction_error,
@@ -157,8 +158,14 @@ def evaluate_run(result: TrainResult, progress: bool = False, write: bool = True
     returns = None
     curve = [r for r in result.iterations if "test_return" in r]
     # validate(): return_curve implies eval_returns. The curve's last point is this evaluation
-    # unless the curve plans on fewer settings (curve_settings).
-    if config.return_curve and curve and config.curve_settings is None:
+    # unless the curve plans on fewer settings (curve_settings) or skips the last iteration
+    # (curve_every > 1).
+    if (
+        config.return_curve
+        and curve
+        and config.curve_settings is None
+        and curve[-1]["iteration"] == result.iterations[-1]["iteration"]
+    ):
         returns = curve[-1]["test_return"]
     elif config.eval_returns:
         returns, _ = evaluate_returns(
@@ -218,6 +225,10 @@ def evaluate_run(result: TrainResult, progress: bool = False, write: bool = True
             }
             for r in curve
         ]
+        if config.curve_every > 1:
+            metrics["return_curve"].append(
+                final_curve_point(config, returns, result.iterations[-1]["transitions"])
+            )
     metrics["provenance"] = provenance(result)
     if write and result.run_dir is not None:
         write_json_atomic(result.run_dir / METRICS, metrics)

@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# The returns table of chapter 8 (zero-shot test returns on pendulum, the paper's Table 1):
+# every run through `ria sweep --scale returns`, resumable (rerun this script after a stop and
+# it redoes only what is missing; a run stopped after its training is only evaluated), all at
+# one commit: run it from a clean checkout, since every run records its commit and whether the
+# tree was clean. The protocol, and how its table is read, are fixed in chapter 6.
+#
+# Cost on 2 cores (2 runs at once, one thread each): about 21 minutes of one core a run
+# (bench/results/returns_cost.json, projected), 35 runs, about 6 hours. The order puts the
+# widest gap of the paper first (RIA against PETS), then seeds 0-2 of every method, then the
+# rest of the seeds: 10 for ria, 5 for every other method.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+RIA=${RIA:-.venv/bin/ria}
+OUT=${OUT:-results/returns}
+returns() { $RIA sweep --scale returns --envs pendulum --jobs 2 --out "$OUT" "$@"; }
+returns --methods ria,pets --seeds 0,1,2
+returns --methods no_intervention,cadm --seeds 0,1,2
+returns --methods tmcl,tmcl_no_adapt,true_label --seeds 0,1,2
+returns --methods ria --seeds 3,4,5,6,7,8,9
+returns --methods no_intervention,cadm,pets,tmcl,tmcl_no_adapt,true_label --seeds 3,4
