@@ -432,7 +432,11 @@ display(calibration.round(3))
 # two may exclude 0 by chance alone. `ria report` prints Holm-corrected verdicts beside them,
 # and the figure at the top of the chapter draws them: Holm's step-down correction widens each
 # of the fifteen intervals of the pairs the paper ranks (here to levels of 99.6-99.7%), so that
-# the chance of any false call among the fifteen stays at 5%.
+# the chance of any false call among the fifteen stays at 5%. How an interval gets its level
+# (`holm_levels`): sort the fifteen t-test p-values; the smallest is tested at
+# $0.05 / 15$, the next at $0.05 / 14$, and so on while each is rejected; from the first that
+# is not, every later one keeps that step's level. Each comparison's t interval is then drawn
+# at the level $1 - \alpha_i$ of its step, so it excludes 0 exactly when Holm's test rejects.
 
 # %% tags=["remove-cell"]
 _ratio = calibration["percentile bootstrap"] / calibration["Student t"]

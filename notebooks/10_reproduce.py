@@ -46,6 +46,7 @@ from ria_core import (
     Pair,
     load_estimates,
     load_results,
+    load_robustness,
     measured_table,
     paired_comparisons,
 )
@@ -190,6 +191,28 @@ display(
         )
     )
 )
+
+# %% [markdown]
+# A verdict is only as good as its reading. Chapter 8 reads each one again: at the final step
+# instead of the estimator, at a neighbouring step, with the K-means refitted, and after a
+# rerun with other float rounding (`ria report results/study_balanced --robustness`). A
+# verdict that changes under one of them is called **fragile** there; of this cell's:
+
+# %% tags=["hide-input"]
+robust = load_robustness(STUDY, ENV)
+robust = robust[(robust["method"] == CELL[0]) & (robust["baseline"] == CELL[1])]
+fragile_here = [MEASURED_NAMES[m] for m in robust.loc[robust["fragile"], "metric"]]
+print("fragile:", ", ".join(fragile_here) if fragile_here else "none")
+
+# %% tags=["remove-cell"]
+assert fragile_here == [MEASURED_NAMES["knn_train"]], fragile_here  # the next sentence
+_test = robust[robust["metric"] == "knn_test"].iloc[0]
+assert not _test["fragile"] and _test["estimate"] == "agrees", _test
+
+# %% [markdown]
+# So the lead on the training settings' kNN accuracy holds on the study's estimator but not
+# under every other reading (chapter 8 shows which); the one on the test settings holds under
+# all of them. A reproduction may well find the first "undecided".
 
 # %% tags=["remove-cell"]
 assert len(cell) == 5 and (cell["n_seeds"] == 10).all(), cell

@@ -117,8 +117,11 @@ def code_version() -> str:
         return "unknown"
 
 
-# Modules that cannot change what a trained and evaluated run holds; editing them keeps the cache.
+# Modules (paths inside the package) that cannot change what a trained and evaluated run holds:
+# the CLI, the teaching aids, and the readers of stored results (nothing on the training or
+# evaluation path imports them; the package face only re-exports). Editing them keeps the cache.
 _NOT_IN_DIGEST = {
+    "__init__.py",
     "cli.py",
     "sweep.py",
     "notebook_pairs.py",
@@ -126,6 +129,9 @@ _NOT_IN_DIGEST = {
     "paper.py",
     "causal.py",
     "mi.py",
+    "report.py",
+    "results.py",
+    "robustness.py",
 }
 
 
@@ -140,7 +146,7 @@ def code_digest() -> str:
     h = hashlib.sha256()
     for path in sorted(root.rglob("*.py")):
         rel = path.relative_to(root)
-        if rel.parts[0] == "analysis" or rel.name in _NOT_IN_DIGEST:
+        if rel.parts[0] == "analysis" or rel.as_posix() in _NOT_IN_DIGEST:
             continue
         h.update(str(rel).encode())
         h.update(path.read_bytes())

@@ -137,3 +137,27 @@ def test_a_parallel_sweep_resumes(tmp_path, capsys):
     assert (
         run_dir_for(tmp_path, "pendulum", "pets", 1) / "metrics.json"
     ).stat().st_mtime_ns == stamp
+
+
+def test_the_code_digest_leaves_out_only_what_cannot_change_a_run():
+    """The modules left out of the cache key are imported by nothing on the training and
+    evaluation path, so editing them cannot make a cached run stale."""
+    import ast
+    from pathlib import Path
+
+    import ria_core
+    from ria_core.runs import _NOT_IN_DIGEST
+
+    root = Path(ria_core.__file__).parent
+    left_out = {f"ria_core.{name[:-3]}" for name in _NOT_IN_DIGEST if name != "__init__.py"}
+    for path in root.rglob("*.py"):
+        rel = path.relative_to(root).as_posix()
+        if rel in _NOT_IN_DIGEST or rel.startswith("analysis/"):
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = []
+            if isinstance(node, ast.ImportFrom) and node.module:
+                names = [node.module]
+            elif isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            assert not set(names) & left_out, (rel, names)
