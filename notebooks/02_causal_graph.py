@@ -69,9 +69,12 @@ print("scale:", SCALE)
 # ## The problem: many MDPs, one hidden factor
 #
 # We are given $K$ training MDPs that share the state space $\mathcal{S}$ and the action space
-# $\mathcal{A}$ but not their dynamics $p(s_{t+1} \mid s_t, a_t)$. The MDPs fall into a finite
-# number of *environments*; all MDPs of one environment share one dynamics function. We model
-# the difference between environments by a factor $Z$, constant within an environment, and
+# $\mathcal{A}$ but not their dynamics $p(s_{t+1} \mid s_t, a_t)$. The paper says the MDPs fall
+# into a finite number of *environments*, all MDPs of one environment sharing one dynamics
+# function; in this book each {term}`setting` (one mass and one length of the pendulum) is one
+# MDP with its own dynamics, so an environment is a setting, and "same environment" pairs are
+# same-setting pairs. We model the difference between environments by a factor $Z$, constant
+# within an environment, and
 # extend the dynamics model from $f: \mathcal{S} \times \mathcal{A} \to \mathcal{S}$ to
 # $f: \mathcal{S} \times \mathcal{A} \times \mathcal{Z} \to \mathcal{S}$.
 #

@@ -404,7 +404,8 @@ assert len({t.env_id for t in dataset.trajectories}) >= 0.75 * dataset.n_traject
 # diagonal, since neighbouring blocks have similar torque gains. The printout above says how
 # far that holds for *this* model: the ratio of the mean distance between trajectories to the
 # one within, the distance between two trajectories of one setting (when the batch happens to
-# hold such a pair: the training data draw a setting per episode, so repeats are rare), the
+# hold such a pair: the training data draw a setting per episode, so not every batch does;
+# the count of 50 batches below says how many), the
 # AUROC of $-d$ for telling same-trajectory pairs from the others (0.5 is chance, 1 is
 # perfect), and the rank correlation between a trajectory pair's ACDE and the distance between
 # their true settings (right panel). At every scale this book is built at, two windows of one
