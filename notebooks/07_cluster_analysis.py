@@ -316,7 +316,9 @@ display(pd.DataFrame(by_split).T.round(3))
 # (`knn_accuracy`) has no such choice: each context is classified by the settings of its 5
 # nearest contexts *from other episodes*, so it moves by one context at a time as the contexts
 # move, and chance is one over the number of settings. Chapter 8's re-run of the study uses it
-# as its primary measure, with the paper's K-means scores beside it.
+# as its primary measure, with the paper's K-means scores beside it. (The table above fitted
+# K-means with 10 restarts, `cluster_scores`' default; the best of 50 below may find another
+# solution, so its training-settings ARI can differ a little from the one above.)
 
 # %%
 measure_rows = {}
@@ -450,7 +452,11 @@ plt.show()
 #   explained by the environment, by the episode within an environment, and the residual
 #   variation within one episode. The last two are the redundant information, measured.
 #
-# We add the AUROC of $w$ and of the head for same- vs different-environment pairs.
+# We add the AUROC of $w$ and of the head for same- vs different-environment pairs, on this
+# chapter's contexts (this build's models, fresh episodes of the analysed settings). The book
+# reports three AUROCs of $w$, on three questions, so they differ: chapter 3 scores
+# same-*trajectory* pairs in one training batch; this table scores same-*setting* pairs here;
+# chapter 8 scores same-setting pairs of the stored study's models.
 
 # %%
 rows = {}

@@ -23,7 +23,8 @@
 # - whether RIA's contexts cluster by environment better than its ablations and baselines
 #   when the models are trained long enough (the **study**), with seeds and intervals;
 # - how the paper's {cite:p}`guo2022relational` clustering and test prediction error tables
-#   compare with what this code measures (its zero-shot returns, Table 1, are not tested here);
+#   compare with what this code measures, and its zero-shot returns (Table 1) at a protocol a
+#   CPU affords;
 # - why the first runs of this book (770 gradient steps, one-step targets) could not show the
 #   effect: four root causes;
 # - how to produce such tables yourself with one resumable command and `ria report`.
@@ -47,6 +48,7 @@ from ria_core import (
     MEASURED_NAMES,
     METHODS,
     PAIRS,
+    RETURN_PAIRS,
     SPREAD_INERTIA,
     Config,
     Pair,
@@ -58,9 +60,11 @@ from ria_core import (
     load_contexts,
     load_curves,
     load_estimates,
+    load_losses,
     load_results,
     load_robustness,
     load_setting_errors,
+    load_setting_returns,
     mean_std_table,
     measured_table,
     null_exclusion_rate,
@@ -70,8 +74,12 @@ from ria_core import (
     plot_curves,
     plot_embedding,
     plot_forest,
+    plot_return_curves,
     prediction_table,
     rerun_drift,
+    return_comparisons,
+    returns_table,
+    setting_returns_table,
     solutions_enabled,
     study_clustering_table,
     t_interval,
@@ -243,13 +251,15 @@ assert len(_changed) == 6 and (_changed["verdict"] == "undecided").all(), _chang
 # `no_intervention` and CaDM): on its primary measure, the kNN accuracy of the setting, it
 # shows the lead of `ria` over `no_intervention` that this figure does not; it no longer
 # shows the lead over CaDM on the training-settings ARI; and CaDM's test prediction error is
-# lower than `ria`'s, against the paper (section "The re-run so far").
+# lower than `ria`'s, against the paper (section "The re-run so far"). **Where the two
+# disagree, the book's answer is the re-run's**: its measurement was fixed before its runs,
+# and all of them come from one clean commit. The earlier study stays in the chapter as the
+# record of what the first measurement said and why it changed.
 #
 # The rest of the chapter is the machinery behind this figure: where the runs come from, what
 # each method switches on, the study's tables, why Student-t intervals and what the
 # correction does, the learning curves, the MuJoCo families, what each term of the loss does
-# (the ablations), why the book's first runs could not show any of it, and why no returns
-# are compared.
+# (the ablations), why the book's first runs could not show any of it, and the returns.
 #
 # ## Where the numbers come from
 #
@@ -1336,15 +1346,120 @@ for m in ("no_intervention", "no_intervention_symmetric"):
 # $M = 1$ ablation above.
 
 # %% [markdown]
-# ## Returns: not compared here
+# ## Returns: the paper's Table 1, at a protocol this CPU affords
 #
-# The study trains on random-action data and runs no planner, so it measures no returns, and
-# the paper's Table 1 (zero-shot returns on the unseen test settings) is not tested in this
-# chapter. The returns of the current book-scale models are measured live, with the book's
-# planner, in chapter 6 and in the next section.
+# The study trains on random-action data and runs no planner, so it measures no returns. The
+# returns runs do: Algorithm 1 at the `returns` preset, whose protocol and reading chapter 6
+# fixed before they ran ("The protocol of the returns table"): 5 iterations (5 random-action
+# episodes, then 5 MPC episodes per iteration in freshly drawn training settings), the
+# study's networks, losses, $\beta$ and $M = 5$, and the final evaluation on all 16 test
+# settings, one episode each, the same episodes for every method. They are stored in
+# `results/returns/` (`bash results/returns.sh`, resumable; `ria report results/returns`
+# prints this section's tables and writes `results/returns/pendulum/returns.png`).
+
+# %% tags=["hide-input"]
+RETURNS = Path("..") / "results" / "returns"
+returns_runs = load_results(RETURNS)
+returns_runs = returns_runs[returns_runs["env"] == "pendulum"]
+_per_method = returns_runs.groupby("method")["seed"].apply(lambda s: sorted(s.astype(int)))
+say(
+    f"{len(returns_runs)} runs stored; commits: "
+    + ", ".join(c[:10] for c in sorted(returns_runs["commit"].unique()))
+    + f"; clean tree: {bool(returns_runs['clean'].all())}; seeds per method: "
+    + "; ".join(f"{m} {seeds}" for m, seeds in _per_method.items())
+)
+display(returns_table(returns_runs, "pendulum"))
+display(plot_return_curves(RETURNS, "pendulum"))
+plt.close("all")
+print("test return per test setting (mass, length), mean over seeds:")
+display(setting_returns_table(RETURNS, "pendulum").round(0))
 
 # %% tags=["remove-cell"]
-assert study["test_return"].isna().all() and study_m1["test_return"].isna().all()
+assert returns_runs["commit"].nunique() == 1 and returns_runs["clean"].all()
+assert (returns_runs["scale"] == "returns").all()
+assert returns_runs["test_return"].notna().all() and study["test_return"].isna().all()
+
+# %% [markdown]
+# The comparisons the paper ranks, read as chapter 6 fixed: RIA minus the other method per
+# shared seed, the 95% Student-t interval and the Holm-corrected one over the ranked pairs
+# present (a family of its own, apart from the study's fifteen: another measure, other runs),
+# the verdict from the corrected interval. A pair whose runs are not stored yet is named:
+
+# %% tags=["hide-input"]
+return_cmp = return_comparisons(returns_runs, "pendulum")
+_present = set(returns_runs["method"])
+missing_pairs = [f"ria − {p.baseline}" for p in RETURN_PAIRS if p.baseline not in _present]
+
+
+def _interval(lows, highs):
+    return [f"[{a:+.0f}, {b:+.0f}]" for a, b in zip(lows, highs, strict=True)]
+
+
+if not return_cmp.empty:
+    display(
+        return_cmp.assign(
+            pair=return_cmp["method"] + " − " + return_cmp["baseline"],
+            mean=return_cmp["mean_diff"].map("{:+.0f}".format),
+            raw=_interval(return_cmp["ci_low"], return_cmp["ci_high"]),
+            holm=_interval(return_cmp["ci_low_corrected"], return_cmp["ci_high_corrected"]),
+        )
+        .set_index("pair")[["n_seeds", "mean", "raw", "holm", "verdict"]]
+        .rename(columns={"raw": "95% interval", "holm": "Holm interval"})
+    )
+say("not yet stored: " + (", ".join(missing_pairs) if missing_pairs else "none"))
+
+# %% [markdown]
+# How much of a run's return is the luck of its episodes? One model, planned twice, tells. The
+# pilot's seed-0 `ria` run (chapter 6) and this table's seed-0 `ria` run trained alike, bit
+# for bit, up to iteration 4 (their loss logs agree to the last digit; the curve points do not
+# touch the training), so after iteration 4 they are one model. The pilot planned it in the 4
+# curve settings with its curve's episodes, this run in the same settings with its final
+# evaluation's episodes (other start states):
+
+# %% tags=["hide-input"]
+PILOT = Path("..") / "results" / "returns_pilot"
+
+
+def _ria0(frame):
+    return frame[(frame["method"] == "ria") & (frame["seed"] == 0)]
+
+
+_pilot_log = _ria0(load_losses(PILOT))
+_run_log = _ria0(load_losses(RETURNS)).reset_index(drop=True)
+same_model = _pilot_log.iloc[: len(_run_log)].reset_index(drop=True).equals(_run_log)
+_pilot_rows = json.loads((PILOT / "pendulum" / "ria" / "seed0" / "iterations.json").read_text())
+_pilot_it4 = {int(k): v for k, v in _pilot_rows[4]["test_return"]["per_setting"].items()}
+_final = _ria0(load_setting_returns(RETURNS)).set_index("setting")["test_return"]
+twice = pd.DataFrame(
+    {"pilot's episode": _pilot_it4, "this run's episode": {k: _final[k] for k in _pilot_it4}}
+)
+twice["difference"] = twice["pilot's episode"] - twice["this run's episode"]
+display(twice.round(0))
+episode_sd = float(twice["difference"].std(ddof=1) / np.sqrt(2))
+ria_seed_sd = float(returns_runs.loc[returns_runs["method"] == "ria", "test_return"].std(ddof=0))
+say(
+    f"same model: {same_model}; one episode's return varies by about {episode_sd:.0f} "
+    f"(std) within a setting; a run's mean over its 16 episodes then carries about "
+    f"{episode_sd / 4:.0f} of episode noise, over the paper's 160 (10 per setting) about "
+    f"{episode_sd / np.sqrt(160):.0f}; the std of ria's run means over its seeds: "
+    f"{ria_seed_sd:.0f}"
+)
+
+# %% tags=["remove-cell"]
+assert same_model and len(twice) == 4
+assert 230 <= episode_sd < 240, episode_sd  # "about 235", from 4 pairs
+assert round(episode_sd / 4) == 59 and round(episode_sd / np.sqrt(160)) == 19  # the text
+assert episode_sd / 4 < ria_seed_sd  # episode noise of a run's mean below the seed spread
+assert (episode_sd / 4) ** 2 < 0.5 * ria_seed_sd**2  # "most of the spread is not the episodes"
+
+# %% [markdown]
+# The same model earned very different returns in two episodes of one setting (a swing-up
+# that catches the pendulum early or late), by about 235 in standard deviation, a rough
+# figure from 4 pairs. Averaged over a run's 16 episodes that is about 59 of noise in the
+# run's mean, less than the spread of `ria`'s means over its seeds, and less than half of
+# that spread in variance: most of what separates two seeds is the model, not the episodes.
+# The paper's 10 episodes per setting would cut the episode part to about 19 and leave the
+# rest; more seeds, not more episodes, are what narrows an interval here.
 
 # %% [markdown]
 # ## The current scale, live

@@ -26,6 +26,7 @@ import matplotlib
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from ria_core import paper
 from ria_core.files import atomic_write
@@ -847,6 +848,7 @@ def _return_curves_figure(curves: pd.DataFrame, env: str) -> Figure:
         ylabel="test return (higher is better)",
         title=f"{env}: zero-shot test return after each iteration\n" + _curve_points_text(curves),
     )
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # iterations are whole numbers
     ax.legend(loc="lower right", fontsize="small")
     return fig
 
