@@ -482,12 +482,18 @@ assert int(shared.sum()) <= 0.05 * int(different_traj.sum()), int(shared.sum())
 #
 # The left matrix is block-diagonal: each block is one trajectory's samples, the positives of
 # eq. 2. The right one marks pairs from the same physical setting. With many train settings
-# and few trajectories per batch, two trajectories rarely share a setting, so the two matrices
-# are nearly the same; that is why, on the pendulum, most pairs that RIA must judge by their
-# causal effect really do come from different settings.
+# and few trajectories per batch, few pairs of trajectories share a setting (a batch often
+# holds one such pair; chapter 3 counts how often), so the two matrices are nearly the same;
+# that is why, on the pendulum, most pairs that RIA must judge by their causal effect really
+# do come from different settings.
 #
 # `compute_losses` evaluates all the terms of this batch, the same function that `train` calls
-# at every step. Below it runs with the trained RIA model (no gradient step is taken).
+# at every step. Below it runs with the trained RIA model (no gradient step is taken). Two of
+# its names are not losses of the paper's eqs.: `reg` is PETS' regulariser of $\hat f$
+# (weight decay and soft bounds on the ensemble's log-variance, which every method here keeps
+# from PETS; the baselines page describes PETS), and `acde_all` is the mean ACDE over all
+# pairs of the batch, logged as a diagnostic and never differentiated (section "Why the dist
+# loss can rise" below uses it).
 
 # %%
 with torch.no_grad():  # only to look at the values: no gradient step here
