@@ -1407,6 +1407,55 @@ if not return_cmp.empty:
         .rename(columns={"raw": "95% interval", "holm": "Holm interval"})
     )
 say("not yet stored: " + (", ".join(missing_pairs) if missing_pairs else "none"))
+RETURN_WORDS = {
+    "agrees": "RIA earns more, as the paper says",
+    "contradicts": "{baseline} earns more, against the paper",
+    "undecided": "not shown at {n} seeds (the corrected interval contains 0)",
+    "first better": "RIA earns more (the paper does not rank this pair)",
+    "second better": "{baseline} earns more (the paper does not rank this pair)",
+}
+display(
+    Markdown(
+        "\n".join(
+            f"- RIA − {r['baseline']}: {r['mean_diff']:+.0f} over {r['n_seeds']} seeds, Holm "
+            f"interval [{r['ci_low_corrected']:+.0f}, {r['ci_high_corrected']:+.0f}]: "
+            + RETURN_WORDS[r["verdict"]].format(baseline=r["baseline"], n=r["n_seeds"])
+            + "."
+            for _, r in return_cmp.iterrows()
+        )
+    )
+)
+
+# %% [markdown]
+# What these verdicts can say: which method plans best on unseen dynamics after 5 iterations
+# of Algorithm 1 (5 random-action and 20 MPC episodes), one episode per test setting; not
+# which method ends highest after the paper's 20 iterations of 10 episodes, where the
+# pilot's `ria` curve had not yet stopped climbing (chapter 6). Each pair is read on the seeds
+# both of its methods ran, and the Holm family holds the ranked pairs present, so the
+# corrected intervals widen as pairs land.
+
+# %% [markdown]
+# Does a better model plan better here? Each run's test prediction error (normalised, on
+# held-out episodes of every test setting, as in the study) against its test return:
+
+# %% tags=["hide-input"]
+fig, ax = plt.subplots(figsize=(6, 3.6), layout="constrained")
+for method, runs_m in returns_runs.groupby("method"):
+    ax.scatter(runs_m["pred_normalised_test_mean"], runs_m["test_return"], label=method, s=25)
+ax.set(
+    xlabel="test prediction error (normalised; lower is better)",
+    ylabel="test return (higher is better)",
+    title="returns runs: model error against return, one dot per run",
+)
+ax.legend(fontsize="small")
+plt.show()
+error_return_corr = float(
+    returns_runs[["pred_normalised_test_mean", "test_return"]].corr(method="spearman").iloc[0, 1]
+)
+say(
+    f"rank correlation of test error and test return over the {len(returns_runs)} runs: "
+    f"{error_return_corr:+.2f}"
+)
 
 # %% [markdown]
 # How much of a run's return is the luck of its episodes? One model, planned twice, tells. The
@@ -1557,11 +1606,31 @@ if check("clear_win", clear_win, expected_win, hint=hint_2):
 # - Without the intervention most of the clustering comes from the future segment, and with
 #   the intervention most of it stays without the segment; in the earlier study only without
 #   it ($M = 1$) does the intervention clearly improve the ARI.
-# - No returns are compared: the study runs no planner, and the paper's Table 1 is not tested
-#   in this chapter.
 # - Prediction errors are comparable only in their ordering, since the paper does not define
 #   its metric; the paper's homogeneity column is unreliable and left out.
-#
+# - Returns (the paper's Table 1) are measured at the `returns` protocol of chapter 6, 5
+#   iterations of Algorithm 1 rather than the paper's 20, and read by the rule fixed there;
+#   the runs stored so far and their verdicts:
+
+# %% tags=["hide-input"]
+display(
+    Markdown(
+        "\n".join(
+            [
+                "; ".join(f"{m}: {len(seeds)} seeds" for m, seeds in _per_method.items()) + ".",
+                *(
+                    f"- RIA − {r['baseline']}: "
+                    + RETURN_WORDS[r["verdict"]].format(baseline=r["baseline"], n=r["n_seeds"])
+                    + "."
+                    for _, r in return_cmp.iterrows()
+                ),
+            ]
+        )
+        + ("\n\nNot yet stored: " + ", ".join(missing_pairs) + "." if missing_pairs else "")
+    )
+)
+
+# %% [markdown]
 # ## References
 #
 # - {cite:t}`guo2022relational`: Table 1; appendix tables of prediction errors and clustering.
