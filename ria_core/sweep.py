@@ -127,6 +127,10 @@ def _one(config: Config, run_dir: Path, threads: int | None, analyse: bool, wait
             config = config.replace(threads=threads)
         if trained_not_evaluated(run_dir, config):
             # Stopped between the end of training and metrics.json: evaluate, do not retrain.
+            # A kill mid-write (of metrics.json, say) left a temporary, which a retrained run
+            # would lose with its folder; here it goes by hand (we hold the folder's lock).
+            for stray in run_dir.glob(".*.tmp"):
+                stray.unlink(missing_ok=True)
             finish_trained(run_dir, analyse=needs_analysis, progress=False)
             return "evaluated"
         run(config, run_dir, force=True, progress=False, analyse=needs_analysis)

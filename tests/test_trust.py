@@ -255,6 +255,7 @@ def test_a_run_stopped_after_training_is_evaluated_not_retrained(
     shutil.copytree(original, run_dir)
     for name in ("metrics.json", "analysis.json"):
         (run_dir / name).unlink(missing_ok=True)  # as a kill after training leaves the folder
+    (run_dir / ".metrics.json.0123abcd.tmp").write_text("{")  # killed while writing it
     stamps = {n: (run_dir / n).stat().st_mtime_ns for n in ("model.pt", "data.npz", "train.json")}
     capsys.readouterr()
     assert main([*SWEEP, "--methods", method, "--out", str(tmp_path)]) == 0
@@ -262,6 +263,7 @@ def test_a_run_stopped_after_training_is_evaluated_not_retrained(
     assert {n: (run_dir / n).stat().st_mtime_ns for n in stamps} == stamps
     assert is_complete(run_dir, _configs()[method], analysis=method == "ria")
     assert _metrics(run_dir) == _metrics(original)
+    assert not list(run_dir.glob("*.tmp")), "a killed write's temporary was left behind"
     if method == "ria":
         assert json.loads((run_dir / "analysis.json").read_text()) == json.loads(
             (original / "analysis.json").read_text()
