@@ -404,7 +404,8 @@ assert (
 # transitions on the pendulum): random actions reach every setting's dynamics with no planner
 # in the loop, and what the study measures (contexts and one-step predictions) needs data that
 # cover the settings, not a good controller. The study has no planner at all: no returns,
-# which are chapter 6's subject.
+# which are chapter 6's subject (the table's planner rows for the study are the preset's
+# unused defaults).
 
 # %% [markdown]
 # ## How a batch is built
@@ -962,8 +963,10 @@ assert min(PREDICTION_ERROR["pendulum"], key=PREDICTION_ERROR["pendulum"].get) =
 # %% [markdown]
 # The "test / train" column (its range printed above) compares each model's error on the unseen
 # settings with its error on the train settings, and the last printed line says which models
-# do worse on the unseen ones. The test pendulums swing and respond to torque outside anything
-# in the data (chapter 1), so predicting them is extrapolation, and a mean squared error is
+# do worse on the unseen ones. Every test pendulum's mass and length lie outside the train
+# ranges; the heavy, short ones swing faster than anything in the data, and group 3 responds to
+# torque more strongly than any train setting (chapter 1). So predicting them is
+# extrapolation, and a mean squared error is
 # dominated by the few settings furthest out; a model that has learned the train settings well
 # is the one that shows the gap. The printed lines also say which method is
 # best here and by how much; one seed of a short run cannot tell such differences from chance,

@@ -816,8 +816,9 @@ assert _ph["final evaluation"] / 60 > 6  # "more than 6 minutes"
 # change what every return means (the budget above was chosen as the cheapest one the true
 # physics says costs nothing), and a longer budget would not fit the table's 40 runs on two
 # cores. So the `returns` preset runs **5 iterations**, with a curve point after iterations 0
-# and 2 on 4 test settings (one per group, `curve_every=2`, `curve_settings=4`), the last
-# point read from the final evaluation on all 16 test settings, one episode each; the
+# and 2 on 4 test settings (one per group, `curve_every=2`, `curve_settings=4`) and the last
+# point read from the final evaluation in the same 4 settings; that final evaluation plans in
+# all 16 test settings, one episode each, and gives the table its returns; the
 # episodes (their seeds) are the same for every method. Its cost, projected from the measured
 # phases above (`projected_run_seconds`):
 

@@ -526,7 +526,9 @@ assert table.loc[ria_name, ("ari", "ours")] < table.loc[ria_name, ("ari", "paper
 # standardisation of $\hat z$ before k-means (`cluster_scores(..., standardize=True)` tries
 # the alternative).
 #
-# Chapter 8 answers the question with the stored **study**: the same analysis on models
+# Chapter 8 answers the question with the stored **study** (its earlier study, shown here;
+# chapter 8's re-run, at one commit with a measurement fixed before its runs, supersedes it
+# where they differ): the same analysis on models
 # trained for 3,000 gradient steps (chapter 8 shows how far their learning curves still move by
 # then), 5-10 seeds per pendulum method, with intervals. Its
 # pooled, train-only and test-only scores for `ria`, read from the stored runs:

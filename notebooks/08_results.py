@@ -751,9 +751,10 @@ assert min(panel_ari[("ria", "M = 5")], panel_ari[("no_intervention", "M = 5")])
 #   predicts better, train and test.
 # - **With it (the paper's $M = 5$), RIA's lead on clustering is not shown.** With 10 seeds no
 #   ARI interval of `ria` against `no_intervention` excludes 0: training, test or pooled
-#   settings. The lower test prediction error remains, with an interval that only just
-#   excludes 0. The paper's central claim, that the intervention makes the contexts cluster
-#   by environment, holds in the earlier study only for a model that is not also trained to
+#   settings. The lower test prediction error remains, with a raw interval that only just
+#   excludes 0 (not after the Holm correction, the summary's reading). The paper's central
+#   claim, that the intervention makes the contexts cluster by environment, holds in the
+#   earlier study only for a model that is not also trained to
 #   predict several steps ahead; the re-run's primary measure, the kNN accuracy, does show the
 #   lead at $M = 5$ (section "The re-run so far").
 # - **The dist loss** makes no measurable difference to the clustering (`ria` vs
