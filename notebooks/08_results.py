@@ -67,6 +67,7 @@ from ria_core import (
     load_setting_returns,
     mean_std_table,
     measured_table,
+    method_colors,
     null_exclusion_rate,
     paired_comparisons,
     paper,
@@ -1382,9 +1383,11 @@ assert returns_runs["test_return"].notna().all() and study["test_return"].isna()
 
 # %% [markdown]
 # The comparisons the paper ranks, read as chapter 6 fixed: RIA minus the other method per
-# shared seed, the 95% Student-t interval and the Holm-corrected one over the ranked pairs
-# present (a family of its own, apart from the study's fifteen: another measure, other runs),
-# the verdict from the corrected interval. A pair whose runs are not stored yet is named:
+# shared seed (only the seeds both methods ran, so a difference can take the other sign from
+# the table's means over all of each method's seeds), the 95% Student-t interval and the
+# Holm-corrected one over the ranked pairs present (a family of its own, apart from the
+# study's fifteen: another measure, other runs), the verdict from the corrected interval. A
+# pair whose runs are not stored yet is named:
 
 # %% tags=["hide-input"]
 return_cmp = return_comparisons(returns_runs, "pendulum")
@@ -1412,15 +1415,23 @@ RETURN_WORDS = {
     "agrees": "RIA earns more, as the paper says",
     "contradicts": "{baseline} earns more, against the paper",
     "undecided": "not shown at {n} seeds (the corrected interval contains 0)",
+    "one seed": "no interval yet: one shared seed",
     "first better": "RIA earns more (the paper does not rank this pair)",
     "second better": "{baseline} earns more (the paper does not rank this pair)",
 }
+
+
+def _word(row):
+    """The key of RETURN_WORDS for a comparison: its verdict, or "one seed" (no interval)."""
+    return row["verdict"] if row["n_seeds"] > 1 else "one seed"
+
+
 display(
     Markdown(
         "\n".join(
             f"- RIA − {r['baseline']}: {r['mean_diff']:+.0f} over {r['n_seeds']} seeds, Holm "
             f"interval [{r['ci_low_corrected']:+.0f}, {r['ci_high_corrected']:+.0f}]: "
-            + RETURN_WORDS[r["verdict"]].format(baseline=r["baseline"], n=r["n_seeds"])
+            + RETURN_WORDS[_word(r)].format(baseline=r["baseline"], n=r["n_seeds"])
             + "."
             for _, r in return_cmp.iterrows()
         )
@@ -1441,8 +1452,15 @@ display(
 
 # %% tags=["hide-input"]
 fig, ax = plt.subplots(figsize=(6, 3.6), layout="constrained")
+_colours = method_colors(returns_runs["method"].unique())  # the book's one colour per method
 for method, runs_m in returns_runs.groupby("method"):
-    ax.scatter(runs_m["pred_normalised_test_mean"], runs_m["test_return"], label=method, s=25)
+    ax.scatter(
+        runs_m["pred_normalised_test_mean"],
+        runs_m["test_return"],
+        label=method,
+        s=25,
+        color=_colours[method],
+    )
 ax.set(
     xlabel="test prediction error (normalised; lower is better)",
     ylabel="test return (higher is better)",
@@ -1621,7 +1639,7 @@ display(
                 "; ".join(f"{m}: {len(seeds)} seeds" for m, seeds in _per_method.items()) + ".",
                 *(
                     f"- RIA − {r['baseline']}: "
-                    + RETURN_WORDS[r["verdict"]].format(baseline=r["baseline"], n=r["n_seeds"])
+                    + RETURN_WORDS[_word(r)].format(baseline=r["baseline"], n=r["n_seeds"])
                     + "."
                     for _, r in return_cmp.iterrows()
                 ),

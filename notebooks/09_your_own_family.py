@@ -378,9 +378,10 @@ assert steps == cfg.gradient_steps(spec.episode_length), steps
 #
 # Finally the agent: `evaluate_returns` plans with CEM/MPC through the trained model and the
 # family's `reward_fn`, in test settings the model never saw, with no adaptation (the context
-# comes from the episode's own history). Planning is the expensive part, so we use a lighter
-# planner than the preset's (a shorter horizon, fewer candidates and CEM iterations; the
-# particles stay a multiple of the ensemble size, as the TS-inf propagation of PETS,
+# comes from the episode's own history). Planning is the expensive part, so we cap the
+# preset's planner (a horizon of at most 10, at most 32 candidates, 8 elites and 2 CEM
+# iterations, printed below; a preset already within a cap keeps its value; the particles stay
+# a multiple of the ensemble size, as the TS-inf propagation of PETS,
 # {cite:p}`chua2018deep`, requires), one episode in one test setting per group. A reference point
 # costs nothing: the return of doing nothing ($a = 0$) in the same settings.
 
@@ -397,6 +398,17 @@ eval_cfg = cfg.replace(
     planner=light, eval_settings=len(spec.test_groups), eval_episodes_per_setting=1
 )
 start = time.perf_counter()
+print(
+    "planner here:",
+    eval_cfg.planner.horizon,
+    "steps,",
+    eval_cfg.planner.cem.population,
+    "candidates,",
+    eval_cfg.planner.cem.elites,
+    "elites,",
+    eval_cfg.planner.cem.iterations,
+    "CEM iterations",
+)
 summary, trajectories = evaluate_returns(result.model, eval_cfg, seed=10_000)
 print(f"planned {summary['episodes']} test episodes in {time.perf_counter() - start:.0f} s")
 

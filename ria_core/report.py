@@ -22,13 +22,13 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Literal, NamedTuple
 
-import matplotlib
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from ria_core import paper
+from ria_core.analysis.plots import method_colors
 from ria_core.files import atomic_write
 from ria_core.methods import METHODS
 from ria_core.results import (
@@ -429,14 +429,14 @@ def _unpaired(digests: pd.DataFrame | None, env: str, pair: Pair, seeds) -> tupl
 
 def _curves_figure(curves: pd.DataFrame, env: str) -> Figure:
     methods = _method_order(curves["method"].unique())
-    cmap = matplotlib.colormaps["tab10" if len(methods) <= 10 else "tab20"]
+    colours = method_colors(methods)  # the book's one colour per method
     # A bare Figure, not pyplot: the CLI needs no display, and a notebook shows it once.
     fig = Figure(figsize=(11, 4), layout="constrained")
     ari_ax, err_ax = fig.subplots(1, 2)
     handles = {}
-    for i, method in enumerate(methods):
+    for method in methods:
         runs = curves[curves["method"] == method]
-        colour = cmap(i % cmap.N)
+        colour = colours[method]
         for ax, column in ((ari_ax, "ari_train"), (err_ax, "pred_error_test")):
             if column not in runs:
                 continue
@@ -829,16 +829,16 @@ def _curve_points_text(curves: pd.DataFrame) -> str:
 
 def _return_curves_figure(curves: pd.DataFrame, env: str) -> Figure:
     methods = _method_order(curves["method"].unique())
-    cmap = matplotlib.colormaps["tab10" if len(methods) <= 10 else "tab20"]
+    colours = method_colors(methods)  # the book's one colour per method
     fig = Figure(figsize=(7.5, 4), layout="constrained")
     ax = fig.subplots()
-    for i, method in enumerate(methods):
+    for method in methods:
         stats = (
             curves[curves["method"] == method]
             .groupby("iteration")["test_return"]
             .agg(["mean", "min", "max"])
         )
-        colour = cmap(i % cmap.N)
+        colour = colours[method]
         ax.plot(stats.index, stats["mean"], color=colour, marker="o", ms=3, label=method)
         ax.fill_between(
             stats.index, stats["min"], stats["max"], color=colour, alpha=0.2, linewidth=0
