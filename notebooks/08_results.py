@@ -1438,6 +1438,22 @@ display(
     )
 )
 
+# %% tags=["remove-cell"]
+_pets = return_cmp.set_index("baseline").loc["pets"]
+paper_gap = paper.TEST_RETURNS["pendulum"]["RIA"] - paper.TEST_RETURNS["pendulum"]["PETS"]
+assert _pets["n_seeds"] == 3 and _pets["verdict"] == "undecided", _pets  # "3 seeds of each"
+assert abs(_pets["mean_diff"]) < 10, _pets  # "the same on average (+4 per seed)"
+assert 300 < _pets["ci_high_corrected"] < 330 < paper_gap, (_pets, paper_gap)  # "below 330"
+assert -330 < _pets["ci_low_corrected"] < -300, _pets  # "about ±320"
+
+# %% [markdown]
+# **RIA against PETS, so far (3 seeds of each):** after 5 iterations the two earn the same on
+# average (RIA about 4 ahead per seed), and the interval, about ±320, is wide. It does exclude
+# a lead as large as the paper's (515.5, after 20 iterations): at this protocol RIA's lead
+# over PETS, if it has one, is below about 330 at 95%. The pilot's one seed (chapter 6:
+# RIA ahead of PETS by 290 after 8 iterations, in every test setting) would fit a gap that
+# opens with more data; this table, stopped at 5 iterations, cannot test that.
+
 # %% [markdown]
 # What these verdicts can say: which method plans best on unseen dynamics after 5 iterations
 # of Algorithm 1 (5 random-action and 20 MPC episodes), one episode per test setting; not
