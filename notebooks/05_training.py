@@ -484,7 +484,8 @@ assert int(shared.sum()) <= 0.05 * int(different_traj.sum()), int(shared.sum())
 # The left matrix is block-diagonal: each block is one trajectory's samples, the positives of
 # eq. 2. The right one marks pairs from the same physical setting. With many train settings
 # and few trajectories per batch, few pairs of trajectories share a setting (a batch often
-# holds one such pair; chapter 3 counts how often), so the two matrices are nearly the same;
+# holds one or two such pairs; chapter 3 counts how many batches hold any), so the two
+# matrices are nearly the same;
 # that is why, on the pendulum, most pairs that RIA must judge by their causal effect really
 # do come from different settings.
 #
