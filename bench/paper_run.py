@@ -42,10 +42,9 @@ from ria_core.config import DEVICES
 from ria_core.data import TransitionDataset
 from ria_core.envs import get_family
 from ria_core.evaluation import pick_settings
-from ria_core.factory import resolve_device
+from ria_core.factory import action_bounds, build_model, make_agent, resolve_device
 from ria_core.methods import METHODS
 from ria_core.rollout import RandomPolicy, collect
-from ria_core.training import action_bounds, build_model, make_agent
 
 
 def plan_step_seconds(config: Config, n_envs: int, steps: int, split: str, warmup: bool) -> float:

@@ -20,9 +20,9 @@ from torch.profiler import profile
 
 from ria_core import Config
 from ria_core.data import TransitionDataset
+from ria_core.factory import action_bounds, build_model, make_agent
 from ria_core.methods import METHODS
 from ria_core.rollout import RandomPolicy, collect
-from ria_core.training import action_bounds, build_model, make_agent
 
 
 def profile_steps(method_name: str, steps: int) -> profile:

@@ -22,9 +22,8 @@ from pathlib import Path
 
 import torch
 
-from ria_core.analysis.report import analyse_run
 from ria_core.config import Config
-from ria_core.runs import code_version, evaluate_run
+from ria_core.runs import analyse_run, code_version, evaluate_run
 from ria_core.training import train
 from ria_core.verify import processor
 

@@ -70,6 +70,7 @@ from ria_core import (
     plot_state_effect,
     plot_subsample_errors,
     read_config,
+    run_dir_for,
     similarity_weights,
     solutions_enabled,
 )
@@ -497,9 +498,7 @@ for folder in ("study_m1", "study"):
             **{
                 "stored runs": f"results/{folder}",
                 "M (future transitions)": [
-                    read_config(
-                        STORED / folder / "pendulum" / "ria" / f"seed{seed}" / "config.json"
-                    ).future_length
+                    read_config(run_dir_for(STORED / folder, "pendulum", "ria", seed)).future_length
                     for seed in runs["seed"]
                 ],
                 "gradient steps": [int(steps["pendulum", "ria", seed]) for seed in runs["seed"]],

@@ -71,6 +71,9 @@ from ria_core import (
     plot_planner_budget,
     plot_return_curves,
     projected_run_seconds,
+    read_iterations,
+    read_metrics,
+    run_dir_for,
     solutions_enabled,
     summarise_returns,
 )
@@ -722,12 +725,12 @@ ria_ahead = int((pilot_settings["ria"] > pilot_settings["pets"]).sum())
 print(f"ria's return above pets' in {ria_ahead} of the {len(pilot_settings)} test settings")
 pilot_minutes = {}
 for m in ("ria", "pets"):
-    _it = json.loads((PILOT / "pendulum" / m / "seed0" / "iterations.json").read_text())
+    _it = read_iterations(run_dir_for(PILOT, "pendulum", m, 0))
     _parts = {
         part: sum(i.get(f"{part}_seconds") or 0.0 for i in _it)
         for part in ("collect", "train", "return")
     }
-    _metrics = json.loads((PILOT / "pendulum" / m / "seed0" / "metrics.json").read_text())
+    _metrics = read_metrics(run_dir_for(PILOT, "pendulum", m, 0))
     _parts["final"] = _metrics["wall_time"]["evaluate_returns"]
     pilot_minutes[m] = {k: round(v / 60, 1) for k, v in _parts.items()}
 display(pd.DataFrame(pilot_minutes).T.rename(columns={"return": "curve points"}))

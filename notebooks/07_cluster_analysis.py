@@ -572,7 +572,7 @@ assert _pooled < min(_train, _test) - 0.1, (_pooled, _train, _test)
 # writes `analysis.json` (clustering scores on train, test and both, probe R², the ACDE rank
 # correlation, the variance shares and both AUROCs) and the figures `pca.png`, `tsne.png`,
 # `similarity.png` and `pair_scores.png` into the run folder. In Python,
-# `ria_core.analysis.report.analyse_run(load_run("runs/NAME"))` does the same and returns the
+# `ria_core.runs.analyse_run(load_run("runs/NAME"))` does the same and returns the
 # report as a dict.
 #
 # ## Exercises

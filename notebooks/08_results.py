@@ -33,7 +33,6 @@
 
 # %% tags=["hide-input"]
 # %matplotlib inline
-import json
 import textwrap
 from pathlib import Path
 
@@ -42,6 +41,7 @@ import pandas as pd
 from IPython.display import Markdown, display
 
 from ria_core import (
+    CONTEXTS,
     CONVERGED_CHANGE,
     ESTIMATE_POINTS,
     MEASURED,
@@ -77,9 +77,12 @@ from ria_core import (
     plot_forest,
     plot_return_curves,
     prediction_table,
+    read_config,
+    read_iterations,
     rerun_drift,
     return_comparisons,
     returns_table,
+    run_dir_for,
     setting_returns_table,
     solutions_enabled,
     study_clustering_table,
@@ -315,9 +318,7 @@ for _env in set(study["env"]) - {"pendulum"}:
 for _root, _frame in ((STUDY, study), (STUDY_M1, study_m1)):
     assert (_frame["scale"] == "study").all() and _frame["code_version"].notna().all(), _root
     assert _frame["code_version"].nunique() > 1, _root  # "several code versions"
-_m1_cfg = Config.from_dict(
-    json.loads((STUDY_M1 / "pendulum" / "ria" / "seed0" / "config.json").read_text())
-)
+_m1_cfg = read_config(run_dir_for(STUDY_M1, "pendulum", "ria", 0))
 assert _m1_cfg.future_length == 1 and _m1_cfg.gradient_steps(200) == 3000, _m1_cfg
 assert set(study_m1["method"]) == {"ria", "no_intervention"}, set(study_m1["method"])
 
@@ -686,13 +687,12 @@ panels = [
     (STUDY_M1, "no_intervention", "M = 1"),
 ]
 available = [
-    p for p in panels if (p[0] / "pendulum" / p[1] / f"seed{FIGURE_SEED}" / "contexts.npz").exists()
+    p for p in panels if (run_dir_for(p[0], "pendulum", p[1], FIGURE_SEED) / CONTEXTS).exists()
 ]
 fig, axes = plt.subplots(2, 2, figsize=(10, 8.5), layout="constrained", squeeze=False)
 panel_ari = {}
 for ax, (root, method, segment) in zip(axes.flat, available, strict=False):
-    run = root / "pendulum" / method / f"seed{FIGURE_SEED}"
-    c = load_contexts(run / "contexts.npz")
+    c = load_contexts(run_dir_for(root, "pendulum", method, FIGURE_SEED) / CONTEXTS)
     train = ~c.is_test
     frame = study if root == STUDY else study_m1
     pick = (frame["env"] == "pendulum") & (frame["method"] == method)
@@ -1148,8 +1148,7 @@ drift_table["median / std"] = drift_table["median |drift|"] / drift_table["seed-
 
 def _threads(folder, run):
     """The thread count a run's config.json records."""
-    path = Path(folder) / run["env"] / run["method"] / f"seed{run['seed']}" / "config.json"
-    return json.loads(path.read_text())["threads"]
+    return read_config(run_dir_for(folder, run["env"], run["method"], run["seed"])).threads
 
 
 _pairs = _rerun_runs.merge(b_runs, on=["env", "method", "seed"], suffixes=("_rerun", ""))
@@ -1511,7 +1510,7 @@ def _ria0(frame):
 _pilot_log = _ria0(load_losses(PILOT))
 _run_log = _ria0(load_losses(RETURNS)).reset_index(drop=True)
 same_model = _pilot_log.iloc[: len(_run_log)].reset_index(drop=True).equals(_run_log)
-_pilot_rows = json.loads((PILOT / "pendulum" / "ria" / "seed0" / "iterations.json").read_text())
+_pilot_rows = read_iterations(run_dir_for(PILOT, "pendulum", "ria", 0))
 _pilot_it4 = {int(k): v for k, v in _pilot_rows[4]["test_return"]["per_setting"].items()}
 _final = _ria0(load_setting_returns(RETURNS)).set_index("setting")["test_return"]
 twice = pd.DataFrame(

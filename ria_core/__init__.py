@@ -20,8 +20,8 @@ from typing import Any
 from ria_core.config import Config as Config
 from ria_core.config import ModelConfig as ModelConfig
 from ria_core.config import current_scale as current_scale
-from ria_core.training import TrainResult as TrainResult
-from ria_core.training import load_run as load_run
+from ria_core.run_folder import TrainResult as TrainResult
+from ria_core.run_folder import load_run as load_run
 from ria_core.training import train as train
 
 PUBLIC: dict[str, tuple[str, str]] = {
@@ -141,10 +141,14 @@ PUBLIC: dict[str, tuple[str, str]] = {
     "collect": ("ria_core.rollout", "collect"),
     "RandomPolicy": ("ria_core.rollout", "RandomPolicy"),
     "cached_run": ("ria_core.runs", "cached_run"),
-    "action_bounds": ("ria_core.training", "action_bounds"),
-    "compute_losses": ("ria_core.training", "compute_losses"),
-    "make_agent": ("ria_core.training", "make_agent"),
-    "read_config": ("ria_core.training", "read_config"),
+    "action_bounds": ("ria_core.factory", "action_bounds"),
+    "compute_losses": ("ria_core.objective", "compute_losses"),
+    "make_agent": ("ria_core.factory", "make_agent"),
+    "read_config": ("ria_core.run_folder", "read_config"),
+    "read_iterations": ("ria_core.run_folder", "read_iterations"),
+    "read_metrics": ("ria_core.run_folder", "read_metrics"),
+    "run_dir_for": ("ria_core.run_folder", "run_dir_for"),
+    "CONTEXTS": ("ria_core.run_folder", "CONTEXTS"),
 }
 """Name -> (module, attribute) of every lazily exported name."""
 

@@ -216,7 +216,7 @@ def _assignment(text: str) -> tuple[list[str], object]:
 
 
 def _check_device(config: Config) -> None:
-    from ria_core.training import resolve_device
+    from ria_core.factory import resolve_device
 
     try:
         resolve_device(config.device)
@@ -319,7 +319,7 @@ def _print_metrics(metrics: dict) -> None:
 
 
 def _load(run_dir: str, device: str | None = None):
-    from ria_core.training import load_run
+    from ria_core.run_folder import load_run
 
     try:
         return load_run(run_dir, device=device)
@@ -336,7 +336,8 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def _cmd_analyse(args: argparse.Namespace) -> int:
-    from ria_core.analysis.report import FILES, analyse_run
+    from ria_core.run_folder import ANALYSIS_FILES
+    from ria_core.runs import analyse_run
 
     result = _load(args.run_dir, args.device)
     if not result.model.method.uses_context:
@@ -345,7 +346,7 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
     scores = report["clustering"]["both"]
     print(
         f"{result.config.method}: ARI {scores['ari']:.3f}, v-measure {scores['v_measure']:.3f}; "
-        f"wrote {', '.join(FILES)} into {result.run_dir}"
+        f"wrote {', '.join(ANALYSIS_FILES)} into {result.run_dir}"
     )
     return 0
 

@@ -70,7 +70,7 @@ class ModelConfig:
 
     history_len: int = 10
     """k: number of past transitions the context encoder sees (paper: 10)."""
-    history_features: str = "obs_act_delta"
+    history_features: Literal["obs_act_delta", "delta_act"] = "obs_act_delta"
     """What each history row holds: ``obs_act_delta`` = [s, a, s' - s] (the paper's tau holds
     (s, a) pairs), or ``delta_act`` = [s' - s, a] (the authors' released code)."""
     z_dim: int = 10
@@ -83,10 +83,10 @@ class ModelConfig:
     """Width of each hidden layer of f (paper: 200)."""
     n_hidden: int = 4
     """Number of hidden layers of f (paper: 4)."""
-    z_injection: str = "late"
+    z_injection: Literal["late", "input", "none"] = "late"
     """Where z enters f: ``late`` (last hidden layer, released RIA code), ``input`` (CaDM) or
     ``none`` (no context, PETS). Methods may override it."""
-    head: str = "concat"
+    head: Literal["concat", "symmetric"] = "concat"
     """Relational head: ``concat`` (the paper's linear layer on [z_i; z_j]) or ``symmetric``."""
 
 
@@ -107,7 +107,7 @@ class Config:
     """Outer iterations of Algorithm 1 (paper: 20)."""
     episodes_per_iteration: int = 10
     """Episodes collected per iteration, each in a freshly drawn training setting (paper: 10)."""
-    collect: str = "mpc"
+    collect: Literal["mpc", "random"] = "mpc"
     """Collection policy after iteration 0: ``mpc`` (plan with the model, Algorithm 1) or
     ``random`` (uniform actions every iteration; cheaper, for model-only studies)."""
     epochs_per_iteration: int = 50
@@ -208,7 +208,7 @@ class Config:
     heldout_test_episodes: int = 10
     """``balanced`` measurement: held-out episodes per test setting for prediction errors (the
     paper evaluates 10 per setting)."""
-    device: str = "cpu"
+    device: Literal["cpu", "cuda", "auto"] = "cpu"
     """``cpu``, ``cuda`` or ``auto`` (a GPU when present)."""
     threads: int | None = None
     """torch intra-op threads (None: torch's default)."""
@@ -257,15 +257,35 @@ class Config:
             raise ValueError(f"unknown env {self.env!r}; allowed: {', '.join(sorted(families()))}")
         if self.method not in METHODS:
             raise ValueError(f"unknown method {self.method!r}; allowed: {', '.join(METHODS)}")
-        if self.collect not in ("mpc", "random"):
-            raise ValueError(f"collect must be 'mpc' or 'random', got {self.collect!r}")
+        if self.segments_per_trajectory < 1:
+            raise ValueError(
+                f"segments_per_trajectory must be >= 1, got {self.segments_per_trajectory}"
+            )
         if self.batch_size % self.segments_per_trajectory:
             raise ValueError(
                 f"batch_size={self.batch_size} must be a multiple of "
                 f"segments_per_trajectory={self.segments_per_trajectory}"
             )
-        if self.steps_per_epoch is not None and self.steps_per_epoch < 1:
-            raise ValueError(f"steps_per_epoch must be >= 1 or None, got {self.steps_per_epoch}")
+        for name in (
+            "steps_per_epoch",
+            "max_steps_per_epoch",
+            "acde_states",
+            "acde_members",
+            "eval_settings",
+            "threads",
+        ):
+            if getattr(self, name) is not None and getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1 or None, got {getattr(self, name)}")
+        for name in ("eval_episodes_per_setting", "eval_transitions", "open_loop_horizon"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        for name in ("relation_weight", "dist_weight", "tmcl_warmup_iterations"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        if self.lr <= 0:
+            raise ValueError(f"lr must be > 0, got {self.lr}")
+        if self.grad_clip is not None and self.grad_clip <= 0:
+            raise ValueError(f"grad_clip must be > 0 or None, got {self.grad_clip}")
         for name in ("iterations", "episodes_per_iteration", "epochs_per_iteration", "batch_size"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
@@ -292,10 +312,13 @@ class Config:
             )
         if self.beta <= 0:
             raise ValueError(f"beta must be > 0, got {self.beta}")
-        if self.model.history_features not in ("obs_act_delta", "delta_act"):
+        for name in ("history_len", "z_dim", "ensemble_size", "hidden_dim", "n_hidden"):
+            if getattr(self.model, name) < 1:
+                raise ValueError(f"model.{name} must be >= 1, got {getattr(self.model, name)}")
+        if not self.model.encoder_hidden or min(self.model.encoder_hidden) < 1:
             raise ValueError(
-                f"model.history_features must be 'obs_act_delta' or 'delta_act', "
-                f"got {self.model.history_features!r}"
+                "model.encoder_hidden must be one or more widths, each >= 1, got "
+                f"{self.model.encoder_hidden!r}"
             )
         for name in (
             "analysis_grid",
@@ -307,8 +330,6 @@ class Config:
         ):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
-        if self.device not in DEVICES:
-            raise ValueError(f"device must be 'cpu', 'cuda' or 'auto', got {self.device!r}")
 
     # ------------------------------------------------------------------ budget
     def gradient_steps(self, episode_length: int) -> int:

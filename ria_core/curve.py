@@ -57,7 +57,7 @@ class LearningCurve:
 
     def __init__(self, config: Config, uses_context: bool) -> None:
         self.config = config
-        # The seeds of ria_core.runs.evaluate_run and ria_core.analysis.report.analyse_run.
+        # The seeds of ria_core.runs.evaluate_run and ria_core.runs.analyse_run.
         self.test_data = measurement_data(config, "test", seed=config.seed + 20_000)
         self.train_data = measurement_data(config, "train", seed=config.seed + 30_000)
         self.episodes = measurement_episodes(config) if uses_context else None

@@ -56,6 +56,10 @@ def one_line(text: object, limit: int = 300) -> str:
 
 
 # ---------------------------------------------------------------------- atomic writes
+TEMPORARY_SUFFIX = ".tmp"
+"""How the temporary of an atomic write ends: ``.NAME.RANDOM.tmp`` beside ``NAME``."""
+
+
 def _move_into_place(tmp: Path, path: Path) -> None:
     """The last step of every atomic write (a separate function so tests can stretch it)."""
     os.replace(tmp, path)
@@ -77,7 +81,7 @@ def atomic_write(path: str | Path, mode: str = "w", newline: str | None = None) 
         raise ValueError(f"mode must be 'w' or 'wb', got {mode!r}")
     path = Path(path)
     # A name of its own per writer: two processes writing the same file never share a temporary.
-    tmp = path.with_name(f".{path.name}.{secrets.token_hex(4)}.tmp")
+    tmp = path.with_name(f".{path.name}.{secrets.token_hex(4)}{TEMPORARY_SUFFIX}")
     binary = mode == "wb"
     fh = open(  # noqa: SIM115 (closed below, before the rename)
         tmp, "xb" if binary else "x", encoding=None if binary else "utf-8", newline=newline
@@ -92,6 +96,18 @@ def atomic_write(path: str | Path, mode: str = "w", newline: str | None = None) 
         fh.close()
         tmp.unlink(missing_ok=True)
         raise
+
+
+def remove_temporaries(folder: str | Path) -> list[Path]:
+    """Remove the temporaries that writers killed mid-write left in ``folder`` (an
+    :func:`atomic_write` cleans up after itself only when it is not killed); return them.
+
+    Only for a folder whose writers are all stopped, or held off by a lock: a live writer's
+    temporary would be taken from under it."""
+    stray = sorted(Path(folder).glob(f".*{TEMPORARY_SUFFIX}"))
+    for path in stray:
+        path.unlink(missing_ok=True)
+    return stray
 
 
 def write_text_atomic(path: str | Path, text: str) -> None:

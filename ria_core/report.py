@@ -48,6 +48,7 @@ from ria_core.results import (
     t_p_value,
     with_paper,
 )
+from ria_core.run_folder import CURVES_FIGURE, RETURNS_FIGURE
 
 CLUSTER_METRICS: dict[str, str] = {
     "homogeneity": "homogeneity",
@@ -480,7 +481,7 @@ def plot_curves(folder: str | Path, env: str) -> Figure:
 def write_curves(folder: str | Path) -> list[Path]:
     """Save :func:`plot_curves` as ``FOLDER/ENV/curves.png`` for every family in ``folder``
     with a curve; returns the paths written (none when no run has a curve)."""
-    return _write_per_family(folder, load_curves(folder), _curves_figure, "curves.png")
+    return _write_per_family(folder, load_curves(folder), _curves_figure, CURVES_FIGURE)
 
 
 def _write_per_family(
@@ -901,7 +902,7 @@ def write_return_curves(folder: str | Path) -> list[Path]:
     """Save :func:`plot_return_curves` as ``FOLDER/ENV/returns.png`` for every family with a
     return curve; returns the paths written."""
     return _write_per_family(
-        folder, load_return_curves(folder), _return_curves_figure, "returns.png"
+        folder, load_return_curves(folder), _return_curves_figure, RETURNS_FIGURE
     )
 
 

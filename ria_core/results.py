@@ -15,8 +15,7 @@ import pandas as pd
 from scipy import stats
 
 from ria_core import paper
-from ria_core.files import read_json
-from ria_core.run_folder import ANALYSIS, LOSSES, METRICS, RUN_GLOB, run_key
+from ria_core.run_folder import LOSSES, METRICS, RUN_GLOB, metrics_row, read_metrics, run_key
 
 
 def _metrics_files(folder: str | Path) -> list[Path]:
@@ -34,48 +33,7 @@ def load_results(folder: str | Path) -> pd.DataFrame:
     run; :class:`ria_core.files.DamagedRunError` (one line naming the file) when a run's JSON
     is truncated or corrupted.
     """
-    rows = []
-    for metrics_path in _metrics_files(folder):
-        m = read_json(metrics_path)
-        ret = m["test_return"] or {"mean": np.nan, "std": np.nan}
-        row = {
-            "env": m["env"],
-            "method": m["method"],
-            "seed": m["seed"],
-            "scale": m["scale"],
-            "test_return": ret["mean"],
-            "test_return_std": ret["std"],
-            "pred_error_test": m["prediction_error"]["test"],
-            "pred_error_train": m["prediction_error"]["train"],
-            "train_seconds": m.get("wall_time", {}).get("train", np.nan),
-            "code_version": m.get("code_version"),
-            "commit": m.get("provenance", {}).get("commit"),
-            "clean": m.get("provenance", {}).get("clean"),
-            "data_digest": m.get("provenance", {}).get("data_digest"),
-            "collect": m.get("config", {}).get("collect"),
-            "measurement": m.get("config", {}).get("measurement", "legacy"),
-        }
-        for split, detail in (m.get("prediction_error_detail") or {}).items():
-            for space in ("raw", "normalised"):
-                row[f"pred_{space}_{split}_mean"] = detail[space]["mean"]
-                row[f"pred_{space}_{split}_median"] = detail[space]["median"]
-        analysis = metrics_path.parent / ANALYSIS
-        if analysis.exists():
-            a = read_json(analysis)
-            for k, v in a["clustering"]["both"].items():
-                row[f"cluster_{k}"] = v
-            # AUROCs of the similarity w and of the relational head for same- vs
-            # different-environment pairs (None in analysis.json when there is no head).
-            row["w_auroc"] = a.get("w_auroc", np.nan)
-            row["head_auroc"] = np.nan if a.get("head_auroc") is None else a["head_auroc"]
-            for split in ("train", "test"):
-                for k, v in a["clustering"].get(split, {}).items():
-                    row[f"cluster_{split}_{k}"] = v
-            for split, measures in (a.get("measures") or {}).items():
-                for k in ("knn_accuracy", "silhouette", "chance"):
-                    row[f"{k}_{split}"] = measures[k]
-        rows.append(row)
-    return pd.DataFrame(rows)
+    return pd.DataFrame([metrics_row(path.parent) for path in _metrics_files(folder)])
 
 
 def load_curves(folder: str | Path) -> pd.DataFrame:
@@ -88,7 +46,7 @@ def load_curves(folder: str | Path) -> pd.DataFrame:
     """
     rows = []
     for metrics_path in _metrics_files(folder):
-        m = read_json(metrics_path)
+        m = read_metrics(metrics_path.parent)
         for point in m.get("curve") or []:
             rows.append({"env": m["env"], "method": m["method"], "seed": m["seed"], **point})
     return pd.DataFrame(rows)
@@ -355,7 +313,7 @@ def load_setting_errors(folder: str | Path) -> pd.DataFrame:
     transitions). Empty when no run has them."""
     rows = []
     for metrics_path in _metrics_files(folder):
-        m = read_json(metrics_path)
+        m = read_metrics(metrics_path.parent)
         for split, detail in (m.get("prediction_error_detail") or {}).items():
             raw, norm = detail["raw"]["per_setting"], detail["normalised"]["per_setting"]
             for setting in raw:
@@ -380,7 +338,7 @@ def load_return_curves(folder: str | Path) -> pd.DataFrame:
     episodes). Empty when no run has one."""
     rows = []
     for metrics_path in _metrics_files(folder):
-        m = read_json(metrics_path)
+        m = read_metrics(metrics_path.parent)
         for point in m.get("return_curve") or []:
             rows.append({"env": m["env"], "method": m["method"], "seed": m["seed"], **point})
     return pd.DataFrame(rows)
@@ -392,7 +350,7 @@ def load_setting_returns(folder: str | Path) -> pd.DataFrame:
     episodes). Empty when no run evaluated returns."""
     rows = []
     for metrics_path in _metrics_files(folder):
-        m = read_json(metrics_path)
+        m = read_metrics(metrics_path.parent)
         for setting, value in ((m.get("test_return") or {}).get("per_setting") or {}).items():
             rows.append(
                 {

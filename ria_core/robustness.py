@@ -29,7 +29,7 @@ from ria_core.analysis.contexts import load_contexts
 from ria_core.files import read_json, write_json_atomic
 from ria_core.report import MEASURED, paired_comparisons
 from ria_core.results import load_curves, load_estimates, load_results
-from ria_core.run_folder import run_dir_for
+from ria_core.run_folder import CONTEXTS, ROBUSTNESS, run_dir_for
 
 REFIT_SEED = 1_000
 """First K-means random state of the refit reading (the runs' own analysis starts at 0)."""
@@ -41,7 +41,7 @@ def refit_estimates(folder: str | Path, restarts: int = 50, seed: int = REFIT_SE
     final = load_estimates(folder, read_at="final")
     for i, row in final.iterrows():
         path = run_dir_for(Path(folder), row["env"], row["method"], int(row["seed"]))
-        path = path / "contexts.npz"
+        path = path / CONTEXTS
         if not path.exists():
             continue
         contexts = load_contexts(path)
@@ -141,10 +141,6 @@ def _runs_read(folder: str | Path, env: str) -> list[list]:
     return [[m, int(s)] for m, s in zip(runs["method"], runs["seed"], strict=True)]
 
 
-ROBUSTNESS_FILE = "robustness.json"
-"""Where :func:`write_robustness` stores a family's table: ``FOLDER/ENV/robustness.json``."""
-
-
 def write_robustness(
     folder: str | Path, env: str, rerun_folder: str | Path | None = None
 ) -> tuple[pd.DataFrame, Path]:
@@ -158,7 +154,7 @@ def write_robustness(
         "rerun_folder": None if rerun_folder is None else Path(rerun_folder).name,
         "table": json.loads(table.to_json(orient="records")),
     }
-    path = Path(folder) / env / ROBUSTNESS_FILE
+    path = Path(folder) / env / ROBUSTNESS
     write_json_atomic(path, record)
     return table, path
 
@@ -166,7 +162,7 @@ def write_robustness(
 def load_robustness(folder: str | Path, env: str) -> pd.DataFrame:
     """The table :func:`write_robustness` stored for ``env``, after checking that it was made
     from the runs the folder holds now (else ValueError, naming the command that remakes it)."""
-    path = Path(folder) / env / ROBUSTNESS_FILE
+    path = Path(folder) / env / ROBUSTNESS
     if not path.exists():
         raise FileNotFoundError(f"no {path}: run `ria report {folder} --robustness`")
     record = read_json(path)

@@ -11,14 +11,21 @@ A run folder holds
 * ``iterations.json``: the rows of the iterations done so far, rewritten after each one, so
   that a run stopped half-way keeps them (its return curve, say);
 * ``train.json``: the wall time and one row per iteration, when training ends;
-* ``analysis.json``: the scores of the contexts, beside its figures (``ria analyse``);
+* ``analysis.json``: the scores of the contexts (``ria analyse``, :mod:`ria_core.analyse`),
+  written after its other files (:data:`ANALYSIS_FILES`): ``contexts.npz`` and the figures;
 * ``metrics.json``: the evaluation (``ria run``), written last: it marks a run complete.
 
 :func:`ria_core.training.train` writes the first seven through a :class:`RunWriter`; what
 "complete" and "whole" mean is in :mod:`ria_core.runs`. Every file is written whole to a
 temporary name and then moved into place (:mod:`ria_core.files`), so no reader ever sees part
 of one. A folder of runs (``ria sweep``'s output) holds one run folder per
-``ENV/METHOD/seedN`` (:func:`run_dir_for`).
+``ENV/METHOD/seedN`` (:func:`run_dir_for`), and beside them the figures and files of
+``ria report`` in each family's folder (:data:`CURVES_FIGURE`, :data:`RETURNS_FIGURE`,
+:data:`ROBUSTNESS`).
+
+Every file name is spelled here and only here; the readers below (:func:`read_config`,
+:func:`read_iterations`, :func:`read_metrics`, :func:`metrics_row`) are how the rest of the
+library and the notebooks open a run folder.
 """
 
 from __future__ import annotations
@@ -52,6 +59,29 @@ ITERATIONS = "iterations.json"
 TRAIN = "train.json"
 ANALYSIS = "analysis.json"
 METRICS = "metrics.json"
+CONTEXTS = "contexts.npz"
+PCA_FIGURE = "pca.png"
+TSNE_FIGURE = "tsne.png"
+SIMILARITY_FIGURE = "similarity.png"
+PAIR_SCORES_FIGURE = "pair_scores.png"
+
+ANALYSIS_FILES = (
+    ANALYSIS,
+    CONTEXTS,
+    PCA_FIGURE,
+    TSNE_FIGURE,
+    SIMILARITY_FIGURE,
+    PAIR_SCORES_FIGURE,
+)
+"""Everything ``ria analyse`` writes into a run folder (:func:`ria_core.analyse.analyse_run`)."""
+
+CURVES_FIGURE = "curves.png"
+"""``ria report``'s learning curves, one per family folder of a folder of runs."""
+RETURNS_FIGURE = "returns.png"
+"""``ria report``'s return curves, one per family folder of a folder of runs."""
+ROBUSTNESS = "robustness.json"
+"""``ria report --robustness``'s checks (:func:`ria_core.robustness.write_robustness`), one per
+family folder of a folder of runs: ``FOLDER/ENV/robustness.json``."""
 
 LOSS_COLUMNS = ("iteration", "epoch", "steps", *LOSS_TERMS)
 """Columns of ``losses.csv``: the epoch's place, then the mean of each loss term
@@ -161,15 +191,96 @@ def write_csv(path: Path, columns: list[str], rows: list[dict[str, float]]) -> N
 
 # ---------------------------------------------------------------------- reading
 def read_config(path: str | Path) -> Config:
-    """The :class:`Config` stored in a run's ``config.json``.
+    """The :class:`Config` stored in a run's ``config.json`` (``path``: the file, or the run
+    folder that holds it).
 
     :class:`ria_core.files.DamagedRunError` when the file is not whole JSON or not a config.
     """
+    path = Path(path)
+    if path.is_dir():
+        path = path / CONFIG
     data = read_json(path)
     try:
         return Config.from_dict(data)
     except (TypeError, ValueError, AttributeError) as err:
         raise DamagedRunError(path, f"not a run config ({err})") from None
+
+
+def read_iterations(run_dir: str | Path) -> list[dict[str, Any]]:
+    """The rows of the iterations a run has done (``iterations.json``): per iteration its
+    number, the transitions so far, the seconds of collection and training, and where a return
+    curve is planned its ``test_return`` (``mean``, ``std``, ``per_setting``)."""
+    path = Path(run_dir) / ITERATIONS
+    rows = read_json(path)
+    if not isinstance(rows, list):
+        raise DamagedRunError(path, f"not an {ITERATIONS} (no JSON list)")
+    return rows
+
+
+def read_metrics(run_dir: str | Path) -> dict[str, Any]:
+    """A complete run's evaluation (``metrics.json``; keys: :data:`JSON_KEYS`)."""
+    path = Path(run_dir) / METRICS
+    metrics = read_json(path)
+    missing = [k for k in JSON_KEYS[METRICS] if not isinstance(metrics, dict) or k not in metrics]
+    if missing:
+        raise DamagedRunError(path, f"not a whole {METRICS}: no {', '.join(missing)}")
+    return metrics
+
+
+def metrics_row(run_dir: str | Path) -> dict[str, Any]:
+    """One flat row of a complete run: env, method, seed, scale, test return, prediction
+    errors, provenance, and from ``analysis.json`` (when there is one) the clustering scores.
+
+    The columns, which :func:`ria_core.results.load_results` gathers into a table:
+    ``test_return`` and ``test_return_std`` (NaN without returns); ``pred_error_test`` and
+    ``pred_error_train``; ``pred_{raw,normalised}_{test,train}_{mean,median}`` for the balanced
+    measurement; ``cluster_<metric>`` for the pooled train and test settings,
+    ``cluster_train_<metric>`` and ``cluster_test_<metric>`` for each alone; ``w_auroc`` and
+    ``head_auroc`` (NaN without a head); ``knn_accuracy_<split>``, ``silhouette_<split>``,
+    ``chance_<split>``; and ``code_version``, ``commit``, ``clean``, ``data_digest``,
+    ``collect``, ``measurement``.
+    """
+    run_dir = Path(run_dir)
+    m = read_metrics(run_dir)
+    ret = m["test_return"] or {"mean": float("nan"), "std": float("nan")}
+    provenance = m.get("provenance", {})
+    config = m.get("config", {})
+    row = {
+        "env": m["env"],
+        "method": m["method"],
+        "seed": m["seed"],
+        "scale": m["scale"],
+        "test_return": ret["mean"],
+        "test_return_std": ret["std"],
+        "pred_error_test": m["prediction_error"]["test"],
+        "pred_error_train": m["prediction_error"]["train"],
+        "train_seconds": m.get("wall_time", {}).get("train", float("nan")),
+        "code_version": m.get("code_version"),
+        "commit": provenance.get("commit"),
+        "clean": provenance.get("clean"),
+        "data_digest": provenance.get("data_digest"),
+        "collect": config.get("collect"),
+        "measurement": config.get("measurement", "legacy"),
+    }
+    for split, detail in (m.get("prediction_error_detail") or {}).items():
+        for space in ("raw", "normalised"):
+            row[f"pred_{space}_{split}_mean"] = detail[space]["mean"]
+            row[f"pred_{space}_{split}_median"] = detail[space]["median"]
+    if (run_dir / ANALYSIS).exists():
+        a = read_json(run_dir / ANALYSIS)
+        for k, v in a["clustering"]["both"].items():
+            row[f"cluster_{k}"] = v
+        # AUROCs of the similarity w and of the relational head for same- vs
+        # different-environment pairs (None in analysis.json when there is no head).
+        row["w_auroc"] = a.get("w_auroc", float("nan"))
+        row["head_auroc"] = float("nan") if a.get("head_auroc") is None else a["head_auroc"]
+        for split in ("train", "test"):
+            for k, v in a["clustering"].get(split, {}).items():
+                row[f"cluster_{split}_{k}"] = v
+        for split, measures in (a.get("measures") or {}).items():
+            for k in ("knn_accuracy", "silhouette", "chance"):
+                row[f"{k}_{split}"] = measures[k]
+    return row
 
 
 def load_run(run_dir: str | Path, device: str | None = None) -> TrainResult:

@@ -3,7 +3,7 @@
 A *run folder* holds ``config.json``, ``losses.csv``, ``curve.csv`` (when a learning curve is
 recorded), ``model.pt``, ``data.npz``, ``train.json`` (written by
 :func:`ria_core.training.train`), in a sweep ``analysis.json`` and its figures for methods with a
-context (:func:`ria_core.analysis.report.analyse_run`), and ``metrics.json`` (:func:`evaluate_run`).
+context (:func:`analyse_run`), and ``metrics.json`` (:func:`evaluate_run`).
 The format itself (file names, tables, the layout of a folder of runs) is in
 :mod:`ria_core.run_folder`.
 
@@ -44,9 +44,18 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+import matplotlib
+import numpy as np
 import torch
 
-from ria_core.analysis.report import analyse_run
+from ria_core.analysis.contexts import (
+    collect_contexts,
+    encode_contexts,
+    measurement_episodes,
+    save_contexts,
+)
+from ria_core.analysis.plots import plot_embedding, plot_pair_scores, plot_similarity_boxes
+from ria_core.analysis.run_scores import anchor_label, context_report, pair_matrices
 from ria_core.config import Config, cache_dir
 from ria_core.evaluation import (
     ReturnCurve,
@@ -59,16 +68,27 @@ from ria_core.evaluation import (
     returns_seed,
     transition_errors,
 )
-from ria_core.files import DamagedRunError, read_json, write_json_atomic
+from ria_core.files import (
+    DamagedRunError,
+    atomic_write,
+    read_json,
+    remove_temporaries,
+    write_json_atomic,
+)
 from ria_core.methods import get_method
 from ria_core.planning import resolve_precision
 from ria_core.run_folder import (
     ANALYSIS,
     CONFIG,
+    CONTEXTS,
     DATA,
     METRICS,
     MODEL,
+    PAIR_SCORES_FIGURE,
+    PCA_FIGURE,
+    SIMILARITY_FIGURE,
     TRAIN,
+    TSNE_FIGURE,
     TrainResult,
     check_run_files,
     load_run,
@@ -269,8 +289,12 @@ def finish_trained(run_dir: Path, analyse: bool = False, progress: bool = True) 
 
     A sweep stopped after a run's training but before its ``metrics.json`` thus loses only the
     evaluation, not hours of training; the metrics are those :func:`run` would have written,
-    since :func:`run` evaluates the same weights (``model.pt`` holds them exactly).
+    since :func:`run` evaluates the same weights (``model.pt`` holds them exactly). A kill
+    mid-write (of ``metrics.json``, say) left a temporary, which a retrained run would have lost
+    with its folder; it is removed first. The caller holds :func:`run_lock`, so no live writer
+    owns it.
     """
+    remove_temporaries(run_dir)
     result = load_run(run_dir)
     if result.config.threads is not None:
         torch.set_num_threads(result.config.threads)  # as train() had, for the same float sums
@@ -296,6 +320,79 @@ def trained_not_evaluated(run_dir: Path, config: Config) -> bool:
         and _whole(run_dir, (CONFIG, TRAIN, MODEL, DATA))
         and stored_config_matches(run_dir / CONFIG, config)
     )
+
+
+def analyse_run(
+    result, out_dir: str | Path | None = None, episodes_per_setting: int = 2, seed: int = 0
+) -> dict[str, Any]:
+    """``ria analyse``: collect contexts, score them (:func:`ria_core.analysis.context_report`)
+    and write :data:`~ria_core.run_folder.ANALYSIS_FILES` into ``out_dir`` (default: the run
+    folder), ``analysis.json`` last, so that a folder with an ``analysis.json`` has them all."""
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    out_dir = Path(out_dir if out_dir is not None else result.run_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    if result.config.measurement == "balanced":
+        # The episodes of the learning curve's probes: its last point equals these scores.
+        contexts = encode_contexts(
+            result.model,
+            result.config.env,
+            measurement_episodes(result.config),
+            result.config.analysis_contexts,
+        )
+    else:
+        contexts = collect_contexts(
+            result, "both", episodes_per_setting=episodes_per_setting, seed=seed
+        )
+    Z, labels, _ = contexts
+    pairs = pair_matrices(result, Z, seed)
+    report = context_report(result, contexts, seed=seed, pairs=pairs)
+    report["method"] = result.config.method
+    report["env"] = result.config.env
+
+    def save(fig, name: str) -> None:
+        with atomic_write(out_dir / name, "wb") as fh:
+            fig.savefig(fh, format="png", dpi=110, bbox_inches="tight")
+        plt.close(fig)
+
+    # The contexts themselves (small: a few hundred rows of z_hat), so that figures and new
+    # analyses of a stored run need no checkpoint.
+    with atomic_write(out_dir / CONTEXTS, "wb") as fh:
+        save_contexts(contexts, fh)
+    for method, name in (("pca", PCA_FIGURE), ("tsne", TSNE_FIGURE)):
+        fig = plot_embedding(
+            Z,
+            labels,
+            method=method,
+            is_test=contexts.is_test,
+            label_names=contexts.names,
+            seed=seed,
+            title=f"{result.config.method}: {method.upper()} of z_hat",
+        )
+        save(fig, name)
+    anchor = anchor_label(contexts)
+    _, w, scores = pairs
+    first = int(np.flatnonzero(labels == anchor)[0])
+    keep = np.arange(len(Z)) != first
+    fig = plot_similarity_boxes(
+        w[first][keep],
+        labels[keep],
+        anchor,
+        label_names=contexts.names,
+        title=f"{result.config.method}: similarity w to an anchor ({contexts.names[anchor]})",
+    )
+    save(fig, SIMILARITY_FIGURE)
+    same_env = labels[:, None] == labels[None, :]
+    fig = plot_pair_scores(
+        w if scores is None else scores,
+        same_env,
+        score_name="similarity w" if scores is None else "relational head score",
+        title=f"{result.config.method}: pair scores",
+    )
+    save(fig, PAIR_SCORES_FIGURE)
+    write_json_atomic(out_dir / ANALYSIS, report, default=float)  # last: see above
+    return report
 
 
 def analyse_folder(run_dir: Path) -> None:

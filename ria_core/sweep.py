@@ -39,7 +39,7 @@ from joblib import Parallel, delayed
 
 from ria_core.config import Config
 from ria_core.methods import get_method
-from ria_core.run_folder import run_dir_for
+from ria_core.run_folder import CONFIG, run_dir_for
 from ria_core.runs import (
     analyse_folder,
     code_digest,
@@ -127,10 +127,6 @@ def _one(config: Config, run_dir: Path, threads: int | None, analyse: bool, wait
             config = config.replace(threads=threads)
         if trained_not_evaluated(run_dir, config):
             # Stopped between the end of training and metrics.json: evaluate, do not retrain.
-            # A kill mid-write (of metrics.json, say) left a temporary, which a retrained run
-            # would lose with its folder; here it goes by hand (we hold the folder's lock).
-            for stray in run_dir.glob(".*.tmp"):
-                stray.unlink(missing_ok=True)
             finish_trained(run_dir, analyse=needs_analysis, progress=False)
             return "evaluated"
         run(config, run_dir, force=True, progress=False, analyse=needs_analysis)
@@ -189,7 +185,7 @@ def sweep(
                     row["damaged"] = str(damage)
                 elif (
                     is_complete(run_dir)
-                    and not stored_config_matches(run_dir / "config.json", config)
+                    and not stored_config_matches(run_dir / CONFIG, config)
                     and not force
                 ):
                     raise FileExistsError(

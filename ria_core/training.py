@@ -29,17 +29,12 @@ from ria_core.config import Config
 from ria_core.curve import LearningCurve, curve_epochs
 from ria_core.data import SegmentSampler, TransitionDataset
 from ria_core.envs import get_family
-
-# `X as X`: re-exported for the notebooks and scripts that import them from here.
-from ria_core.factory import action_bounds as action_bounds
 from ria_core.factory import build_model, make_agent, resolve_device
 from ria_core.methods import get_method
 from ria_core.model import ContextualDynamics
 from ria_core.objective import LOSS_TERMS, compute_losses
 from ria_core.rollout import RandomPolicy, collect
 from ria_core.run_folder import RunWriter, TrainResult
-from ria_core.run_folder import load_run as load_run
-from ria_core.run_folder import read_config as read_config
 
 
 def use_tf32(device: torch.device) -> bool:

@@ -29,14 +29,14 @@ NOT_COMPARED = ("wall_time", "code_version", "config", "provenance.commit", "pro
 """Leaves of ``metrics.json`` that say how and where a run ran, not what it found."""
 
 HEADLINE = (
-    "metrics.json:prediction_error.test",
-    "metrics.json:prediction_error.train",
-    "analysis.json:measures.train.knn_accuracy",
-    "analysis.json:measures.test.knn_accuracy",
-    "analysis.json:clustering.train.ari",
-    "analysis.json:clustering.test.ari",
-    "analysis.json:clustering.both.ari",
-    "analysis.json:w_auroc",
+    f"{METRICS}:prediction_error.test",
+    f"{METRICS}:prediction_error.train",
+    f"{ANALYSIS}:measures.train.knn_accuracy",
+    f"{ANALYSIS}:measures.test.knn_accuracy",
+    f"{ANALYSIS}:clustering.train.ari",
+    f"{ANALYSIS}:clustering.test.ari",
+    f"{ANALYSIS}:clustering.both.ari",
+    f"{ANALYSIS}:w_auroc",
 )
 """The figures printed for every verified run (all others are counted)."""
 

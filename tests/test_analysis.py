@@ -284,7 +284,7 @@ def test_analysis_of_a_family_with_a_zero_parameter(tmp_path):
     # cripple_halfcheetah's parameter is a joint index, 0 included: `ria analyse` (run by every
     # sweep) crashed on it once, in the ACDE-vs-parameter rank correlation's log distances.
     from ria_core import Config, train
-    from ria_core.analysis.report import analyse_run
+    from ria_core.runs import analyse_run
 
     cfg = Config.for_scale(
         "smoke", env="cripple_halfcheetah", iterations=1, episodes_per_iteration=2

@@ -1,7 +1,10 @@
 """Bad input on the ``ria`` command line: one line on stderr naming the value, no traceback,
 and no work started (no run folder written)."""
 
+import argparse
+import dataclasses
 import sys
+import typing
 
 import pytest
 import torch
@@ -150,7 +153,10 @@ SET_CASES = [
     ("model=3", "model must be a ModelConfig or a dict of its fields"),
     ("planner.precision=fp8", "planner.precision must be one of 'float32', 'bfloat16', 'auto'"),
     ('model.encoder_hidden=[64,"x"]', "model.encoder_hidden must be a list of whole numbers"),
-    ("device=tpu", "device must be 'cpu', 'cuda' or 'auto', got 'tpu'"),
+    ("device=tpu", "device must be one of 'cpu', 'cuda', 'auto', got 'tpu'"),
+    ("collect=greedy", "collect must be one of 'mpc', 'random', got 'greedy'"),
+    ("model.z_dim=0", "model.z_dim must be >= 1, got 0"),
+    ("model.encoder_hidden=[]", "model.encoder_hidden must be one or more widths, each >= 1"),
 ]
 
 
@@ -285,6 +291,12 @@ def test_a_cluster_without_the_extra_names_the_extra(tmp_path, capsys, monkeypat
         (["--model.encoder-hidden", "64,x"], "model.encoder_hidden must be a list of whole"),
         (["--planner.propagation", "x"], "planner.propagation must be one of 'ts_inf', 'mean'"),
         (["--planner.cem.iterations", "1.5"], "planner.cem.iterations must be a whole number"),
+        (["--model.head", "bilinear"], "model.head must be one of 'concat', 'symmetric'"),
+        (
+            ["--model.history-features", "raw"],
+            "model.history_features must be one of 'obs_act_delta', 'delta_act', got 'raw'",
+        ),
+        (["--collect", "greedy"], "collect must be one of 'mpc', 'random', got 'greedy'"),
     ],
 )
 def test_a_config_option_of_the_wrong_kind_is_named(tmp_path, capsys, args, message):
@@ -299,10 +311,7 @@ def test_a_config_option_of_the_wrong_kind_is_named(tmp_path, capsys, args, mess
     ("args", "message"),
     [
         (["--beta", "-1"], "beta must be > 0, got -1"),
-        (
-            ["--model.history-features", "raw"],
-            "model.history_features must be 'obs_act_delta' or 'delta_act', got 'raw'",
-        ),
+        (["--model.z-dim", "0"], "model.z_dim must be >= 1, got 0"),
         (["--planner.cem.elites", "500"], "CEMConfig.elites must be in [1, population=16]"),
         (["--batch-size", "30"], "batch_size=30 must be a multiple of segments_per_trajectory=8"),
     ],
@@ -317,6 +326,60 @@ def test_a_config_option_the_config_refuses_is_one_line(tmp_path, capsys, args, 
 def test_a_sweep_option_the_config_refuses_is_named_without_set(tmp_path, capsys):
     out = tmp_path / "out"
     argv = ["sweep", *SMOKE[:2], "--methods", "pets", "--seeds", "0", "--out", str(out)]
-    status, line = _refused([*argv, "--model.history-features", "raw"], capsys)
-    assert status == 1 and line.startswith("error: model.history_features must be")
+    status, line = _refused([*argv, "--model.z-dim", "0"], capsys)
+    assert status == 1 and line.startswith("error: model.z_dim must be >= 1, got 0")
     assert not out.exists()
+
+
+def _config_paths(cls: type, prefix: str = "") -> set[str]:
+    """The dotted paths of every leaf field of the dataclass ``cls`` (``model.z_dim``, ...)."""
+    out = set()
+    for f in dataclasses.fields(cls):
+        hint = typing.get_type_hints(cls)[f.name]
+        if dataclasses.is_dataclass(hint):
+            out |= _config_paths(hint, prefix + f.name + ".")
+        else:
+            out.add(prefix + f.name)
+    return out
+
+
+def _config_options() -> list[str]:
+    """Every option of `ria train` made from a Config field that takes a value."""
+    from ria_core.config import Config
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    paths = _config_paths(Config)
+    return [
+        a.option_strings[0]
+        for a in sub.choices["train"]._actions
+        if a.option_strings and a.nargs != 0 and a.dest in paths and a.dest != "scale"
+    ]
+
+
+@pytest.mark.parametrize("value", ["garbage", "-5", "0", "1e999", "[]"])
+def test_every_config_option_refuses_a_bad_value_in_one_line(tmp_path, capsys, monkeypatch, value):
+    """Each option of `ria train` built from a Config field, fed a value: either one line on
+    stderr and no traceback (the value is refused), or training is reached with a config that
+    passed validation (the value is allowed). Never an exception from deeper down."""
+    import ria_core.training
+
+    class Reached(Exception):
+        pass
+
+    def reached(*args, **kwargs):
+        raise Reached
+
+    monkeypatch.setattr(ria_core.training, "train", reached)
+    options = _config_options()
+    assert "--model.z-dim" in options and "--planner.cem.population" in options, options
+    refused = 0
+    for option in options:
+        argv = ["train", *SMOKE, "--out", str(tmp_path / "run"), option, value]
+        try:
+            status, line = _refused(argv, capsys)
+        except Reached:
+            continue  # allowed: the config validated and training would start
+        assert status in (1, 2) and "error" in line, (option, value, line)
+        refused += 1
+    if value == "garbage":
+        assert refused == len(options)  # no field takes an arbitrary word

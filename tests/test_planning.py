@@ -342,7 +342,7 @@ def test_mpc_with_true_model_swings_the_pendulum_up(seed):
 
 def _paper_sized_pendulum_agent(precision: str) -> MPCAgent:
     from ria_core import Config
-    from ria_core.training import build_model, make_agent
+    from ria_core.factory import build_model, make_agent
 
     torch.manual_seed(0)
     cfg = Config.for_scale("paper", env="pendulum", method="ria")

@@ -4,10 +4,10 @@ import json
 
 import pytest
 
-from ria_core.analysis.report import FILES
 from ria_core.cli import main
 from ria_core.config import Config
 from ria_core.methods import METHODS
+from ria_core.run_folder import ANALYSIS_FILES
 from ria_core.sweep import run_dir_for
 
 # make unit (pytest -n, --dist loadgroup): the module's tests share one worker, so the smoke run
@@ -51,7 +51,7 @@ def test_run_refuses_to_overwrite(smoke_run):
 
 def test_analyse_writes_every_file(smoke_run):
     assert main(["analyse", str(smoke_run)]) == 0
-    for name in FILES:
+    for name in ANALYSIS_FILES:
         assert (smoke_run / name).stat().st_size > 0, name
     report = json.loads((smoke_run / "analysis.json").read_text())
     assert set(report["clustering"]["both"]) == {

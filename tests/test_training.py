@@ -8,7 +8,7 @@ import torch
 
 from ria_core import Config, load_run, train
 from ria_core.methods import METHODS
-from ria_core.training import compute_losses
+from ria_core.objective import compute_losses
 
 
 def _cfg(method, **kw):

@@ -22,11 +22,12 @@ from tiny_sweep import METHODS, SWEEP, TINY
 from ria_core.cli import main
 from ria_core.config import Config
 from ria_core.data import TransitionDataset
+from ria_core.factory import build_model
 from ria_core.files import REMEDY, DamagedRunError
 from ria_core.model import ContextualDynamics
+from ria_core.run_folder import load_run
 from ria_core.runs import find_damage, is_complete, run_lock
 from ria_core.sweep import run_dir_for
-from ria_core.training import build_model, load_run
 
 ROOT = Path(__file__).resolve().parents[1]
 CHILD = ROOT / "tests" / "sweep_child.py"

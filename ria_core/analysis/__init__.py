@@ -43,7 +43,7 @@ from .probes import (
     probe_r2,
     variance_decomposition,
 )
-from .report import anchor_label, context_distances, head_scores
+from .run_scores import anchor_label, context_distances, head_scores
 
 __all__ = [
     "Contexts",

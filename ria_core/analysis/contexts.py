@@ -203,7 +203,7 @@ def collect_contexts(
     :func:`analysis_episodes` then :func:`encode_contexts`; the arguments are theirs.
 
     Args:
-        result: a :class:`ria_core.training.TrainResult` (its model and config are used).
+        result: a :class:`ria_core.run_folder.TrainResult` (its model and config are used).
     """
     if not result.model.method.uses_context:
         raise ValueError(

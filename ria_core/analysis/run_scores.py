@@ -1,25 +1,14 @@
-"""One-call analysis of a trained run: ``ria analyse runs/NAME`` writes scores and figures.
-
-Files written into the run folder (or ``out_dir``):
-
-* ``analysis.json``: clustering scores (train settings, test settings, both), probe R² per true
-  parameter, the rank correlation between ACDE and parameter distances, the variance
-  decomposition of z_hat, and the AUROC of the similarity w and of the relational head for
-  telling same-environment pairs from different ones;
-* ``pca.png``, ``tsne.png``: 2-D embeddings of z_hat coloured by environment;
-* ``similarity.png``: the paper's appendix box plot (w between an anchor and every setting);
-* ``pair_scores.png``: the relational head's score on same- vs different-environment pairs.
-
-Each file is written atomically (:mod:`ria_core.files`), and ``analysis.json`` last, after the
-figures: a run folder with an ``analysis.json`` has every file of the analysis.
+"""The scores of one run's contexts: how well they cluster by setting (the primary measure and
+the paper's five metrics), what the linear probes recover, the ACDE distances and similarity
+weights w between them, and how well w and the relational head tell same-environment pairs from
+different ones. :func:`context_report` gathers them all; :func:`ria_core.runs.analyse_run`
+writes them, with the figures, into a run folder (``ria analyse``).
 """
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
-import matplotlib
 import numpy as np
 import torch
 
@@ -27,30 +16,14 @@ from ria_core import paper
 from ria_core.analysis.clustering import cluster_scores, context_measures
 from ria_core.analysis.contexts import (
     Contexts,
-    collect_contexts,
-    encode_contexts,
-    measurement_episodes,
-    save_contexts,
 )
-from ria_core.analysis.plots import plot_embedding, plot_pair_scores, plot_similarity_boxes
 from ria_core.analysis.probes import (
     distance_rank_correlation,
     pair_auroc,
     probe_r2,
     variance_decomposition,
 )
-from ria_core.files import atomic_write, write_json_atomic
 from ria_core.intervention import acde_matrix, similarity_weights
-
-FILES = (
-    "analysis.json",
-    "contexts.npz",
-    "pca.png",
-    "tsne.png",
-    "similarity.png",
-    "pair_scores.png",
-)
-"""Everything :func:`analyse_run` writes."""
 
 
 @torch.no_grad()
@@ -181,74 +154,3 @@ def context_report(
     out["w_auroc"] = pair_auroc(w, same_env)
     out["head_auroc"] = None if scores is None else pair_auroc(scores, same_env)
     return out
-
-
-def analyse_run(
-    result, out_dir: str | Path | None = None, episodes_per_setting: int = 2, seed: int = 0
-) -> dict[str, Any]:
-    """Collect contexts, score them and write ``FILES`` into ``out_dir`` (default: run folder)."""
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    out_dir = Path(out_dir if out_dir is not None else result.run_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    if result.config.measurement == "balanced":
-        # The episodes of the learning curve's probes: its last point equals these scores.
-        contexts = encode_contexts(
-            result.model,
-            result.config.env,
-            measurement_episodes(result.config),
-            result.config.analysis_contexts,
-        )
-    else:
-        contexts = collect_contexts(
-            result, "both", episodes_per_setting=episodes_per_setting, seed=seed
-        )
-    Z, labels, _ = contexts
-    pairs = pair_matrices(result, Z, seed)
-    report = context_report(result, contexts, seed=seed, pairs=pairs)
-    report["method"] = result.config.method
-    report["env"] = result.config.env
-
-    def save(fig, name: str) -> None:
-        with atomic_write(out_dir / name, "wb") as fh:
-            fig.savefig(fh, format="png", dpi=110, bbox_inches="tight")
-        plt.close(fig)
-
-    # The contexts themselves (small: a few hundred rows of z_hat), so that figures and new
-    # analyses of a stored run need no checkpoint.
-    with atomic_write(out_dir / "contexts.npz", "wb") as fh:
-        save_contexts(contexts, fh)
-    for method in ("pca", "tsne"):
-        fig = plot_embedding(
-            Z,
-            labels,
-            method=method,
-            is_test=contexts.is_test,
-            label_names=contexts.names,
-            seed=seed,
-            title=f"{result.config.method}: {method.upper()} of z_hat",
-        )
-        save(fig, f"{method}.png")
-    anchor = anchor_label(contexts)
-    _, w, scores = pairs
-    first = int(np.flatnonzero(labels == anchor)[0])
-    keep = np.arange(len(Z)) != first
-    fig = plot_similarity_boxes(
-        w[first][keep],
-        labels[keep],
-        anchor,
-        label_names=contexts.names,
-        title=f"{result.config.method}: similarity w to an anchor ({contexts.names[anchor]})",
-    )
-    save(fig, "similarity.png")
-    same_env = labels[:, None] == labels[None, :]
-    fig = plot_pair_scores(
-        w if scores is None else scores,
-        same_env,
-        score_name="similarity w" if scores is None else "relational head score",
-        title=f"{result.config.method}: pair scores",
-    )
-    save(fig, "pair_scores.png")
-    write_json_atomic(out_dir / "analysis.json", report, default=float)  # last: see above
-    return report
