@@ -71,7 +71,7 @@ from ria_core import Config, plot_planner_budget
 from ria_core.analysis.contexts import grid_settings
 from ria_core.envs import get_family
 from ria_core.factory import build_model, make_agent
-from ria_core.planning import CEMConfig, CEMOptimizer, MPCAgent, PlannerConfig, TruePendulumModel
+from ria_core.planning import CEMConfig, CEMOptimizer, PlannerConfig, TruePendulumModel, model_agent
 from ria_core.rollout import collect, history_window
 from ria_core.training import train
 from ria_core.verify import processor
@@ -146,7 +146,7 @@ def oracle_run(split: str, ids: list[int], cfg: PlannerConfig, max_steps: int | 
     model = TruePendulumModel(
         [settings[i]["mass"] for i in ids], [settings[i]["length"] for i in ids]
     )
-    agent = MPCAgent(model, spec.reward_fn, low, high, cfg, seed=SEED)
+    agent = model_agent(model, spec.reward_fn, low, high, cfg, seed=SEED)
     wall, cpu = time.perf_counter(), time.thread_time()
     trajs = collect("pendulum", split, len(ids), agent, seed=SEED, env_ids=ids, max_steps=max_steps)
     cpu, wall = time.thread_time() - cpu, time.perf_counter() - wall

@@ -49,9 +49,9 @@ def profile_planning(precision: str) -> profile:
     obs, z = torch.randn(n, 3), torch.randn(n, paper.model.z_dim)
     cand = torch.rand(n, cem.population, paper.planner.horizon, 1) * 4 - 2
     with torch.inference_mode():
-        agent._returns(obs, z, cand)
+        agent.score.returns(obs, z, cand)
         with profile() as prof:
-            agent._returns(obs, z, cand)
+            agent.score.returns(obs, z, cand)
     return prof
 
 

@@ -51,7 +51,6 @@ from ria_core import (
     CEMConfig,
     CEMOptimizer,
     Config,
-    MPCAgent,
     RandomPolicy,
     TruePendulumModel,
     action_bounds,
@@ -66,6 +65,7 @@ from ria_core import (
     load_setting_returns,
     make_agent,
     method_colors,
+    model_agent,
     pick_settings,
     planned_curve_points,
     plot_planner_budget,
@@ -209,9 +209,12 @@ assert toy_cfg == Config.for_scale("paper").planner.cem  # the default is the pa
 # top). With `sample=False` (the default: the means of the Gaussians, as in the reference code) the
 # particles of one member coincide, so the planner computes one per member.
 #
-# `MPCAgent(model, reward_fn, low, high, cfg.planner, seed)` implements this for many
-# environments at once. Any object with `ensemble_size`, `encode(history)` and
-# `predict_next_obs(obs, act, z)` can be planned with; a thin wrapper that counts the calls
+# `MPCAgent` implements this for many environments at once, and sees no model: it is handed a
+# *score function*, which gives the predicted return of every candidate. `ModelScorer(model,
+# reward_fn, cfg.planner)` makes one from a dynamics model, and `model_agent(model, reward_fn,
+# low, high, cfg.planner, seed)` builds both. Any object with `ensemble_size`,
+# `planning_context(history)` (what it holds fixed over the horizon: z for a contextual model)
+# and `predict_next_obs(obs, act, z)` can be planned with; a thin wrapper that counts the calls
 # shows the shape of one planning step.
 
 
@@ -221,11 +224,11 @@ class CountingModel:
 
     def __init__(self, model):
         self.model, self.ensemble_size = model, model.ensemble_size
-        self.encode_calls, self.predict_rows = 0, []
+        self.context_calls, self.predict_rows = 0, []
 
-    def encode(self, history):
-        self.encode_calls += 1
-        return self.model.encode(history)
+    def planning_context(self, history):
+        self.context_calls += 1
+        return self.model.planning_context(history)
 
     def predict_next_obs(self, obs, act, z, sample=False):
         self.predict_rows.append(obs.shape[:-1])
@@ -233,19 +236,19 @@ class CountingModel:
 
 
 counter = CountingModel(TruePendulumModel(mass=1.0, length=1.0))
-agent = MPCAgent(counter, spec.reward_fn, low, high, cfg.planner, seed=0)
+agent = model_agent(counter, spec.reward_fn, low, high, cfg.planner, seed=0)
 n_envs = 3
 obs = np.tile(np.array([[-1.0, 0.0, 0.0]], np.float32), (n_envs, 1))  # hanging down, at rest
 history = np.zeros((n_envs, cfg.model.history_len, 2 * spec.obs_dim + spec.act_dim), np.float32)
 agent.reset(n_envs)
 action = agent.act(obs, history)
 print("actions:", action.ravel().round(3))
-print("encode calls:", counter.encode_calls)
+print("planning_context calls:", counter.context_calls)
 print("predict_next_obs calls:", len(counter.predict_rows), "each on rows", counter.predict_rows[0])
 
 # %% tags=["remove-cell"]
 _plan = cfg.planner
-assert counter.encode_calls == 1
+assert counter.context_calls == 1
 assert len(counter.predict_rows) == _plan.horizon * _plan.cem.iterations
 _rows = counter.ensemble_size * n_envs * _plan.cem.population
 assert {int(np.prod(r)) for r in counter.predict_rows} == {_rows}, counter.predict_rows[0]
@@ -257,7 +260,7 @@ assert (_paper.planner.cem.iterations, _paper.planner.particles) == (5, 20)
 assert (_paper.model.ensemble_size, _paper.model.n_hidden, _paper.model.hidden_dim) == (5, 4, 200)
 
 # %% [markdown]
-# One real step: one `encode`, and $H \times$ (CEM iterations) model steps, each on
+# One real step: one `planning_context`, and $H \times$ (CEM iterations) model steps, each on
 # $E \times n \times n_{\mathrm{cand}}$ rows (members, environments, candidates): every candidate
 # of every environment is rolled out in one batch. The true physics counted here has one
 # "member" ($E = 1$, printed rows $[E, n \cdot n_{\mathrm{cand}}]$); a learned ensemble has one
@@ -301,8 +304,8 @@ if bench_file.exists() and bench["device"] == "cpu":
 # ## A reference: planning with the true physics
 #
 # `TruePendulumModel` is gymnasium's pendulum written in torch. Given one $(m, l)$ per
-# environment, its `encode` returns the true parameters, so the planner gets a perfect model
-# of every test setting. This removes every *model* error and leaves only the *planner's*: a
+# environment, its `planning_context` returns the true parameters, so the planner gets a perfect
+# model of every test setting. This removes every *model* error and leaves only the *planner's*: a
 # short horizon, few candidates, a stochastic search. It is the natural reference for the
 # learned models, though not necessarily a ceiling (see below). We run it on exactly the test
 # episodes that `cached_run` evaluated the learned models on (same settings, same seed, hence
@@ -315,7 +318,7 @@ oracle = TruePendulumModel(
     mass=[test_settings[i]["mass"] for i in env_ids],
     length=[test_settings[i]["length"] for i in env_ids],
 )
-oracle_agent = MPCAgent(oracle, spec.reward_fn, low, high, cfg.planner, seed=EVAL_SEED)
+oracle_agent = model_agent(oracle, spec.reward_fn, low, high, cfg.planner, seed=EVAL_SEED)
 oracle_trajs = collect(cfg.env, "test", len(env_ids), oracle_agent, seed=EVAL_SEED, env_ids=env_ids)
 oracle_returns = summarise_returns(oracle_trajs, spec.test_groups)
 print(
@@ -904,7 +907,7 @@ episodes = {
         cfg.env,
         "test",
         2,
-        MPCAgent(
+        model_agent(
             TruePendulumModel(
                 mass=[test_settings[i]["mass"] for i in pair],
                 length=[test_settings[i]["length"] for i in pair],
@@ -1013,7 +1016,7 @@ if solutions_enabled():
 # %%
 E_2 = cfg.model.ensemble_size
 counter_2 = CountingModel(TruePendulumModel(ensemble_size=E_2))
-agent_2 = MPCAgent(counter_2, spec.reward_fn, low, high, cfg.planner, seed=0)
+agent_2 = model_agent(counter_2, spec.reward_fn, low, high, cfg.planner, seed=0)
 agent_2.reset(2)
 agent_2.act(obs[:2], history[:2])
 counted = sum(int(np.prod(rows)) for rows in counter_2.predict_rows)

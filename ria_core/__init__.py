@@ -100,6 +100,8 @@ PUBLIC: dict[str, tuple[str, str]] = {
     "CEMConfig": ("ria_core.planning", "CEMConfig"),
     "CEMOptimizer": ("ria_core.planning", "CEMOptimizer"),
     "MPCAgent": ("ria_core.planning", "MPCAgent"),
+    "ModelScorer": ("ria_core.planning", "ModelScorer"),
+    "model_agent": ("ria_core.planning", "model_agent"),
     "TruePendulumModel": ("ria_core.planning", "TruePendulumModel"),
     "as_text": ("ria_core.report", "as_text"),
     "Pair": ("ria_core.report", "Pair"),

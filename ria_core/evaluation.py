@@ -32,7 +32,7 @@ from ria_core.data import Trajectory, TransitionDataset
 from ria_core.envs import get_family
 from ria_core.factory import make_agent
 from ria_core.model import ContextualDynamics
-from ria_core.planning.mpc import map_context
+from ria_core.planning.scoring import map_context
 from ria_core.rollout import HELDOUT_SEEDS, RandomPolicy, collect
 
 

@@ -17,6 +17,7 @@ from ria_core.envs import get_family
 from ria_core.methods import MethodSpec, get_method
 from ria_core.model import ContextualDynamics, checkpoint_method, read_checkpoint
 from ria_core.planning.mpc import MPCAgent
+from ria_core.planning.scoring import model_agent
 from ria_core.tmcl import TMCLDynamics
 
 
@@ -71,4 +72,4 @@ def make_agent(model: ContextualDynamics, config: Config, seed: int) -> MPCAgent
     """An MPC agent that plans with ``model`` and the family's known reward."""
     spec = get_family(config.env)
     low, high = spec.action_bounds()
-    return MPCAgent(model, spec.reward_fn, low, high, config.planner, seed=seed)
+    return model_agent(model, spec.reward_fn, low, high, config.planner, seed=seed)

@@ -39,7 +39,7 @@ from ria_core.models import (
     ProbabilisticEnsemble,
     make_relational_head,
 )
-from ria_core.planning.mpc import Context, PlanningModel
+from ria_core.planning.scoring import Context, PlanningModel
 
 
 def history_feature_dim(obs_dim: int, act_dim: int, kind: str) -> int:
@@ -98,7 +98,7 @@ class DynamicsModel(PairwiseMeanModel, PlanningModel, Protocol):
 
     def planning_context(self, history: Tensor) -> Context:
         """What the planner holds fixed over the horizon, from the real history ``[n, k, .]``
-        (the planner calls it instead of ``encode``)."""
+        (:class:`ria_core.planning.PlanningModel`)."""
         ...
 
     def per_member(self, t: Tensor) -> Tensor:

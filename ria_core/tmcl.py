@@ -14,7 +14,7 @@ At test time TMCL *adapts*: at every real step it picks, per episode, the head w
 prediction error on the episode's last few (at most 9) real transitions (:func:`choose_head`).
 Without adaptation (the paper's ``tmcl_no_adapt``) no head is picked: the model predicts with the
 mean over heads (:func:`no_adaptation_heads`). The chosen heads reach the planner beside z, in a
-:class:`~ria_core.planning.PlanningContext`.
+:class:`HeadContext`.
 
 Shapes use E = ensemble size, H = heads, N = rows, S = segments, n = environments (episodes),
 m = recent transitions per episode.
@@ -23,6 +23,7 @@ m = recent transitions per episode.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import torch
 from torch import Tensor
@@ -30,11 +31,12 @@ from torch import Tensor
 from ria_core.model import ContextualDynamics
 from ria_core.models import ProbabilisticEnsemble
 from ria_core.models.multihead import MEAN_HEAD, MultiHeadGaussianEnsemble
-from ria_core.planning.mpc import Context, PlanningContext
+from ria_core.planning.scoring import Context
 
 __all__ = [
     "MAX_ADAPT_TRANSITIONS",
     "MEAN_HEAD",
+    "HeadContext",
     "HeadPredictor",
     "TMCLDynamics",
     "assign_heads",
@@ -47,6 +49,27 @@ __all__ = [
     "select_heads",
     "tmcl_loss",
 ]
+
+
+@dataclass(frozen=True)
+class HeadContext:
+    """What TMCL holds fixed over the planning horizon: z and the head it chose from the
+    episode's recent transitions (a :class:`~ria_core.planning.HeldContext`).
+
+    Every field is a tensor whose leading dims are the rows (``[n, ...]`` per environment from
+    :meth:`TMCLDynamics.planning_context`; ``[E, M, ...]`` once the planner has laid it out per
+    model row).
+    """
+
+    z: Tensor | None
+    """``[n, dz]`` the context z, or None for a context-free model."""
+    head: Tensor
+    """``[n]`` long: the chosen prediction head of each row (-1: the mean over heads)."""
+
+    def map(self, fn: Callable[[Tensor], Tensor]) -> HeadContext:
+        """The same context with ``fn`` applied to each field (to lay out or slice its rows)."""
+        return HeadContext(None if self.z is None else fn(self.z), fn(self.head))
+
 
 MAX_ADAPT_TRANSITIONS = 9
 """TMCL adapts on at most the last 9 real transitions of the current episode."""
@@ -353,7 +376,7 @@ class TMCLDynamics(ContextualDynamics):
     f is a :class:`~ria_core.models.multihead.MultiHeadGaussianEnsemble`; what differs from the
     single-head model is what the heads change: the prediction loss is multiple-choice
     learning over trajectory segments (:func:`tmcl_loss`), the planner holds the chosen head
-    fixed beside z (a :class:`~ria_core.planning.PlanningContext`, from :func:`select_heads`),
+    fixed beside z (a :class:`HeadContext`, from :func:`select_heads`),
     and every other prediction (the ACDE's, the mean function's) is the mean over heads.
     """
 
@@ -405,7 +428,7 @@ class TMCLDynamics(ContextualDynamics):
         mean_all, log_var_all = self.forward_all(obs, act, z)
         return tmcl_loss(mean_all, log_var_all, target, segments, warmup)[0]
 
-    def planning_context(self, history: Tensor) -> PlanningContext:
+    def planning_context(self, history: Tensor) -> HeadContext:
         """z and the head of each episode (:func:`select_heads`: the adapted head, or the mean
         over heads without adaptation)."""
         z = self.encode(history)
@@ -417,7 +440,7 @@ class TMCLDynamics(ContextualDynamics):
             z,
             adapt=self.method.adapt_heads,
         )
-        return PlanningContext(z, heads)
+        return HeadContext(z, heads)
 
     def pairwise_mean(
         self, obs: Tensor, act: Tensor, z: Tensor, members: Tensor | None = None
@@ -438,11 +461,11 @@ class TMCLDynamics(ContextualDynamics):
         self, obs: Tensor, act: Tensor, z: Context, sample: bool = False
     ) -> Tensor:
         """PlanningModel: ``obs [E, M, ds], act [E, M, da]`` and the rows of a
-        :class:`~ria_core.planning.PlanningContext` (z ``[E, M, dz]``, head ``[E, M]``) ->
+        :class:`HeadContext` (z ``[E, M, dz]``, head ``[E, M]``) ->
         ``[E, M, ds]``."""
-        if not isinstance(z, PlanningContext):
+        if not isinstance(z, HeadContext):
             raise TypeError(
-                "TMCLDynamics plans with a PlanningContext (from planning_context), got "
+                "TMCLDynamics plans with a HeadContext (from planning_context), got "
                 f"{type(z).__name__}"
             )
         # The planner lays out the same rows for every member, so member 0's heads are [M].

@@ -14,7 +14,7 @@ import torch
 from gymnasium.envs.classic_control.pendulum import PendulumEnv
 
 from ria_core.envs import get_family, make
-from ria_core.planning import MPCAgent, PlannerConfig, TruePendulumModel
+from ria_core.planning import PlannerConfig, TruePendulumModel, model_agent
 
 SPEC = get_family("pendulum")
 # A training setting inside the box and the test settings at its two far corners: the
@@ -67,7 +67,7 @@ def test_per_environment_oracle_is_each_settings_oracle():
     lays it out per row) predicts what the one-setting oracles predict."""
     params = [p for _, p in SETTINGS]
     oracle = TruePendulumModel([p["mass"] for p in params], [p["length"] for p in params])
-    z = oracle.encode(torch.zeros(len(params), 10, 7))
+    z = oracle.planning_context(torch.zeros(len(params), 10, 7))
     gen = torch.Generator().manual_seed(0)
     theta = torch.rand(len(params), 5, generator=gen) * 6.28
     obs = torch.stack([theta.cos(), theta.sin(), torch.randn(len(params), 5, generator=gen)], -1)
@@ -90,6 +90,6 @@ def test_bfloat16_planning_leaves_the_oracle_unchanged():
     for precision in ("float32", "bfloat16"):
         oracle = TruePendulumModel([p["mass"] for p in params], [p["length"] for p in params])
         cfg = PlannerConfig(horizon=10, particles=1, precision=precision)
-        agent = MPCAgent(oracle, SPEC.reward_fn, low, high, cfg, seed=0)
+        agent = model_agent(oracle, SPEC.reward_fn, low, high, cfg, seed=0)
         actions[precision] = agent.act(obs, history)
     np.testing.assert_array_equal(actions["float32"], actions["bfloat16"])

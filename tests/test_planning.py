@@ -14,7 +14,9 @@ from ria_core.planning import (
     MPCAgent,
     PlannerConfig,
     PlanningModel,
+    Scorer,
     TruePendulumModel,
+    model_agent,
 )
 from ria_core.rollout import collect
 
@@ -165,7 +167,7 @@ class _ScaledModel:
         self.ensemble_size = ensemble_size
         self.calls: list[tuple[int, ...]] = []
 
-    def encode(self, history: torch.Tensor) -> torch.Tensor:
+    def planning_context(self, history: torch.Tensor) -> torch.Tensor:
         return history.sum(dim=(1, 2)).unsqueeze(-1)
 
     def predict_next_obs(self, obs, act, z, sample=False):
@@ -214,14 +216,14 @@ def test_mpc_returns_follow_particles_members_and_z(propagation, sample):
         propagation=propagation,
         sample=sample,
     )
-    agent = MPCAgent(model, _reward_next, np.array([-1.0]), np.array([1.0]), cfg, seed=0)
+    agent = model_agent(model, _reward_next, np.array([-1.0]), np.array([1.0]), cfg, seed=0)
     gen = torch.Generator().manual_seed(0)
     n = 2
     obs = torch.tensor([[0.5], [-0.3]])
     hist = torch.rand(n, 3, 3, generator=gen)
-    z = model.encode(hist)
+    z = model.planning_context(hist)
     cand = torch.rand(n, 5, 4, 1, generator=gen) * 2 - 1
-    got = agent._returns(obs, z, cand)
+    got = agent.score.returns(obs, z, cand)
     want = _expected_returns(
         obs[:, 0].numpy(), z[:, 0].numpy(), cand.numpy(), [1.0, 2.0, 3.0], propagation == "mean"
     )
@@ -235,7 +237,7 @@ def test_mpc_returns_follow_particles_members_and_z(propagation, sample):
 
 def test_mpc_ts_inf_needs_particles_multiple_of_ensemble():
     with pytest.raises(ValueError, match="particles=7 must be a multiple"):
-        MPCAgent(
+        model_agent(
             _ScaledModel(5),
             _reward_next,
             np.array([-1.0]),
@@ -250,7 +252,7 @@ def test_mpc_warm_start_shifts_the_plan():
     cfg = PlannerConfig(
         horizon=5, cem=CEMConfig(population=20, elites=5, iterations=2), particles=2
     )
-    agent = MPCAgent(model, spec.reward_fn, np.array([-2.0]), np.array([2.0]), cfg, seed=0)
+    agent = model_agent(model, spec.reward_fn, np.array([-2.0]), np.array([2.0]), cfg, seed=0)
     agent.reset(3)
     assert torch.equal(agent.plan, torch.zeros(3, 5, 1))
     seen = []
@@ -299,7 +301,7 @@ def test_true_pendulum_matches_family_env_per_setting():
     model = TruePendulumModel([s["mass"] for s in settings], [s["length"] for s in settings])
     envs = [make("pendulum", "test", seed=i, params=s) for i, s in enumerate(settings)]
     obs = np.stack([env.reset()[0] for env in envs])
-    z = model.encode(torch.zeros(3, 10, 7))
+    z = model.planning_context(torch.zeros(3, 10, 7))
     assert z.shape == (3, 2)
     rng = np.random.default_rng(0)
     for _ in range(50):
@@ -326,7 +328,7 @@ def test_mpc_with_true_model_swings_the_pendulum_up(seed):
     cfg = PlannerConfig(
         horizon=20, cem=CEMConfig(population=100, elites=20, iterations=3), particles=1
     )
-    agent = MPCAgent(
+    agent = model_agent(
         TruePendulumModel(), spec.reward_fn, np.array([-2.0]), np.array([2.0]), cfg, seed=seed
     )
     (traj,) = collect("pendulum", "train", 1, agent, seed=seed, env_ids=[env_id])
@@ -359,7 +361,7 @@ def test_bfloat16_planning_keeps_the_candidate_ranking():
     cand = torch.rand(4, 200, 30, 1, generator=gen) * 4 - 2
     with torch.inference_mode():
         ret = {
-            p: _paper_sized_pendulum_agent(p)._returns(obs, z, cand)
+            p: _paper_sized_pendulum_agent(p).score.returns(obs, z, cand)
             for p in ("float32", "bfloat16")
         }
     ref, low = ret["float32"], ret["bfloat16"]
@@ -378,7 +380,7 @@ def test_planning_precision_resolves_and_rejects_bad_values():
 
     assert resolve_precision("auto", torch.device("cpu")) in ("float32", "bfloat16")
     assert resolve_precision("float32", torch.device("cpu")) == "float32"
-    assert _paper_sized_pendulum_agent("bfloat16").precision == "bfloat16"
+    assert _paper_sized_pendulum_agent("bfloat16").score.precision == "bfloat16"
     with pytest.raises(
         ValueError, match="precision must be 'float32', 'bfloat16' or 'auto', got 'half'"
     ):
@@ -392,13 +394,13 @@ def test_planning_in_env_chunks_gives_the_same_returns():
     cand = torch.rand(5, 200, 30, 1, generator=gen) * 4 - 2
     agent = _paper_sized_pendulum_agent("float32")
     with torch.inference_mode():
-        agent.max_rows = None
-        whole = agent._returns(obs, z, cand)
-        agent.max_rows = 400  # two environments per pass: 2 + 2 + 1
-        chunked = agent._returns(obs, z, cand)
+        agent.score.max_rows = None
+        whole = agent.score.returns(obs, z, cand)
+        agent.score.max_rows = 400  # two environments per pass: 2 + 2 + 1
+        chunked = agent.score.returns(obs, z, cand)
     torch.testing.assert_close(chunked, whole, rtol=1e-6, atol=1e-4)
-    assert _paper_sized_pendulum_agent("float32").max_rows == 1024  # "auto" on a CPU
-    assert _paper_sized_pendulum_agent("bfloat16").max_rows is None
+    assert _paper_sized_pendulum_agent("float32").score.max_rows == 1024  # "auto" on a CPU
+    assert _paper_sized_pendulum_agent("bfloat16").score.max_rows is None
     with pytest.raises(ValueError, match="max_rows must be a positive int"):
         PlannerConfig(max_rows=0)
 
@@ -413,3 +415,26 @@ def test_auto_precision_follows_the_cpu(monkeypatch):
     monkeypatch.setattr(torch.cpu, "_is_avx512_bf16_supported", lambda: True)
     assert resolve_precision("auto", cpu) == "bfloat16"
     assert resolve_precision("float32", cpu) == "float32"
+
+
+def test_the_agent_plans_with_any_score_function_and_no_model():
+    """MPCAgent sees only a Scorer: a score that peaks where every action is 0.3 (and asks
+    nothing of a model) is all it needs, and it is asked once per real step."""
+
+    class Target:
+        device = torch.device("cpu")
+        steps = 0
+
+        def __call__(self, obs, history):
+            self.steps += 1
+            return lambda cand: -((cand - 0.3) ** 2).sum(dim=(-2, -1))  # [n, P, H, da] -> [n, P]
+
+    score = Target()
+    assert isinstance(score, Scorer)
+    cfg = PlannerConfig(horizon=4, cem=CEMConfig(population=64, elites=8, iterations=5))
+    agent = MPCAgent(score, np.array([-1.0]), np.array([1.0]), cfg, seed=0)
+    obs, history = np.zeros((2, 3), np.float32), np.zeros((2, 10, 7), np.float32)
+    first = agent.act(obs, history)
+    second = agent.act(obs, history)
+    assert score.steps == 2 and first.shape == (2, 1)
+    np.testing.assert_allclose(second, 0.3, atol=0.05)

@@ -8,7 +8,7 @@ import torch
 
 from ria_core.data import Trajectory
 from ria_core.envs import get_family
-from ria_core.planning import CEMConfig, MPCAgent, PlannerConfig, TruePendulumModel
+from ria_core.planning import CEMConfig, PlannerConfig, TruePendulumModel, model_agent
 from ria_core.rollout import (
     Policy,
     RandomPolicy,
@@ -154,7 +154,7 @@ def test_batched_mpc_with_per_setting_oracle():
         cem=CEMConfig(population=60, elites=10, iterations=2, sampling="clip"),
         particles=1,
     )
-    agent = MPCAgent(model, SPEC.reward_fn, LOW, HIGH, cfg, seed=0)
+    agent = model_agent(model, SPEC.reward_fn, LOW, HIGH, cfg, seed=0)
     trajs = collect("pendulum", "test", 2, agent, seed=0, env_ids=env_ids)
     random = collect(
         "pendulum", "test", 2, RandomPolicy(LOW, HIGH, seed=0), seed=0, env_ids=env_ids

@@ -307,7 +307,8 @@ def tmcl_dynamics(method: str = "tmcl"):
 
 
 def test_tmcl_plans_with_its_chosen_head_in_a_planning_context():
-    from ria_core.planning import PlanningContext, map_context
+    from ria_core.planning import map_context
+    from ria_core.tmcl import HeadContext
 
     model = tmcl_dynamics()
     g = torch.Generator().manual_seed(0)
@@ -315,7 +316,7 @@ def test_tmcl_plans_with_its_chosen_head_in_a_planning_context():
     history[2] = 0.0  # an episode at its first step: nothing to adapt on
     with torch.no_grad():
         context = model.planning_context(history)
-        assert isinstance(context, PlanningContext)
+        assert isinstance(context, HeadContext)
         z = model.encode(history)
         torch.testing.assert_close(context.z, z)
         want = select_heads(model.head_predictor, history, 3, 1, z, adapt=True)
@@ -334,7 +335,7 @@ def test_tmcl_plans_with_its_chosen_head_in_a_planning_context():
             )
             expected = obs[i] + model.out_norm.denormalize(mean[:, 0])
             torch.testing.assert_close(got[:, i], expected)
-        with pytest.raises(TypeError, match="plans with a PlanningContext"):
+        with pytest.raises(TypeError, match="plans with a HeadContext"):
             model.predict_next_obs(model.per_member(obs), model.per_member(act), rows.z)
 
 
@@ -349,7 +350,7 @@ def test_mpc_chunks_a_planning_context_like_z():
     import numpy as np
 
     from ria_core.envs import get_family
-    from ria_core.planning import CEMConfig, MPCAgent, PlannerConfig
+    from ria_core.planning import CEMConfig, PlannerConfig, model_agent
 
     model = tmcl_dynamics()
     spec = get_family("pendulum")
@@ -363,8 +364,8 @@ def test_mpc_chunks_a_planning_context_like_z():
             cfg = PlannerConfig(
                 horizon=3, cem=CEMConfig(population=4, elites=2), particles=2, max_rows=max_rows
             )
-            agent = MPCAgent(model, spec.reward_fn, np.asarray(low), np.asarray(high), cfg)
-            returns[max_rows] = agent._returns(obs, context, cand)
+            agent = model_agent(model, spec.reward_fn, np.asarray(low), np.asarray(high), cfg)
+            returns[max_rows] = agent.score.returns(obs, context, cand)
     torch.testing.assert_close(returns[8], returns[None])
 
 

@@ -52,7 +52,7 @@ class TruePendulumModel:
         self.per_env = mass_t.dim() == 1
         self.mass, self.length = mass_t, length_t
 
-    def encode(self, history: Tensor) -> Tensor | None:
+    def planning_context(self, history: Tensor) -> Tensor | None:
         """``history [n, k, 2ds+da]`` (unused) -> ``z [n, 2]`` = true (mass, length), or None."""
         if not self.per_env:
             return None
