@@ -22,12 +22,12 @@ BOOK_FLAGS := -W -n --keep-going
 # xdist_group (test_runs, test_trust: their module fixtures train runs) stays on one worker.
 TEST_JOBS ?= auto
 # Before Jupyter Book runs, the book's shared models are trained, then its notebooks executed,
-# this many at a time (ria_core.book_runs), into the build's jupyter-cache, which Jupyter Book
+# this many at a time (ria_core.teaching.book_runs), into the build's jupyter-cache, which Jupyter Book
 # reads (execute_notebooks: cache) and make empties before every build.
 BOOK_JOBS ?= 2
 NOTEBOOK_CACHE := book/_build/.jupyter_cache
 SMOKE_CACHE := book/_build/smoke/_build/.jupyter_cache
-# The exercises' solution cells run only with RIA_SOLUTIONS=1 (ria_core.exercises): the
+# The exercises' solution cells run only with RIA_SOLUTIONS=1 (ria_core.teaching.exercises): the
 # notebooks, book-smoke and book targets set it, so CI and the built book check and show them;
 # a reader's Run All leaves the exercises to the reader.
 
@@ -61,7 +61,7 @@ unit: $(STAMP)
 	RIA_SCALE=smoke MPLBACKEND=Agg $(BIN)/pytest tests -q -n $(TEST_JOBS) --dist loadgroup
 
 pairs: $(STAMP)
-	$(BIN)/python -m ria_core.notebook_pairs notebooks
+	$(BIN)/python -m ria_core.teaching.notebook_pairs notebooks
 
 ## make notebooks: every notebook under nbmake at smoke scale, without building the book. Not part
 ## of `make test`, whose smoke book build executes each notebook once already.
@@ -71,7 +71,7 @@ notebooks: $(STAMP)
 ## make book-smoke: the book at smoke scale, its shared models trained first, BOOK_JOBS at a time.
 book-smoke: $(STAMP)
 	rm -rf book/_build/smoke
-	RIA_SCALE=smoke RIA_SOLUTIONS=1 $(BIN)/python -m ria_core.book_runs --jobs $(BOOK_JOBS) \
+	RIA_SCALE=smoke RIA_SOLUTIONS=1 $(BIN)/python -m ria_core.teaching.book_runs --jobs $(BOOK_JOBS) \
 		--notebooks book/notebooks --cache $(SMOKE_CACHE)
 	RIA_SCALE=smoke RIA_SOLUTIONS=1 $(BIN)/jupyter-book build book $(BOOK_FLAGS) --path-output book/_build/smoke
 
@@ -82,14 +82,14 @@ book-offline: $(STAMP)
 ## make book: execute every notebook at book scale and build the HTML into book/_build/html.
 book: $(STAMP)
 	rm -rf book/_build/html book/_build/jupyter_execute book/_build/.doctrees $(NOTEBOOK_CACHE)
-	RIA_SCALE=book RIA_SOLUTIONS=1 $(BIN)/python -m ria_core.book_runs --jobs $(BOOK_JOBS) \
+	RIA_SCALE=book RIA_SOLUTIONS=1 $(BIN)/python -m ria_core.teaching.book_runs --jobs $(BOOK_JOBS) \
 		--notebooks book/notebooks --cache $(NOTEBOOK_CACHE)
 	RIA_SCALE=book RIA_SOLUTIONS=1 $(BIN)/jupyter-book build book $(BOOK_FLAGS)
 
 ## make sync: after editing a notebook's .py (or .ipynb), update its twin and strip outputs.
 ## The side changed since the last commit wins; FROM=py or FROM=ipynb decides when both changed.
 sync: $(STAMP)
-	$(BIN)/python -m ria_core.notebook_pairs notebooks --sync $(if $(FROM),--from $(FROM))
+	$(BIN)/python -m ria_core.teaching.notebook_pairs notebooks --sync $(if $(FROM),--from $(FROM))
 
 clean:
 	rm -rf book/_build .ria_cache .pytest_cache

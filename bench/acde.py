@@ -18,8 +18,8 @@ from pathlib import Path
 import torch
 
 from ria_core import Config
-from ria_core.factory import build_model
-from ria_core.intervention import acde, pairwise_l1
+from ria_core.method.factory import build_model
+from ria_core.method.intervention import acde, pairwise_l1
 
 
 def main() -> None:

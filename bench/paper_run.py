@@ -38,13 +38,13 @@ import torch
 from ria_step import PREDICTION_ONLY, synchronize, time_steps
 
 from ria_core import Config
-from ria_core.config import DEVICES
-from ria_core.data import TransitionDataset
 from ria_core.envs import get_family
-from ria_core.evaluation import pick_settings
-from ria_core.factory import action_bounds, build_model, make_agent, resolve_device
-from ria_core.methods import METHODS
-from ria_core.rollout import RandomPolicy, collect
+from ria_core.experiment.evaluation import pick_settings
+from ria_core.method.config import DEVICES
+from ria_core.method.data import TransitionDataset
+from ria_core.method.factory import action_bounds, build_model, make_agent, resolve_device
+from ria_core.method.methods import METHODS
+from ria_core.method.rollout import RandomPolicy, collect
 
 
 def plan_step_seconds(config: Config, n_envs: int, steps: int, split: str, warmup: bool) -> float:
@@ -66,8 +66,8 @@ def validate(paper: Config, step_s: dict, plan_s: dict, ep_len: int) -> dict:
     projection of the same cut protocol from the measured parts."""
     import tempfile
 
+    from ria_core.experiment.runs import run
     from ria_core.planning import resolve_precision
-    from ria_core.runs import run
 
     cut = paper.replace(iterations=2, eval_settings=10, eval_episodes_per_setting=1)
     precision = resolve_precision(cut.planner.precision, resolve_device(cut.device))

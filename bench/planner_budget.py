@@ -70,11 +70,11 @@ import torch
 from ria_core import Config, plot_planner_budget
 from ria_core.analysis.contexts import grid_settings
 from ria_core.envs import get_family
-from ria_core.factory import build_model, make_agent
+from ria_core.experiment.training import train
+from ria_core.experiment.verify import processor
+from ria_core.method.factory import build_model, make_agent
+from ria_core.method.rollout import collect, history_window
 from ria_core.planning import CEMConfig, CEMOptimizer, PlannerConfig, TruePendulumModel, model_agent
-from ria_core.rollout import collect, history_window
-from ria_core.training import train
-from ria_core.verify import processor
 
 PAPER = (30, 200, 5)
 """The paper's planner: horizon, candidates, CEM iterations."""

@@ -26,8 +26,8 @@ from ria_step import synchronize
 
 from ria_core import Config
 from ria_core.envs import get_family
-from ria_core.factory import build_model, make_agent
-from ria_core.rollout import collect
+from ria_core.method.factory import build_model, make_agent
+from ria_core.method.rollout import collect
 
 
 def main() -> None:

@@ -19,10 +19,10 @@ from ria_step import PREDICTION_ONLY, make_stepper
 from torch.profiler import profile
 
 from ria_core import Config
-from ria_core.data import TransitionDataset
-from ria_core.factory import action_bounds, build_model, make_agent
-from ria_core.methods import METHODS
-from ria_core.rollout import RandomPolicy, collect
+from ria_core.method.data import TransitionDataset
+from ria_core.method.factory import action_bounds, build_model, make_agent
+from ria_core.method.methods import METHODS
+from ria_core.method.rollout import RandomPolicy, collect
 
 
 def profile_steps(method_name: str, steps: int) -> profile:

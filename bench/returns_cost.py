@@ -15,10 +15,13 @@ run of N iterations:
 for N = 1..12, with and without a curve point in every iteration, against the budget.
 
     python bench/returns_cost.py            # about 10 minutes on a 2-core AMD EPYC, alone
+    python bench/returns_cost.py --env halfcheetah   # the same protocol on HalfCheetah
     python bench/returns_cost.py --quick    # smoke networks and planner: checks the script
 
-Writes ``bench/results/returns_cost.json`` (``returns_cost-quick.json`` with ``--quick``). Run it
-on an otherwise idle machine: the figures are wall-clock seconds.
+Writes ``bench/results/returns_cost.json`` (``returns_cost-ENV.json`` for another family,
+``returns_cost-quick.json`` with ``--quick``). Run it on an otherwise idle machine: the figures
+are wall-clock seconds. The budget of 20 minutes is pendulum's; another family's projection is
+read against the issue's hour per run.
 """
 
 from __future__ import annotations
@@ -34,25 +37,26 @@ from pathlib import Path
 
 import torch
 
-from ria_core.config import Config
-from ria_core.evaluation import projected_run_seconds
-from ria_core.run_folder import ITERATIONS
-from ria_core.runs import code_version, run
-from ria_core.verify import processor
+from ria_core.experiment.evaluation import projected_run_seconds
+from ria_core.experiment.run_folder import ITERATIONS
+from ria_core.experiment.runs import code_version, run
+from ria_core.experiment.verify import processor
+from ria_core.method.config import Config
 
 BUDGET_MINUTES = 20.0
 """One pendulum run's budget (collection, training and evaluation), with 2 cores to itself."""
 
 
-def project(phases: dict[str, float], iterations: int, curve: bool) -> float:
+def project(phases: dict[str, float], iterations: int, curve: bool, env: str = "pendulum") -> float:
     """Seconds of a run of ``iterations`` iterations, from the seconds per phase (see above),
     with a curve point after every iteration or none (``projected_run_seconds``)."""
-    config = Config.for_scale("returns", iterations=iterations, curve_every=1)
+    config = Config.for_scale("returns", env=env, iterations=iterations, curve_every=1)
     return projected_run_seconds(phases, config.replace(return_curve=curve, curve_settings=None))
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--env", default="pendulum")
     p.add_argument("--method", default="ria")
     p.add_argument("--iterations", type=int, default=2)
     p.add_argument("--curve-settings", type=int, default=4)
@@ -60,8 +64,11 @@ def main() -> None:
     args = p.parse_args()
     if args.iterations < 2:
         p.error(f"--iterations must be at least 2 (one MPC collection), got {args.iterations}")
-    config = Config.for_scale("returns", method=args.method, iterations=args.iterations)
-    config = config.replace(curve_settings=args.curve_settings)
+    config = Config.for_scale(
+        "returns", env=args.env, method=args.method, iterations=args.iterations
+    )
+    # A curve point after every iteration measured here (the preset plans fewer: curve_every).
+    config = config.replace(curve_settings=args.curve_settings, curve_every=1)
     if args.quick:
         smoke = Config.for_scale("smoke")
         config = config.replace(
@@ -91,15 +98,20 @@ def main() -> None:
     phases["analysis"] = max(0.0, (t1 - t0) - accounted)  # the rest: the cluster analysis
     projection = {
         str(n): {
-            "minutes with a curve point per iteration": project(phases, n, True) / 60,
-            "minutes without curve points": project(phases, n, False) / 60,
+            "minutes with a curve point per iteration": project(phases, n, True, args.env) / 60,
+            "minutes without curve points": project(phases, n, False, args.env) / 60,
         }
         for n in range(1, 13)
     }
-    fits = [n for n in range(1, 13) if project(phases, n, True) / 60 <= BUDGET_MINUTES]
+    fits = [n for n in range(1, 13) if project(phases, n, True, args.env) / 60 <= BUDGET_MINUTES]
     out = {
-        "command": "python bench/returns_cost.py" + (" --quick" if args.quick else ""),
+        "command": "python bench/returns_cost.py"
+        + ("" if args.env == "pendulum" else f" --env {args.env}")
+        + (" --quick" if args.quick else ""),
+        "env": args.env,
         "method": args.method,
+        "protocol_minutes": projected_run_seconds(phases, Config.for_scale("returns", env=args.env))
+        / 60,
         "iterations_run": args.iterations,
         "curve_settings": args.curve_settings,
         "test_settings": len(metrics["test_return"]["per_setting"]),
@@ -119,7 +131,8 @@ def main() -> None:
         "threads": torch.get_num_threads(),
         "torch": torch.__version__,
     }
-    name = "returns_cost-quick.json" if args.quick else "returns_cost.json"
+    name = "returns_cost" + ("" if args.env == "pendulum" else f"-{args.env}")
+    name += "-quick.json" if args.quick else ".json"
     path = Path(__file__).parent / "results" / name
     path.write_text(json.dumps(out, indent=2))
     print(json.dumps(out["seconds"], indent=2))

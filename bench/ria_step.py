@@ -19,12 +19,12 @@ import numpy as np
 import torch
 
 from ria_core import Config
-from ria_core.data import SegmentSampler, TransitionDataset
-from ria_core.factory import action_bounds, build_model, resolve_device
-from ria_core.methods import METHODS, MethodSpec
-from ria_core.objective import compute_losses
-from ria_core.rollout import RandomPolicy, collect
-from ria_core.training import use_tf32
+from ria_core.experiment.training import use_tf32
+from ria_core.method.data import SegmentSampler, TransitionDataset
+from ria_core.method.factory import action_bounds, build_model, resolve_device
+from ria_core.method.methods import METHODS, MethodSpec
+from ria_core.method.objective import compute_losses
+from ria_core.method.rollout import RandomPolicy, collect
 
 PREDICTION_ONLY = MethodSpec(
     "prediction_only",

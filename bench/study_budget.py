@@ -3,7 +3,7 @@
 Trains pendulum pilot runs at the ``study`` preset but with ``--epochs`` epochs of 100 steps
 (default 60: twice the preset's budget) and records the learning curve (train/test/pooled ARI
 of the contexts, train/test prediction error) at ``--points`` evenly spaced points. The study
-budget (``ria_core.config.STUDY_EPOCHS``) is chosen where these curves have flattened. Also
+budget (``ria_core.method.config.STUDY_EPOCHS``) is chosen where these curves have flattened. Also
 times the run, for the 5-minute budget of one study run on 2 cores.
 
     python bench/study_budget.py --methods ria,ria_symmetric,no_intervention --jobs 1
@@ -22,8 +22,8 @@ from pathlib import Path
 import torch
 from joblib import Parallel, delayed
 
-from ria_core.config import Config
-from ria_core.runs import run
+from ria_core.experiment.runs import run
+from ria_core.method.config import Config
 
 
 def pilot(method: str, seed: int, epochs: int, points: int, out: Path, threads: int | None):

@@ -22,10 +22,10 @@ from pathlib import Path
 
 import torch
 
-from ria_core.config import Config
-from ria_core.runs import analyse_run, code_version, evaluate_run
-from ria_core.training import train
-from ria_core.verify import processor
+from ria_core.experiment.runs import analyse_run, code_version, evaluate_run
+from ria_core.experiment.training import train
+from ria_core.experiment.verify import processor
+from ria_core.method.config import Config
 
 
 def main() -> None:

@@ -9,7 +9,7 @@ exclude_patterns: ["_build", "**.ipynb_checkpoints", "notebooks/*.py"]
 execute:
   # Every build executes every notebook, so the figures are always those of the current code:
   # `make book` executes them two at a time into this build's cache (emptied first; see
-  # ria_core/book_runs.py), and the build takes their outputs from it. A notebook missing from
+  # ria_core/teaching/book_runs.py), and the build takes their outputs from it. A notebook missing from
   # the cache, or changed since, is executed here. (A bare `jupyter-book build book` would reuse
   # the outputs of the last build for unchanged notebooks: build through `make book`.)
   execute_notebooks: cache

@@ -34,7 +34,7 @@
 # **You need** the setting of the previous chapter (a family of MDPs, a hidden factor $Z$),
 # conditional expectations, and ideally a first look at causal graphs and Pearl's
 # $do(\cdot)$ operator {cite:p}`pearl2000causality`. Everything here is simulated with a small
-# structural causal model from `ria_core.causal`, so every claim is checked numerically.
+# structural causal model from `ria_core.teaching.causal`, so every claim is checked numerically.
 
 # %% tags=["hide-input"]
 # %matplotlib inline
@@ -463,9 +463,9 @@ assert exact_hat - _value > 0.2 * abs(exact_hat) and exact_hat - _value > 50 * _
 # $$
 #
 # With eq. 4, each CDE is a difference of two model predictions, so the ACDE between every
-# pair of contexts needs only forward passes of $\hat f$. `ria_core.intervention.acde` computes
-# that matrix for any `mean_fn(obs, act, z)`. Here we hand it the *true* mechanism of the SCM
-# (`scm.as_mean_fn()`) and a batch of observed states, and get the distances between the four
+# pair of contexts needs only forward passes of $\hat f$. `ria_core.method.intervention.acde`
+# computes that matrix for any `mean_fn(obs, act, z)`. Here we hand it the *true* mechanism of the
+# SCM (`scm.as_mean_fn()`) and a batch of observed states, and get the distances between the four
 # environments; the next chapter feeds it the learned model and the estimated $\hat z$.
 
 # %%
@@ -597,7 +597,7 @@ if check("answer_3", answer_3, expected_3, tol=0.05, hint=hint_3):
 #   environments re-opens the back-door path through $S_t$, and the model's CDE is no longer
 #   the environments' direct effect.
 # - Averaging $|\mathrm{CDE}|$ over the states of a batch gives the ACDE (eq. 5), a distance
-#   between contexts; `ria_core.intervention.acde` computes it, and the next chapter turns it
+#   between contexts; `ria_core.method.intervention.acde` computes it, and the next chapter turns it
 #   into similarity weights.
 #
 # ## References

@@ -21,7 +21,8 @@
 # **You will learn**
 #
 # - how the controlled direct effect ({term}`CDE`, eqs. 3-4) and its batch average, the
-#   {term}`ACDE` (eq. 5), are computed from a dynamics model with `ria_core.intervention.acde`;
+#   {term}`ACDE` (eq. 5), are computed from a dynamics model with
+# `ria_core.method.intervention.acde`;
 # - what the ACDE is on toy models where it has a closed form, and why it must average the
 #   *absolute* effect over the observed states;
 # - what the ACDE matrix of a trained RIA model looks like on a mini-batch of pendulum data;

@@ -96,7 +96,7 @@ print("scale:", SCALE)
 #   & + (1 - y^{i,j}) \log \big(1 - h([\hat z^i, \hat z^j]; \varphi)\big) \Big]. \tag{2}
 # \end{align*}
 #
-# `ria_core.losses.relation_loss(logits, same, w=None)` computes it from the $B \times B$
+# `ria_core.method.losses.relation_loss(logits, same, w=None)` computes it from the $B \times B$
 # matrix of head logits ($h = \mathrm{sigmoid}(\text{logit})$) and the boolean matrix `same`
 # $= y$, over the pairs $i \ne j$ (a context paired with itself says nothing).
 #
@@ -282,8 +282,8 @@ for target, (floor, least) in floors.items():
 # the encoder to make that classification easy maximises (an estimate of) the mutual
 # information between contexts of one trajectory, i.e. keeps what a trajectory's windows share.
 #
-# `ria_core.mi.classifier_mi` implements the estimator: it splits the pairs into training and
-# held-out parts, draws fresh product pairs $(x_i, y_{\pi(i)})$ with random permutations $\pi$
+# `ria_core.teaching.mi.classifier_mi` implements the estimator: it splits the pairs into training
+# and held-out parts, draws fresh product pairs $(x_i, y_{\pi(i)})$ with random permutations $\pi$
 # each epoch, fits $h$ by full-batch Adam on the BCE, and averages $\log r + \text{logit}$ over
 # the held-out joint pairs. Held-out, because on the training positives an overfitted classifier
 # would report memorisation as information.

@@ -21,7 +21,7 @@
 # **You will learn**
 #
 # - the paper's training procedure (Algorithm 1 of its appendix), line by line, next to the
-#   library's `ria_core.training.train`;
+#   library's `ria_core.experiment.training.train`;
 # - which fields of `Config` set the size of a run, how far this book's scale is from the
 #   paper's protocol, and how the study's budget was chosen from measured learning curves;
 # - the future segment of Algorithm 1: one context must predict the next $M$ transitions;
@@ -139,7 +139,7 @@ print("scale:", SCALE, "| env:", cfg.env, "| method:", cfg.method, "| seed:", cf
 # $\mathrm{ACDE}$ between contexts of the *same* trajectory, which pulls them to the same causal
 # effect.
 #
-# `ria_core.training.train(config)` is this loop. Each line has its counterpart:
+# `ria_core.experiment.training.train(config)` is this loop. Each line has its counterpart:
 #
 # - *sample environments, collect with the model*: `collect(cfg.env, "train",
 #   cfg.episodes_per_iteration, policy, ...)`, one freshly drawn train setting per episode;
@@ -154,7 +154,7 @@ print("scale:", SCALE, "| env:", cfg.env, "| method:", cfg.method, "| seed:", cf
 # - *contexts, $w$, $\mathcal{L}^{tot}$*: `compute_losses(model, batch, method, cfg)`;
 # - *update*: one Adam step on `terms["total"]`, learning rate `cfg.lr`.
 #
-# The same trainer runs every method: `ria_core.methods` only switches loss terms on and off.
+# The same trainer runs every method: `ria_core.method.methods` only switches loss terms on and off.
 # `no_intervention` replaces eq. 6 by eq. 2 (positives = same trajectory, all other pairs
 # negative) and has no dist loss; `true_label` uses eq. 2 and the dist loss with the *true*
 # environment ids as labels: an oracle that the unsupervised methods cannot have.
@@ -614,7 +614,7 @@ plt.show()
 # How to read them:
 #
 # - The prediction loss is the Gaussian NLL of eq. 1 (up to constants, see
-#   `ria_core.losses.gaussian_nll`), so it can fall below zero once the predicted variances
+#   `ria_core.method.losses.gaussian_nll`), so it can fall below zero once the predicted variances
 #   are small. It jumps at an iteration boundary when the new data are harder, and the
 #   normalisers have been refitted.
 # - The relation losses are not comparable across methods: `no_intervention` asks the head to
@@ -848,8 +848,8 @@ for name, row in final.items():
 # %% [markdown]
 # ## One-step prediction error
 #
-# `cached_run(..., evaluate=True)` also evaluates each run (`ria_core.evaluation`). The one-step
-# prediction error is the mean over held-out transitions and state dimensions of
+# `cached_run(..., evaluate=True)` also evaluates each run (`ria_core.experiment.evaluation`). The
+# one-step prediction error is the mean over held-out transitions and state dimensions of
 # $(\mu(s, a, \hat z) - s')^2$ in raw observation space, where $\mu$ is the ensemble-mean
 # prediction and $\hat z$ is encoded from the transition's real history. The held-out data are
 # random-action episodes, fresh ones in the train settings and in the *test* settings, which no

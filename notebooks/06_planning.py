@@ -332,8 +332,8 @@ print(
 # Now the learned models plan in the same test settings, which none of them saw in training,
 # with no adaptation step: $\hat z$ comes from the real history of the current episode only.
 # `cached_run(..., evaluate=True)` has already run this evaluation
-# (`ria_core.evaluation.evaluate_returns`) and stored the returns per setting, per test group
-# (mean and standard deviation over the group's episodes) and overall. Groups 0 and 1 are the
+# (`ria_core.experiment.evaluation.evaluate_returns`) and stored the returns per setting, per test
+# group (mean and standard deviation over the group's episodes) and overall. Groups 0 and 1 are the
 # light and long pendulums, groups 2 and 3 the heavy and short ones (chapter 1).
 
 # %% tags=["remove-cell"]

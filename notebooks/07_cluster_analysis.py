@@ -81,7 +81,8 @@ from ria_core import (
 
 SCALE = current_scale()
 # Every method that learns a context z_hat, in the order of the paper's tables. A method that
-# is not (yet) in ria_core.methods is skipped, so adding one to the analysis is one edit here.
+# is not (yet) in ria_core.method.methods is skipped, so adding one to the analysis is one edit
+# here.
 CANDIDATES = ["cadm", "tmcl", "no_intervention", "ria", "ria_symmetric", "true_label"]
 ANALYSED = [m for m in CANDIDATES if m in METHODS and METHODS[m].uses_context]
 # Contexts per episode: fewer in the smoke test, where t-SNE would otherwise dominate the time.
@@ -572,7 +573,7 @@ assert _pooled < min(_train, _test) - 0.1, (_pooled, _train, _test)
 # writes `analysis.json` (clustering scores on train, test and both, probe R², the ACDE rank
 # correlation, the variance shares and both AUROCs) and the figures `pca.png`, `tsne.png`,
 # `similarity.png` and `pair_scores.png` into the run folder. In Python,
-# `ria_core.runs.analyse_run(load_run("runs/NAME"))` does the same and returns the
+# `ria_core.experiment.runs.analyse_run(load_run("runs/NAME"))` does the same and returns the
 # report as a dict.
 #
 # ## Exercises

@@ -325,10 +325,10 @@ assert set(study_m1["method"]) == {"ria", "no_intervention"}, set(study_m1["meth
 # %% [markdown]
 # ## The methods: one trainer, different switches
 #
-# Every method below is a `MethodSpec` of `ria_core.methods`: the same data pipeline, networks,
-# optimiser, budget, seeds and planner, with parts of the model and terms of the loss switched
-# on or off. That is what makes the comparison fair. ReBAL and GrBAL (meta-learning baselines
-# whose numbers the paper copies from CaDM's paper, {cite:t}`lee2020context`) are not
+# Every method below is a `MethodSpec` of `ria_core.method.methods`: the same data pipeline,
+# networks, optimiser, budget, seeds and planner, with parts of the model and terms of the loss
+# switched on or off. That is what makes the comparison fair. ReBAL and GrBAL (meta-learning
+# baselines whose numbers the paper copies from CaDM's paper, {cite:t}`lee2020context`) are not
 # reimplemented here.
 
 # %% tags=["hide-input"]

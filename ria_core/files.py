@@ -11,8 +11,8 @@ rename lost to a power cut only makes the run look unfinished, which is safe).
 **Reads.** A file that is truncated or corrupted (a disk fault, a copy cut short, an edit by
 hand) raises :class:`DamagedRunError`, whose message is one line: the file, what is wrong, and
 what to do. The readers here (:func:`read_json`, :func:`check_zip`) and the loaders of
-``model.pt`` (:meth:`ria_core.model.ContextualDynamics.load`) and ``data.npz``
-(:meth:`ria_core.data.TransitionDataset.load`) raise nothing else for a damaged file.
+``model.pt`` (:meth:`ria_core.method.dynamics.ContextualDynamics.load`) and ``data.npz``
+(:meth:`ria_core.method.data.TransitionDataset.load`) raise nothing else for a damaged file.
 """
 
 from __future__ import annotations

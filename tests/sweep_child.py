@@ -23,7 +23,7 @@ import traceback
 from pathlib import Path
 
 import ria_core.files
-from ria_core.cli import main
+from ria_core.experiment.cli import main
 
 
 def stretch_writes(seconds: float, log: str) -> None:
@@ -90,18 +90,18 @@ def serve() -> None:
     seconds after it began its first write. Reply: ``{"status": EXIT_STATUS, "killed": BOOL}``
     (status -9 when killed).
 
-    Why fork: a fresh ``python -m ria_core.cli`` spends seconds importing torch before its first
-    write, and the fault-injection test needs two processes per trial. A forked process runs
-    ``ria_core.cli.main`` as ``ria`` does, in a process of its own that SIGKILL kills like any
-    other; it skips only the imports (done once, here, before any thread exists, so forking is
-    safe) and the interpreter's teardown. The killing is done here, by the parent: only while
-    the child is not yet reaped is its pid sure to be the child's.
+    Why fork: a fresh ``python -m ria_core.experiment.cli`` spends seconds importing torch before
+    its first write, and the fault-injection test needs two processes per trial. A forked process
+    runs ``ria_core.experiment.cli.main`` as ``ria`` does, in a process of its own that SIGKILL
+    kills like any other; it skips only the imports (done once, here, before any thread exists, so
+    forking is safe) and the interpreter's teardown. The killing is done here, by the parent: only
+    while the child is not yet reaped is its pid sure to be the child's.
     """
     import joblib  # noqa: F401 (the imports a sweep makes, done once for every child)
     import torch
 
-    import ria_core.evaluation  # noqa: F401
-    import ria_core.sweep  # noqa: F401
+    import ria_core.experiment.evaluation  # noqa: F401
+    import ria_core.experiment.sweep  # noqa: F401
 
     # Optimizers import torch._dynamo on first use: do it once here, not in every child.
     torch.optim.Adam([torch.zeros(1, requires_grad=True)])

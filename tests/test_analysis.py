@@ -284,7 +284,7 @@ def test_analysis_of_a_family_with_a_zero_parameter(tmp_path):
     # cripple_halfcheetah's parameter is a joint index, 0 included: `ria analyse` (run by every
     # sweep) crashed on it once, in the ACDE-vs-parameter rank correlation's log distances.
     from ria_core import Config, train
-    from ria_core.runs import analyse_run
+    from ria_core.experiment.runs import analyse_run
 
     cfg = Config.for_scale(
         "smoke", env="cripple_halfcheetah", iterations=1, episodes_per_iteration=2
@@ -299,7 +299,7 @@ def test_analysis_of_a_family_with_a_zero_parameter(tmp_path):
 
 
 def test_method_colors_one_distinct_colour_per_method():
-    from ria_core.methods import METHODS
+    from ria_core.method.methods import METHODS
 
     colours = method_colors(METHODS)
     assert set(colours) == set(METHODS)
@@ -316,7 +316,7 @@ def test_method_colors_same_in_every_call_and_case_insensitive():
 
 
 def test_method_colors_non_methods_get_colours_no_method_has():
-    from ria_core.methods import METHODS
+    from ria_core.method.methods import METHODS
 
     colours = method_colors(["paper", "ria", "ours"])
     method_palette = set(method_colors(METHODS).values())

@@ -1,6 +1,6 @@
 """The baselines chapter (book/baselines.md) states what the code does.
 
-Its ``MethodSpec`` table (one column per method) must match ``ria_core.methods.METHODS``, and
+Its ``MethodSpec`` table (one column per method) must match ``ria_core.method.methods.METHODS``, and
 its architecture table's parameter counts must be those of the models built from the
 ``ModelConfig`` defaults for the pendulum (ds = 3, da = 1).
 """
@@ -12,9 +12,9 @@ from pathlib import Path
 
 import pytest
 
-from ria_core.config import ModelConfig
-from ria_core.factory import build_dynamics
-from ria_core.methods import get_method
+from ria_core.method.config import ModelConfig
+from ria_core.method.factory import build_dynamics
+from ria_core.method.methods import get_method
 
 CHAPTER = Path(__file__).resolve().parents[1] / "book" / "baselines.md"
 SPEC_COLUMNS = (

@@ -1,10 +1,11 @@
-"""`python -m ria_core.book_runs`: the book's models trained in parallel before the build."""
+"""`python -m ria_core.teaching.book_runs`: the book's models trained in parallel before the
+build."""
 
 import pytest
 
-from ria_core import book_runs
-from ria_core.config import Config
-from ria_core.runs import cached_run
+from ria_core.experiment.runs import cached_run
+from ria_core.method.config import Config
+from ria_core.teaching import book_runs
 
 
 def test_book_preset_pins_one_thread():
@@ -21,7 +22,7 @@ def test_prefetch_fills_the_cache_the_chapters_read(tmp_path, monkeypatch):
     def no_training(*args, **kwargs):
         raise AssertionError("cached_run trained a run the prefetch had already trained")
 
-    monkeypatch.setattr("ria_core.runs.train", no_training)
+    monkeypatch.setattr("ria_core.experiment.runs.train", no_training)
     result, metrics = cached_run(Config.for_scale("smoke", method="ria"), evaluate=True)
     assert result.config.method == "ria"
     assert metrics is not None and metrics["prediction_error"]["test"] > 0

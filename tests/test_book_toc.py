@@ -42,8 +42,9 @@ def test_the_smoke_build_fails_on_a_cell_error():
     assert re.search(r"^BOOK_FLAGS := .*-W", makefile, re.M), "BOOK_FLAGS must contain -W"
     config = (ROOT / "book" / "_config.yml").read_text()
     assert re.search(r"^\s*allow_errors:\s*false\s*$", config, re.M)
-    # Cache mode reads the notebooks that ria_core.book_runs executed before the build; make
-    # empties the cache first, so the build still executes (or reads freshly executed) every one.
+    # Cache mode reads the notebooks that ria_core.teaching.book_runs executed before the build;
+    # make empties the cache first, so the build still executes (or reads freshly executed) every
+    # one.
     assert re.search(r"^\s*execute_notebooks:\s*cache\s*$", config, re.M)
     smoke = makefile[makefile.index("book-smoke: $(STAMP)") :].split("\n\n")[0]
     assert "rm -rf book/_build/smoke" in smoke and "--cache $(SMOKE_CACHE)" in smoke
@@ -58,7 +59,7 @@ def test_a_notebook_that_fails_before_the_build_fails_the_build(tmp_path):
 
     import nbformat
 
-    from ria_core.book_runs import execute_notebooks
+    from ria_core.teaching.book_runs import execute_notebooks
 
     book = tmp_path / "book"
     book.mkdir()

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from ria_core.causal import (
+from ria_core.teaching.causal import (
     TransitionSCM,
     cde_by_conditioning,
     cde_by_intervention,

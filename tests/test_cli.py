@@ -7,12 +7,15 @@ import sys
 
 import pytest
 
-from ria_core.cli import main
+from ria_core.experiment.cli import main
 
 
 def test_help_runs():
     out = subprocess.run(
-        [sys.executable, "-m", "ria_core.cli", "--help"], capture_output=True, text=True, check=True
+        [sys.executable, "-m", "ria_core.experiment.cli", "--help"],
+        capture_output=True,
+        text=True,
+        check=True,
     )
     assert "train" in out.stdout and "envs" in out.stdout
 
@@ -46,8 +49,8 @@ def test_train_refuses_to_overwrite(tmp_path):
 
 # ---------------------------------------------------------------------- options from Config
 def test_config_options_override_the_scale_preset_and_keep_the_rest():
-    from ria_core.cli import _config_from_args, build_parser
-    from ria_core.config import Config
+    from ria_core.experiment.cli import _config_from_args, build_parser
+    from ria_core.method.config import Config
 
     argv = ["train", "--scale", "book", "--beta", "0.3", "--model.z-dim", "5", "--out", "r"]
     config = _config_from_args(build_parser().parse_args(argv))
@@ -78,8 +81,8 @@ def test_train_writes_the_options_into_config_json(tmp_path):
 
 
 def test_train_help_shows_every_knob_with_its_docstring(capsys):
-    from ria_core.cli import _field_docs
-    from ria_core.config import Config, ModelConfig
+    from ria_core.experiment.cli import _field_docs
+    from ria_core.method.config import Config, ModelConfig
     from ria_core.planning.cem import CEMConfig
 
     with pytest.raises(SystemExit) as exit_:
@@ -100,7 +103,7 @@ def test_train_help_shows_every_knob_with_its_docstring(capsys):
 
 
 def test_sweep_takes_config_options_and_set_together():
-    from ria_core.cli import _merged, _option_overrides, _parse_overrides, build_parser
+    from ria_core.experiment.cli import _merged, _option_overrides, _parse_overrides, build_parser
 
     argv = ["sweep", "--out", "x", "--beta", "0.3", "--model.z-dim", "4"]
     args = build_parser().parse_args([*argv, "--set", "model.head=symmetric"])

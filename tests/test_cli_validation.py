@@ -9,8 +9,8 @@ import typing
 import pytest
 import torch
 
-from ria_core.cli import _parse_overrides, build_parser, main
-from ria_core.config import MAX_SEED
+from ria_core.experiment.cli import _parse_overrides, build_parser, main
+from ria_core.method.config import MAX_SEED
 
 SMOKE = ["--scale", "smoke", "--quiet"]
 
@@ -345,7 +345,7 @@ def _config_paths(cls: type, prefix: str = "") -> set[str]:
 
 def _config_options() -> list[str]:
     """Every option of `ria train` made from a Config field that takes a value."""
-    from ria_core.config import Config
+    from ria_core.method.config import Config
 
     sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
     paths = _config_paths(Config)
@@ -361,7 +361,7 @@ def test_every_config_option_refuses_a_bad_value_in_one_line(tmp_path, capsys, m
     """Each option of `ria train` built from a Config field, fed a value: either one line on
     stderr and no traceback (the value is refused), or training is reached with a config that
     passed validation (the value is allowed). Never an exception from deeper down."""
-    import ria_core.training
+    import ria_core.experiment.training
 
     class Reached(Exception):
         pass
@@ -369,7 +369,7 @@ def test_every_config_option_refuses_a_bad_value_in_one_line(tmp_path, capsys, m
     def reached(*args, **kwargs):
         raise Reached
 
-    monkeypatch.setattr(ria_core.training, "train", reached)
+    monkeypatch.setattr(ria_core.experiment.training, "train", reached)
     options = _config_options()
     assert "--model.z-dim" in options and "--planner.cem.population" in options, options
     refused = 0

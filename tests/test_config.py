@@ -2,7 +2,7 @@
 
 import pytest
 
-from ria_core.config import SCALES, Config, current_scale
+from ria_core.method.config import SCALES, Config, current_scale
 
 
 def test_current_scale_reads_env(monkeypatch):

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 import torch
 
-from ria_core.data import SegmentSampler, Trajectory, TransitionDataset
-from ria_core.rollout import history_windows
+from ria_core.method.data import SegmentSampler, Trajectory, TransitionDataset
+from ria_core.method.rollout import history_windows
 
 
 def _traj(T, env_id, seed):

@@ -32,10 +32,10 @@ import torch
 from torch.overrides import TorchFunctionMode
 
 import ria_core
-from ria_core.config import Config
-from ria_core.run_folder import load_run
-from ria_core.runs import analyse_run, evaluate_run, run
-from ria_core.training import use_tf32
+from ria_core.experiment.run_folder import load_run
+from ria_core.experiment.runs import analyse_run, evaluate_run, run
+from ria_core.experiment.training import use_tf32
+from ria_core.method.config import Config
 
 LIBRARY_PARENT = Path(ria_core.__file__).parent.parent
 LIBRARY = str(Path(ria_core.__file__).parent) + "/"

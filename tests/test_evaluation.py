@@ -4,15 +4,15 @@ import numpy as np
 import torch
 
 from ria_core import Config, train
-from ria_core.data import Trajectory
 from ria_core.envs import get_family
-from ria_core.evaluation import (
+from ria_core.experiment.evaluation import (
     heldout_data,
     open_loop_errors,
     pick_settings,
     prediction_error,
     summarise_returns,
 )
+from ria_core.method.data import Trajectory
 
 
 def test_pick_settings_spreads_over_groups():

@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from ria_core import Config
-from ria_core.exercises import ExerciseError, check, is_empty, solutions_enabled
+from ria_core.teaching.exercises import ExerciseError, check, is_empty, solutions_enabled
 
 
 @pytest.fixture(autouse=True)

@@ -7,7 +7,7 @@ import pytest
 from matplotlib.collections import LineCollection, PathCollection
 
 from ria_core.analysis.forest import FOREST_COLUMNS, VERDICT_COLOURS, plot_forest
-from ria_core.report import paired_comparisons
+from ria_core.experiment.report import paired_comparisons
 
 
 def _table() -> pd.DataFrame:

@@ -5,10 +5,10 @@ import pytest
 import torch
 
 from ria_core import Config, train
-from ria_core.data import SegmentSampler, Trajectory, TransitionDataset
-from ria_core.losses import gaussian_nll
-from ria_core.methods import get_method
-from ria_core.objective import compute_losses
+from ria_core.method.data import SegmentSampler, Trajectory, TransitionDataset
+from ria_core.method.losses import gaussian_nll
+from ria_core.method.methods import get_method
+from ria_core.method.objective import compute_losses
 
 
 def _dataset(lengths=(12, 9), ds=2, da=1, history_len=3):
@@ -88,7 +88,7 @@ def trained():
 def test_m1_reproduces_the_one_step_losses_exactly(trained, method):
     cfg = trained.config.replace(method=method)
     torch.manual_seed(0)
-    from ria_core.factory import build_model
+    from ria_core.method.factory import build_model
 
     model = build_model(cfg)
     model.fit_normalizers(trained.dataset)

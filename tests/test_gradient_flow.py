@@ -1,7 +1,7 @@
 """ria_core.analysis.gradient_flow measures, with autograd, what the objective's code says.
 
-Each fact below is read off ria_core.objective and ria_core.model, and the measurement must
-find it:
+Each fact below is read off ria_core.method.objective and ria_core.method.dynamics, and the
+measurement must find it:
 
 * the relation loss is the head's BCE on ``head.pairwise_logits(z)``: it reaches g and h, and
   never f, since eq. 6's weights w are computed under ``torch.no_grad`` and detached;
@@ -26,8 +26,8 @@ from ria_core.analysis.gradient_flow import (
     plot_gradient_flow,
     reach_table,
 )
-from ria_core.config import Config
-from ria_core.factory import build_model
+from ria_core.method.config import Config
+from ria_core.method.factory import build_model
 
 
 @pytest.fixture(scope="module")

@@ -13,8 +13,8 @@ import pytest
 import torch
 
 from ria_core.analysis.probes import pair_auroc
-from ria_core.losses import relation_loss
-from ria_core.models.heads import make_relational_head
+from ria_core.method.losses import relation_loss
+from ria_core.method.networks.heads import make_relational_head
 
 
 def _clustered(n_clusters=4, per_cluster=8, z_dim=10, spread=1.0, seed=0):

@@ -1,4 +1,4 @@
-"""Tests of ria_core.intervention: the ACDE distance matrix and the similarity weights."""
+"""Tests of ria_core.method.intervention: the ACDE distance matrix and the similarity weights."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from torch import nn
 
-from ria_core.intervention import (
+from ria_core.method.intervention import (
     acde,
     acde_grid,
     acde_matrix,
@@ -19,7 +19,7 @@ from ria_core.intervention import (
     pairwise_l1_at,
     similarity_weights,
 )
-from ria_core.models import GaussianEnsemble
+from ria_core.method.networks import GaussianEnsemble
 
 FAST = settings(max_examples=15, deadline=None)
 
@@ -298,9 +298,9 @@ def test_pairwise_l1_at_equals_the_full_matrix_at_those_pairs_with_gradients():
 
 def small_dynamics(method: str = "ria_backward", ensemble_size: int = 3):
     """A narrow ContextualDynamics (pendulum sizes) with a backward model for ``ria_backward``."""
-    from ria_core.config import ModelConfig
-    from ria_core.methods import get_method
-    from ria_core.model import ContextualDynamics
+    from ria_core.method.config import ModelConfig
+    from ria_core.method.dynamics import ContextualDynamics
+    from ria_core.method.methods import get_method
 
     torch.manual_seed(0)
     cfg = ModelConfig(z_dim=2, encoder_hidden=(8,), ensemble_size=ensemble_size, hidden_dim=16)

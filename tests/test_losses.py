@@ -1,4 +1,4 @@
-"""Tests of ria_core.losses on hand-computed examples."""
+"""Tests of ria_core.method.losses on hand-computed examples."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import torch.nn.functional as F
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ria_core.losses import dist_loss, gaussian_nll, relation_loss
+from ria_core.method.losses import dist_loss, gaussian_nll, relation_loss
 
 FAST = settings(max_examples=15, deadline=None)
 LN3, LN4 = math.log(3.0), math.log(4.0)

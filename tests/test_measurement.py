@@ -11,12 +11,11 @@ import pytest
 
 from ria_core.analysis.clustering import kmeans_solutions, knn_accuracy, silhouette
 from ria_core.analysis.contexts import grid_settings, measurement_settings
-from ria_core.cli import main
-from ria_core.config import Config
 from ria_core.envs import get_family
-from ria_core.evaluation import balanced_heldout_data, error_summary
-from ria_core.report import Pair, paired_comparisons
-from ria_core.results import (
+from ria_core.experiment.cli import main
+from ria_core.experiment.evaluation import balanced_heldout_data, error_summary
+from ria_core.experiment.report import Pair, paired_comparisons
+from ria_core.experiment.results import (
     converged,
     holm_adjusted,
     holm_levels,
@@ -24,8 +23,9 @@ from ria_core.results import (
     t_interval,
     t_p_value,
 )
-from ria_core.rollout import HELDOUT_SEEDS
-from ria_core.training import train
+from ria_core.experiment.training import train
+from ria_core.method.config import Config
+from ria_core.method.rollout import HELDOUT_SEEDS
 
 
 # ---------------------------------------------------------------------- Holm and the t test
@@ -158,7 +158,7 @@ def test_report_flags_pairs_that_trained_on_different_data(tmp_path):
         _fake_run(tmp_path, "ria", seed, [dict(c, knn_train=c["knn_train"] + 0.1) for c in curve])
         _fake_run(tmp_path, "no_intervention", seed, curve, digest="b" if seed == 2 else "a")
     est = load_estimates(tmp_path)
-    from ria_core.results import load_results
+    from ria_core.experiment.results import load_results
 
     digests = load_results(tmp_path)[["env", "method", "seed", "data_digest", "collect"]]
     table = paired_comparisons(
@@ -229,7 +229,7 @@ def test_a_verdict_that_rides_on_the_last_point_is_fragile(tmp_path):
         ria = [dict(p, knn_train=0.5 + d) for p, d in zip(base, lead, strict=True)]
         _fake_run(tmp_path, "ria", seed, ria)
         _fake_run(tmp_path, "no_intervention", seed, base)
-    from ria_core.robustness import verdict_robustness
+    from ria_core.experiment.robustness import verdict_robustness
 
     table = verdict_robustness(tmp_path, "pendulum").set_index("metric")
     assert table.loc["knn_train", "estimate"] == "agrees"
@@ -239,7 +239,7 @@ def test_a_verdict_that_rides_on_the_last_point_is_fragile(tmp_path):
 
 
 def test_the_stored_robustness_table_knows_which_runs_it_read(tmp_path):
-    from ria_core.robustness import load_robustness, write_robustness
+    from ria_core.experiment.robustness import load_robustness, write_robustness
 
     base = [{"steps": float(s), "knn_train": 0.5} for s in range(4)]
     for seed in range(3):
@@ -256,7 +256,7 @@ def test_the_stored_robustness_table_knows_which_runs_it_read(tmp_path):
 
 
 def test_rerun_drift_pairs_each_rerun_with_its_original(tmp_path):
-    from ria_core.robustness import rerun_drift
+    from ria_core.experiment.robustness import rerun_drift
 
     original, rerun = tmp_path / "original", tmp_path / "rerun"
     for seed in range(2):

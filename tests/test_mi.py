@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from ria_core.mi import (
+from ria_core.teaching.mi import (
     classifier_mi,
     classifier_mi_details,
     gaussian_mi,

@@ -1,4 +1,5 @@
-"""Tests of ria_core.models: normaliser, context encoder, ensemble dynamics model, heads."""
+"""Tests of ria_core.method.networks: normaliser, context encoder, ensemble dynamics model,
+heads."""
 
 from __future__ import annotations
 
@@ -10,8 +11,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from torch import nn
 
-from ria_core.losses import gaussian_nll
-from ria_core.models import (
+from ria_core.method.losses import gaussian_nll
+from ria_core.method.networks import (
     PETS_WEIGHT_DECAY,
     ConcatRelationalHead,
     ContextEncoder,
@@ -375,8 +376,8 @@ def test_make_relational_head():
 
 
 def test_both_ensembles_share_the_bounds_and_the_regulariser():
-    from ria_core.models import ProbabilisticEnsemble
-    from ria_core.models.multihead import MultiHeadGaussianEnsemble
+    from ria_core.method.networks import ProbabilisticEnsemble
+    from ria_core.method.networks.multihead import MultiHeadGaussianEnsemble
 
     single = GaussianEnsemble(4, 3, z_dim=2, ensemble_size=2, hidden_dim=8, n_hidden=2)
     multi = MultiHeadGaussianEnsemble(4, 3, z_dim=2, ensemble_size=2, hidden_dim=8, n_hidden=2)

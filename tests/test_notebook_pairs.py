@@ -5,7 +5,7 @@ from pathlib import Path
 import jupytext
 import nbformat
 
-from ria_core.notebook_pairs import check_folder, strip_outputs, sync_folder
+from ria_core.teaching.notebook_pairs import check_folder, strip_outputs, sync_folder
 
 NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
 

@@ -1,16 +1,16 @@
-"""Tests of ria_core.objective: the paper's loss terms one by one, and their weighted sum."""
+"""Tests of ria_core.method.objective: the paper's loss terms one by one, and their weighted sum."""
 
 from __future__ import annotations
 
 import pytest
 import torch
 
-from ria_core.config import Config, ModelConfig
-from ria_core.data import Batch
-from ria_core.factory import build_dynamics
-from ria_core.intervention import ACDEGrid
-from ria_core.methods import get_method
-from ria_core.objective import (
+from ria_core.method.config import Config, ModelConfig
+from ria_core.method.data import Batch
+from ria_core.method.factory import build_dynamics
+from ria_core.method.intervention import ACDEGrid
+from ria_core.method.methods import get_method
+from ria_core.method.objective import (
     compute_losses,
     dist_term,
     future_rows,
@@ -18,7 +18,7 @@ from ria_core.objective import (
     prediction_term,
     relation_term,
 )
-from ria_core.tmcl import tmcl_loss
+from ria_core.method.tmcl import tmcl_loss
 
 pytestmark = pytest.mark.usefixtures("single_thread")
 

@@ -8,6 +8,7 @@ import pytest
 import torch
 
 from ria_core.envs import get_family, make
+from ria_core.method.rollout import collect
 from ria_core.planning import (
     CEMConfig,
     CEMOptimizer,
@@ -18,7 +19,6 @@ from ria_core.planning import (
     TruePendulumModel,
     model_agent,
 )
-from ria_core.rollout import collect
 
 # -- CEM ----------------------------------------------------------------------------------------
 
@@ -344,7 +344,7 @@ def test_mpc_with_true_model_swings_the_pendulum_up(seed):
 
 def _paper_sized_pendulum_agent(precision: str) -> MPCAgent:
     from ria_core import Config
-    from ria_core.factory import build_model, make_agent
+    from ria_core.method.factory import build_model, make_agent
 
     torch.manual_seed(0)
     cfg = Config.for_scale("paper", env="pendulum", method="ria")

@@ -13,10 +13,10 @@ from ria_core.analysis.relation_base_rate import (
     relation_base_rates,
     relation_targets,
 )
-from ria_core.config import Config
-from ria_core.losses import relation_loss
-from ria_core.methods import get_method
-from ria_core.training import train
+from ria_core.experiment.training import train
+from ria_core.method.config import Config
+from ria_core.method.losses import relation_loss
+from ria_core.method.methods import get_method
 
 
 def test_binary_entropy():

@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ria_core.cli import main
-from ria_core.report import (
+from ria_core.experiment.cli import main
+from ria_core.experiment.report import (
     as_text,
     format_report,
     paired_comparisons,
@@ -17,7 +17,7 @@ from ria_core.report import (
     study_clustering_table,
     verdict,
 )
-from ria_core.results import (
+from ria_core.experiment.results import (
     bootstrap_ci,
     load_curves,
     load_results,
@@ -340,7 +340,7 @@ def test_load_losses_reads_complete_runs_only_and_tags_them(tmp_path):
     running = tmp_path / "pendulum" / "ria" / "seed1" / "losses.csv"
     (running.parent / "metrics.json").unlink()  # a run still training: no metrics.json yet
     running.write_text("")
-    from ria_core.results import load_losses
+    from ria_core.experiment.results import load_losses
 
     log = load_losses(tmp_path)
     assert len(log) == 2 and set(log["seed"]) == {0}

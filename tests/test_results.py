@@ -4,8 +4,8 @@ import json
 
 import pytest
 
+from ria_core.experiment.results import load_results, mean_std_table, paired_difference, with_paper
 from ria_core.paper import TEST_RETURNS
-from ria_core.results import load_results, mean_std_table, paired_difference, with_paper
 
 
 def _write(folder, method, seed, ret):

@@ -6,7 +6,7 @@ import json
 import pytest
 
 from ria_core import Config
-from ria_core.runs import run
+from ria_core.experiment.runs import run
 
 SMOKE = {"iterations": 3, "eval_settings": 2, "eval_episodes_per_setting": 1}
 
@@ -101,7 +101,7 @@ def test_a_return_curve_needs_returns():
 
 
 def test_the_projected_cost_counts_each_phase_as_often_as_a_run_does_it():
-    from ria_core.evaluation import planned_curve_points, projected_run_seconds
+    from ria_core.experiment.evaluation import planned_curve_points, projected_run_seconds
 
     phases = {
         "train": 1.0,

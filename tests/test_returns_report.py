@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ria_core.cli import main
-from ria_core.report import (
+from ria_core.experiment.cli import main
+from ria_core.experiment.report import (
     RETURN_PAIRS,
     format_report,
     iterations_to_plateau,
@@ -18,7 +18,7 @@ from ria_core.report import (
     returns_table,
     setting_returns_table,
 )
-from ria_core.results import load_results, load_return_curves
+from ria_core.experiment.results import load_results, load_return_curves
 
 # Per seed: ria's mean return, and each baseline's difference from it (ria - baseline).
 RIA = {0: -600.0, 1: -620.0, 2: -580.0}

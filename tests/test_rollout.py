@@ -6,10 +6,9 @@ import numpy as np
 import pytest
 import torch
 
-from ria_core.data import Trajectory
 from ria_core.envs import get_family
-from ria_core.planning import CEMConfig, PlannerConfig, TruePendulumModel, model_agent
-from ria_core.rollout import (
+from ria_core.method.data import Trajectory
+from ria_core.method.rollout import (
     Policy,
     RandomPolicy,
     collect,
@@ -17,6 +16,7 @@ from ria_core.rollout import (
     history_window,
     history_windows,
 )
+from ria_core.planning import CEMConfig, PlannerConfig, TruePendulumModel, model_agent
 
 SPEC = get_family("pendulum")
 LOW, HIGH = np.array([-2.0]), np.array([2.0])

@@ -4,11 +4,11 @@ import json
 
 import pytest
 
-from ria_core.cli import main
-from ria_core.config import Config
-from ria_core.methods import METHODS
-from ria_core.run_folder import ANALYSIS_FILES
-from ria_core.sweep import run_dir_for
+from ria_core.experiment.cli import main
+from ria_core.experiment.run_folder import ANALYSIS_FILES
+from ria_core.experiment.sweep import run_dir_for
+from ria_core.method.config import Config
+from ria_core.method.methods import METHODS
 
 # make unit (pytest -n, --dist loadgroup): the module's tests share one worker, so the smoke run
 # of the module fixture below is trained once.
@@ -95,7 +95,7 @@ def test_every_method_runs_and_evaluates(tmp_path, method):
     (TMCL predicts with its test-time head choice, which the evaluation must pass on)."""
     import math
 
-    from ria_core.runs import run
+    from ria_core.experiment.runs import run
 
     cfg = Config.for_scale("smoke", method=method, iterations=1, eval_transitions=400)
     metrics = run(cfg, tmp_path / method, progress=False)
@@ -108,7 +108,7 @@ def test_every_method_runs_and_evaluates(tmp_path, method):
 
 def test_a_stored_config_missing_a_new_default_knob_still_matches(tmp_path):
     """Runs stored before a knob existed stay complete when the knob's default is in use."""
-    from ria_core.runs import stored_config_matches
+    from ria_core.experiment.runs import stored_config_matches
 
     cfg = Config.for_scale("smoke")
     stored = cfg.to_dict()
@@ -146,10 +146,14 @@ def test_the_code_digest_leaves_out_only_what_cannot_change_a_run():
     from pathlib import Path
 
     import ria_core
-    from ria_core.runs import _NOT_IN_DIGEST
+    from ria_core.experiment.runs import _NOT_IN_DIGEST
 
     root = Path(ria_core.__file__).parent
-    left_out = {f"ria_core.{name[:-3]}" for name in _NOT_IN_DIGEST if name != "__init__.py"}
+    left_out = {
+        "ria_core." + name[: -len(".py")].replace("/", ".")
+        for name in _NOT_IN_DIGEST
+        if name != "__init__.py"
+    }
     for path in root.rglob("*.py"):
         rel = path.relative_to(root).as_posix()
         if rel in _NOT_IN_DIGEST or rel.startswith("analysis/"):

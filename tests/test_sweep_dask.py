@@ -18,10 +18,10 @@ import pytest
 import torch
 from tiny_sweep import METHODS, SWEEP, TINY
 
-from ria_core.cli import main
-from ria_core.config import Config
-from ria_core.runs import is_complete
-from ria_core.sweep import run_dir_for, sweep
+from ria_core.experiment.cli import main
+from ria_core.experiment.runs import is_complete
+from ria_core.experiment.sweep import run_dir_for, sweep
+from ria_core.method.config import Config
 
 dask = pytest.importorskip("dask")
 distributed = pytest.importorskip("distributed")

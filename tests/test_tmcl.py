@@ -5,9 +5,9 @@ from __future__ import annotations
 import pytest
 import torch
 
-from ria_core.losses import gaussian_nll
-from ria_core.models.multihead import MEAN_HEAD, MultiHeadGaussianEnsemble, mixture_moments
-from ria_core.tmcl import (
+from ria_core.method.losses import gaussian_nll
+from ria_core.method.networks.multihead import MEAN_HEAD, MultiHeadGaussianEnsemble, mixture_moments
+from ria_core.method.tmcl import (
     assign_heads,
     choose_head,
     head_errors,
@@ -297,9 +297,9 @@ def test_bad_shapes_are_rejected():
 
 
 def tmcl_dynamics(method: str = "tmcl"):
-    from ria_core.config import ModelConfig
-    from ria_core.factory import build_dynamics
-    from ria_core.methods import get_method
+    from ria_core.method.config import ModelConfig
+    from ria_core.method.factory import build_dynamics
+    from ria_core.method.methods import get_method
 
     torch.manual_seed(0)
     cfg = ModelConfig(history_len=4, z_dim=2, encoder_hidden=(8,), ensemble_size=2, hidden_dim=8)
@@ -307,8 +307,8 @@ def tmcl_dynamics(method: str = "tmcl"):
 
 
 def test_tmcl_plans_with_its_chosen_head_in_a_planning_context():
+    from ria_core.method.tmcl import HeadContext
     from ria_core.planning import map_context
-    from ria_core.tmcl import HeadContext
 
     model = tmcl_dynamics()
     g = torch.Generator().manual_seed(0)
@@ -370,17 +370,17 @@ def test_mpc_chunks_a_planning_context_like_z():
 
 
 def test_each_method_gets_its_model_class_and_loads_back_as_it(tmp_path):
-    from ria_core.factory import load_model
     from ria_core.files import DamagedRunError
-    from ria_core.methods import get_method
-    from ria_core.model import ContextualDynamics
-    from ria_core.tmcl import TMCLDynamics
+    from ria_core.method.dynamics import ContextualDynamics
+    from ria_core.method.factory import load_model
+    from ria_core.method.methods import get_method
+    from ria_core.method.tmcl import TMCLDynamics
 
     tmcl = tmcl_dynamics()
     assert type(tmcl) is TMCLDynamics
     # Both classes keep the contract; a planning-only model (the true pendulum) does not.
-    from ria_core.factory import build_dynamics
-    from ria_core.model import DynamicsModel
+    from ria_core.method.dynamics import DynamicsModel
+    from ria_core.method.factory import build_dynamics
     from ria_core.planning import PlanningModel, TruePendulumModel
 
     single = build_dynamics(3, 1, tmcl.cfg, get_method("ria"))

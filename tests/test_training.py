@@ -7,8 +7,8 @@ import pytest
 import torch
 
 from ria_core import Config, load_run, train
-from ria_core.methods import METHODS
-from ria_core.objective import compute_losses
+from ria_core.method.methods import METHODS
+from ria_core.method.objective import compute_losses
 
 
 def _cfg(method, **kw):
@@ -63,7 +63,7 @@ def test_mpc_collection_iteration_runs():
 
 
 def test_nan_loss_names_iteration_and_term(monkeypatch):
-    import ria_core.training as tr
+    import ria_core.experiment.training as tr
 
     real = tr.compute_losses
 
@@ -103,8 +103,8 @@ def test_checkpoint_from_another_family_is_refused(tmp_path):
 
 def test_ria_backward_weights_average_forward_and_backward_acde():
     """ria_backward: w = exp(-norm(0.5 (d_fwd + d_bwd)) / beta), checked against a hand build."""
-    from ria_core.intervention import pairwise_l1, similarity_weights
-    from ria_core.losses import relation_loss
+    from ria_core.method.intervention import pairwise_l1, similarity_weights
+    from ria_core.method.losses import relation_loss
 
     cfg = _cfg("ria_backward", acde_states=None, acde_members=None)
     result = train(cfg.replace(epochs_per_iteration=1), progress=False)
@@ -126,7 +126,7 @@ def test_ria_backward_weights_average_forward_and_backward_acde():
 
 
 def test_backward_in_weights_needs_a_backward_model():
-    from ria_core.methods import MethodSpec
+    from ria_core.method.methods import MethodSpec
 
     with pytest.raises(ValueError, match="backward_in_weights needs"):
         MethodSpec("x", "x", True, None, "intervention", "trajectory", backward_in_weights=True)
@@ -136,8 +136,8 @@ def test_backward_in_weights_needs_a_backward_model():
 def test_dist_loss_and_weights_match_the_full_acde_matrix(method):
     """The trainer splits the ACDE (no-gradient B x B matrix for w, gradient only at the dist
     loss's pairs); loss values and gradients equal the direct eq. 5 -> eq. 6 computation."""
-    from ria_core.intervention import pairwise_l1, similarity_weights
-    from ria_core.losses import dist_loss, relation_loss
+    from ria_core.method.intervention import pairwise_l1, similarity_weights
+    from ria_core.method.losses import dist_loss, relation_loss
 
     cfg = _cfg(method, acde_states=None, acde_members=None)
     result = train(cfg.replace(epochs_per_iteration=1), progress=False)

@@ -19,15 +19,15 @@ import pytest
 import torch
 from tiny_sweep import METHODS, SWEEP, TINY
 
-from ria_core.cli import main
-from ria_core.config import Config
-from ria_core.data import TransitionDataset
-from ria_core.factory import build_model
+from ria_core.experiment.cli import main
+from ria_core.experiment.run_folder import load_run
+from ria_core.experiment.runs import find_damage, is_complete, run_lock
+from ria_core.experiment.sweep import run_dir_for
 from ria_core.files import REMEDY, DamagedRunError
-from ria_core.model import ContextualDynamics
-from ria_core.run_folder import load_run
-from ria_core.runs import find_damage, is_complete, run_lock
-from ria_core.sweep import run_dir_for
+from ria_core.method.config import Config
+from ria_core.method.data import TransitionDataset
+from ria_core.method.dynamics import ContextualDynamics
+from ria_core.method.factory import build_model
 
 ROOT = Path(__file__).resolve().parents[1]
 CHILD = ROOT / "tests" / "sweep_child.py"
@@ -74,7 +74,7 @@ def _ria(args: list[str], stretch: float | None = None, log: Path | None = None)
     """The command line of a ``ria`` child: the real CLI, or with ``stretch`` its writes
     stretched and logged to ``log``."""
     if stretch is None:
-        return [sys.executable, "-m", "ria_core.cli", *args]
+        return [sys.executable, "-m", "ria_core.experiment.cli", *args]
     return [sys.executable, str(CHILD), str(stretch), str(log), *args]
 
 
@@ -172,7 +172,7 @@ def test_a_folder_without_metrics_json_is_incomplete(analysed_sweep, tmp_path):
 def test_committed_results_without_checkpoints_stay_complete_and_readable(folder):
     """The committed result folders (metrics.json and analysis.json, the checkpoints not
     committed) count as complete and read back whole."""
-    from ria_core.results import load_results
+    from ria_core.experiment.results import load_results
 
     runs = sorted((ROOT / "results" / folder).glob("*/*/seed*"))
     if not runs:
@@ -207,7 +207,7 @@ def test_a_damaged_file_gives_one_line_and_the_sweep_redoes_the_run(
 
     # Reading it: one line naming the file and the remedy, from the library and the CLI.
     if name == "metrics.json":
-        from ria_core.results import load_results
+        from ria_core.experiment.results import load_results
 
         reader, argv = (lambda: load_results(tmp_path)), ["report", str(tmp_path)]
     else:

@@ -14,9 +14,9 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from ria_core.data import TransitionDataset
 from ria_core.envs import get_family
-from ria_core.rollout import HELDOUT_SEEDS, RandomPolicy, collect
+from ria_core.method.data import TransitionDataset
+from ria_core.method.rollout import HELDOUT_SEEDS, RandomPolicy, collect
 
 
 @dataclass
@@ -90,7 +90,7 @@ def measurement_episodes(config) -> dict[str, list]:
     """The episodes a run's contexts are measured on (the learning curve and ``ria analyse``
     use the same): :func:`analysis_episodes` in :func:`measurement_settings`, with
     ``config.analysis_episodes`` per setting, from the held-out seed
-    (``ria_core.rollout.HELDOUT_SEEDS``) under the ``balanced`` measurement, from seed 0
+    (``ria_core.method.rollout.HELDOUT_SEEDS``) under the ``balanced`` measurement, from seed 0
     (which training seed 0 also collects with) under the ``legacy`` one."""
     seed = HELDOUT_SEEDS["analysis"] if config.measurement == "balanced" else 0
     return analysis_episodes(
@@ -117,8 +117,8 @@ def analysis_episodes(
     """The episodes that contexts are encoded from: ``{split: [Trajectory, ...]}``.
 
     Args:
-        config: the run's :class:`ria_core.config.Config` (its env and history length are used).
-        split: ``"train"``, ``"test"`` or ``"both"``.
+        config: the run's :class:`ria_core.method.config.Config` (its env and history length are
+        used). split: ``"train"``, ``"test"`` or ``"both"``.
         episodes_per_setting: episodes per setting.
         seed: seed of the episodes (and of the random policy).
         settings: ``{"train": [ids], "test": [ids]}`` (default :func:`analysis_settings`).
@@ -203,7 +203,8 @@ def collect_contexts(
     :func:`analysis_episodes` then :func:`encode_contexts`; the arguments are theirs.
 
     Args:
-        result: a :class:`ria_core.run_folder.TrainResult` (its model and config are used).
+        result: a :class:`ria_core.experiment.run_folder.TrainResult` (its model and config are
+        used).
     """
     if not result.model.method.uses_context:
         raise ValueError(

@@ -1,8 +1,8 @@
 """A forest plot of paired comparisons: each difference, its raw and its corrected interval.
 
-:func:`plot_forest` draws a table of :func:`ria_core.report.paired_comparisons` (one row per pair
-of methods and metric): one panel per metric, in the table's order, each with its own x axis
-(an ARI difference and an error difference do not share a scale), and in it one row per pair.
+:func:`plot_forest` draws a table of :func:`ria_core.experiment.report.paired_comparisons` (one row
+per pair of methods and metric): one panel per metric, in the table's order, each with its own x
+axis (an ARI difference and an error difference do not share a scale), and in it one row per pair.
 Each row shows the mean of the per-seed differences (a dot), the raw interval (``ci_low`` to
 ``ci_high``, a thick bar) and the one corrected for multiplicity (``ci_low_corrected`` to
 ``ci_high_corrected``, a thin line with end caps, wider than the raw one), each coloured by
@@ -31,8 +31,8 @@ VERDICT_COLOURS: dict[str, str] = {
     "second better": "#d73027",
     "undecided": "#8c8c8c",  # grey: the interval contains 0
 }
-"""The colour of each verdict of :func:`ria_core.report.verdict`: green where the first method
-is better (for a pair the paper ranks: the paper's ranking holds), red where the second is,
+"""The colour of each verdict of :func:`ria_core.experiment.report.verdict`: green where the first
+method is better (for a pair the paper ranks: the paper's ranking holds), red where the second is,
 grey where the interval contains 0."""
 
 FOREST_COLUMNS = (
@@ -63,7 +63,7 @@ def plot_forest(
     raw_label: str = "raw interval",
     corrected_label: str = "corrected interval",
 ) -> Figure:
-    """A forest plot of ``table`` (:func:`ria_core.report.paired_comparisons`'s columns
+    """A forest plot of ``table`` (:func:`ria_core.experiment.report.paired_comparisons`'s columns
     :data:`FOREST_COLUMNS`): one panel per metric, one row per comparison.
 
     Each row is labelled ``method - baseline (n seeds)``; it draws the mean difference (a dot)

@@ -1,13 +1,13 @@
 """Which loss term sends gradient to which network, for each method, measured with autograd.
 
-A method (:class:`ria_core.methods.MethodSpec`) switches loss terms on and off, and the model
+A method (:class:`ria_core.method.methods.MethodSpec`) switches loss terms on and off, and the model
 built for it has some of four networks: the context encoder g, the dynamics model f, the
 relational head h and CaDM's backward model b. Which term trains which network follows from
 the code (what is detached, what sits under ``torch.no_grad``, where z enters), and
 :func:`gradient_flow` measures it rather than stating it: for each method it builds a small
-untrained model with the library's factory (:func:`ria_core.factory.build_model`), draws one
-batch of random-action data the way the trainer does (:class:`ria_core.data.SegmentSampler`),
-computes every term of :func:`ria_core.objective.compute_losses`, back-propagates each term
+untrained model with the library's factory (:func:`ria_core.method.factory.build_model`), draws one
+batch of random-action data the way the trainer does (:class:`ria_core.method.data.SegmentSampler`),
+computes every term of :func:`ria_core.method.objective.compute_losses`, back-propagates each term
 *alone* (unweighted) and records, for every network, the norm of the gradient it receives.
 
 A network counts as reached when that norm is above zero. At a random initialisation and on a
@@ -30,13 +30,13 @@ from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
-from ria_core.config import Config
-from ria_core.data import SegmentSampler, TransitionDataset
 from ria_core.envs import get_family
-from ria_core.factory import build_model
-from ria_core.methods import METHODS, get_method
-from ria_core.objective import compute_losses
-from ria_core.rollout import RandomPolicy, collect
+from ria_core.method.config import Config
+from ria_core.method.data import SegmentSampler, TransitionDataset
+from ria_core.method.factory import build_model
+from ria_core.method.methods import METHODS, get_method
+from ria_core.method.objective import compute_losses
+from ria_core.method.rollout import RandomPolicy, collect
 
 NETWORKS: dict[str, str] = {
     "encoder": "encoder g",
@@ -45,7 +45,7 @@ NETWORKS: dict[str, str] = {
     "backward_model": "backward model b",
 }
 """Attribute of the model wrapper -> its name in the book, for the four networks a method may
-have (:class:`ria_core.model.ContextualDynamics`)."""
+have (:class:`ria_core.method.dynamics.ContextualDynamics`)."""
 
 TERMS: dict[str, str] = {
     "nll": "prediction (eq. 1)",
@@ -54,7 +54,7 @@ TERMS: dict[str, str] = {
     "dist": "dist",
     "backward": "backward (CaDM)",
 }
-"""Loss terms of :func:`ria_core.objective.compute_losses` (the columns of ``losses.csv``
+"""Loss terms of :func:`ria_core.method.objective.compute_losses` (the columns of ``losses.csv``
 that are losses) -> their name in the book."""
 
 BASE_METHODS: tuple[str, ...] = tuple(m for m in METHODS if not m.endswith("_symmetric"))

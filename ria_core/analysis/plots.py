@@ -615,7 +615,7 @@ _EXTRA_COLOURS: tuple[str, ...] = ("#7f7f7f", "#393b79", "#637939", "#8c6d31", "
 def method_colors(methods: Iterable[str]) -> dict[str, str]:
     """The colour of each method, the same in every figure of the book.
 
-    Names are matched case-insensitively against the method names of ``ria_core.methods``
+    Names are matched case-insensitively against the method names of ``ria_core.method.methods``
     (``"RIA"`` and ``"ria"`` get the same colour). A name that is no method gets one of a few
     reserved colours in the order given, so its colour is stable only within one call.
 

@@ -13,7 +13,7 @@ better than that constant; ``log 2`` is the base rate only when half the targets
 least loss any head can reach is the mean entropy of the targets themselves, 0 for the hard
 labels of eq. 2 and above 0 for the soft ones of eq. 6.
 
-The mean target depends on how batches are drawn: :class:`ria_core.data.SegmentSampler` takes
+The mean target depends on how batches are drawn: :class:`ria_core.method.data.SegmentSampler` takes
 ``segments_per_trajectory`` samples from each of ``batch_size / segments_per_trajectory``
 trajectories, drawn *with* replacement when the data hold fewer trajectories than that (the
 first iterations of a short run), so the same trajectory can fill several slots of a batch and
@@ -30,12 +30,12 @@ import pandas as pd
 import torch
 from torch import Tensor
 
-from ria_core.config import Config
-from ria_core.data import Batch, SegmentSampler, TransitionDataset
-from ria_core.intervention import acde_grid, similarity_weights
-from ria_core.methods import MethodSpec, get_method
-from ria_core.model import DynamicsModel
-from ria_core.objective import future_rows, intervention_distances
+from ria_core.method.config import Config
+from ria_core.method.data import Batch, SegmentSampler, TransitionDataset
+from ria_core.method.dynamics import DynamicsModel
+from ria_core.method.intervention import acde_grid, similarity_weights
+from ria_core.method.methods import MethodSpec, get_method
+from ria_core.method.objective import future_rows, intervention_distances
 
 
 def binary_entropy(p: float | np.ndarray) -> float | np.ndarray:
@@ -54,7 +54,7 @@ def relation_targets(
     generator: torch.Generator | None = None,
 ) -> Tensor:
     """The target ``[B, B]`` of every pair of ``batch`` in ``method``'s relation loss, as
-    :func:`ria_core.objective.relation_term` builds it: ``y`` for eq. 2 (same trajectory, or
+    :func:`ria_core.method.objective.relation_term` builds it: ``y`` for eq. 2 (same trajectory, or
     same setting for ``true_label``), ``y + (1 - y) w`` for eq. 6 with the ACDE weights of
     ``model`` (the states and members drawn with ``generator``, as in training)."""
     if method.relation == "trajectory":
@@ -86,15 +86,15 @@ def relation_base_rates(
     """Per iteration of a run with a relation loss: the mean target of the pairs i != j of its
     batches and the base-rate loss (module docstring).
 
-    Each iteration's batches are drawn by a :class:`~ria_core.data.SegmentSampler` of the run's
-    batch shape from the trajectories the run had then (the first ``(i + 1) *
+    Each iteration's batches are drawn by a :class:`~ria_core.method.data.SegmentSampler` of the
+    run's batch shape from the trajectories the run had then (the first ``(i + 1) *
     episodes_per_iteration``, in the order collected). For eq. 6 the weights w come from the
     run's *final* model (the models of earlier iterations are not kept), so that iteration's
     figures are exact for the last iteration only.
 
     Args:
-        result: a trained run, a :class:`ria_core.run_folder.TrainResult` (from
-            :func:`ria_core.training.train` or ``cached_run``).
+        result: a trained run, a :class:`ria_core.experiment.run_folder.TrainResult` (from
+            :func:`ria_core.experiment.training.train` or ``cached_run``).
         n_batches: batches drawn per iteration where the targets are labels (eq. 2): cheap,
             no model is run.
         n_model_batches: batches drawn per iteration where the targets need the model (eq. 6's

@@ -1,9 +1,9 @@
 """The scores of one run's contexts: how well they cluster by setting (the primary measure and
 the paper's five metrics), what the linear probes recover, the ACDE distances and similarity
 weights w between them, and how well w and the relational head tell same-environment pairs from
-different ones. :func:`context_report` gathers them all; :func:`ria_core.runs.analyse_run`
-writes them, with the figures, into a run folder (``ria analyse``).
-"""
+different ones. :func:`context_report` gathers them all;
+:func:`ria_core.experiment.runs.analyse_run` writes them, with the figures, into a run folder (``ria
+analyse``)."""
 
 from __future__ import annotations
 
@@ -23,7 +23,7 @@ from ria_core.analysis.probes import (
     probe_r2,
     variance_decomposition,
 )
-from ria_core.intervention import acde_matrix, similarity_weights
+from ria_core.method.intervention import acde_matrix, similarity_weights
 
 
 @torch.no_grad()

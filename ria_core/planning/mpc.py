@@ -5,8 +5,8 @@ holds what the model keeps fixed over the horizon, z say), optimises an action s
 ``horizon`` steps for every environment at once with :class:`CEMOptimizer`, executes the first
 action and keeps the rest (shifted) as the next step's warm start. The agent sees no model: what
 turns candidates into scores is a :class:`Scorer`, for a dynamics model
-:class:`ria_core.planning.scoring.ModelScorer` (``make_agent`` in :mod:`ria_core.factory` builds
-both).
+:class:`ria_core.planning.scoring.ModelScorer` (``make_agent`` in :mod:`ria_core.method.factory`
+builds both).
 """
 
 from __future__ import annotations
@@ -173,7 +173,7 @@ class MPCAgent:
         Args:
             obs: ``[n, ds]`` current observations.
             history: ``[n, k, 2*ds + da]`` the last k real transitions (see
-                :func:`ria_core.rollout.history_window`).
+                :func:`ria_core.method.rollout.history_window`).
 
         Returns:
             ``[n, da]`` actions within the bounds.

@@ -25,7 +25,7 @@ RewardFn = Callable[[Tensor, Tensor, Tensor], Tensor]
 @runtime_checkable
 class HeldContext(Protocol):
     """What a model holds fixed over the horizon when that is more than z (TMCL's
-    :class:`~ria_core.tmcl.HeadContext`): rows that the planner can lay out and slice."""
+    :class:`~ria_core.method.tmcl.HeadContext`): rows that the planner can lay out and slice."""
 
     def map(self, fn: Callable[[Tensor], Tensor]) -> HeldContext:
         """The same context with ``fn`` applied to each of its row tensors."""

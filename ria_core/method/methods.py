@@ -1,0 +1,194 @@
+"""Methods are configurations of one trainer, not copies of it.
+
+Each :class:`MethodSpec` says which parts of the model exist and which loss terms are on. The
+trainer (``ria_core.experiment.training``) reads only these flags, so RIA, its ablations and the
+baselines share the data pipeline, the networks, the optimiser and the planner.
+
+======================  =========  ==============  ===========================  ===========
+method                  context    z injection     relation loss                dist loss
+======================  =========  ==============  ===========================  ===========
+``ria``                 yes        late            eq. 6, trajectory + ACDE w   trajectory
+``no_intervention``     yes        late            eq. 2, trajectory labels     off
+``true_label``          yes        late            eq. 2, TRUE environment ids  environment
+``pets``                no         none            off                          off
+``cadm``                yes        input           off (+ backward model)       off
+``tmcl``                yes        3 heads         off (winner-take-all heads)  off
+``tmcl_no_adapt``       yes        3 heads         as tmcl; mean over heads     off
+``ria_backward``        yes        late            eq. 6, w from fwd + bwd      trajectory
+``ria_no_dist``         yes        late            eq. 6, trajectory + ACDE w   off
+======================  =========  ==============  ===========================  ===========
+
+Every method with a relation loss uses the paper's relational head (one linear layer on
+``[z_i; z_j]``) unless its name ends in ``_symmetric``: ``ria_symmetric``,
+``no_intervention_symmetric`` and ``true_label_symmetric`` are the same methods with the
+symmetric head of :class:`ria_core.method.networks.heads.SymmetricRelationalHead`, whose logit falls
+with the distance between the two contexts. The concat head is additive in z_i and z_j, so at its
+optimum the relation loss gives z almost no gradient (chapter 4 measures it).
+
+``ria_backward`` is ``ria`` with a backward model b(s', a, z) -> s - s' trained beside f (weight
+0.5), whose ACDE is averaged with the forward one before it becomes the weights w, as in the
+authors' released code; the dist loss still uses the forward ACDE only.
+
+``tmcl`` and ``tmcl_no_adapt`` train identically; they differ only at test time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+
+@dataclass(frozen=True)
+class MethodSpec:
+    """Which model parts and loss terms a method uses."""
+
+    name: str
+    """The method's name, as given to ``--method``."""
+    description: str
+    """One line for tables and ``--help``."""
+    uses_context: bool
+    """Whether the context encoder g exists and z enters f."""
+    z_injection: str | None
+    """Where z enters f (``late``/``input``/``none``); None: take ``ModelConfig.z_injection``."""
+    relation: str
+    """Relation loss: ``none``, ``trajectory`` (eq. 2), ``intervention`` (eq. 6) or
+    ``true_label`` (eq. 2 with the true environment ids: the paper's oracle)."""
+    dist: str
+    """Dist loss pairs: ``none``, ``trajectory`` (same trajectory) or ``true_label``."""
+    backward_weight: float = 0.0
+    """Weight of a backward model b(s', a, z) -> s - s' trained beside f (CaDM: 0.5)."""
+    backward_in_weights: bool = False
+    """Average the backward model's ACDE with the forward one for the weights w (needs
+    ``relation="intervention"`` and ``backward_weight > 0``)."""
+    head: str | None = None
+    """Relational head (``concat`` or ``symmetric``); None: take ``ModelConfig.head``."""
+    n_heads: int = 1
+    """Prediction heads of f (TMCL: 3, multiple-choice learning over trajectory segments)."""
+    adapt_heads: bool = False
+    """TMCL at test time: the head with the lowest error on the episode's last <= 9 real
+    transitions (True), or the mean over heads (False: ``tmcl_no_adapt``)."""
+
+    def __post_init__(self) -> None:
+        if self.head not in (None, "concat", "symmetric"):
+            raise ValueError(
+                f"method {self.name!r}: head must be None, 'concat' or 'symmetric', "
+                f"got {self.head!r}"
+            )
+        if self.backward_in_weights and (
+            self.relation != "intervention" or self.backward_weight <= 0
+        ):
+            raise ValueError(
+                f"method {self.name!r}: backward_in_weights needs relation='intervention' and "
+                f"backward_weight > 0, got relation={self.relation!r}, "
+                f"backward_weight={self.backward_weight}"
+            )
+
+
+METHODS: dict[str, MethodSpec] = {
+    m.name: m
+    for m in [
+        MethodSpec(
+            "ria",
+            "RIA: prediction + intervention relation loss (eq. 6) + dist loss",
+            uses_context=True,
+            z_injection=None,
+            relation="intervention",
+            dist="trajectory",
+        ),
+        MethodSpec(
+            "no_intervention",
+            "RIA without the intervention: relation loss on trajectory labels only (eq. 2)",
+            uses_context=True,
+            z_injection=None,
+            relation="trajectory",
+            dist="none",
+        ),
+        MethodSpec(
+            "true_label",
+            "Oracle: relation + dist loss with the true environment ids",
+            uses_context=True,
+            z_injection=None,
+            relation="true_label",
+            dist="true_label",
+        ),
+        MethodSpec(
+            "pets",
+            "PETS: probabilistic ensemble without context",
+            uses_context=False,
+            z_injection="none",
+            relation="none",
+            dist="none",
+        ),
+        MethodSpec(
+            "cadm",
+            "CaDM: context at the input of f, plus a backward model (weight 0.5)",
+            uses_context=True,
+            z_injection="input",
+            relation="none",
+            dist="none",
+            backward_weight=0.5,
+        ),
+        MethodSpec(
+            "tmcl",
+            "TMCL: 3 heads, trajectory-wise multiple-choice learning, test-time head choice",
+            uses_context=True,
+            z_injection="late",
+            relation="none",
+            dist="none",
+            n_heads=3,
+            adapt_heads=True,
+        ),
+        MethodSpec(
+            "tmcl_no_adapt",
+            "TMCL without adaptation: predicts with the mean over its 3 heads",
+            uses_context=True,
+            z_injection="late",
+            relation="none",
+            dist="none",
+            n_heads=3,
+            adapt_heads=False,
+        ),
+        MethodSpec(
+            "ria_backward",
+            "RIA + backward model (weight 0.5), w from the mean of forward and backward ACDE",
+            uses_context=True,
+            z_injection=None,
+            relation="intervention",
+            dist="trajectory",
+            backward_weight=0.5,
+            backward_in_weights=True,
+        ),
+        MethodSpec(
+            "ria_no_dist",
+            "RIA without the dist loss: prediction + intervention relation loss (eq. 6) only",
+            uses_context=True,
+            z_injection=None,
+            relation="intervention",
+            dist="none",
+        ),
+    ]
+}
+
+
+def _symmetric(spec: MethodSpec) -> MethodSpec:
+    return replace(
+        spec,
+        name=f"{spec.name}_symmetric",
+        description=f"{spec.description}; symmetric relational head",
+        head="symmetric",
+    )
+
+
+METHODS.update(
+    {
+        f"{name}_symmetric": _symmetric(METHODS[name])
+        for name in ("ria", "no_intervention", "true_label")
+    }
+)
+
+
+def get_method(name: str) -> MethodSpec:
+    """Return the method called ``name`` (ValueError naming the allowed ones otherwise)."""
+    try:
+        return METHODS[name]
+    except KeyError:
+        raise ValueError(f"unknown method {name!r}; allowed: {', '.join(METHODS)}") from None
