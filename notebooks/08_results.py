@@ -1441,17 +1441,30 @@ display(
 _pets = return_cmp.set_index("baseline").loc["pets"]
 paper_gap = paper.TEST_RETURNS["pendulum"]["RIA"] - paper.TEST_RETURNS["pendulum"]["PETS"]
 assert _pets["n_seeds"] == 3 and _pets["verdict"] == "undecided", _pets  # "3 seeds of each"
-assert abs(_pets["mean_diff"]) < 10, _pets  # "the same on average (+4 per seed)"
-assert 300 < _pets["ci_high_corrected"] < 330 < paper_gap, (_pets, paper_gap)  # "below 330"
-assert -330 < _pets["ci_low_corrected"] < -300, _pets  # "about ±320"
+assert abs(_pets["mean_diff"]) < 10, _pets  # "the same on average"
+assert _pets["ci_high_corrected"] < paper_gap, (_pets, paper_gap)  # "excludes ... the paper's"
+assert (return_cmp["verdict"] == "undecided").all(), return_cmp  # "no ranked pair is decided"
+_half_widths = (return_cmp["ci_high_corrected"] - return_cmp["ci_low_corrected"]) / 2
+assert (_half_widths > 2 * return_cmp["mean_diff"].abs()).all()  # "far wider than"
+
+# %% tags=["hide-input"]
+display(
+    Markdown(
+        f"**RIA against PETS (3 seeds of each):** after 5 iterations the two earn the same on "
+        f"average (RIA {_pets['mean_diff']:+.0f} per seed), and the Holm interval, "
+        f"[{_pets['ci_low_corrected']:+.0f}, {_pets['ci_high_corrected']:+.0f}] over the "
+        f"{len(return_cmp)} ranked pairs stored, is wide. It still excludes a lead as large as "
+        f"the paper's ({paper_gap:.1f}, after 20 iterations). **No ranked pair is decided "
+        "yet**: every corrected interval is far wider than its mean difference."
+    )
+)
 
 # %% [markdown]
-# **RIA against PETS, so far (3 seeds of each):** after 5 iterations the two earn the same on
-# average (RIA about 4 ahead per seed), and the interval, about ±320, is wide. It does exclude
-# a lead as large as the paper's (515.5, after 20 iterations): at this protocol RIA's lead
-# over PETS, if it has one, is below about 330 at 95%. The pilot's one seed (chapter 6:
-# RIA ahead of PETS by 290 after 8 iterations, in every test setting) would fit a gap that
-# opens with more data; this table, stopped at 5 iterations, cannot test that.
+# The pilot's one seed (chapter 6: RIA ahead of PETS by 290 after 8 iterations, in every test
+# setting) would fit a gap that opens with more data; this table, stopped at 5 iterations,
+# cannot test that. The pair that asks whether the intervention helps planning is RIA against
+# `no_intervention` (the same model and losses without eq. 6's weights and the dist loss); its
+# line above says how far its seeds go so far.
 
 # %% [markdown]
 # What these verdicts can say: which method plans best on unseen dynamics after 5 iterations

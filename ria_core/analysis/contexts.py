@@ -117,8 +117,9 @@ def analysis_episodes(
     """The episodes that contexts are encoded from: ``{split: [Trajectory, ...]}``.
 
     Args:
-        config: the run's :class:`ria_core.method.config.Config` (its env and history length are
-        used). split: ``"train"``, ``"test"`` or ``"both"``.
+        config: the run's :class:`ria_core.method.config.Config` (its env and history length
+            are used).
+        split: ``"train"``, ``"test"`` or ``"both"``.
         episodes_per_setting: episodes per setting.
         seed: seed of the episodes (and of the random policy).
         settings: ``{"train": [ids], "test": [ids]}`` (default :func:`analysis_settings`).
@@ -203,8 +204,8 @@ def collect_contexts(
     :func:`analysis_episodes` then :func:`encode_contexts`; the arguments are theirs.
 
     Args:
-        result: a :class:`ria_core.experiment.run_folder.TrainResult` (its model and config are
-        used).
+        result: a :class:`ria_core.experiment.run_folder.TrainResult` (its model and config
+            are used).
     """
     if not result.model.method.uses_context:
         raise ValueError(

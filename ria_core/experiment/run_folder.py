@@ -12,8 +12,9 @@ A run folder holds
 * ``iterations.json``: the rows of the iterations done so far, rewritten after each one, so
   that a run stopped half-way keeps them (its return curve, say);
 * ``train.json``: the wall time and one row per iteration, when training ends;
-* ``analysis.json``: the scores of the contexts (``ria analyse``, :mod:`ria_core.analyse`),
-  written after its other files (:data:`ANALYSIS_FILES`): ``contexts.npz`` and the figures;
+* ``analysis.json``: the scores of the contexts (``ria analyse``,
+  :func:`ria_core.experiment.runs.analyse_run`), written after its other files
+  (:data:`ANALYSIS_FILES`): ``contexts.npz`` and the figures;
 * ``metrics.json``: the evaluation (``ria run``), written last: it marks a run complete.
 
 :func:`ria_core.experiment.training.train` writes the first seven through a :class:`RunWriter`; what
@@ -74,7 +75,8 @@ ANALYSIS_FILES = (
     SIMILARITY_FIGURE,
     PAIR_SCORES_FIGURE,
 )
-"""Everything ``ria analyse`` writes into a run folder (:func:`ria_core.analyse.analyse_run`)."""
+"""Everything ``ria analyse`` writes into a run folder
+(:func:`ria_core.experiment.runs.analyse_run`)."""
 
 CURVES_FIGURE = "curves.png"
 """``ria report``'s learning curves, one per family folder of a folder of runs."""

@@ -325,9 +325,10 @@ def trained_not_evaluated(run_dir: Path, config: Config) -> bool:
 def analyse_run(
     result, out_dir: str | Path | None = None, episodes_per_setting: int = 2, seed: int = 0
 ) -> dict[str, Any]:
-    """``ria analyse``: collect contexts, score them (:func:`ria_core.analysis.context_report`)
-    and write :data:`~ria_core.experiment.run_folder.ANALYSIS_FILES` into ``out_dir`` (default: the
-    run folder), ``analysis.json`` last, so that a folder with an ``analysis.json`` has them all."""
+    """``ria analyse``: collect contexts, score them
+    (:func:`ria_core.analysis.run_scores.context_report`) and write
+    :data:`~ria_core.experiment.run_folder.ANALYSIS_FILES` into ``out_dir`` (default: the run
+    folder), ``analysis.json`` last, so that a folder with an ``analysis.json`` has them all."""
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 

@@ -3,7 +3,7 @@ module, with the interface the trainer, the ACDE and the planner use.
 
 Layers (as mbrl-lib): ``ria_core.method.networks`` holds the networks; this wrapper owns
 normalisation and the meaning of inputs and outputs; ``ria_core.planning`` plans with it through the
-:class:`ria_core.planning.mpc.PlanningModel` protocol.
+:class:`ria_core.planning.PlanningModel` protocol.
 
 Spaces: f predicts the *normalised* state difference ``(next_obs - obs - mean) / std`` from the
 normalised ``[obs, act]``. The ACDE is measured in that normalised target space, so every state
