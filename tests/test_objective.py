@@ -50,7 +50,7 @@ def test_dist_term_averages_the_acde_over_the_pairs_that_should_match():
     # Same trajectory: the pair (0, 1), |0 - 1| = 1; same setting: (1, 2), |1 - 3| = 2.
     assert float(dist_term(grid, batch, get_method("ria"))) == pytest.approx(1.0)
     assert float(dist_term(grid, batch, get_method("true_label"))) == pytest.approx(2.0)
-    with pytest.raises(ValueError, match="dist must be 'trajectory' or 'true_label'"):
+    with pytest.raises(ValueError, match="has no dist loss"):
         dist_term(grid, batch, get_method("ria_no_dist"))
 
 

@@ -57,12 +57,10 @@ def relation_targets(
     :func:`ria_core.method.objective.relation_term` builds it: ``y`` for eq. 2 (same trajectory, or
     same setting for ``true_label``), ``y + (1 - y) w`` for eq. 6 with the ACDE weights of
     ``model`` (the states and members drawn with ``generator``, as in training)."""
-    if method.relation == "trajectory":
-        return batch.same_trajectory().float()
-    if method.relation == "true_label":
-        return batch.same_environment().float()
-    if method.relation != "intervention":
+    if method.relation_positives is None:
         raise ValueError(f"method {method.name!r} has no relation loss")
+    if not method.relation_weighted:
+        return batch.same(method.relation_positives).float()
     with torch.no_grad():
         z = model.encode(batch.history)
         rows = future_rows(model, batch, z)
@@ -108,7 +106,7 @@ def relation_base_rates(
     """
     config = result.config
     method = get_method(config.method)
-    if method.relation == "none":
+    if method.relation_positives is None:
         raise ValueError(f"method {method.name!r} has no relation loss")
     model = result.model
     model.eval()
@@ -117,7 +115,7 @@ def relation_base_rates(
     device = next(model.parameters()).device
     generator = torch.Generator(device=device).manual_seed(seed)
     off = ~torch.eye(config.batch_size, dtype=torch.bool, device=device)
-    per_iteration = n_model_batches if method.relation == "intervention" else n_batches
+    per_iteration = n_model_batches if method.relation_weighted else n_batches
     rows = []
     for it in range(config.iterations):
         n_traj = min(len(trajectories), (it + 1) * config.episodes_per_iteration)

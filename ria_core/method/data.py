@@ -106,6 +106,16 @@ class Batch:
         """``[B, B]`` bool: True where two samples come from the same environment setting."""
         return self.env_id[:, None] == self.env_id[None, :]
 
+    def same(self, kind: str) -> Tensor:
+        """``[B, B]`` bool: :meth:`same_trajectory` for ``"trajectory"``,
+        :meth:`same_environment` for ``"environment"`` (a method's
+        :data:`~ria_core.method.methods.PairKind`)."""
+        if kind == "trajectory":
+            return self.same_trajectory()
+        if kind == "environment":
+            return self.same_environment()
+        raise ValueError(f"pairs must be 'trajectory' or 'environment', got {kind!r}")
+
 
 class TransitionDataset:
     """All transitions collected so far, stored flat, with per-trajectory offsets."""

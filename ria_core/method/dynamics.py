@@ -147,7 +147,7 @@ class ContextualDynamics(nn.Module):
         self.dynamics = self.build_dynamics_network(sizes, z_injection)
         self.head = (
             make_relational_head(method.head or cfg.head, cfg.z_dim)
-            if method.uses_context and method.relation != "none"
+            if method.uses_context and method.relation_positives is not None
             else None
         )
         # b(s', a, z) -> s - s': same shape as f, trained beside it (CaDM; optional for RIA).

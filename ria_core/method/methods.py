@@ -34,7 +34,26 @@ authors' released code; the dist loss still uses the forward ACDE only.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+import typing
+from dataclasses import dataclass, fields, replace
+from typing import Literal
+
+PairKind = Literal["trajectory", "environment"]
+"""Which pairs of a batch a loss treats as the same: those from one trajectory (what an
+unsupervised method knows), or from one environment setting (the oracle's true labels)."""
+
+Relation = Literal["none", "trajectory", "intervention", "true_label"]
+Dist = Literal["none", "trajectory", "true_label"]
+
+PAIRS_OF: dict[str, PairKind | None] = {
+    "none": None,
+    "trajectory": "trajectory",
+    "intervention": "trajectory",
+    "true_label": "environment",
+}
+"""The positive pairs of each ``relation`` and the matched pairs of each ``dist`` value (None:
+no such loss). The intervention's positives are the same-trajectory pairs; eq. 6 weights the
+others by w."""
 
 
 @dataclass(frozen=True)
@@ -47,19 +66,19 @@ class MethodSpec:
     """One line for tables and ``--help``."""
     uses_context: bool
     """Whether the context encoder g exists and z enters f."""
-    z_injection: str | None
+    z_injection: Literal["late", "input", "none"] | None
     """Where z enters f (``late``/``input``/``none``); None: take ``ModelConfig.z_injection``."""
-    relation: str
+    relation: Relation
     """Relation loss: ``none``, ``trajectory`` (eq. 2), ``intervention`` (eq. 6) or
     ``true_label`` (eq. 2 with the true environment ids: the paper's oracle)."""
-    dist: str
+    dist: Dist
     """Dist loss pairs: ``none``, ``trajectory`` (same trajectory) or ``true_label``."""
     backward_weight: float = 0.0
     """Weight of a backward model b(s', a, z) -> s - s' trained beside f (CaDM: 0.5)."""
     backward_in_weights: bool = False
     """Average the backward model's ACDE with the forward one for the weights w (needs
     ``relation="intervention"`` and ``backward_weight > 0``)."""
-    head: str | None = None
+    head: Literal["concat", "symmetric"] | None = None
     """Relational head (``concat`` or ``symmetric``); None: take ``ModelConfig.head``."""
     n_heads: int = 1
     """Prediction heads of f (TMCL: 3, multiple-choice learning over trajectory segments)."""
@@ -68,19 +87,46 @@ class MethodSpec:
     transitions (True), or the mean over heads (False: ``tmcl_no_adapt``)."""
 
     def __post_init__(self) -> None:
-        if self.head not in (None, "concat", "symmetric"):
-            raise ValueError(
-                f"method {self.name!r}: head must be None, 'concat' or 'symmetric', "
-                f"got {self.head!r}"
-            )
-        if self.backward_in_weights and (
-            self.relation != "intervention" or self.backward_weight <= 0
-        ):
+        hints = typing.get_type_hints(type(self))
+        for f in fields(self):
+            allowed = _literal_values(hints[f.name])
+            if allowed is not None and getattr(self, f.name) not in allowed:
+                raise ValueError(
+                    f"method {self.name!r}: {f.name} must be one of "
+                    f"{', '.join(repr(a) for a in allowed)}, got {getattr(self, f.name)!r}"
+                )
+        if self.backward_in_weights and (not self.relation_weighted or self.backward_weight <= 0):
             raise ValueError(
                 f"method {self.name!r}: backward_in_weights needs relation='intervention' and "
                 f"backward_weight > 0, got relation={self.relation!r}, "
                 f"backward_weight={self.backward_weight}"
             )
+
+    @property
+    def relation_positives(self) -> PairKind | None:
+        """The relation loss's positive pairs (None: no relation loss, :data:`PAIRS_OF`)."""
+        return PAIRS_OF[self.relation]
+
+    @property
+    def relation_weighted(self) -> bool:
+        """Whether the relation loss weights the other pairs by w from the ACDE (eq. 6)."""
+        return self.relation == "intervention"
+
+    @property
+    def dist_pairs(self) -> PairKind | None:
+        """The pairs whose ACDE the dist loss minimises (None: no dist loss)."""
+        return PAIRS_OF[self.dist]
+
+
+def _literal_values(hint: object) -> tuple | None:
+    """The values a ``Literal`` (or ``Literal | None``) hint allows, None for other hints."""
+    args = typing.get_args(hint)
+    if typing.get_origin(hint) is Literal:
+        return args
+    literals = [a for a in args if typing.get_origin(a) is Literal]
+    if literals and all(typing.get_origin(a) is Literal or a is type(None) for a in args):
+        return (*typing.get_args(literals[0]), *((None,) if type(None) in args else ()))
+    return None
 
 
 METHODS: dict[str, MethodSpec] = {

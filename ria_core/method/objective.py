@@ -123,45 +123,34 @@ def relation_term(
     d: Tensor | None = None,
     beta: float = 0.6,
 ) -> Tensor:
-    """The relation loss of the relational head on every pair of the batch's contexts ``z``:
-
-    * ``method.relation == "intervention"``: eq. 6, positives the same-trajectory pairs, the
-      other pairs weighted by ``w = exp(-d / beta)`` from the ACDE ``d [B, B]``
-      (:func:`intervention_distances`);
-    * ``"trajectory"``: eq. 2 with the same-trajectory pairs as positives;
-    * ``"true_label"``: eq. 2 with the same-environment pairs (the oracle knows them).
+    """The relation loss of the relational head on every pair of the batch's contexts ``z``,
+    as the method's table row says (:class:`~ria_core.method.methods.MethodSpec`): positives
+    ``method.relation_positives`` (same trajectory; the same environment for the oracle
+    ``true_label``), and with ``method.relation_weighted`` the other pairs weighted by
+    ``w = exp(-d / beta)`` from the ACDE ``d [B, B]`` (:func:`intervention_distances`): eq. 6;
+    else eq. 2.
     """
+    if method.relation_positives is None:
+        raise ValueError(f"method {method.name!r} has no relation loss (relation='none')")
     logits = model.head.pairwise_logits(z)
-    if method.relation == "intervention":
-        if d is None:
-            raise ValueError("the intervention relation loss (eq. 6) needs the ACDE d, got None")
-        return relation_loss(logits, batch.same_trajectory(), similarity_weights(d, beta))
-    if method.relation == "trajectory":
-        return relation_loss(logits, batch.same_trajectory())
-    if method.relation == "true_label":
-        return relation_loss(logits, batch.same_environment())
-    raise ValueError(
-        f"method {method.name!r}: relation must be 'intervention', 'trajectory' or "
-        f"'true_label' for a relation loss, got {method.relation!r}"
-    )
+    positives = batch.same(method.relation_positives)
+    if not method.relation_weighted:
+        return relation_loss(logits, positives)
+    if d is None:
+        raise ValueError("the intervention relation loss (eq. 6) needs the ACDE d, got None")
+    return relation_loss(logits, positives, similarity_weights(d, beta))
 
 
 def dist_term(grid: ACDEGrid, batch: Batch, method: MethodSpec) -> Tensor:
     """The dist loss (Sec. 3.4): the ACDE (eq. 5) between contexts that should be equal,
-    minimised; the pairs are the same-trajectory ones (``method.dist == "trajectory"``) or the
-    same-environment ones (``"true_label"``).
+    minimised; the pairs are ``method.dist_pairs``: the same-trajectory ones, or the
+    same-environment ones for the oracle ``true_label``.
 
     Only those pairs are computed, with gradient (:meth:`ria_core.method.intervention.ACDEGrid.at`).
     """
-    if method.dist == "trajectory":
-        same = batch.same_trajectory()
-    elif method.dist == "true_label":
-        same = batch.same_environment()
-    else:
-        raise ValueError(
-            f"method {method.name!r}: dist must be 'trajectory' or 'true_label' for a dist "
-            f"loss, got {method.dist!r}"
-        )
+    if method.dist_pairs is None:
+        raise ValueError(f"method {method.name!r} has no dist loss (dist='none')")
+    same = batch.same(method.dist_pairs)
     off_diagonal = ~torch.eye(len(same), dtype=torch.bool, device=same.device)
     rows, cols = torch.nonzero(same & off_diagonal, as_tuple=True)
     d_pairs = grid.at(rows, cols)  # [P]
@@ -209,10 +198,10 @@ def compute_losses(
         "reg": regularization_term(model),
     }
     grid = None
-    if method.relation == "intervention" or method.dist != "none":
+    if method.relation_weighted or method.dist_pairs is not None:
         # The intervention's states: the B*M future transitions (or a random subset of them),
         # each under every context. Only the dist loss needs the gradient.
-        with torch.set_grad_enabled(torch.is_grad_enabled() and method.dist != "none"):
+        with torch.set_grad_enabled(torch.is_grad_enabled() and method.dist_pairs is not None):
             grid = acde_grid(
                 model,
                 rows.obs,
@@ -223,11 +212,11 @@ def compute_losses(
                 generator=generator,
             )
     d = None
-    if method.relation == "intervention":
+    if method.relation_weighted:
         d = intervention_distances(model, grid, rows, z, method)
-    if method.relation != "none":
+    if method.relation_positives is not None:
         terms["relation"] = relation_term(model, z, batch, method, d, config.beta)
-    if method.dist != "none":
+    if method.dist_pairs is not None:
         terms["dist"] = dist_term(grid, batch, method)
     if model.backward_model is not None:
         terms["backward"] = backward_term(model, rows)
