@@ -1428,8 +1428,12 @@ def _word(row):
 display(
     Markdown(
         "\n".join(
-            f"- RIA − {r['baseline']}: {r['mean_diff']:+.0f} over {r['n_seeds']} seeds, Holm "
-            f"interval [{r['ci_low_corrected']:+.0f}, {r['ci_high_corrected']:+.0f}]: "
+            f"- RIA − {r['baseline']}: {r['mean_diff']:+.0f} over {r['n_seeds']} seed(s)"
+            + (
+                f", Holm interval [{r['ci_low_corrected']:+.0f}, {r['ci_high_corrected']:+.0f}]: "
+                if r["n_seeds"] > 1
+                else ": "
+            )
             + RETURN_WORDS[_word(r)].format(baseline=r["baseline"], n=r["n_seeds"])
             + "."
             for _, r in return_cmp.iterrows()
@@ -1443,9 +1447,10 @@ paper_gap = paper.TEST_RETURNS["pendulum"]["RIA"] - paper.TEST_RETURNS["pendulum
 assert _pets["n_seeds"] == 3 and _pets["verdict"] == "undecided", _pets  # "3 seeds of each"
 assert abs(_pets["mean_diff"]) < 10, _pets  # "the same on average"
 assert _pets["ci_high_corrected"] < paper_gap, (_pets, paper_gap)  # "excludes ... the paper's"
+_with_interval = return_cmp[return_cmp["n_seeds"] > 1]  # a pair at one shared seed has none
 assert (return_cmp["verdict"] == "undecided").all(), return_cmp  # "no ranked pair is decided"
-_half_widths = (return_cmp["ci_high_corrected"] - return_cmp["ci_low_corrected"]) / 2
-assert (_half_widths > 2 * return_cmp["mean_diff"].abs()).all()  # "far wider than"
+_half_widths = (_with_interval["ci_high_corrected"] - _with_interval["ci_low_corrected"]) / 2
+assert (_half_widths > 2 * _with_interval["mean_diff"].abs()).all()  # "far wider than"
 
 # %% tags=["hide-input"]
 display(
@@ -1453,7 +1458,8 @@ display(
         f"**RIA against PETS (3 seeds of each):** after 5 iterations the two earn the same on "
         f"average (RIA {_pets['mean_diff']:+.0f} per seed), and the Holm interval, "
         f"[{_pets['ci_low_corrected']:+.0f}, {_pets['ci_high_corrected']:+.0f}] over the "
-        f"{len(return_cmp)} ranked pairs stored, is wide. It still excludes a lead as large as "
+        f"{len(_with_interval)} ranked pairs with an interval so far, is wide. It still "
+        f"excludes a lead as large as "
         f"the paper's ({paper_gap:.1f}, after 20 iterations). **No ranked pair is decided "
         "yet**: every corrected interval is far wider than its mean difference."
     )
