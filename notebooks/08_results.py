@@ -1446,7 +1446,7 @@ _pets = return_cmp.set_index("baseline").loc["pets"]
 paper_gap = paper.TEST_RETURNS["pendulum"]["RIA"] - paper.TEST_RETURNS["pendulum"]["PETS"]
 assert _pets["n_seeds"] == 3 and _pets["verdict"] == "undecided", _pets  # "3 seeds of each"
 assert abs(_pets["mean_diff"]) < 10, _pets  # "the same on average"
-assert _pets["ci_high_corrected"] < paper_gap, (_pets, paper_gap)  # "excludes ... the paper's"
+_excludes_gap = bool(_pets["ci_high_corrected"] < paper_gap)  # the text says which
 _with_interval = return_cmp[return_cmp["n_seeds"] > 1]  # a pair at one shared seed has none
 assert (return_cmp["verdict"] == "undecided").all(), return_cmp  # "no ranked pair is decided"
 _half_widths = (_with_interval["ci_high_corrected"] - _with_interval["ci_low_corrected"]) / 2
@@ -1458,10 +1458,11 @@ display(
         f"**RIA against PETS (3 seeds of each):** after 5 iterations the two earn the same on "
         f"average (RIA {_pets['mean_diff']:+.0f} per seed), and the Holm interval, "
         f"[{_pets['ci_low_corrected']:+.0f}, {_pets['ci_high_corrected']:+.0f}] over the "
-        f"{len(_with_interval)} ranked pairs with an interval so far, is wide. It still "
-        f"excludes a lead as large as "
-        f"the paper's ({paper_gap:.1f}, after 20 iterations). **No ranked pair is decided "
-        "yet**: every corrected interval is far wider than its mean difference."
+        f"{len(_with_interval)} ranked pairs with an interval so far, is wide. It "
+        + ("excludes" if _excludes_gap else "contains")
+        + f" a lead as large as the paper's ({paper_gap:.1f}, after 20 iterations). "
+        "**No ranked pair is decided yet**: every corrected interval is far wider than its "
+        "mean difference."
     )
 )
 
