@@ -1478,8 +1478,10 @@ display(
 # of Algorithm 1 (5 random-action and 20 MPC episodes), one episode per test setting; not
 # which method ends highest after the paper's 20 iterations of 10 episodes, where the
 # pilot's `ria` curve had not yet stopped climbing (chapter 6). Each pair is read on the seeds
-# both of its methods ran, and the Holm family holds the ranked pairs present, so the
-# corrected intervals widen as pairs land.
+# both of its methods ran. Chapter 6's reading corrects over all five ranked pairs, at 10 seeds
+# for `ria` and 5 for the others; until those runs are stored, the Holm family holds only the
+# ranked pairs present, at the seeds stored: these intervals are corrected for fewer
+# comparisons than the protocol's, and each landing pair widens the others.
 
 # %% [markdown]
 # Does a better model plan better here? Each run's test prediction error (normalised, on
