@@ -339,7 +339,7 @@ switches = pd.DataFrame(
             "context z": m.uses_context,
             "relation loss": m.relation,
             "dist loss": m.dist,
-            "backward model": m.backward_weight,
+            "backward model": m.backward,
             "heads": m.n_heads,
         }
         for m in METHODS.values()

@@ -22,7 +22,7 @@ SPEC_COLUMNS = (
     "z_injection",
     "relation",
     "dist",
-    "backward_weight",
+    "backward",
     "n_heads",
     "adapt_heads",
 )

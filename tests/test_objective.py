@@ -68,7 +68,7 @@ def test_the_total_is_the_weighted_sum_of_the_terms():
         + 0.5 * terms["backward"]
     )
     torch.testing.assert_close(terms["total"], expected)
-    assert loss_weights(get_method("ria_backward"), config)["backward"] == 0.5
+    assert loss_weights(config)["backward"] == 0.5
     # acde_all is a diagnostic: positive, and not in the total.
     assert float(terms["acde_all"]) > 0
 
@@ -111,4 +111,4 @@ def test_tmcl_prediction_term_is_multiple_choice_over_trajectories(warmup):
     assert rows.segments.tolist() == [3, 3, 5, 5]
     mean_all, log_var_all = model.forward_all(rows.obs, rows.act, rows.z)
     want, _ = tmcl_loss(mean_all, log_var_all, rows.target, batch.traj, warmup)
-    torch.testing.assert_close(prediction_term(model, rows, warmup), want)
+    torch.testing.assert_close(prediction_term(model, rows, get_method("tmcl"), warmup), want)

@@ -33,7 +33,7 @@ def test_each_method_trains_and_nll_falls(method):
     spec = METHODS[method]
     assert (first["relation"] != 0) == (spec.relation != "none")
     assert (first["dist"] != 0) == (spec.dist != "none")
-    assert (first["backward"] != 0) == (spec.backward_weight > 0)
+    assert (first["backward"] != 0) == spec.backward
 
 
 def test_same_seed_same_losses_and_checkpoint_reload(tmp_path):

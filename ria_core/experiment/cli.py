@@ -46,7 +46,8 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, NoReturn
 
-from ria_core.method.config import DEVICES, MAX_SEED, SCALES, Config, field_value
+from ria_core.hints import field_value
+from ria_core.method.config import DEVICES, MAX_SEED, SCALES, Config
 
 # Config fields that `ria sweep` sets for each run from its own arguments, so --set may not.
 _SWEEP_SETS = {
@@ -565,7 +566,7 @@ def _read_value(text: str, hint: Any) -> Any:
     """A command-line value as the Python value a field of type ``hint`` may hold: a string
     field takes the text; else ``none`` is None, a tuple field takes ``64,64`` (or ``[64, 64]``),
     and anything else is read as JSON when it parses (``5``, ``0.3``, ``true``), else as text.
-    Whether the value suits the field is :func:`ria_core.method.config.field_value`'s to say."""
+    Whether the value suits the field is :func:`ria_core.hints.field_value`'s to say."""
     if hint is str:
         return text
     if text.strip().lower() in ("none", "null"):

@@ -193,6 +193,28 @@ def write_csv(path: Path, columns: list[str], rows: list[dict[str, float]]) -> N
         writer.writerows(rows)
 
 
+def write_metrics(run_dir: Path, metrics: dict[str, Any]) -> None:
+    """Write a run's evaluation to ``metrics.json``, atomically. It is the file that marks a run
+    complete, so its writers write it last. ValueError for a dict without the keys that its
+    readers rely on (:data:`JSON_KEYS`), before anything is written."""
+    _check_keys(METRICS, metrics)
+    write_json_atomic(Path(run_dir) / METRICS, metrics)
+
+
+def write_analysis(run_dir: Path, analysis: dict[str, Any]) -> None:
+    """Write a run's context analysis to ``analysis.json``, atomically and after its figures and
+    ``contexts.npz`` (:data:`ANALYSIS_FILES`), so that the file vouches for them. ValueError for a
+    dict without the keys of :data:`JSON_KEYS`."""
+    _check_keys(ANALYSIS, analysis)
+    write_json_atomic(Path(run_dir) / ANALYSIS, analysis, default=float)
+
+
+def _check_keys(name: str, record: dict[str, Any]) -> None:
+    missing = [k for k in JSON_KEYS[name] if k not in record]
+    if missing:
+        raise ValueError(f"a {name} needs the keys {', '.join(missing)}, which this one lacks")
+
+
 # ---------------------------------------------------------------------- reading
 def read_config(path: str | Path) -> Config:
     """The :class:`Config` stored in a run's ``config.json`` (``path``: the file, or the run

@@ -83,6 +83,8 @@ from ria_core.experiment.run_folder import (
     check_run_files,
     load_run,
     read_config,
+    write_analysis,
+    write_metrics,
 )
 from ria_core.experiment.training import train, use_tf32
 from ria_core.files import (
@@ -90,7 +92,6 @@ from ria_core.files import (
     atomic_write,
     read_json,
     remove_temporaries,
-    write_json_atomic,
 )
 from ria_core.method.config import Config, cache_dir
 from ria_core.method.methods import get_method
@@ -257,7 +258,7 @@ def evaluate_run(result: TrainResult, progress: bool = False, write: bool = True
             )
     metrics["provenance"] = provenance(result)
     if write and result.run_dir is not None:
-        write_json_atomic(result.run_dir / METRICS, metrics)
+        write_metrics(result.run_dir, metrics)
     return metrics
 
 
@@ -307,7 +308,7 @@ def _finish(result: TrainResult, analyse: bool, progress: bool) -> dict:
     metrics = evaluate_run(result, progress=progress, write=False)
     if analyse and get_method(result.config.method).uses_context:
         analyse_folder(out)
-    write_json_atomic(out / METRICS, metrics)
+    write_metrics(out, metrics)
     return metrics
 
 
@@ -392,7 +393,7 @@ def analyse_run(
         title=f"{result.config.method}: pair scores",
     )
     save(fig, PAIR_SCORES_FIGURE)
-    write_json_atomic(out_dir / ANALYSIS, report, default=float)  # last: see above
+    write_analysis(out_dir, report)  # last: see above
     return report
 
 

@@ -140,8 +140,7 @@ def train(
             steps = 0
             for index in sampler.epoch(config.max_steps_per_epoch, config.steps_per_epoch):
                 batch = dataset.batch(index, device=device, future_length=config.future_length)
-                warmup = it < config.tmcl_warmup_iterations
-                terms = compute_losses(model, batch, method, config, generator, warmup)
+                terms = compute_losses(model, batch, method, config, generator, iteration=it)
                 _check_finite(terms, f"iteration {it}, epoch {epoch}, step {steps}")
                 optimizer.zero_grad(set_to_none=True)
                 terms["total"].backward()

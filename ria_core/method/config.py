@@ -17,19 +17,15 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import functools
 import hashlib
 import json
-import math
-import numbers
 import os
-import types
-import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
 from ria_core.envs import families
+from ria_core.hints import check_fields, field_value
 from ria_core.method.methods import METHODS
 from ria_core.planning.cem import CEMConfig
 from ria_core.planning.mpc import PlannerConfig
@@ -136,6 +132,9 @@ class Config:
     """Weight of the (intervention) relation loss."""
     dist_weight: float = 1.0
     """Weight of the dist loss (ACDE between same-trajectory contexts)."""
+    backward_weight: float = 0.5
+    """Weight of the backward loss, for the methods that train a backward model beside f
+    (``MethodSpec.backward``: cadm, ria_backward; CaDM: 0.5)."""
     acde_states: int | None = None
     """States averaged over in the ACDE (None: the whole batch; fewer is an unbiased estimate)."""
     acde_members: int | None = None
@@ -243,7 +242,7 @@ class Config:
             if dataclasses.is_dataclass(current) and isinstance(value, dict):
                 value = _replace_nested(current, value, f"{key}.")
             else:
-                value = _checked(type(self), key, value)
+                value = field_value(type(self), key, value)
             new[key] = value
         out = dataclasses.replace(self, **new)
         out.validate()
@@ -251,7 +250,7 @@ class Config:
 
     def validate(self) -> None:
         """Raise ValueError naming the first bad value and what is allowed."""
-        _check_fields(self)
+        check_fields(self)
         if not 0 <= self.seed <= MAX_SEED:
             raise ValueError(f"seed must be a whole number from 0 to {MAX_SEED}, got {self.seed}")
         if self.env not in families():
@@ -280,7 +279,7 @@ class Config:
         for name in ("eval_episodes_per_setting", "eval_transitions", "open_loop_horizon"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
-        for name in ("relation_weight", "dist_weight", "tmcl_warmup_iterations"):
+        for name in ("relation_weight", "dist_weight", "backward_weight", "tmcl_warmup_iterations"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
         if self.lr <= 0:
@@ -394,105 +393,9 @@ def _replace_nested(obj: Any, values: dict[str, Any], prefix: str = "") -> Any:
         if dataclasses.is_dataclass(current) and isinstance(value, dict):
             value = _replace_nested(current, value, f"{prefix}{key}.")
         else:
-            value = _checked(type(obj), key, value, prefix)
+            value = field_value(type(obj), key, value, prefix)
         new[key] = value
     return dataclasses.replace(obj, **new)
-
-
-# ---------------------------------------------------------------------- kinds of field values
-@functools.cache
-def _hints(cls: type) -> dict[str, Any]:
-    return typing.get_type_hints(cls)
-
-
-def _checked(cls: type, name: str, value: Any, prefix: str = "") -> Any:
-    """``value`` for the field ``name`` of ``cls`` (a list becomes a tuple where the field is
-    a tuple), or ValueError saying what kind of value the field takes."""
-    hint = _hints(cls).get(name)
-    if hint is None:
-        return value
-    if isinstance(value, list) and _accepts(tuple(value), hint):
-        value = tuple(value)
-    if not _accepts(value, hint):
-        kind = _kind(hint)
-        if dataclasses.is_dataclass(hint):
-            kind += f" or a dict of its fields (on the command line: {prefix}{name}.FIELD=VALUE)"
-        raise ValueError(f"{prefix}{name} must be {kind}, got {value!r}")
-    return value
-
-
-def field_value(cls: type, name: str, value: Any, prefix: str = "") -> Any:
-    """``value`` as the field ``name`` of the dataclass ``cls`` holds it (a list becomes a tuple
-    where the field is a tuple), or ValueError saying what kind of value the field takes: the
-    check of :meth:`Config.replace`, for readers of one field at a time (the command line).
-    ``prefix`` is the field's place in a :class:`Config` (``"model."``), for the message."""
-    return _checked(cls, name, value, prefix)
-
-
-def _check_fields(obj: Any, prefix: str = "") -> None:
-    """ValueError naming the first field of ``obj`` (nested dataclasses too) whose value is not
-    of the field's kind."""
-    for f in dataclasses.fields(obj):
-        value = getattr(obj, f.name)
-        _checked(type(obj), f.name, value, prefix)
-        if dataclasses.is_dataclass(value):
-            _check_fields(value, f"{prefix}{f.name}.")
-
-
-def _accepts(value: Any, hint: Any) -> bool:
-    origin, args = typing.get_origin(hint), typing.get_args(hint)
-    if hint is Any:
-        return True
-    if origin in (typing.Union, types.UnionType):
-        return any(_accepts(value, h) for h in args)
-    if origin is typing.Literal:
-        return any(type(value) is type(a) and value == a for a in args)
-    if hint is type(None):
-        return value is None
-    if hint is bool:
-        return isinstance(value, bool)
-    if hint is int:
-        return isinstance(value, numbers.Integral) and not isinstance(value, bool)
-    if hint is float:
-        return (
-            isinstance(value, numbers.Real)
-            and not isinstance(value, bool)
-            and math.isfinite(float(value))
-        )
-    if origin is tuple:
-        if not isinstance(value, tuple):
-            return False
-        if len(args) == 2 and args[1] is Ellipsis:
-            return all(_accepts(v, args[0]) for v in value)
-        return len(value) == len(args) and all(
-            _accepts(v, a) for v, a in zip(value, args, strict=True)
-        )
-    if isinstance(hint, type):
-        return isinstance(value, hint)
-    return True  # a kind of hint not checked here
-
-
-def _kind(hint: Any) -> str:
-    """What a value of ``hint`` looks like, in words (JSON spelling, as ``ria sweep --set``
-    reads values as JSON)."""
-    origin, args = typing.get_origin(hint), typing.get_args(hint)
-    if origin in (typing.Union, types.UnionType):
-        return " or ".join(_kind(h) for h in args)
-    if origin is typing.Literal:
-        return "one of " + ", ".join(repr(a) for a in args)
-    if origin is tuple:
-        inner = _kind(args[0]).removeprefix("a ").removeprefix("an ")
-        return f"a list of {inner}s" if len(args) == 2 and args[1] is Ellipsis else str(hint)
-    names = {
-        type(None): "null (None)",
-        bool: "true or false",
-        int: "a whole number",
-        float: "a finite number",
-        str: "a string",
-    }
-    if hint in names:
-        return names[hint]
-    return f"a {hint.__name__}" if isinstance(hint, type) else str(hint)
 
 
 def _smoke() -> Config:

@@ -30,7 +30,6 @@ from ria_core.files import DamagedRunError, atomic_write, check_zip
 from ria_core.method.config import ModelConfig
 from ria_core.method.data import TransitionDataset
 from ria_core.method.intervention import PairwiseMeanModel
-from ria_core.method.losses import gaussian_nll
 from ria_core.method.methods import MethodSpec, get_method
 from ria_core.method.networks import (
     ContextEncoder,
@@ -75,17 +74,8 @@ class DynamicsModel(PairwiseMeanModel, PlanningModel, Protocol):
         """``[N, ds]`` -> ``[N, ds]`` the normalised state difference."""
         ...
 
-    def prediction_loss(
-        self,
-        obs: Tensor,
-        act: Tensor,
-        z: Tensor | None,
-        target: Tensor,
-        segments: Tensor,
-        warmup: bool,
-    ) -> Tensor:
-        """The prediction loss (eq. 1) of rows ``[N, .]``, a scalar; ``segments [N]`` and
-        ``warmup`` are for models that share rows out between heads."""
+    def __call__(self, obs: Tensor, act: Tensor, z: Tensor | None) -> tuple[Tensor, Tensor]:
+        """f on the same rows for every member: ``[N, .]`` -> mean, log_var ``[E, N, ds]``."""
         ...
 
     def regularization(self) -> Tensor:
@@ -153,7 +143,7 @@ class ContextualDynamics(nn.Module):
         # b(s', a, z) -> s - s': same shape as f, trained beside it (CaDM; optional for RIA).
         self.backward_model = (
             GaussianEnsemble(obs_dim + act_dim, obs_dim, z_injection=z_injection, **sizes)
-            if method.backward_weight > 0
+            if method.backward
             else None
         )
 
@@ -232,21 +222,6 @@ class ContextualDynamics(nn.Module):
             raise ValueError(f"method {self.method.name!r} has no backward model")
         x = self.per_member(self.model_input(next_obs, act))
         return self.backward_model(x, self._per_member(z))
-
-    def prediction_loss(
-        self,
-        obs: Tensor,
-        act: Tensor,
-        z: Tensor | None,
-        target: Tensor,
-        segments: Tensor,
-        warmup: bool,
-    ) -> Tensor:
-        """The prediction loss (eq. 1): the Gaussian NLL of every member on rows ``[N, .]``
-        against ``target [N, ds]``, averaged. ``segments`` and ``warmup`` are unused (one
-        head learns from every row)."""
-        mean, log_var = self(obs, act, z)  # [E, N, ds]
-        return gaussian_nll(mean, log_var, target.unsqueeze(0).expand_as(mean))
 
     def regularization(self) -> Tensor:
         """PETS' regulariser of f, a scalar (``ProbabilisticEnsemble.regularization``)."""

@@ -26,17 +26,19 @@ with the distance between the two contexts. The concat head is additive in z_i a
 optimum the relation loss gives z almost no gradient (chapter 4 measures it).
 
 ``ria_backward`` is ``ria`` with a backward model b(s', a, z) -> s - s' trained beside f (weight
-0.5), whose ACDE is averaged with the forward one before it becomes the weights w, as in the
-authors' released code; the dist loss still uses the forward ACDE only.
+``Config.backward_weight``, 0.5 as CaDM's), whose ACDE is averaged with the forward one before
+it becomes the weights w, as in the authors' released code; the dist loss still uses the
+forward ACDE only.
 
 ``tmcl`` and ``tmcl_no_adapt`` train identically; they differ only at test time.
 """
 
 from __future__ import annotations
 
-import typing
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 from typing import Literal
+
+from ria_core.hints import check_fields
 
 PairKind = Literal["trajectory", "environment"]
 """Which pairs of a batch a loss treats as the same: those from one trajectory (what an
@@ -73,11 +75,12 @@ class MethodSpec:
     ``true_label`` (eq. 2 with the true environment ids: the paper's oracle)."""
     dist: Dist
     """Dist loss pairs: ``none``, ``trajectory`` (same trajectory) or ``true_label``."""
-    backward_weight: float = 0.0
-    """Weight of a backward model b(s', a, z) -> s - s' trained beside f (CaDM: 0.5)."""
+    backward: bool = False
+    """Whether a backward model b(s', a, z) -> s - s' is trained beside f (CaDM); its loss's
+    weight is ``Config.backward_weight``, as every loss weight is a knob of the config."""
     backward_in_weights: bool = False
     """Average the backward model's ACDE with the forward one for the weights w (needs
-    ``relation="intervention"`` and ``backward_weight > 0``)."""
+    ``relation="intervention"`` and ``backward=True``)."""
     head: Literal["concat", "symmetric"] | None = None
     """Relational head (``concat`` or ``symmetric``); None: take ``ModelConfig.head``."""
     n_heads: int = 1
@@ -87,19 +90,14 @@ class MethodSpec:
     transitions (True), or the mean over heads (False: ``tmcl_no_adapt``)."""
 
     def __post_init__(self) -> None:
-        hints = typing.get_type_hints(type(self))
-        for f in fields(self):
-            allowed = _literal_values(hints[f.name])
-            if allowed is not None and getattr(self, f.name) not in allowed:
-                raise ValueError(
-                    f"method {self.name!r}: {f.name} must be one of "
-                    f"{', '.join(repr(a) for a in allowed)}, got {getattr(self, f.name)!r}"
-                )
-        if self.backward_in_weights and (not self.relation_weighted or self.backward_weight <= 0):
+        try:
+            check_fields(self)
+        except ValueError as err:
+            raise ValueError(f"method {self.name!r}: {err}") from None
+        if self.backward_in_weights and (not self.relation_weighted or not self.backward):
             raise ValueError(
                 f"method {self.name!r}: backward_in_weights needs relation='intervention' and "
-                f"backward_weight > 0, got relation={self.relation!r}, "
-                f"backward_weight={self.backward_weight}"
+                f"backward=True, got relation={self.relation!r}, backward={self.backward}"
             )
 
     @property
@@ -116,17 +114,6 @@ class MethodSpec:
     def dist_pairs(self) -> PairKind | None:
         """The pairs whose ACDE the dist loss minimises (None: no dist loss)."""
         return PAIRS_OF[self.dist]
-
-
-def _literal_values(hint: object) -> tuple | None:
-    """The values a ``Literal`` (or ``Literal | None``) hint allows, None for other hints."""
-    args = typing.get_args(hint)
-    if typing.get_origin(hint) is Literal:
-        return args
-    literals = [a for a in args if typing.get_origin(a) is Literal]
-    if literals and all(typing.get_origin(a) is Literal or a is type(None) for a in args):
-        return (*typing.get_args(literals[0]), *((None,) if type(None) in args else ()))
-    return None
 
 
 METHODS: dict[str, MethodSpec] = {
@@ -171,7 +158,7 @@ METHODS: dict[str, MethodSpec] = {
             z_injection="input",
             relation="none",
             dist="none",
-            backward_weight=0.5,
+            backward=True,
         ),
         MethodSpec(
             "tmcl",
@@ -200,7 +187,7 @@ METHODS: dict[str, MethodSpec] = {
             z_injection=None,
             relation="intervention",
             dist="trajectory",
-            backward_weight=0.5,
+            backward=True,
             backward_in_weights=True,
         ),
         MethodSpec(

@@ -30,6 +30,7 @@ from ria_core.method.dynamics import DynamicsModel
 from ria_core.method.intervention import ACDEGrid, acde_grid, similarity_weights
 from ria_core.method.losses import dist_loss, gaussian_nll, relation_loss
 from ria_core.method.methods import MethodSpec
+from ria_core.method.tmcl import tmcl_loss
 
 LOSS_TERMS = ("total", "nll", "relation", "dist", "backward", "reg", "acde_all")
 """Columns of ``losses.csv`` besides iteration/epoch (terms a method does not use are 0).
@@ -79,12 +80,19 @@ def future_rows(model: DynamicsModel, batch: Batch, z: Tensor | None) -> FutureR
 
 
 # ---------------------------------------------------------------------- the terms
-def prediction_term(model: DynamicsModel, rows: FutureRows, warmup: bool = False) -> Tensor:
+def prediction_term(
+    model: DynamicsModel, rows: FutureRows, method: MethodSpec, warmup: bool = False
+) -> Tensor:
     """The prediction loss, eq. 1: the ensemble's Gaussian NLL of every future transition
-    (:func:`ria_core.method.losses.gaussian_nll`; for TMCL, multiple-choice learning over the
-    segments, :func:`ria_core.method.tmcl.tmcl_loss`, with every head learning during
-    ``warmup``)."""
-    return model.prediction_loss(rows.obs, rows.act, rows.z, rows.target, rows.segments, warmup)
+    (:func:`ria_core.method.losses.gaussian_nll`, averaged over members and rows). For a method
+    with several prediction heads (TMCL), multiple-choice learning over the trajectory segments
+    instead (:func:`ria_core.method.tmcl.tmcl_loss`: each segment teaches the head that predicts
+    it best, every head during the ``warmup``)."""
+    if method.n_heads > 1:
+        mean_all, log_var_all = model.forward_all(rows.obs, rows.act, rows.z)  # [E, H, N, ds]
+        return tmcl_loss(mean_all, log_var_all, rows.target, rows.segments, warmup)[0]
+    mean, log_var = model(rows.obs, rows.act, rows.z)  # [E, N, ds]
+    return gaussian_nll(mean, log_var, rows.target.unsqueeze(0).expand_as(mean))
 
 
 def regularization_term(model: DynamicsModel) -> Tensor:
@@ -166,14 +174,15 @@ def backward_term(model: DynamicsModel, rows: FutureRows) -> Tensor:
 
 
 # ---------------------------------------------------------------------- the sum
-def loss_weights(method: MethodSpec, config: Config) -> dict[str, float]:
-    """The weight of each term in the total (a term a method does not use is left out)."""
+def loss_weights(config: Config) -> dict[str, float]:
+    """The weight of each term in the total: knobs of the config, whichever terms the method
+    uses (:class:`~ria_core.method.methods.MethodSpec` says which)."""
     return {
         "nll": 1.0,
         "reg": 1.0,
         "relation": config.relation_weight,
         "dist": config.dist_weight,
-        "backward": method.backward_weight,
+        "backward": config.backward_weight,
     }
 
 
@@ -183,18 +192,20 @@ def compute_losses(
     method: MethodSpec,
     config: Config,
     generator: torch.Generator | None = None,
-    warmup: bool = False,
+    iteration: int | None = None,
 ) -> dict[str, Tensor]:
     """All loss terms of one batch, and their weighted sum under ``"total"``.
 
     ``generator`` draws the ACDE's state and member subsets (``config.acde_states``,
-    ``config.acde_members``). ``warmup`` (TMCL only): every head learns from every segment
-    instead of the winner only.
+    ``config.acde_members``). ``iteration``: the iteration of Algorithm 1 the step belongs to
+    (None: past every schedule, as for a trained model); TMCL's heads all learn from every
+    segment in its first ``config.tmcl_warmup_iterations`` iterations, the winners only after.
     """
+    warmup = iteration is not None and iteration < config.tmcl_warmup_iterations
     z = model.encode(batch.history)  # [B, dz] or None
     rows = future_rows(model, batch, z)
     terms: dict[str, Tensor] = {
-        "nll": prediction_term(model, rows, warmup),
+        "nll": prediction_term(model, rows, method, warmup),
         "reg": regularization_term(model),
     }
     grid = None
@@ -221,7 +232,7 @@ def compute_losses(
     if model.backward_model is not None:
         terms["backward"] = backward_term(model, rows)
 
-    weights = loss_weights(method, config)
+    weights = loss_weights(config)
     terms["total"] = sum(weights[k] * v for k, v in terms.items())
     if d is not None:
         off = ~torch.eye(len(d), dtype=torch.bool, device=d.device)

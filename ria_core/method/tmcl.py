@@ -413,21 +413,6 @@ class TMCLDynamics(ContextualDynamics):
         mean_all, _ = self.forward_all(obs, act, z)
         return mean_all, self.target(obs, next_obs)
 
-    def prediction_loss(
-        self,
-        obs: Tensor,
-        act: Tensor,
-        z: Tensor | None,
-        target: Tensor,
-        segments: Tensor,
-        warmup: bool,
-    ) -> Tensor:
-        """TMCL's prediction loss (:func:`tmcl_loss`): each segment (``segments [N]``, the
-        rows of one trajectory) teaches the head that predicts it best, or every head during
-        the ``warmup``."""
-        mean_all, log_var_all = self.forward_all(obs, act, z)
-        return tmcl_loss(mean_all, log_var_all, target, segments, warmup)[0]
-
     def planning_context(self, history: Tensor) -> HeadContext:
         """z and the head of each episode (:func:`select_heads`: the adapted head, or the mean
         over heads without adaptation)."""
