@@ -694,9 +694,9 @@ assert _bf["candidate_returns"]["mean_elite_overlap"] > 0.9
 # The pilot: `ria` and `pets`, seed 0, eight iterations, each curve point on 4 test settings
 # (the first of each group), then the final evaluation on all 16, stored in
 # `results/returns_pilot/` (`ria sweep --scale returns --envs pendulum --methods ria,pets
-# --seeds 0 --set iterations=8 --set curve_settings=4 --set curve_every=1 --out
-# results/returns_pilot`, at commit 460934c, clean tree; `curve_every=1`, a point after every
-# iteration, was the preset's only curve then):
+# --seeds 0 --iterations 8 --curve-settings 4 --curve-every 1 --out results/returns_pilot`,
+# run at commit 460934c, clean tree, where the same knobs were spelt `--set iterations=8`;
+# `curve_every=1`, a point after every iteration, was the preset's only curve then):
 
 # %% tags=["hide-input"]
 PILOT = Path("..") / "results" / "returns_pilot"

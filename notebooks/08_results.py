@@ -1069,7 +1069,7 @@ assert (per_setting.loc[_extreme, "cadm"] < per_setting.loc[_extreme, "ria"]).al
 # six runs made again with other float rounding (`ria report results/study_balanced
 # --robustness --rerun results/study_balanced_t2`, which stores this table in
 # `pendulum/robustness.json`). The rerun is `ria` and `no_intervention`, seeds 0-2, trained
-# on two threads instead of one (`--set threads=2`): the same data, summed in another order,
+# on two threads instead of one (`--threads 2`): the same data, summed in another order,
 # as another CPU would sum it; the rerun reading puts those six runs in place of their
 # originals:
 

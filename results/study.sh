@@ -17,15 +17,15 @@ SEEDS10=0,1,2,3,4,5,6,7,8,9
 SEEDS5=0,1,2,3,4
 # Stored so far (2026-12-18, all at commit 3ca2abe): the first four lines whole (pendulum ria,
 # no_intervention and cadm, 10 seeds each; the M = 1 pair, 10 seeds each; the float-rounding
-# rerun).
+# rerun). That commit spelt the per-run knobs `--set future_length=1`; they are options now.
 study --envs pendulum --methods ria,no_intervention --seeds $SEEDS10 --out $OUT
 study --envs pendulum --methods cadm --seeds $SEEDS10 --out $OUT
 study --envs pendulum --methods ria,no_intervention --seeds $SEEDS10 --out ${OUT}_m1 \
-    --set future_length=1
+    --future-length 1
 # The rerun with other float rounding (chapter 8; `ria report $OUT --robustness --rerun
 # ${OUT}_t2`): the central pair's seeds 0-2 again, each run on two threads, one at a time.
 $RIA sweep --scale study --jobs 1 --envs pendulum --methods ria,no_intervention --seeds 0,1,2 \
-    --out ${OUT}_t2 --set threads=2
+    --out ${OUT}_t2 --threads 2
 study --envs pendulum --methods tmcl --seeds $SEEDS10 --out $OUT
 study --envs pendulum --seeds $SEEDS5 --out $OUT \
     --methods ria_symmetric,no_intervention_symmetric,true_label,true_label_symmetric,pets,ria_no_dist
@@ -48,7 +48,7 @@ exit 0
 # # Ablations on pendulum: without the dist loss; with a one-step future segment (M = 1).
 # study --envs pendulum --methods ria_no_dist --seeds 0,1,2 --out results/study
 # study --envs pendulum --methods ria,no_intervention --seeds 0,1,2 \
-#     --out results/study_m1 --set future_length=1
+#     --out results/study_m1 --future-length 1
 # # Seeds 3 and 4 of the central pair, then the MuJoCo families.
 # study --envs pendulum --methods ria,no_intervention --seeds 3,4 --out results/study
 # study --envs $FAMILIES --methods $CHEETAH --seeds 0 --out results/study
@@ -56,14 +56,14 @@ exit 0
 # # Seeds 3-4 of every other pendulum method.
 # study --envs pendulum --methods $PENDULUM,ria_no_dist --seeds 3,4 --out results/study
 # study --envs pendulum --methods ria,no_intervention --seeds 3,4 \
-#     --out results/study_m1 --set future_length=1
+#     --out results/study_m1 --future-length 1
 # # More seeds of the central pair, where one seed's noise decides most verdicts.
 # study --envs cripple_halfcheetah,halfcheetah --methods ria,no_intervention --seeds 1,2 \
 #     --out results/study
 # study --envs halfcheetah --methods ria_symmetric,cadm --seeds 1,2 --out results/study
 # study --envs pendulum --methods ria,no_intervention --seeds 5,6,7,8,9 --out results/study
 # study --envs pendulum --methods ria,no_intervention --seeds 5,6,7,8,9 \
-#     --out results/study_m1 --set future_length=1
+#     --out results/study_m1 --future-length 1
 # study --envs halfcheetah,cripple_halfcheetah --methods ria,no_intervention --seeds 3,4 \
 #     --out results/study
 # study --envs pendulum --methods cadm,tmcl --seeds 5,6,7,8,9 --out results/study

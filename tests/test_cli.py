@@ -102,12 +102,12 @@ def test_train_help_shows_every_knob_with_its_docstring(capsys):
             assert doc.split()[0].strip("`") in text
 
 
-def test_sweep_takes_config_options_and_set_together():
-    from ria_core.experiment.cli import _merged, _option_overrides, _parse_overrides, build_parser
+def test_sweep_takes_config_options():
+    from ria_core.experiment.cli import _option_overrides, build_parser
 
     argv = ["sweep", "--out", "x", "--beta", "0.3", "--model.z-dim", "4"]
-    args = build_parser().parse_args([*argv, "--set", "model.head=symmetric"])
-    overrides = _merged(_option_overrides(args), _parse_overrides(args.set))
+    args = build_parser().parse_args([*argv, "--model.head", "symmetric"])
+    overrides = _option_overrides(args)
     assert overrides["beta"] == 0.3
     assert overrides["model"] == {"z_dim": 4, "head": "symmetric"}
     assert not {"env", "method", "seed", "scale"} & set(overrides)  # the sweep's own

@@ -9,7 +9,7 @@ import typing
 import pytest
 import torch
 
-from ria_core.experiment.cli import _parse_overrides, build_parser, main
+from ria_core.experiment.cli import _option_overrides, build_parser, main
 from ria_core.method.config import MAX_SEED
 
 SMOKE = ["--scale", "smoke", "--quiet"]
@@ -128,9 +128,6 @@ SWEEP_CASES = [
     (["--jobs", "0"], "argument --jobs: '0' is not a number of jobs; allowed: a whole number >= 1"),
     (["--jobs", "two"], "argument --jobs: 'two' is not a number of jobs"),
     (["--scale", "huge"], "argument --scale: invalid choice: 'huge'"),
-    (["--set", "future_length"], "argument --set: 'future_length' is not KEY=VALUE"),
-    (["--set", "=3"], "argument --set: '=3' is not KEY=VALUE"),
-    (["--set", "model..z_dim=3"], "argument --set: 'model..z_dim=3' is not KEY=VALUE"),
 ]
 
 
@@ -143,50 +140,39 @@ def test_sweep_refuses_bad_arguments(tmp_path, capsys, args, message):
     assert not out.exists()
 
 
-SET_CASES = [
-    ("nope=1", "unknown Config field(s) ['nope']"),
-    ("model.nope=1", "unknown ModelConfig field(s) ['nope']"),
-    ("batch_size=abc", "batch_size must be a whole number, got 'abc'"),
-    ("future_length=0", "future_length must be >= 1, got 0"),
-    ("beta=NaN", "beta must be a finite number, got nan"),
-    ("eval_returns=maybe", "eval_returns must be true or false, got 'maybe'"),
-    ("model=3", "model must be a ModelConfig or a dict of its fields"),
-    ("planner.precision=fp8", "planner.precision must be one of 'float32', 'bfloat16', 'auto'"),
-    ('model.encoder_hidden=[64,"x"]', "model.encoder_hidden must be a list of whole numbers"),
-    ("device=tpu", "device must be one of 'cpu', 'cuda', 'auto', got 'tpu'"),
-    ("collect=greedy", "collect must be one of 'mpc', 'random', got 'greedy'"),
-    ("model.z_dim=0", "model.z_dim must be >= 1, got 0"),
-    ("model.encoder_hidden=[]", "model.encoder_hidden must be one or more widths, each >= 1"),
+SWEEP_OPTION_CASES = [
+    (["--nope", "1"], "unrecognized arguments: --nope 1"),
+    (["--model.nope", "1"], "unrecognized arguments: --model.nope 1"),
+    (["--batch-size", "abc"], "batch_size must be a whole number, got 'abc'"),
+    (["--future-length", "0"], "future_length must be >= 1, got 0"),
+    (["--beta", "NaN"], "beta must be a finite number, got nan"),
+    (["--planner.precision", "fp8"], "planner.precision must be one of 'float32', 'bfloat16'"),
+    (["--model.encoder-hidden", "64,x"], "model.encoder_hidden must be a list of whole numbers"),
+    (["--device", "tpu"], "'tpu'"),
+    (["--collect", "greedy"], "collect must be one of 'mpc', 'random', got 'greedy'"),
+    (["--model.z-dim", "0"], "model.z_dim must be >= 1, got 0"),
+    (["--model.encoder-hidden", "[]"], "model.encoder_hidden must be one or more widths"),
+    (["--batch-size", "100"], "batch_size=100 must be a multiple of segments_per_trajectory=8"),
 ]
 
 
-@pytest.mark.parametrize(("item", "message"), SET_CASES)
-def test_sweep_refuses_a_bad_set_before_any_run(tmp_path, capsys, item, message):
+@pytest.mark.parametrize(("args", "message"), SWEEP_OPTION_CASES)
+def test_sweep_refuses_a_bad_config_option_before_any_run(tmp_path, capsys, args, message):
+    # The options of every run of a sweep are those of `ria train`, checked alike: one line,
+    # and no run folder made.
     out = tmp_path / "out"
     argv = ["sweep", "--scale", "smoke", "--methods", "pets", "--seeds", "0"]
-    status, line = _refused([*argv, "--out", str(out), "--set", item], capsys)
-    assert status == 1 and line.startswith("error: --set: ")
+    status, line = _refused([*argv, "--out", str(out), *args], capsys)
+    assert status in (1, 2) and "error: " in line
     assert message in line
     assert not out.exists()
 
 
-@pytest.mark.parametrize(
-    ("items", "message"),
-    [
-        (["env=hopper"], "--set env=...: a sweep sets env with --envs"),
-        (["seed=-1"], "--set seed=...: a sweep sets seed with --seeds"),
-        (["method=ria"], "--set method=...: a sweep sets method with --methods"),
-        (["scale=paper"], "--set scale=...: a sweep sets scale with --scale"),
-        (["model=3", "model.z_dim=5"], "--set model.z_dim=... conflicts with --set model=..."),
-        (["model.z_dim=5", "model=3"], "--set model=... conflicts with --set model.FIELD=..."),
-    ],
-)
-def test_sweep_refuses_a_set_of_what_it_sets_itself(tmp_path, capsys, items, message):
-    out = tmp_path / "out"
-    sets = [a for item in items for a in ("--set", item)]
-    _, line = _refused(["sweep", "--scale", "smoke", "--out", str(out), *sets], capsys)
-    assert message in line
-    assert not out.exists()
+def test_sweep_has_no_option_for_what_it_sets_per_run():
+    # env, method, seed and scale come from --envs, --methods, --seeds and --scale.
+    text = build_parser()._subparsers._group_actions[0].choices["sweep"].format_help()
+    for name in ("--env ", "--method ", "--seed "):
+        assert name not in text
 
 
 def test_sweep_refuses_an_out_that_is_a_file(tmp_path, capsys):
@@ -228,18 +214,11 @@ def test_good_arguments_still_parse():
         [
             *("sweep", "--scale", "study", "--jobs", "2", "--envs", "halfcheetah, hopper"),
             *("--methods", "ria,ria_no_dist", "--seeds", "3,4", "--out", "results/x"),
-            *(
-                "--set",
-                "future_length=1",
-                "--set",
-                "model.z_dim=5",
-                "--set",
-                "model.head=symmetric",
-            ),
+            *("--future-length", "1", "--model.z-dim", "5", "--model.head", "symmetric"),
         ]
     )
     assert args.envs == ["halfcheetah", "hopper"] and args.seeds == [3, 4]
-    assert _parse_overrides(args.set) == {
+    assert _option_overrides(args) == {
         "future_length": 1,
         "model": {"z_dim": 5, "head": "symmetric"},
     }

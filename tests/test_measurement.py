@@ -193,8 +193,8 @@ def test_sweep_stores_one_thread_whatever_the_jobs(tmp_path):
 
 def test_verify_reproduces_a_stored_run_and_catches_a_changed_one(tmp_path, capsys):
     out = tmp_path / "runs"
-    sets = ["--set", 'measurement="balanced"', "--set", "heldout_test_episodes=1"]
-    sets += ["--set", "kmeans_restarts=3", "--set", "curve_points=2", "--set", "eval_returns=false"]
+    sets = ["--measurement", "balanced", "--heldout-test-episodes", "1"]
+    sets += ["--kmeans-restarts", "3", "--curve-points", "2", "--no-eval-returns"]
     args = ["sweep", "--scale", "smoke", "--methods", "ria", "--seeds", "0", "--out", str(out)]
     assert main(args + sets) == 0
     capsys.readouterr()

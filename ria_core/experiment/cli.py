@@ -13,14 +13,22 @@ Every command prints ``--help``. ``ria train``, ``ria run`` and ``ria sweep`` ta
 every knob of :class:`~ria_core.method.config.Config` and its nested configs, made from the
 dataclasses' fields and documented by their docstrings: ``ria train --scale book --beta 0.3
 --model.z-dim 5 --planner.cem.population 64``. ``--scale`` picks the preset; an option given
-overrides the preset's value, one not given keeps it. ``ria sweep --set KEY=VALUE`` does the
-same for every run of a sweep. Output folders are never overwritten without ``--force``.
+overrides the preset's value, one not given keeps it, in every run of a sweep too. Output
+folders are never overwritten without ``--force``.
 A damaged file of a run folder gives one line, ``error: FILE: PROBLEM; REMEDY``, not a
 traceback; ``ria sweep`` redoes such a run. A bad argument gives one line too, before any
 work starts, naming the value and what is allowed: ``ria train: error: argument --seed: '-1'
 is not a seed; allowed: a whole number from 0 to 4294967295`` (exit status 2), or ``error:
-...`` for a check that needs more than the argument itself, such as ``--beta -1`` or a
-``--set`` value that the config refuses (exit status 1).
+...`` for a check that needs more than the argument itself, such as ``--beta -1`` or
+``--batch-size 100 --segments-per-trajectory 8`` (exit status 1).
+
+Why argparse and not tyro (CleanRL's choice, which makes the same options from the same
+dataclasses): tried on this Config (tyro 1.0.17), a bad value gives a framed block of 5 to 15
+lines (``--collect mpcc``, ``--model.z-dim abc``), ``none`` is not read as None
+(``--acde-states none``: "no type matching {None}|INT"), and ``--model.z-dim 0`` or
+``--seed -1`` pass, since the ranges are the config's checks, not the type's. This generator
+keeps every error on one line naming the value and what is allowed, by the one checker of field
+values that the config itself uses (:mod:`ria_core.hints`), and runs the config's own checks.
 
 The commands import what they run (training, evaluation, analysis with matplotlib and
 scikit-learn, Dask) inside their functions, so ``--help`` and argument errors answer without
@@ -49,13 +57,9 @@ from typing import Any, NoReturn
 from ria_core.hints import field_value
 from ria_core.method.config import DEVICES, MAX_SEED, SCALES, Config
 
-# Config fields that `ria sweep` sets for each run from its own arguments, so --set may not.
-_SWEEP_SETS = {
-    "env": "--envs",
-    "method": "--methods",
-    "seed": "--seeds",
-    "scale": "--scale",
-}
+# Config fields that `ria sweep` sets for each run from its own arguments (--envs, --methods,
+# --seeds, --scale), so it has no option of their own name.
+_SWEEP_SETS = ("env", "method", "seed", "scale")
 
 
 class _UsageError(SystemExit):
@@ -200,22 +204,6 @@ def _results_folder(text: str) -> str:
     return text
 
 
-def _assignment(text: str) -> tuple[list[str], object]:
-    """``KEY=VALUE`` of ``--set``: the key's dotted parts and the value, read as JSON when it
-    parses, else as a string. Whether the key and value suit a Config is checked later."""
-    key, sep, value_text = text.partition("=")
-    parts = key.strip().split(".")
-    if not sep or not all(p.strip() for p in parts):
-        raise argparse.ArgumentTypeError(
-            f"{text!r} is not KEY=VALUE; allowed: e.g. future_length=1 or model.z_dim=5"
-        )
-    try:
-        value = json.loads(value_text)
-    except json.JSONDecodeError:
-        value = value_text
-    return [p.strip() for p in parts], value
-
-
 def _check_device(config: Config) -> None:
     from ria_core.method.factory import resolve_device
 
@@ -357,46 +345,19 @@ def _split(text: str) -> list[str]:
     return [t.strip() for t in text.split(",") if t.strip()]
 
 
-def _parse_overrides(items: list[tuple[list[str], object]]) -> dict:
-    """``[(["future_length"], 1), (["model", "head"], "symmetric")]`` (``--set`` read by
-    :func:`_assignment`) -> ``{"future_length": 1, "model": {"head": "symmetric"}}``."""
-    out: dict = {}
-    for parts, value in items:
-        key = ".".join(parts)
-        if parts[0] in _SWEEP_SETS:
-            flag = _SWEEP_SETS[parts[0]]
-            raise SystemExit(f"error: --set {key}=...: a sweep sets {parts[0]} with {flag}")
-        *parents, leaf = parts
-        node = out
-        for i, p in enumerate(parents):
-            node = node.setdefault(p, {})
-            if not isinstance(node, dict):
-                owner = ".".join(parts[: i + 1])
-                raise SystemExit(f"error: --set {key}=... conflicts with --set {owner}=...")
-        if isinstance(node.get(leaf), dict):
-            raise SystemExit(f"error: --set {key}=... conflicts with --set {key}.FIELD=...")
-        node[leaf] = value
-    return out
-
-
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from ria_core.experiment.sweep import ClusterError, sweep
 
-    options = _option_overrides(args)
-    overrides = _merged(options, _parse_overrides(args.set))
+    overrides = _option_overrides(args)
     # sweep() builds (and so checks) every config before its first run; checking one config
     # here first names the culprit: the scale (RIA_SCALE when --scale is not given), then the
-    # Config options, then the --set overrides, then the device.
+    # Config options, then the device.
     first = {"env": args.envs[0], "method": args.methods[0], "seed": args.seeds[0]}
     try:
         Config.for_scale(args.scale, **first)
-        Config.for_scale(args.scale, **first, **options)
-    except ValueError as err:
-        raise SystemExit(f"error: {err}") from None
-    try:
         config = Config.for_scale(args.scale, **first, **overrides)
     except ValueError as err:
-        raise SystemExit(f"error: --set: {err}") from None
+        raise SystemExit(f"error: {err}") from None
     _check_device(config)
     try:
         rows = sweep(
@@ -722,16 +683,6 @@ def _option_overrides(args: argparse.Namespace) -> dict:
     return out
 
 
-def _merged(base: dict, over: dict) -> dict:
-    """``base`` with ``over`` laid on top, nested dicts merged key by key."""
-    out = dict(base)
-    for key, value in over.items():
-        if isinstance(value, dict) and isinstance(out.get(key), dict):
-            value = _merged(out[key], value)
-        out[key] = value
-    return out
-
-
 def build_parser() -> argparse.ArgumentParser:
     # The parser of `ria` and its subcommands; how its errors end: see main().
     parser = _Parser(
@@ -798,14 +749,6 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--force", action="store_true", help="redo runs whose config differs")
     p.add_argument("--no-analyse", action="store_true", help="skip `ria analyse` of each run")
-    p.add_argument(
-        "--set",
-        action="append",
-        type=_assignment,
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a Config field in every run (repeatable; nested: model.z_dim=5)",
-    )
     _add_config_options(p, exclude=set(_SWEEP_SETS))
     p.set_defaults(func=_cmd_sweep)
     p = sub.add_parser("report", help="tables beside the paper's, paired comparisons, curves")

@@ -529,7 +529,7 @@ def _returns() -> Config:
     # data so far. The planner (collection and evaluation) costs most: RETURNS_PLANNER. Every
     # iteration ends with the zero-shot return on the test settings (return_curve), the paper's
     # Figure 4, on fewer points. The pilot's return curves (ria and pets, seed 0, 8 iterations,
-    # each point on 4 test settings: `--set iterations=8 --set curve_settings=4`), read by a
+    # each point on 4 test settings: `--iterations 8 --curve-settings 4`), read by a
     # rule fixed before they ran, asked for at least 8 iterations (ria still rising); the
     # budget of 20 minutes of one core per run (bench/returns_cost.py) affords 5 with a curve
     # point after iterations 0 and 2 on 4 test settings (one per group), the last point read
