@@ -28,16 +28,24 @@ from sklearn.metrics import (
 )
 from sklearn.preprocessing import StandardScaler
 
-METRICS: tuple[str, ...] = ("homogeneity", "completeness", "v_measure", "ari", "ami")
-"""The five scores, in the column order of the paper's tables (homo, compl, v-meas, ARI, AMI)."""
-
-_SCORERS = {
-    "homogeneity": homogeneity_score,
-    "completeness": completeness_score,
-    "v_measure": v_measure_score,
-    "ari": adjusted_rand_score,
-    "ami": adjusted_mutual_info_score,
+SCORES = {
+    "homogeneity": ("homogeneity", homogeneity_score),
+    "completeness": ("completeness", completeness_score),
+    "v_measure": ("v-measure", v_measure_score),
+    "ari": ("ARI", adjusted_rand_score),
+    "ami": ("AMI", adjusted_mutual_info_score),
 }
+"""The clustering scores, in the column order of the paper's tables: the key in
+``analysis.json``, the column title, and ``scorer(true_labels, predicted_labels)``. A score added
+here is computed, stored and reported everywhere (with no paper value beside it)."""
+
+METRICS: tuple[str, ...] = tuple(SCORES)
+"""The scores' keys, in the paper's order (homo, compl, v-meas, ARI, AMI)."""
+
+METRIC_TITLES: dict[str, str] = {name: title for name, (title, _) in SCORES.items()}
+"""Each score's column title."""
+
+_SCORERS = {name: scorer for name, (_, scorer) in SCORES.items()}
 
 
 def kmeans_labels(

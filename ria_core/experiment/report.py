@@ -28,6 +28,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from ria_core import paper
+from ria_core.analysis.clustering import METRIC_TITLES
 from ria_core.analysis.plots import method_colors
 from ria_core.experiment.results import (
     ESTIMATE_POINTS,
@@ -50,14 +51,9 @@ from ria_core.experiment.run_folder import CURVES_FIGURE, RETURNS_FIGURE
 from ria_core.files import atomic_write
 from ria_core.method.methods import METHODS
 
-CLUSTER_METRICS: dict[str, str] = {
-    "homogeneity": "homogeneity",
-    "completeness": "completeness",
-    "v_measure": "v-measure",
-    "ari": "ARI",
-    "ami": "AMI",
-}
-"""Clustering scores (keys of ``analysis.json``) -> column titles, in the paper's order."""
+CLUSTER_METRICS: dict[str, str] = METRIC_TITLES
+"""Clustering scores (keys of ``analysis.json``) -> column titles, in the paper's order
+(:data:`ria_core.analysis.clustering.SCORES`)."""
 
 SPLITS: dict[str, str] = {
     "train": "training settings only",
