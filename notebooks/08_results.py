@@ -39,6 +39,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import pandas as pd
 from IPython.display import Markdown, display
+from scipy.stats import spearmanr
 
 from ria_core import (
     CONTEXTS,
@@ -1447,10 +1448,40 @@ paper_gap = paper.TEST_RETURNS["pendulum"]["RIA"] - paper.TEST_RETURNS["pendulum
 assert _pets["n_seeds"] == 3 and _pets["verdict"] == "undecided", _pets  # "3 seeds of each"
 assert abs(_pets["mean_diff"]) < 10, _pets  # "the same on average"
 _excludes_gap = bool(_pets["ci_high_corrected"] < paper_gap)  # the text says which
+_pets_half_width = (_pets["ci_high_corrected"] - _pets["ci_low_corrected"]) / 2
+assert _pets_half_width > 2 * abs(_pets["mean_diff"]), _pets  # "is wide"
 _with_interval = return_cmp[return_cmp["n_seeds"] > 1]  # a pair at one shared seed has none
-assert (return_cmp["verdict"] == "undecided").all(), return_cmp  # "no ranked pair is decided"
-_half_widths = (_with_interval["ci_high_corrected"] - _with_interval["ci_low_corrected"]) / 2
-assert (_half_widths > 2 * _with_interval["mean_diff"].abs()).all()  # "far wider than"
+_ranked = _with_interval[_with_interval["paper_ranks"]]  # the Holm family
+_undecided = _ranked[_ranked["verdict"] == "undecided"]
+_agrees = list(_ranked.loc[_ranked["verdict"] == "agrees", "baseline"])
+_contradicts = list(_ranked.loc[_ranked["verdict"] == "contradicts", "baseline"])
+assert len(_agrees) + len(_contradicts) + len(_undecided) == len(_ranked)  # every verdict said
+_half_widths = (_undecided["ci_high_corrected"] - _undecided["ci_low_corrected"]) / 2
+_far_wider = bool((_half_widths > 2 * _undecided["mean_diff"].abs()).all())  # the text says which
+
+
+def _names(baselines):
+    return ", ".join(f"`{b}`" for b in baselines)
+
+
+def _decided_sentence():
+    """What the Holm verdicts of the ranked pairs say, in words."""
+    decided = []
+    if _agrees:
+        decided.append(f"RIA earns more than {_names(_agrees)}, as the paper says")
+    if _contradicts:
+        decided.append(f"{_names(_contradicts)} earn(s) more than RIA, against the paper")
+    if decided:
+        n = len(_agrees) + len(_contradicts)
+        text = f"**{n} of the {len(_ranked)} ranked pairs are decided**: " + "; ".join(decided)
+        text += f"; the other {len(_undecided)} are not shown" if len(_undecided) else ""
+    else:
+        text = "**No ranked pair is decided yet**"
+    if not len(_undecided):
+        return text + "."
+    wide = "is far wider than its mean difference" if _far_wider else "contains 0"
+    return text + f": every undecided pair's corrected interval {wide}."
+
 
 # %% tags=["hide-input"]
 display(
@@ -1458,11 +1489,10 @@ display(
         f"**RIA against PETS (3 seeds of each):** after 5 iterations the two earn the same on "
         f"average (RIA {_pets['mean_diff']:+.0f} per seed), and the Holm interval, "
         f"[{_pets['ci_low_corrected']:+.0f}, {_pets['ci_high_corrected']:+.0f}] over the "
-        f"{len(_with_interval)} ranked pairs with an interval so far, is wide. It "
+        f"{len(_ranked)} ranked pairs with an interval so far, is wide. It "
         + ("excludes" if _excludes_gap else "contains")
         + f" a lead as large as the paper's ({paper_gap:.1f}, after 20 iterations). "
-        "**No ranked pair is decided yet**: every corrected interval is far wider than its "
-        "mean difference."
+        + _decided_sentence()
     )
 )
 
@@ -1511,6 +1541,33 @@ error_return_corr = float(
 say(
     f"rank correlation of test error and test return over the {len(returns_runs)} runs: "
     f"{error_return_corr:+.2f}"
+)
+_rho, error_return_p = spearmanr(
+    returns_runs["pred_normalised_test_mean"], returns_runs["test_return"]
+)
+assert abs(_rho - error_return_corr) < 1e-9  # the same statistic
+
+# %% tags=["hide-input"]
+display(
+    Markdown(
+        f"Over these {len(returns_runs)} runs the rank correlation of test error and test "
+        f"return is {error_return_corr:+.2f} (p = {error_return_p:.2f}, Spearman's test of no "
+        "correlation). "
+        + (
+            "That is no evidence that a run with a lower test error plans better: at this "
+            "protocol the one-step error on held-out random-action episodes does not tell which "
+            "run earns the higher return, so a method's lead in prediction error (the study's "
+            "tables) need not carry over to returns."
+            if error_return_p > 0.05
+            else (
+                "Runs with a lower test error earn higher returns: the model's one-step error "
+                "predicts its planning here."
+                if error_return_corr < 0
+                else "Runs with a higher test error earn higher returns, the opposite of what a "
+                "better model should give."
+            )
+        )
+    )
 )
 
 # %% [markdown]
