@@ -1480,7 +1480,8 @@ def _decided_sentence():
     if not len(_undecided):
         return text + "."
     wide = "is far wider than its mean difference" if _far_wider else "contains 0"
-    return text + f": every undecided pair's corrected interval {wide}."
+    which = "every undecided pair's corrected interval" if decided else "every corrected interval"
+    return text + f": {which} {wide}."
 
 
 # %% tags=["hide-input"]
@@ -1555,9 +1556,9 @@ display(
         "correlation). "
         + (
             "That is no evidence that a run with a lower test error plans better: at this "
-            "protocol the one-step error on held-out random-action episodes does not tell which "
-            "run earns the higher return, so a method's lead in prediction error (the study's "
-            "tables) need not carry over to returns."
+            "protocol the one-step error on held-out random-action episodes is no detectable "
+            "guide to which run earns the higher return, so a method's lead in prediction error "
+            "(the study's tables) need not carry over to returns."
             if error_return_p > 0.05
             else (
                 "Runs with a lower test error earn higher returns: the model's one-step error "
