@@ -1386,7 +1386,9 @@ assert returns_runs["test_return"].notna().all() and study["test_return"].isna()
 # shared seed (only the seeds both methods ran, so a difference can take the other sign from
 # the table's means over all of each method's seeds), the 95% Student-t interval and the
 # Holm-corrected one over the ranked pairs present (a family of its own, apart from the
-# study's fifteen: another measure, other runs), the verdict from the corrected interval. A
+# study's fifteen: another measure, other runs), the verdict from the corrected interval. Of
+# the six pairs, five are ranked by the paper; RIA against the true-label oracle is compared
+# but not ranked (the paper calls the two comparable), so it stays out of the Holm family. A
 # pair whose runs are not stored yet is named:
 
 # %% tags=["hide-input"]
@@ -1446,7 +1448,7 @@ display(
 _pets = return_cmp.set_index("baseline").loc["pets"]
 paper_gap = paper.TEST_RETURNS["pendulum"]["RIA"] - paper.TEST_RETURNS["pendulum"]["PETS"]
 assert _pets["n_seeds"] == 3 and _pets["verdict"] == "undecided", _pets  # "3 seeds of each"
-assert abs(_pets["mean_diff"]) < 10, _pets  # "the same on average"
+assert abs(_pets["mean_diff"]) < 10, _pets  # "differ by only"
 _excludes_gap = bool(_pets["ci_high_corrected"] < paper_gap)  # the text says which
 _pets_half_width = (_pets["ci_high_corrected"] - _pets["ci_low_corrected"]) / 2
 assert _pets_half_width > 2 * abs(_pets["mean_diff"]), _pets  # "is wide"
@@ -1487,13 +1489,13 @@ def _decided_sentence():
 # %% tags=["hide-input"]
 display(
     Markdown(
-        f"**RIA against PETS (3 seeds of each):** after 5 iterations the two earn the same on "
-        f"average (RIA {_pets['mean_diff']:+.0f} per seed), and the Holm interval, "
+        f"**RIA against PETS (3 seeds of each):** after 5 iterations their mean returns differ "
+        f"by only {_pets['mean_diff']:+.0f} per seed (RIA minus PETS), and the Holm interval, "
         f"[{_pets['ci_low_corrected']:+.0f}, {_pets['ci_high_corrected']:+.0f}] over the "
         f"{len(_ranked)} ranked pairs with an interval so far, is wide. It "
         + ("excludes" if _excludes_gap else "contains")
-        + f" a lead as large as the paper's ({paper_gap:.1f}, after 20 iterations). "
-        + _decided_sentence()
+        + f" a lead as large as the paper's ({paper_gap:.1f}, after 20 iterations): whether the "
+        "two plan alike or not, these seeds do not show. " + _decided_sentence()
     )
 )
 
