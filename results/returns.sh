@@ -6,8 +6,10 @@
 # tree was clean. The protocol, and how its table is read, are fixed in chapter 6.
 #
 # Cost on 2 cores (2 runs at once, one thread each): about 21 minutes of one core a run
-# (bench/results/returns_cost.json, projected), 40 runs (tmcl and tmcl_no_adapt train alike but
-# are run apart), about 7 hours. The order puts the
+# (bench/results/returns_cost.json, projected); measured, 22-23 minutes a run with nothing else
+# running (tmcl seed 2 and tmcl_no_adapt seed 0, metrics.json's wall_time), 31-46 beside other
+# work. 40 runs (tmcl and tmcl_no_adapt are run apart: their MPC collections differ), about 7.5
+# hours. The order puts the
 # widest gap of the paper first (RIA against PETS), then seeds 0-2 of every method, then the
 # rest of the seeds: 10 for ria, 5 for every other method.
 set -euo pipefail
