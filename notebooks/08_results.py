@@ -1373,7 +1373,9 @@ say(
 display(returns_table(returns_runs, "pendulum"))
 display(plot_return_curves(RETURNS, "pendulum"))
 plt.close("all")
-print("test return per test setting (mass, length), mean over seeds:")
+
+# %% tags=["hide-input"]
+say("Test return per test setting (mass, length), mean over seeds:")
 display(setting_returns_table(RETURNS, "pendulum").round(0))
 
 # %% tags=["remove-cell"]
