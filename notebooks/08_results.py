@@ -1514,9 +1514,21 @@ display(
 # which method ends highest after the paper's 20 iterations of 10 episodes, where the
 # pilot's `ria` curve had not yet stopped climbing (chapter 6). Each pair is read on the seeds
 # both of its methods ran. Chapter 6's reading corrects over all five ranked pairs, at 10 seeds
-# for `ria` and 5 for the others; until those runs are stored, the Holm family holds only the
-# ranked pairs present, at the seeds stored: these intervals are corrected for fewer
-# comparisons than the protocol's, and each landing pair widens the others.
+# for `ria` and 5 for the others; until those runs are stored, the Holm family holds the ranked
+# pairs present, at the seeds stored:
+
+# %% tags=["hide-input"]
+_n_ranked = sum(p.paper_ranks for p in RETURN_PAIRS)
+_seeds_now = sorted({int(n) for n in _ranked["n_seeds"]})
+say(
+    f"ranked pairs in the Holm family: {len(_ranked)} of {_n_ranked}; shared seeds per pair: "
+    + ", ".join(map(str, _seeds_now))
+    + (
+        " (the whole family, so further runs narrow the intervals only through more seeds)"
+        if len(_ranked) == _n_ranked
+        else " (fewer comparisons than the protocol's: each landing pair widens the others)"
+    )
+)
 
 # %% [markdown]
 # Does a better model plan better here? Each run's test prediction error (normalised, on
