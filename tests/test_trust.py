@@ -167,7 +167,15 @@ def test_a_folder_without_metrics_json_is_incomplete(analysed_sweep, tmp_path):
 
 
 @pytest.mark.parametrize(
-    "folder", ["study", "study_balanced", "study_balanced_m1", "returns_pilot"]
+    "folder",
+    [
+        "study",
+        "study_balanced",
+        "study_balanced_m1",
+        "study_balanced_next",
+        "returns",
+        "returns_pilot",
+    ],
 )
 def test_committed_results_without_checkpoints_stay_complete_and_readable(folder):
     """The committed result folders (metrics.json and analysis.json, the checkpoints not
