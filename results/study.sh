@@ -18,7 +18,7 @@ SEEDS5=0,1,2,3,4
 # Stored so far (2026-12-18, all at commit 3ca2abe): the first four lines whole (pendulum ria,
 # no_intervention and cadm, 10 seeds each; the M = 1 pair, 10 seeds each; the float-rounding
 # rerun). That commit spelt the per-run knobs `--set future_length=1`; they are options now.
-# TMCL's runs (the line below; seeds 0-6 stored, 2026-12-24, at 3ca2abe) wait in
+# TMCL's runs (the line below; all 10 seeds stored, 2026-12-24, at 3ca2abe) wait in
 # ${OUT}_next: chapter 8 reads $OUT's methods at their full seed counts, and is rewritten on
 # TMCL when its 10 seeds are in; then they move into $OUT (no run records its folder).
 study --envs pendulum --methods ria,no_intervention --seeds $SEEDS10 --out $OUT
