@@ -1414,7 +1414,7 @@ if not return_cmp.empty:
         .set_index("pair")[["n_seeds", "mean", "raw", "holm", "verdict"]]
         .rename(columns={"raw": "95% interval", "holm": "Holm interval"})
     )
-say("not yet stored: " + (", ".join(missing_pairs) if missing_pairs else "none"))
+say("pairs with no runs stored yet: " + (", ".join(missing_pairs) if missing_pairs else "none"))
 RETURN_WORDS = {
     "agrees": "RIA earns more, as the paper says",
     "contradicts": "{baseline} earns more, against the paper",
