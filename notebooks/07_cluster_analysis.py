@@ -65,7 +65,7 @@ from ria_core import (
     head_scores,
     kmeans_solutions,
     knn_accuracy,
-    load_results,
+    load_estimates,
     pair_auroc,
     paper,
     plot_embedding_grid,
@@ -75,7 +75,6 @@ from ria_core import (
     probe_r2,
     similarity_weights,
     solutions_enabled,
-    study_clustering_table,
     variance_decomposition,
 )
 
@@ -527,39 +526,44 @@ assert table.loc[ria_name, ("ari", "ours")] < table.loc[ria_name, ("ari", "paper
 # standardisation of $\hat z$ before k-means (`cluster_scores(..., standardize=True)` tries
 # the alternative).
 #
-# Chapter 8 answers the question with the stored **study** (its earlier study, shown here;
-# chapter 8's re-run, at one commit with a measurement fixed before its runs, supersedes it
-# where they differ): the same analysis on models
-# trained for 3,000 gradient steps (chapter 8 shows how far their learning curves still move by
-# then), 5-10 seeds per pendulum method, with intervals. Its
-# pooled, train-only and test-only scores for `ria`, read from the stored runs:
+# Chapter 8 answers the question with the stored **study**: the same analysis on models
+# trained for 3,000 gradient steps, 10 seeds per pendulum method, all at one commit, with a
+# measurement fixed before its runs (the kNN accuracy as its primary measure, K-means with 50
+# restarts, nine training settings and every test setting, each run read at the mean of its
+# last three curve points) and intervals. Its scores for `ria`, read from the stored runs,
+# beside the paper's ARI (which does not say which settings it clustered):
 
 # %%
 from pathlib import Path
 
-study = load_results(Path("..") / "results" / "study")
+study = load_estimates(Path("..") / "results" / "study_balanced")
+study_ria = study[(study["env"] == "pendulum") & (study["method"] == "ria")]
+paper_ari = paper.CLUSTERING["pendulum"]["RIA"]["ari"]
 for split in ("train", "test", "both"):
-    t = study_clustering_table(study, "pendulum", split)
+    knn, ari = study_ria[f"knn_{split}"], study_ria[f"ari_{split}"]
     print(
-        f"{split:5s}: ria ARI {t.loc['ria', 'ari_mean']:.3f} ± {t.loc['ria', 'ari_std']:.3f} "
-        f"over {int(t.loc['ria', 'seeds'])} seeds (paper {t.loc['ria', 'ari_paper']:.3f})"
+        f"{split:5s}: ria kNN accuracy {knn.mean():.3f} ± {knn.std(ddof=0):.3f}, ARI "
+        f"{ari.mean():.3f} ± {ari.std(ddof=0):.3f} over {len(study_ria)} seeds "
+        f"(paper's ARI {paper_ari:.3f})"
     )
 
 # %% tags=["remove-cell"]
-_seeds = study[study["env"] == "pendulum"].groupby("method")["seed"].nunique()
-assert _seeds.between(5, 10).all(), _seeds
+assert len(study_ria) == 10, len(study_ria)
+_means = study_ria.mean(numeric_only=True)
+# "far below the paper's": the training-settings ARI, the best of the three, below 0.7.
+assert _means[["ari_train", "ari_test", "ari_both"]].max() == _means["ari_train"] < 0.7, _means
+# "pooling costs": the pooled kNN accuracy and ARI sit below both the train-only and the
+# test-only ones.
+for _m in ("knn", "ari"):
+    assert _means[f"{_m}_both"] < min(_means[f"{_m}_train"], _means[f"{_m}_test"]), _m
 
 # %% [markdown]
-# Pooling the training settings with the far-out test settings costs a lot of ARI: k-means
-# with as many clusters as settings (nine) must split contexts whose test settings lie far
-# outside the training range, and the pooled score sits well below both the train-only and the
-# test-only scores.
-
-# %% tags=["remove-cell"]
-_pooled = study_clustering_table(study, "pendulum", "both").loc["ria", "ari_mean"]
-_train = study_clustering_table(study, "pendulum", "train").loc["ria", "ari_mean"]
-_test = study_clustering_table(study, "pendulum", "test").loc["ria", "ari_mean"]
-assert _pooled < min(_train, _test) - 0.1, (_pooled, _train, _test)
+# Even trained this long, `ria`'s ARI on the training settings, the best of the three, sits
+# far below the paper's 0.937 (chapter 8 measures why: which settings, how many steps).
+# Pooling the training settings with the far-out test settings costs more: with as many
+# clusters as settings, K-means and the kNN classifier must tell apart contexts of test
+# settings that lie far outside the training range, and the pooled scores sit below both the
+# train-only and the test-only ones.
 
 # %% [markdown]
 # ## The same analysis on a saved run

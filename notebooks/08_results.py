@@ -25,6 +25,8 @@
 # - how the paper's {cite:p}`guo2022relational` clustering and test prediction error tables
 #   compare with what this code measures, and its zero-shot returns (Table 1) at a protocol a
 #   CPU affords;
+# - how a reading is fixed before the runs and checked after them: which verdicts hold under
+#   every other reading, and which are fragile;
 # - why the first runs of this book (770 gradient steps, one-step targets) could not show the
 #   effect: four root causes;
 # - how to produce such tables yourself with one resumable command and `ria report`.
@@ -133,24 +135,37 @@ def narrow(table):
 # ## The answer first
 #
 # The paper ranks RIA above three other methods on the pendulum: its no-intervention ablation,
-# CaDM and TMCL. The study below trains each of the four on 10 seeds and compares each pair
-# seed by seed on five metrics. Each row of the figure is one comparison: the mean of the
-# per-seed differences (RIA minus the other, a dot), its raw 95% Student-t interval (thick
-# bar) and the same interval corrected for reading fifteen intervals at once (Holm's
-# step-down correction, thin line with caps; section "Paired differences with intervals").
-# Each interval is coloured by what it says: green, it excludes 0 on the side the paper
-# predicts; red, on the other side; grey, it contains 0, which means "not shown at this many
-# seeds", not "equal". Higher is better for an ARI, lower for an error.
+# CaDM and TMCL. The study trains each of the four on 10 seeds, all at one commit, and compares
+# each pair seed by seed on five measures fixed before its runs (section "How the study is
+# read, fixed before its runs"): the accuracy with which a context names its setting (the
+# primary measure, a k-nearest-neighbour classifier) and the ARI of K-means, each on the
+# training and on the test settings, and the test prediction error. Each row of the figure is
+# one comparison: the mean of the per-seed differences (RIA minus the other, a dot), its raw
+# 95% Student-t interval (thick bar) and the same interval corrected for reading fifteen
+# intervals at once (Holm's step-down correction, thin line with caps; section "Paired
+# differences with intervals"). Each interval is coloured by what it says: green, it excludes
+# 0 on the side the paper predicts; red, on the other side; grey, it contains 0, which means
+# "not shown at this many seeds", not "equal". Higher is better for an accuracy or an ARI,
+# lower for an error.
 
 # %% tags=["hide-input"]
-comparisons = paired_comparisons(study, "pendulum", correction="none")
-# The same comparisons, with each verdict read from the Holm-corrected interval.
-corrected = paired_comparisons(study, "pendulum")
-answer = corrected[corrected["paper_ranks"]]
+BALANCED = Path("..") / "results" / "study_balanced"
+b_runs = load_results(BALANCED)
+b_runs = b_runs[b_runs["env"] == "pendulum"]
+balanced = load_estimates(BALANCED)
+balanced = balanced[balanced["env"] == "pendulum"]
+b_pairs = tuple(p for p in PAIRS if p.paper_ranks)
+b_answer = paired_comparisons(
+    balanced,
+    "pendulum",
+    pairs=b_pairs,
+    metrics=MEASURED,
+    digests=b_runs[["env", "method", "seed", "data_digest", "collect"]],
+)
 display(
     plot_forest(
-        answer,
-        METRIC_NAMES,
+        b_answer,
+        MEASURED_NAMES,
         raw_label="raw 95% interval",
         corrected_label="Holm-corrected interval",
     )
@@ -168,21 +183,20 @@ VERDICT_WORDS = {
 }
 
 
-def pair_list(rows, table, metric_names=None):
+def pair_list(rows, table, metric_names):
     """The comparisons of ``rows`` by pair: "`ria` vs `cadm` on pooled ARI, ..."."""
-    metric_names = metric_names or METRIC_NAMES
     parts = []
     for (method, baseline), sub in rows.groupby(["method", "baseline"], sort=False):
         total = int(((table["method"] == method) & (table["baseline"] == baseline)).sum())
-        names = [metric_names[m] for m in sub["metric"]]
-        what = f"all {total} metrics" if len(sub) == total > 1 else ", ".join(names)
+        names = [f"*{metric_names[m]}*" for m in sub["metric"]]  # names may hold commas
+        what = f"all {total} measures" if len(sub) == total > 1 else ", ".join(names)
         parts.append(f"`{method}` vs `{baseline}` on {what}")
     return "; ".join(parts)
 
 
-def answer_sentences(table, metric_names=None):
+def answer_sentences(table, metric_names):
     """One sentence per corrected verdict of ``table``, then one on where the raw intervals
-    read differently (``metric_names``: the measures' names, default the earlier study's)."""
+    read differently (``metric_names``: the names of the measures compared)."""
     n = len(table)
     lines = []
     for verdict in ("agrees", "contradicts", "undecided"):
@@ -199,8 +213,8 @@ def answer_sentences(table, metric_names=None):
     else:
         after = " or ".join(f"*{v}*" for v in changed["verdict"].unique())
         lines.append(
-            f"- Read from the raw 95% intervals (as the tables and the text below read them), "
-            f"{len(changed)} of the {n} verdicts differ, each {after} after the correction: "
+            f"- Read from the raw 95% intervals, {len(changed)} of the {n} verdicts differ, "
+            f"each {after} after the correction: "
             + "; ".join(
                 f"*{raw}* for {pair_list(sub, table, metric_names)}"
                 for raw, sub in changed.groupby("verdict_raw", sort=False)
@@ -210,22 +224,53 @@ def answer_sentences(table, metric_names=None):
     return "\n".join(lines)
 
 
-display(Markdown(answer_sentences(answer)))
+display(Markdown(answer_sentences(b_answer, MEASURED_NAMES)))
+robust = load_robustness(BALANCED, "pendulum")
+READINGS = {
+    "final": "the final step alone",
+    "neighbour": "one curve point earlier",
+    "refit": "the final step with K-means refitted",
+    "rerun": "the rerun with other float rounding",
+}
+readings = ["estimate", *(c for c in READINGS if c in robust)]
+_decided_rows = robust[robust["estimate"] != "undecided"]
+_holding = _decided_rows[~_decided_rows["fragile"]]
+_fragile_rows = _decided_rows[_decided_rows["fragile"]]
+
+
+def _where_it_changes(row):
+    """The readings under which ``row``'s verdict is not the estimator's."""
+    return "; ".join(READINGS[c] for c in READINGS if c in row and row[c] != row["estimate"])
+
+
+display(
+    Markdown(
+        f"Of the {len(_decided_rows)} decided verdicts, **{len(_holding)} hold under every "
+        'other reading** (section "Does the verdict survive a second look?"): '
+        + "; ".join(
+            f"`{r['method']}` vs `{r['baseline']}` on *{MEASURED_NAMES[r['metric']]}*"
+            for _, r in _holding.iterrows()
+        )
+        + f". The other {len(_fragile_rows)} are **fragile**, each undecided under some "
+        "reading: "
+        + "; ".join(
+            f"`{r['method']}` vs `{r['baseline']}` on *{MEASURED_NAMES[r['metric']]}* "
+            f"(undecided under {_where_it_changes(r)})"
+            for _, r in _fragile_rows.iterrows()
+        )
+        + "."
+    )
+)
 
 # %% tags=["remove-cell"]
-# The figure's table is the chapter's: the same comparisons and numbers, Holm's verdicts.
-_keys = ["method", "baseline", "metric", "n_seeds", "mean_diff", "ci_low", "ci_high"]
-_keys += ["ci_low_corrected", "ci_high_corrected"]
-pd.testing.assert_frame_equal(corrected[_keys], comparisons[_keys])
-assert (corrected["verdict_raw"] == comparisons["verdict"]).all()
-# Four methods, 10 seeds each, five metrics: fifteen comparisons, each corrected interval
-# containing its raw one, at levels of 99.6-99.7% (section "Paired differences").
-assert set(answer["baseline"]) == {"no_intervention", "cadm", "tmcl"}, answer
-assert set(answer["method"]) == {"ria"} and len(answer) == 15, answer
-assert (answer["n_seeds"] == 10).all(), answer["n_seeds"]
-assert (answer["ci_low_corrected"] <= answer["ci_low"]).all()
-assert (answer["ci_high_corrected"] >= answer["ci_high"]).all()
-assert answer["level_corrected"].between(0.996, 0.997).all(), answer["level_corrected"]
+# The whole family: three pairs x five measures, 10 shared seeds each, every pair on one
+# dataset, each corrected interval containing its raw one.
+assert set(b_answer["baseline"]) == {"no_intervention", "cadm", "tmcl"}, b_answer
+assert set(b_answer["method"]) == {"ria"} and len(b_answer) == 15, b_answer
+assert (b_answer["n_seeds"] == 10).all(), b_answer["n_seeds"]
+assert b_answer["unpaired_seeds"].map(len).eq(0).all()
+assert (b_answer["ci_low_corrected"] <= b_answer["ci_low"]).all()
+assert (b_answer["ci_high_corrected"] >= b_answer["ci_high"]).all()
 
 
 def _cells(table, column, value):
@@ -234,67 +279,179 @@ def _cells(table, column, value):
     return set(zip(rows["baseline"], rows["metric"], strict=True))
 
 
-# What the sentences say: after correction RIA's lead holds over CaDM on training-settings
-# clustering and over TMCL on train error only; nothing is reversed; nothing over
-# no_intervention. The raw reading (that of the text below): ria vs no_intervention agrees on
-# the test error only, the pooled ARI separates RIA from TMCL only, and one raw interval
-# (CaDM's train error) contradicts the paper.
-assert _cells(answer, "verdict", "agrees") == {("cadm", "ari_train"), ("tmcl", "pred_error_train")}
-assert not _cells(answer, "verdict", "contradicts")
-assert _cells(answer, "verdict_raw", "agrees") >= _cells(answer, "verdict", "agrees")
-_raw_lead = answer[answer["baseline"] == "no_intervention"].set_index("metric")["verdict_raw"]
-assert _raw_lead[_raw_lead != "undecided"].to_dict() == {"pred_error_test": "agrees"}
-assert {b for b, m in _cells(answer, "verdict_raw", "agrees") if m == "ari_both"} == {"tmcl"}
-assert _cells(answer, "verdict_raw", "contradicts") == {("cadm", "pred_error_train")}
-_changed = answer[answer["verdict"] != answer["verdict_raw"]]
-assert len(_changed) == 6 and (_changed["verdict"] == "undecided").all(), _changed
+# The paragraph below: the kNN lead over no_intervention on both splits; over TMCL on all
+# four clustering measures; CaDM's test error lower than ria's; nothing else decided.
+B_AGREES = {("no_intervention", "knn_train"), ("no_intervention", "knn_test")}
+B_AGREES |= {("tmcl", m) for m in ("knn_train", "knn_test", "ari_train", "ari_test")}
+assert _cells(b_answer, "verdict", "agrees") == B_AGREES, b_answer
+assert _cells(b_answer, "verdict", "contradicts") == {("cadm", "pred_error_norm_test")}
+assert (b_answer["verdict"] == b_answer["verdict_raw"]).all()  # "every verdict is the same"
+_d = b_answer.set_index(["baseline", "metric"])["mean_diff"]
+assert 0.04 < _d["no_intervention", "knn_train"] < 0.07, _d  # "by 4 to 7 points"
+assert 0.04 < _d["no_intervention", "knn_test"] < 0.07, _d
+assert _d["cadm", "pred_error_norm_test"] > 0  # CaDM's test error lower on average
+# What holds on every reading: the test-settings kNN lead over no_intervention and TMCL, and
+# the training-settings ARI lead over TMCL; the other four decided verdicts are fragile.
+assert _cells(_holding, "estimate", "agrees") == {
+    ("no_intervention", "knn_test"),
+    ("tmcl", "knn_test"),
+    ("tmcl", "ari_train"),
+}, _holding
+assert _cells(_fragile_rows, "estimate", "agrees") == {
+    ("no_intervention", "knn_train"),
+    ("tmcl", "knn_train"),
+    ("tmcl", "ari_test"),
+}, _fragile_rows
+assert _cells(_fragile_rows, "estimate", "contradicts") == {("cadm", "pred_error_norm_test")}
+assert (_fragile_rows["final"] == "undecided").all()  # each fragile at the final step alone
+assert not (robust.loc[robust["estimate"] == "undecided", readings] != "undecided").any().any()
+# The re-run holds the four methods of these pairs only (the variants and MuJoCo follow).
+assert set(b_runs["method"]) == {"ria", "no_intervention", "cadm", "tmcl"}, set(b_runs["method"])
+assert set(load_results(BALANCED)["env"]) == {"pendulum"}
 
 # %% [markdown]
-# This figure reads the **earlier study**: one K-means fit of five training settings at each
-# run's final step, and runs from many commits. The study's **re-run**, at one commit with a
-# measurement fixed before its runs, has its first pendulum pairs in (`ria` against
-# `no_intervention` and CaDM): on its primary measure, the kNN accuracy of the setting, it
-# shows the lead of `ria` over `no_intervention` that this figure does not; it no longer
-# shows the lead over CaDM on the training-settings ARI; and CaDM's test prediction error is
-# lower than `ria`'s, against the paper (section "The re-run so far"). **Where the two
-# disagree, the book's answer is the re-run's**: its measurement was fixed before its runs,
-# and all of them come from one clean commit. The earlier study stays in the chapter as the
-# record of what the first measurement said and why it changed.
+# Read by rules fixed before its runs, then, **the intervention's lead shows on the primary
+# measure**: `ria`'s contexts name their setting more often than `no_intervention`'s, by 4 to
+# 7 points of accuracy on average, on the training and on the unseen test settings; on the
+# test settings that lead holds under every reading, on the training settings it does not
+# hold at the final step alone. It does not show on the ARI, nor on the test prediction error.
+# **Against TMCL the paper's ranking holds on all four clustering measures** (two of them
+# fragile), not on the error. **Against CaDM nothing on the clustering is shown, and the
+# paper's ranking is reversed on the test prediction error**: CaDM predicts the unseen
+# settings better than `ria`, on the estimator fixed before the runs, though not at the final
+# step alone. No verdict gained from a raw interval was lost to the correction.
 #
-# The rest of the chapter is the machinery behind this figure: where the runs come from, what
-# each method switches on, the study's tables, why Student-t intervals and what the
-# correction does, the learning curves, the MuJoCo families, what each term of the loss does
-# (the ablations), why the book's first runs could not show any of it, and the returns.
+# The re-run holds these four methods only so far. Its variants (the ablations, the oracle,
+# PETS) and the two MuJoCo families come next in `results/study.sh`; until they are stored,
+# the sections on them read the **earlier study** (section "The earlier study"), and say so.
+# That study's measurement was one K-means fit of five training settings at each run's final
+# step, its runs came from many commits, and where its verdicts differ from the re-run's the
+# book's answer is the re-run's (section "What changed from the earlier study" says which
+# differ, and why).
 #
+# The rest of the chapter is the machinery behind this figure: how the study is read and
+# where its runs come from, what each method switches on, the re-run's tables and the checks
+# behind "fragile", the earlier study with its learning curves, MuJoCo families and
+# ablations, why the book's first runs could not show any of it, and the returns.
+
+# %% [markdown]
+# ## How the study is read, fixed before its runs
+#
+# The earlier study (section "The earlier study") was measured on little data: one K-means
+# fit of the contexts of two episodes in each of five training settings and one setting per
+# test group, prediction errors on the first settings of a split, and runs from many
+# commits. With five settings its ARI takes only a few values: a clustering that merges two
+# settings and splits another in half scores about 0.71, whichever settings they are (the
+# first lines below compute it for three such clusterings of 40 contexts per setting), so a
+# verdict read from it can change with the step it is read at. So the study was re-run, at
+# one commit, with a measurement fixed in the library before the runs (`Config.measurement =
+# "balanced"`, the study preset's), and read by the rules below, written before its runs and
+# kept whatever they said. The preset's knobs, from the library:
+
+# %%
+import numpy as np
+from sklearn.metrics import adjusted_rand_score
+
+true_setting = np.repeat(np.arange(5), 40)  # five settings, 40 contexts each
+merge_split_ari = {}
+for merged, split in ((0, 4), (2, 0), (1, 4)):
+    clusters = true_setting.copy()
+    clusters[true_setting == merged + 1] = merged  # two settings in one cluster...
+    clusters[(true_setting == split) & (np.arange(200) % 2 == 0)] = merged + 1  # ...one in two
+    merge_split_ari[(merged, split)] = adjusted_rand_score(true_setting, clusters)
+    print(
+        f"settings {merged} and {merged + 1} merged, setting {split} split in two: "
+        f"ARI {merge_split_ari[(merged, split)]:.3f}"
+    )
+
+measure_cfg = Config.for_scale("study")
+measure_knobs = {
+    "measurement": measure_cfg.measurement,
+    "training settings analysed (values per parameter)": measure_cfg.analysis_grid,
+    "episodes per analysed setting": measure_cfg.analysis_episodes,
+    "contexts per episode": measure_cfg.analysis_contexts,
+    "K-means restarts": measure_cfg.kmeans_restarts,
+    "held-out episodes per training setting": measure_cfg.heldout_train_episodes,
+    "held-out episodes per test setting": measure_cfg.heldout_test_episodes,
+    "torch threads": measure_cfg.threads,
+}
+for knob, value in measure_knobs.items():
+    print(f"{knob:50s} {value}")
+family = [(p.method, p.baseline, m) for p in PAIRS if p.paper_ranks for m in MEASURED]
+print(f"compared measures: {', '.join(MEASURED)}")
+print(f"Holm family: {len(family)} comparisons (the pairs the paper ranks x the measures)")
+
+# %% tags=["remove-cell"]
+assert all(round(v, 2) == 0.71 for v in merge_split_ari.values()), merge_split_ari
+assert measure_cfg.measurement == "balanced" and measure_cfg.threads == 1
+assert measure_cfg.analysis_grid == 3 and measure_cfg.analysis_episodes == 5
+assert measure_cfg.kmeans_restarts == 50 and measure_cfg.heldout_test_episodes == 10
+assert ESTIMATE_POINTS == 3 and CONVERGED_CHANGE == 0.05 and SPREAD_INERTIA == 0.02
+assert len(family) == 15 and list(MEASURED)[0] == "knn_train"
+
+# %% [markdown]
+# - **What is measured.** Contexts of held-out episodes (seeds no training run uses), five per
+#   setting, in a grid of nine training settings that spans the training box (mass and length
+#   in {0.75, 1.0, 1.25}; every setting of a one-parameter family) and in *every* test setting;
+#   prediction errors on every setting of each split, the same number of episodes in every
+#   setting of a split (one per pendulum training setting, of 121; ten per test setting, as the
+#   paper evaluates), raw and in the model's normalised space, mean, median and per setting.
+# - **The primary measure** is the leave-one-trajectory-out 5-nearest-neighbour accuracy of the
+#   setting from $\hat z$ (chapter 7): it moves by one context at a time, so no verdict can
+#   ride on a K-means flip. The paper's five K-means scores stand beside it, best of 50
+#   restarts, with the ARI's range over solutions within 2% of the best inertia.
+# - **One estimator per run:** the mean of a measure over the run's last three learning-curve
+#   points (2,400, 2,700 and 3,000 steps). A run counts as converged on a measure when it moved
+#   by less than 5% over the last 20% of its steps; the count of converged runs is reported, and
+#   the word "flat" is used only of runs that pass.
+# - **Verdicts:** for each pair the paper ranks (RIA against no intervention, CaDM and TMCL) and
+#   each of the five measures above, the paired per-seed difference with its Student-t interval,
+#   Holm-corrected over the family of fifteen; the verdict is read from the corrected interval.
+#   A verdict that changes when the runs are read at the final step, one curve point earlier,
+#   with K-means refitted, or after a rerun with other float rounding (`ria report
+#   --robustness`) is called fragile here, and shown as such.
+# - **Provenance:** every run records its commit, whether the tree was clean and a digest of its
+#   training data; `ria report` names the commits and flags any pair that did not train on the
+#   same data, and `ria verify` reruns sampled configs figure by figure.
+
+# %% [markdown]
 # ## Where the numbers come from
 #
-# The stored results are the **study**, made by `ria sweep` at the study preset (`--scale
-# study`; every run folder holds its `config.json`, seed, code version and metrics), in two
-# folders. Rerunning a stored config gives its metrics only at the code that made it, and a
-# run from a tree with uncommitted changes names no such code: that is why these folders are
-# being replaced by the re-run below, every run of which comes from one clean commit and is
-# checked by `ria verify`:
+# Every stored run is made by `ria sweep` at the study preset (`--scale study`): the paper's
+# networks, losses, $\beta$, batch and future segment ($M = 5$), 3,000 gradient steps on
+# random-action data, no planner, so no returns. Every run folder holds its `config.json`
+# (seed and thread count included), its commit, whether the tree was clean, a digest of its
+# training data and its metrics. `ria sweep` skips runs that are already complete, so a
+# stopped sweep resumes where it left off. The folders:
 #
-# - `results/study/`: the paper's networks, losses, $\beta$, batch and future segment
-#   ($M = 5$), 3,000 gradient steps on random-action data, no planner, so no returns; 5-10
-#   seeds per method on the pendulum, 1-5 on the MuJoCo families (the counts are printed
-#   below);
-# - `results/study_m1/`: the same preset with one-step targets ($M = 1$), for the ablation of
-#   the future segment.
+# - `results/study_balanced/`: **the re-run**, made by `bash results/study.sh` from a clean
+#   checkout of one commit and read by `ria report results/study_balanced`; beside it
+#   `results/study_balanced_m1/` (the same with one-step targets, $M = 1$) and
+#   `results/study_balanced_t2/` (six runs made again on two threads, for the float-rounding
+#   check). `ria verify results/study_balanced --sample N` reruns N stored configs at the
+#   current code and compares them figure by figure.
+# - `results/study/` and `results/study_m1/`: **the earlier study**, made by the commands kept,
+#   commented out, in the last part of `results/study.sh`, measured the legacy way and from
+#   many code versions (printed below). Rerunning a stored config gives its metrics only at
+#   the code that made it, and a run from a tree with uncommitted changes names no such code:
+#   that is one reason the re-run replaces it.
 #
-# They were made by the `ria sweep` commands kept, commented out, in the last part of
-# `results/study.sh` (the earlier study; the training time it took is printed below) and are
-# read by `ria report results/study`. `ria sweep` skips runs that are already complete, so it
-# can be stopped and resumed. The runs span several code versions; the lines below print the
-# preset and the number of code versions in each folder (each run's `metrics.json` names its
-# own, as `code_version`).
-# An older sweep at the former book preset (770 gradient steps, one-step targets) has been
-# retired, since the book no longer uses that preset. Below, the stored results are read as
-# they are; the last section recomputes the current scale's numbers live from the cached runs
-# of chapters 5-7.
+# The last section recomputes the current scale's numbers live from the cached runs of
+# chapters 5-7.
 
 # %% tags=["hide-input"]
-print(f"{len(study)} stored study runs in {STUDY}, {len(study_m1)} in {STUDY_M1}")
+print(
+    f"{BALANCED}: {len(b_runs)} runs: "
+    + ", ".join(f"{m} x{n}" for m, n in b_runs.groupby("method")["seed"].nunique().items())
+)
+say(
+    f"commits: {', '.join(c[:10] for c in sorted(b_runs['commit'].unique()))}; "
+    f"clean tree: {bool(b_runs['clean'].all())}; measurement: "
+    f"{', '.join(sorted(b_runs['measurement'].unique()))}; training time "
+    f"{b_runs['train_seconds'].sum() / 3600:.1f} hours",
+    indent="  ",
+)
+print(f"earlier study: {len(study)} runs in {STUDY}, {len(study_m1)} in {STUDY_M1}")
 for root, frame in ((STUDY, study), (STUDY_M1, study_m1)):
     versions = frame["code_version"]
     say(
@@ -306,19 +463,19 @@ for root, frame in ((STUDY, study), (STUDY_M1, study_m1)):
 for env, runs in study.groupby("env"):
     counts = runs.groupby("method")["seed"].count()
     say(f"{env}: " + ", ".join(f"{m} x{n}" for m, n in counts.items()), indent="  ")
-hours = (study["train_seconds"].sum() + study_m1["train_seconds"].sum()) / 3600
-print(f"training time of the stored study runs: {hours:.1f} hours in all")
 
 # %% tags=["remove-cell"]
+assert b_runs["commit"].nunique() == 1 and b_runs["clean"].all()
+assert (b_runs["measurement"] == "balanced").all() and (b_runs["scale"] == "study").all()
 _seeds = study.groupby(["env", "method"])["seed"].nunique()
 assert _seeds["pendulum"].between(5, 10).all(), _seeds["pendulum"]
 for _env in set(study["env"]) - {"pendulum"}:
     assert _seeds[_env].between(1, 5).all(), _env  # fewer seeds on MuJoCo
     assert _seeds[_env].size < _seeds["pendulum"].size, _env  # and fewer methods
-# Both folders at the study preset, results/study_m1 with one-step targets (M = 1).
+# Both earlier folders at the study preset, results/study_m1 with one-step targets (M = 1).
 for _root, _frame in ((STUDY, study), (STUDY_M1, study_m1)):
     assert (_frame["scale"] == "study").all() and _frame["code_version"].notna().all(), _root
-    assert _frame["code_version"].nunique() > 1, _root  # "several code versions"
+    assert _frame["code_version"].nunique() > 1, _root  # "many code versions"
 _m1_cfg = read_config(run_dir_for(STUDY_M1, "pendulum", "ria", 0))
 assert _m1_cfg.future_length == 1 and _m1_cfg.gradient_steps(200) == 3000, _m1_cfg
 assert set(study_m1["method"]) == {"ria", "no_intervention"}, set(study_m1["method"])
@@ -350,7 +507,257 @@ display(switches)
 display(Markdown("\n".join(f"- `{m.name}`: {m.description}." for m in METHODS.values())))
 
 # %% [markdown]
-# ## The study: does RIA cluster the environments better?
+# ## The re-run so far: the pendulum at one commit
+#
+# The re-run's runs so far: the pendulum's `ria`, `no_intervention`, CaDM and TMCL, 10 seeds
+# each, read by the rules fixed above. Each cell is the mean ± std over seeds of the run
+# estimates (the mean over the last three curve points):
+
+# %% tags=["hide-input"]
+b_table = measured_table(balanced, "pendulum")
+display(b_table)
+CONVERGED = {m: f"converged_{column}" for m, (column, _) in MEASURED.items()}
+converged = {m: int(balanced[c].sum()) for m, c in CONVERGED.items()}
+say(
+    f"converged (moved by less than {CONVERGED_CHANGE:.0%} over the last 20% of the steps), "
+    f"of {len(balanced)} runs: "
+    + ", ".join(f"{MEASURED_NAMES[m]} {n}" for m, n in converged.items())
+)
+_b = b_answer.set_index(["baseline", "metric"])["verdict"]
+
+# %% tags=["remove-cell"]
+# "Not every run has converged": the word "flat" is not used of these runs.
+assert min(converged.values()) < len(balanced), converged
+# "TMCL clusters least": the lowest mean on every clustering measure.
+_means = balanced.groupby("method")[["knn_train", "knn_test", "ari_train", "ari_test"]].mean()
+assert (_means.idxmin() == "tmcl").all(), _means
+
+# %% [markdown]
+# Not every run has converged on every measure by the criterion fixed above (the counts
+# printed), so none of them is called flat here. TMCL clusters least on every clustering
+# measure, which is where its four verdicts at the top come from.
+#
+# **Where CaDM's lower test error comes from.** Per test setting (the mean over the ten seeds
+# of each method), CaDM's error is the lowest of the four methods' in most settings, the two
+# settings whose errors dominate the mean included, so no single setting makes the
+# difference:
+#
+# %% tags=["hide-input"]
+setting_errors = load_setting_errors(BALANCED)
+setting_errors = setting_errors[
+    (setting_errors["env"] == "pendulum") & (setting_errors["split"] == "test")
+]
+per_setting = setting_errors.pivot_table(
+    index="setting", columns="method", values="normalised", aggfunc="mean"
+)
+test_settings = get_family("pendulum").settings("test")
+per_setting.index = [
+    f"mass {test_settings[i]['mass']:g}, length {test_settings[i]['length']:g}"
+    for i in per_setting.index
+]
+cadm_lower = int((per_setting["cadm"] < per_setting["ria"]).sum())
+display(per_setting[["ria", "no_intervention", "cadm", "tmcl"]].map("{:.3g}".format))
+say(
+    f"CaDM's error is below ria's in {cadm_lower} of the {len(per_setting)} test settings; "
+    f"the median ratio CaDM / ria is {(per_setting['cadm'] / per_setting['ria']).median():.2f}"
+)
+
+# %% tags=["remove-cell"]
+assert cadm_lower >= 12 and len(per_setting) == 16, (cadm_lower, len(per_setting))
+_lowest = per_setting[["ria", "no_intervention", "cadm", "tmcl"]].idxmin(axis=1)
+assert (_lowest == "cadm").sum() > len(per_setting) / 2, _lowest.value_counts()
+_extreme = per_setting["ria"].nlargest(2).index  # the two settings that dominate the mean
+assert (per_setting.loc[_extreme, "cadm"] < per_setting.loc[_extreme, "ria"]).all()
+
+# %% [markdown]
+# **Does the verdict survive a second look?** The same comparisons read at the final step
+# alone, one curve point earlier, with K-means refitted from other random starts, and with
+# six runs made again with other float rounding (`ria report results/study_balanced
+# --robustness --rerun results/study_balanced_t2`, which stores this table in
+# `pendulum/robustness.json`). The rerun is `ria` and `no_intervention`, seeds 0-2, trained
+# on two threads instead of one (`--threads 2`): the same data, summed in another order,
+# as another CPU would sum it; the rerun reading puts those six runs in place of their
+# originals:
+
+# %% tags=["hide-input"]
+display(
+    robust.assign(measure=robust["metric"].map(MEASURED_NAMES)).set_index(
+        ["method", "baseline", "measure"]
+    )[readings + ["fragile"]]
+)
+fragile = robust[robust["fragile"]]
+display(
+    Markdown(
+        f"{len(fragile)} of the {len(robust)} verdicts change under another reading"
+        + (
+            ": "
+            + "; ".join(
+                f"`{r['method']}` vs `{r['baseline']}` on {MEASURED_NAMES[r['metric']]} "
+                + "("
+                + ", ".join(f"{c}: *{r[c]}*" for c in readings)
+                + ")"
+                for _, r in fragile.iterrows()
+            )
+            + "."
+            if len(fragile)
+            else "."
+        )
+    )
+)
+
+# %% tags=["remove-cell"]
+assert robust.attrs["rerun_folder"] == "study_balanced_t2" and "rerun" in robust
+_r = robust.set_index(["baseline", "metric"])
+# "fragile", the four of them in the same way: each holds on the study's estimator and one
+# point earlier, not at the final step alone.
+FRAGILE = {("no_intervention", "knn_train"), ("tmcl", "knn_train"), ("tmcl", "ari_test")}
+FRAGILE |= {("cadm", "pred_error_norm_test")}
+assert _cells(fragile, "fragile", True) == FRAGILE, fragile
+assert (fragile["final"] == "undecided").all() and (
+    fragile["neighbour"] == fragile["estimate"]
+).all()
+# "the refit reading is the final step's": its kNN accuracy is the final reading's, unrefitted
+_knn = robust[robust["metric"].str.startswith("knn")]
+assert (_knn["refit"] == _knn["final"]).all(), _knn
+# The rerun reading changes one verdict: the lead over TMCL on the training-settings kNN.
+assert _cells(robust, "rerun", "undecided") - _cells(robust, "estimate", "undecided") == {
+    ("tmcl", "knn_train")
+}
+assert (robust["rerun"] != robust["estimate"]).sum() == 1
+_holds = {("no_intervention", "knn_test"), ("tmcl", "knn_test"), ("tmcl", "ari_train")}
+for _cell in _holds:
+    assert (_r.loc[_cell, readings] == "agrees").all(), _cell
+
+# %% [markdown]
+# So four of the seven decided verdicts are **fragile**, all in the same way: each holds on
+# the mean of the last three curve points, the estimator fixed before the runs, and one point
+# earlier, but not at the final step alone, whose interval reaches 0. (The refit reading is
+# the final step with the ARIs' K-means refitted; the kNN accuracy involves no K-means, so
+# under it the kNN verdicts are the final step's.) One of the four, the lead over TMCL on the
+# training-settings kNN accuracy, also fails the rerun reading, which puts three reruns of
+# `ria` in place of their originals against TMCL's unchanged runs. The lead of `ria` on the
+# test settings, the settings no run trained on, over `no_intervention` and over TMCL, and
+# its lead over TMCL on the training-settings ARI hold on every reading.
+#
+# **What another machine gives.** How far the six reruns moved from their originals, per
+# measure (`rerun_drift`), beside the spread of the same measure between the ten seeds of a
+# method (the standard deviation, averaged over the two methods):
+
+# %% tags=["hide-input"]
+RERUN = Path("..") / "results" / "study_balanced_t2"
+drift = rerun_drift(BALANCED, RERUN)
+drift = drift[drift["env"] == "pendulum"]
+_rerun_runs = load_results(RERUN)
+_central = balanced[balanced["method"].isin(set(drift["method"]))]
+drift_table = pd.DataFrame(
+    {
+        MEASURED_NAMES[m]: {
+            "median |drift|": drift.loc[drift["metric"] == m, "drift"].abs().median(),
+            "largest |drift|": drift.loc[drift["metric"] == m, "drift"].abs().max(),
+            "seed-to-seed std": _central.groupby("method")[column].std(ddof=1).mean(),
+        }
+        for m, (column, _) in MEASURED.items()
+    }
+).T
+drift_table["median / std"] = drift_table["median |drift|"] / drift_table["seed-to-seed std"]
+
+
+def _threads(folder, run):
+    """The thread count a run's config.json records."""
+    return read_config(run_dir_for(folder, run["env"], run["method"], run["seed"])).threads
+
+
+_pairs = _rerun_runs.merge(b_runs, on=["env", "method", "seed"], suffixes=("_rerun", ""))
+_pairs["threads_rerun"] = [_threads(RERUN, r) for _, r in _pairs.iterrows()]
+_pairs["threads"] = [_threads(BALANCED, r) for _, r in _pairs.iterrows()]
+print(
+    f"{len(_pairs)} reruns ({', '.join(sorted(set(_pairs['method'])))}; seeds "
+    f"{', '.join(str(s) for s in sorted(set(_pairs['seed'])))}): threads "
+    f"{sorted(set(_pairs['threads_rerun']))} against {sorted(set(_pairs['threads']))}, "
+    f"same data: {bool((_pairs['data_digest_rerun'] == _pairs['data_digest']).all())}"
+)
+display(drift_table.map("{:.3g}".format))
+
+# %% tags=["remove-cell"]
+assert len(_pairs) == 6 and (_pairs["data_digest_rerun"] == _pairs["data_digest"]).all()
+assert (_pairs["threads_rerun"] == 2).all() and (_pairs["threads"] == 1).all()
+assert _pairs["commit_rerun"].eq(_pairs["commit"]).all()  # same code, other rounding
+assert (drift["drift"] != 0).all()  # "every measure of every rerun moved"
+_ratio = drift_table["median / std"]
+_clustering = [MEASURED_NAMES[m] for m in ("knn_train", "knn_test", "ari_train", "ari_test")]
+assert _ratio[_clustering].between(0.5, 1.25).all(), _ratio  # "from half to about once"
+assert _ratio[MEASURED_NAMES["pred_error_norm_test"]] < 0.2, _ratio  # "a small part"
+
+# %% [markdown]
+# Every measure of every rerun moved: a run is bit for bit the same only at the thread count
+# and on the kind of CPU that made it (`ria verify` checks that), not on another. On the
+# clustering measures a rerun's typical move is comparable to the spread between seeds (from
+# about half of it to about once, the last column); on the test error it is a small part of
+# it. So a reader who reruns a stored config on another machine should expect each run's
+# clustering numbers to differ as if it were another seed, and only the verdicts, read from
+# ten paired seeds, to carry over: with the six reruns in place of their originals, one
+# verdict of the fifteen changed (the rerun column above), one that was already fragile at
+# the final step.
+
+# %% [markdown]
+# ## The earlier study
+#
+# Before the re-run, the same methods (with the variants and MuJoCo families that the re-run
+# has not reached yet) were trained at the same preset and measured the legacy way: one
+# K-means fit (10 restarts) of the contexts of two episodes in each of five training settings
+# and one test setting per group, at each run's final step; prediction errors on the first
+# settings of a split; runs from many commits. Its answer to the same question, on its five
+# metrics (the ARI on the training, test and pooled settings; the raw test and train
+# prediction errors), with the same Holm correction over its fifteen comparisons:
+
+# %% tags=["hide-input"]
+comparisons = paired_comparisons(study, "pendulum", correction="none")
+# The same comparisons, with each verdict read from the Holm-corrected interval.
+corrected = paired_comparisons(study, "pendulum")
+answer = corrected[corrected["paper_ranks"]]
+display(
+    plot_forest(
+        answer,
+        METRIC_NAMES,
+        raw_label="raw 95% interval",
+        corrected_label="Holm-corrected interval",
+    )
+)
+display(Markdown(answer_sentences(answer, METRIC_NAMES)))
+
+# %% tags=["remove-cell"]
+# The figure's table is the chapter's: the same comparisons and numbers, Holm's verdicts.
+_keys = ["method", "baseline", "metric", "n_seeds", "mean_diff", "ci_low", "ci_high"]
+_keys += ["ci_low_corrected", "ci_high_corrected"]
+pd.testing.assert_frame_equal(corrected[_keys], comparisons[_keys])
+assert (corrected["verdict_raw"] == comparisons["verdict"]).all()
+# Four methods, 10 seeds each, five metrics: fifteen comparisons, each corrected interval
+# containing its raw one, at levels of 99.6-99.7% (section "Paired differences").
+assert set(answer["baseline"]) == {"no_intervention", "cadm", "tmcl"}, answer
+assert set(answer["method"]) == {"ria"} and len(answer) == 15, answer
+assert (answer["n_seeds"] == 10).all(), answer["n_seeds"]
+assert (answer["ci_low_corrected"] <= answer["ci_low"]).all()
+assert (answer["ci_high_corrected"] >= answer["ci_high"]).all()
+assert answer["level_corrected"].between(0.996, 0.997).all(), answer["level_corrected"]
+
+
+# What the sentences say: after correction RIA's lead holds over CaDM on training-settings
+# clustering and over TMCL on train error only; nothing is reversed; nothing over
+# no_intervention. The raw reading (that of the text below): ria vs no_intervention agrees on
+# the test error only, the pooled ARI separates RIA from TMCL only, and one raw interval
+# (CaDM's train error) contradicts the paper.
+assert _cells(answer, "verdict", "agrees") == {("cadm", "ari_train"), ("tmcl", "pred_error_train")}
+assert not _cells(answer, "verdict", "contradicts")
+assert _cells(answer, "verdict_raw", "agrees") >= _cells(answer, "verdict", "agrees")
+_raw_lead = answer[answer["baseline"] == "no_intervention"].set_index("metric")["verdict_raw"]
+assert _raw_lead[_raw_lead != "undecided"].to_dict() == {"pred_error_test": "agrees"}
+assert {b for b, m in _cells(answer, "verdict_raw", "agrees") if m == "ari_both"} == {"tmcl"}
+assert _cells(answer, "verdict_raw", "contradicts") == {("cadm", "pred_error_train")}
+_changed = answer[answer["verdict"] != answer["verdict_raw"]]
+assert len(_changed) == 6 and (_changed["verdict"] == "undecided").all(), _changed
+
+# %% [markdown]
+# ## The earlier study in detail: does RIA cluster the environments better?
 #
 # The study trains every model for 3,000 gradient steps (the budget chapter 5 chose from two
 # pilot runs; the learning curves below show how far each method's measures still move by
@@ -439,12 +846,14 @@ display(calibration.round(3))
 # %% [markdown]
 # Student's t stays near 5% at every seed count; the bootstrap calls a difference between
 # identical methods far more often, the more so the fewer the seeds: nearly twice as often
-# as t at 10 seeds, about five times at 3. So the verdicts below use t
-# (`paired_comparisons(..., interval="bootstrap")` gives the other). They are read from
-# uncorrected 95% intervals (`correction="none"`): with some fifteen intervals read, one or
-# two may exclude 0 by chance alone. `ria report` prints Holm-corrected verdicts beside them,
-# and the figure at the top of the chapter draws them: Holm's step-down correction widens each
-# of the fifteen intervals of the pairs the paper ranks (here to levels of 99.6-99.7%), so that
+# as t at 10 seeds, about five times at 3. So every verdict of this chapter uses t
+# (`paired_comparisons(..., interval="bootstrap")` gives the other). The earlier study's tables
+# below read them from uncorrected 95% intervals (`correction="none"`): with some fifteen
+# intervals read, one or two may exclude 0 by chance alone. `ria report` prints Holm-corrected
+# verdicts beside them, and the two forest figures (the re-run's at the top of the chapter, the
+# earlier study's in its section) draw them: Holm's step-down correction widens each of the
+# fifteen intervals of the pairs the paper ranks (in the earlier study to levels of
+# 99.6-99.7%), so that
 # the chance of any false call among the fifteen stays at 5%. How an interval gets its level
 # (`holm_levels`): sort the fifteen t-test p-values; the smallest is tested at
 # $0.05 / 15$, the next at $0.05 / 14$, and so on while each is rejected; from the first that
@@ -855,336 +1264,10 @@ _pooled = ranked[ranked["metric"] == "ari_both"].set_index("baseline")["verdict"
 assert _pooled.to_dict() == {"no_intervention": "undecided", "cadm": "undecided", "tmcl": "agrees"}
 
 # %% [markdown]
-# ## The study re-run: how it will be read, fixed before its runs
+# ### What changed from the earlier study
 #
-# The study above was measured on little data: one K-means fit of the contexts of two
-# episodes in each of five training settings and one setting per test group, prediction
-# errors on the first settings of a split, and runs from many commits. With five settings
-# its ARI takes only a few values: a clustering that merges two settings and splits another
-# in half scores about 0.71, whichever settings they are (the first lines below compute it for
-# three such clusterings of 40 contexts per setting), so a verdict read
-# from it can change with the step it is read at. The study is
-# being re-run, at one commit, with a measurement fixed in the library before the runs
-# (`Config.measurement = "balanced"`, the study preset's), and it will be read by the rules
-# below, whatever the runs say. The preset's knobs, from the library:
-
-# %%
-import numpy as np
-from sklearn.metrics import adjusted_rand_score
-
-true_setting = np.repeat(np.arange(5), 40)  # five settings, 40 contexts each
-merge_split_ari = {}
-for merged, split in ((0, 4), (2, 0), (1, 4)):
-    clusters = true_setting.copy()
-    clusters[true_setting == merged + 1] = merged  # two settings in one cluster...
-    clusters[(true_setting == split) & (np.arange(200) % 2 == 0)] = merged + 1  # ...one in two
-    merge_split_ari[(merged, split)] = adjusted_rand_score(true_setting, clusters)
-    print(
-        f"settings {merged} and {merged + 1} merged, setting {split} split in two: "
-        f"ARI {merge_split_ari[(merged, split)]:.3f}"
-    )
-
-measure_cfg = Config.for_scale("study")
-measure_knobs = {
-    "measurement": measure_cfg.measurement,
-    "training settings analysed (values per parameter)": measure_cfg.analysis_grid,
-    "episodes per analysed setting": measure_cfg.analysis_episodes,
-    "contexts per episode": measure_cfg.analysis_contexts,
-    "K-means restarts": measure_cfg.kmeans_restarts,
-    "held-out episodes per training setting": measure_cfg.heldout_train_episodes,
-    "held-out episodes per test setting": measure_cfg.heldout_test_episodes,
-    "torch threads": measure_cfg.threads,
-}
-for knob, value in measure_knobs.items():
-    print(f"{knob:50s} {value}")
-family = [(p.method, p.baseline, m) for p in PAIRS if p.paper_ranks for m in MEASURED]
-print(f"compared measures: {', '.join(MEASURED)}")
-print(f"Holm family: {len(family)} comparisons (the pairs the paper ranks x the measures)")
-
-# %% tags=["remove-cell"]
-assert all(round(v, 2) == 0.71 for v in merge_split_ari.values()), merge_split_ari
-assert measure_cfg.measurement == "balanced" and measure_cfg.threads == 1
-assert measure_cfg.analysis_grid == 3 and measure_cfg.analysis_episodes == 5
-assert measure_cfg.kmeans_restarts == 50 and measure_cfg.heldout_test_episodes == 10
-assert ESTIMATE_POINTS == 3 and CONVERGED_CHANGE == 0.05 and SPREAD_INERTIA == 0.02
-assert len(family) == 15 and list(MEASURED)[0] == "knn_train"
-
-# %% [markdown]
-# - **What is measured.** Contexts of held-out episodes (seeds no training run uses), five per
-#   setting, in a grid of nine training settings that spans the training box (mass and length
-#   in {0.75, 1.0, 1.25}; every setting of a one-parameter family) and in *every* test setting;
-#   prediction errors on every setting of each split, the same number of episodes in every
-#   setting of a split (one per pendulum training setting, of 121; ten per test setting, as the
-#   paper evaluates), raw and in the model's normalised space, mean, median and per setting.
-# - **The primary measure** is the leave-one-trajectory-out 5-nearest-neighbour accuracy of the
-#   setting from $\hat z$ (chapter 7): it moves by one context at a time, so no verdict can
-#   ride on a K-means flip. The paper's five K-means scores stand beside it, best of 50
-#   restarts, with the ARI's range over solutions within 2% of the best inertia.
-# - **One estimator per run:** the mean of a measure over the run's last three learning-curve
-#   points (2,400, 2,700 and 3,000 steps). A run counts as converged on a measure when it moved
-#   by less than 5% over the last 20% of its steps; the count of converged runs is reported, and
-#   the word "flat" is used only of runs that pass.
-# - **Verdicts:** for each pair the paper ranks (RIA against no intervention, CaDM and TMCL) and
-#   each of the five measures above, the paired per-seed difference with its Student-t interval,
-#   Holm-corrected over the family of fifteen; the verdict is read from the corrected interval.
-#   A verdict that changes when the runs are read at the final step, one curve point earlier,
-#   with K-means refitted, or after a rerun with other float rounding (`ria report
-#   --robustness`) is called fragile here, and shown as such.
-# - **Provenance:** every run records its commit, whether the tree was clean and a digest of its
-#   training data; `ria report` names the commits and flags any pair that did not train on the
-#   same data, and `ria verify` reruns sampled configs figure by figure.
-
-# %% [markdown]
-# ## The re-run so far: the pendulum at one commit
-#
-# The re-run's first runs are stored in `results/study_balanced/`, made by
-# `results/study.sh` from a clean checkout of one commit and read here by the rules just
-# fixed. So far it holds the pendulum's `ria`, `no_intervention` and CaDM; the $M = 1$ pair
-# is stored beside it (`results/study_balanced_m1/`, not yet read here); TMCL, the other
-# variants and the MuJoCo families follow in the script's order, and until they are in, the
-# sections above (the earlier study) stay the chapter's account of them. What the folder
-# holds, and from which code:
-
-# %% tags=["hide-input"]
-BALANCED = Path("..") / "results" / "study_balanced"
-b_runs = load_results(BALANCED)
-b_runs = b_runs[b_runs["env"] == "pendulum"]
-balanced = load_estimates(BALANCED)
-balanced = balanced[balanced["env"] == "pendulum"]
-print(
-    f"{len(b_runs)} runs: "
-    + ", ".join(f"{m} x{n}" for m, n in b_runs.groupby("method")["seed"].nunique().items())
-)
-print(
-    f"commits: {', '.join(c[:10] for c in sorted(b_runs['commit'].unique()))}; "
-    f"clean tree: {bool(b_runs['clean'].all())}; measurement: "
-    f"{', '.join(sorted(b_runs['measurement'].unique()))}"
-)
-b_table = measured_table(balanced, "pendulum")
-display(b_table)
-CONVERGED = {m: f"converged_{column}" for m, (column, _) in MEASURED.items()}
-converged = {m: int(balanced[c].sum()) for m, c in CONVERGED.items()}
-say(
-    f"converged (moved by less than {CONVERGED_CHANGE:.0%} over the last 20% of the steps), "
-    f"of {len(balanced)} runs: "
-    + ", ".join(f"{MEASURED_NAMES[m]} {n}" for m, n in converged.items())
-)
-
-# %% tags=["remove-cell"]
-# "Not every run has converged": the word "flat" is not used of these runs.
-assert min(converged.values()) < len(balanced), converged
-assert b_runs["commit"].nunique() == 1 and b_runs["clean"].all()
-assert (b_runs["measurement"] == "balanced").all() and (b_runs["scale"] == "study").all()
-assert {"ria", "no_intervention", "cadm"} <= set(b_runs["method"]), set(b_runs["method"])
-assert "tmcl" not in set(b_runs["method"])  # "TMCL ... follow"
-
-# %% [markdown]
-# Not every run has converged on every measure by the criterion fixed above (the counts
-# printed), so none of them is called flat here.
-#
-# The paired comparisons the paper ranks, for the pairs whose runs are in, each read from its
-# Holm-corrected interval (over the comparisons present: ten of the fifteen until TMCL's runs
-# are in, which will widen the intervals a little):
-
-# %% tags=["hide-input"]
-b_pairs = tuple(p for p in PAIRS if p.paper_ranks and p.baseline in set(balanced["method"]))
-b_answer = paired_comparisons(
-    balanced,
-    "pendulum",
-    pairs=b_pairs,
-    metrics=MEASURED,
-    digests=b_runs[["env", "method", "seed", "data_digest", "collect"]],
-)
-display(
-    plot_forest(
-        b_answer,
-        MEASURED_NAMES,
-        raw_label="raw 95% interval",
-        corrected_label="Holm-corrected interval",
-    )
-)
-display(Markdown(answer_sentences(b_answer, MEASURED_NAMES)))
-
-# %% tags=["remove-cell"]
-assert b_answer["unpaired_seeds"].map(len).eq(0).all()  # every pair trained on one dataset
-assert (b_answer[b_answer["baseline"] == "no_intervention"]["n_seeds"] == 10).all()
-_b = b_answer.set_index(["baseline", "metric"])["verdict"]
-# The sentences below: the primary measure shows RIA's lead over no_intervention, on both
-# splits; CaDM's test error is lower than ria's (the paper reversed); nothing else is decided.
-_decided = [
-    ("no_intervention", "knn_train"),
-    ("no_intervention", "knn_test"),
-    ("cadm", "pred_error_norm_test"),
-]
-assert _b["no_intervention", "knn_train"] == _b["no_intervention", "knn_test"] == "agrees"
-assert _b["cadm", "pred_error_norm_test"] == "contradicts", _b
-assert (_b.drop(index=_decided) == "undecided").all(), _b
-assert (b_answer["n_seeds"] == 10).all(), b_answer["n_seeds"]
-_d = b_answer.set_index(["baseline", "metric"])["mean_diff"]
-assert 0.04 < _d["no_intervention", "knn_train"] < 0.07, _d  # "by 4 to 7 points"
-assert 0.04 < _d["no_intervention", "knn_test"] < 0.07, _d
-assert _d["cadm", "pred_error_norm_test"] > 0  # CaDM's test error lower on average
-
-# %% [markdown]
-# With the measurement fixed before the runs, then, **the intervention's lead shows on the
-# primary measure**: `ria`'s contexts name the setting more often than `no_intervention`'s,
-# by 4 to 7 points of accuracy on average (the mean differences above), on the training and
-# on the test settings, with corrected intervals that exclude 0. It does not show on the ARI,
-# nor on the test prediction error, whose corrected intervals contain 0. **Against CaDM the paper's
-# ranking is reversed on the test prediction error**: CaDM's normalised one-step error on the
-# test settings is lower than `ria`'s, with a corrected interval that excludes 0; on the
-# clustering nothing is decided. Per test setting (the mean over the ten seeds of each
-# method), CaDM's error is the lowest of the three methods' in most settings, the two
-# settings whose errors dominate the mean included, so no single setting makes the difference:
-#
-# %% tags=["hide-input"]
-setting_errors = load_setting_errors(BALANCED)
-setting_errors = setting_errors[
-    (setting_errors["env"] == "pendulum") & (setting_errors["split"] == "test")
-]
-per_setting = setting_errors.pivot_table(
-    index="setting", columns="method", values="normalised", aggfunc="mean"
-)
-test_settings = get_family("pendulum").settings("test")
-per_setting.index = [
-    f"mass {test_settings[i]['mass']:g}, length {test_settings[i]['length']:g}"
-    for i in per_setting.index
-]
-cadm_lower = int((per_setting["cadm"] < per_setting["ria"]).sum())
-display(per_setting[["ria", "no_intervention", "cadm"]].map("{:.3g}".format))
-say(
-    f"CaDM's error is below ria's in {cadm_lower} of the {len(per_setting)} test settings; "
-    f"the median ratio CaDM / ria is {(per_setting['cadm'] / per_setting['ria']).median():.2f}"
-)
-
-# %% tags=["remove-cell"]
-assert cadm_lower >= 12 and len(per_setting) == 16, (cadm_lower, len(per_setting))
-_lowest = per_setting[["ria", "no_intervention", "cadm"]].idxmin(axis=1)
-assert (_lowest == "cadm").sum() > len(per_setting) / 2, _lowest.value_counts()
-_extreme = per_setting["ria"].nlargest(2).index  # the two settings that dominate the mean
-assert (per_setting.loc[_extreme, "cadm"] < per_setting.loc[_extreme, "ria"]).all()
-
-# %% [markdown]
-# **Does the verdict survive a second look?** The same comparisons read at the final step
-# alone, one curve point earlier, with K-means refitted from other random starts, and with
-# six runs made again with other float rounding (`ria report results/study_balanced
-# --robustness --rerun results/study_balanced_t2`, which stores this table in
-# `pendulum/robustness.json`). The rerun is `ria` and `no_intervention`, seeds 0-2, trained
-# on two threads instead of one (`--threads 2`): the same data, summed in another order,
-# as another CPU would sum it; the rerun reading puts those six runs in place of their
-# originals:
-
-# %% tags=["hide-input"]
-robust = load_robustness(BALANCED, "pendulum")
-readings = [c for c in ("estimate", "final", "neighbour", "refit", "rerun") if c in robust]
-display(
-    robust.assign(measure=robust["metric"].map(MEASURED_NAMES)).set_index(
-        ["method", "baseline", "measure"]
-    )[readings + ["fragile"]]
-)
-fragile = robust[robust["fragile"]]
-display(
-    Markdown(
-        f"{len(fragile)} of the {len(robust)} verdicts change under another reading"
-        + (
-            ": "
-            + "; ".join(
-                f"`{r['method']}` vs `{r['baseline']}` on {MEASURED_NAMES[r['metric']]} "
-                + "("
-                + ", ".join(f"{c}: *{r[c]}*" for c in readings)
-                + ")"
-                for _, r in fragile.iterrows()
-            )
-            + "."
-            if len(fragile)
-            else "."
-        )
-    )
-)
-
-# %% tags=["remove-cell"]
-assert robust.attrs["rerun_folder"] == "study_balanced_t2" and "rerun" in robust
-_r = robust.set_index(["baseline", "metric"])
-# "fragile": the training-settings kNN lead holds on the study's estimator and one point
-# earlier, not at the final step alone; the test-settings lead holds on every reading.
-assert list(fragile["metric"]) == ["knn_train"] and set(fragile["baseline"]) == {"no_intervention"}
-assert _r.loc[("no_intervention", "knn_train"), "final"] == "undecided"
-# "the refit reading is the final step's": its kNN accuracy is the final reading's, unrefitted
-assert _r.loc[("no_intervention", "knn_train"), "refit"] == "undecided"
-_knn = robust[robust["metric"].str.startswith("knn")]
-assert (_knn["refit"] == _knn["final"]).all(), _knn
-assert (_r.loc[("no_intervention", "knn_test"), readings] == "agrees").all()
-assert (robust["rerun"] == robust["estimate"]).all()  # "no verdict changed" (below)
-
-# %% [markdown]
-# So the lead on the training settings is **fragile**: it holds on the mean of the last three
-# curve points, the estimator fixed before the runs, and one point earlier, but not at the
-# final step alone, whose interval reaches 0. (The refit reading is the final step with the
-# ARIs' K-means refitted; the kNN accuracy involves no K-means, so under it the kNN verdicts
-# are the final step's.) The lead on the test settings, the settings no run trained on, holds
-# on every reading.
-#
-# **What another machine gives.** How far the six reruns moved from their originals, per
-# measure (`rerun_drift`), beside the spread of the same measure between the ten seeds of a
-# method (the standard deviation, averaged over the two methods):
-
-# %% tags=["hide-input"]
-RERUN = Path("..") / "results" / "study_balanced_t2"
-drift = rerun_drift(BALANCED, RERUN)
-drift = drift[drift["env"] == "pendulum"]
-_rerun_runs = load_results(RERUN)
-_central = balanced[balanced["method"].isin(set(drift["method"]))]
-drift_table = pd.DataFrame(
-    {
-        MEASURED_NAMES[m]: {
-            "median |drift|": drift.loc[drift["metric"] == m, "drift"].abs().median(),
-            "largest |drift|": drift.loc[drift["metric"] == m, "drift"].abs().max(),
-            "seed-to-seed std": _central.groupby("method")[column].std(ddof=1).mean(),
-        }
-        for m, (column, _) in MEASURED.items()
-    }
-).T
-drift_table["median / std"] = drift_table["median |drift|"] / drift_table["seed-to-seed std"]
-
-
-def _threads(folder, run):
-    """The thread count a run's config.json records."""
-    return read_config(run_dir_for(folder, run["env"], run["method"], run["seed"])).threads
-
-
-_pairs = _rerun_runs.merge(b_runs, on=["env", "method", "seed"], suffixes=("_rerun", ""))
-_pairs["threads_rerun"] = [_threads(RERUN, r) for _, r in _pairs.iterrows()]
-_pairs["threads"] = [_threads(BALANCED, r) for _, r in _pairs.iterrows()]
-print(
-    f"{len(_pairs)} reruns ({', '.join(sorted(set(_pairs['method'])))}; seeds "
-    f"{', '.join(str(s) for s in sorted(set(_pairs['seed'])))}): threads "
-    f"{sorted(set(_pairs['threads_rerun']))} against {sorted(set(_pairs['threads']))}, "
-    f"same data: {bool((_pairs['data_digest_rerun'] == _pairs['data_digest']).all())}"
-)
-display(drift_table.map("{:.3g}".format))
-
-# %% tags=["remove-cell"]
-assert len(_pairs) == 6 and (_pairs["data_digest_rerun"] == _pairs["data_digest"]).all()
-assert (_pairs["threads_rerun"] == 2).all() and (_pairs["threads"] == 1).all()
-assert _pairs["commit_rerun"].eq(_pairs["commit"]).all()  # same code, other rounding
-assert (drift["drift"] != 0).all()  # "every measure of every rerun moved"
-_ratio = drift_table["median / std"]
-_clustering = [MEASURED_NAMES[m] for m in ("knn_train", "knn_test", "ari_train", "ari_test")]
-assert _ratio[_clustering].between(0.5, 1.25).all(), _ratio  # "from half to about once"
-assert _ratio[MEASURED_NAMES["pred_error_norm_test"]] < 0.2, _ratio  # "a small part"
-
-# %% [markdown]
-# Every measure of every rerun moved: a run is bit for bit the same only at the thread count
-# and on the kind of CPU that made it (`ria verify` checks that), not on another. On the
-# clustering measures a rerun's typical move is comparable to the spread between seeds (from
-# about half of it to about once, the last column); on the test error it is a small part of
-# it. So a reader who reruns a stored config on another machine should expect each run's
-# clustering numbers to differ as if it were another seed, and only the verdicts, read from
-# ten paired seeds, to carry over: with the six reruns in place of their originals, no verdict
-# changed (the rerun column above).
-#
-# **What changed from the earlier study.** The earlier study's figure at the top of the
-# chapter compared the same pairs on the ARIs and the raw test error; the re-run reads the
+# The earlier study's figure (section "The earlier study") compared the same pairs on the
+# ARIs and the raw test error; the re-run reads the
 # ARIs on nine training settings and every test setting, best of 50 K-means restarts,
 # averaged over three curve points, and the error on every setting. Verdict by verdict, on
 # the measures both have:
@@ -1214,12 +1297,15 @@ cadm_ari = mean_std_table(balanced, "ari_train", "pendulum")["mean"]
 old_cadm_ari = mean_std_table(study, "cluster_train_ari", "pendulum")["mean"]
 
 # %% tags=["remove-cell"]
-# Two verdicts changed, both against CaDM: the training-settings ARI lead is undecided now,
-# and the test error, undecided before, now contradicts the paper.
+# Four verdicts changed, two against CaDM: the training-settings ARI lead is undecided now,
+# and the test error, undecided before, now contradicts the paper; and two against TMCL: both
+# ARI leads, undecided before, now agree.
 _changed = {tuple(i): (r["earlier study"], r["re-run"]) for i, r in changed.iterrows()}
 assert _changed == {
     ("ria − cadm", MEASURED_NAMES["ari_train"]): ("agrees", "undecided"),
     ("ria − cadm", MEASURED_NAMES["pred_error_norm_test"]): ("undecided", "contradicts"),
+    ("ria − tmcl", MEASURED_NAMES["ari_train"]): ("undecided", "agrees"),
+    ("ria − tmcl", MEASURED_NAMES["ari_test"]): ("undecided", "agrees"),
 }, _changed
 # Why the ARI one: CaDM's training-settings ARI was far below ria's in the earlier study and
 # is level with it now (within 0.05).
@@ -1229,19 +1315,47 @@ assert abs(cadm_ari["ria"] - cadm_ari["cadm"]) < 0.05, cadm_ari
 # difference had the same sign); the balanced data of every setting narrow it.
 _old_err = answer.set_index(["baseline", "metric"]).loc[("cadm", "pred_error_test")]
 assert _old_err["mean_diff"] > 0 and _d["cadm", "pred_error_norm_test"] > 0
+# Why the TMCL ones: the same sign before; corrected intervals narrower, by about 30% on the
+# training settings (where the mean difference also grew) and by over 80% on the test ones.
+_old_rows = answer.set_index(["baseline", "metric"])
+_new_rows = b_answer.set_index(["baseline", "metric"])
+
+
+def _width(row):
+    return row["ci_high_corrected"] - row["ci_low_corrected"]
+
+
+_shrink = {}
+for _m in ("ari_train", "ari_test"):
+    _o, _n = _old_rows.loc[("tmcl", _m)], _new_rows.loc[("tmcl", _m)]
+    assert _o["mean_diff"] > 0 and _n["mean_diff"] > 0, _m
+    _shrink[_m] = 1 - _width(_n) / _width(_o)
+assert 0.25 < _shrink["ari_train"] < 0.35 and _shrink["ari_test"] > 0.8, _shrink
+assert (
+    _new_rows.loc[("tmcl", "ari_train"), "mean_diff"]
+    > _old_rows.loc[("tmcl", "ari_train"), "mean_diff"]
+)
 
 # %% [markdown]
-# Two verdicts changed, both against CaDM. The earlier study's lead of `ria` over CaDM on the
-# training-settings ARI is not shown by the re-run: the earlier figure read CaDM at one
-# K-means fit of five settings at the final step, where CaDM's clustering flipped between
-# solutions late in training (the learning curves above); averaged over three curve points,
+# Four verdicts changed, two against CaDM and two against TMCL. The earlier study's lead of
+# `ria` over CaDM on the training-settings ARI is not shown by the re-run: the earlier figure
+# read CaDM at one K-means fit of five settings at the final step, where CaDM's clustering
+# flipped between solutions late in training (the learning curves above); averaged over three
+# curve points,
 # nine settings and 50 restarts, CaDM's mean training-settings ARI is level with `ria`'s (the
-# table above), where the earlier study had it far below. And the test prediction error,
+# re-run's table), where the earlier study had it far below. And the test prediction error,
 # undecided in the earlier study (whose mean difference already had CaDM's error the lower),
 # now reverses the paper's ranking: measured on every test setting with ten episodes each,
-# CaDM predicts the unseen settings better than `ria`. The other verdicts on these measures
-# are unchanged, and the re-run adds one the earlier study could not give: the kNN
-# accuracy's lead of `ria` over `no_intervention`.
+# CaDM predicts the unseen settings better than `ria` (though not at the final step alone).
+# Against TMCL both ARI leads, undecided in the earlier study, now agree with the paper: their
+# mean differences had the same sign before, and the re-run's corrected intervals are
+# narrower (by about 30% on the training settings, where the mean difference also grew, and
+# by over 80% on the test settings), since each run's ARI is now the mean of three curve
+# points of 50 restarts on nine training settings and all sixteen test settings, where the
+# earlier study had one fit at the final step, of five training settings and one test
+# setting per group.
+# The other verdicts on these measures are unchanged, and the re-run adds those the earlier
+# study could not give: the kNN accuracy's leads of `ria` over `no_intervention` and TMCL.
 
 
 # %% [markdown]
@@ -1722,17 +1836,18 @@ if check("clear_win", clear_win, expected_win, hint=hint_2):
 #
 # - `ria sweep` produces the stored result tables; every run folder records its preset,
 #   configuration, seed and code version, and a stopped sweep resumes where it left off.
-# - The study (3,000 gradient steps, the paper's future segment $M = 5$, 10 seeds for each
-#   pair the paper ranks on the pendulum) puts our clustering and prediction errors beside the
-#   paper's. In this earlier study, with Holm-corrected intervals, RIA's lead holds over CaDM
-#   on training-settings clustering and over TMCL on the training error; over its
-#   no-intervention ablation it is not shown on any of the five measures.
-# - The study's re-run at one commit, with its measurement fixed before the runs, so far holds
-#   the pendulum's `ria`, `no_intervention` and CaDM. RIA's lead over `no_intervention` shows
-#   on its primary measure, the kNN accuracy of the setting, on the test settings and on the
-#   training settings (there fragile: not at the final step alone); its lead over CaDM on the
-#   training-settings ARI is no longer shown, and CaDM predicts the test settings better than
-#   RIA (the paper's ranking reversed, in most of the 16 test settings).
+# - The study (3,000 gradient steps, the paper's future segment $M = 5$) is read by rules fixed
+#   before its runs: a kNN accuracy of the setting as the primary measure, K-means scores beside
+#   it, one estimator per run, Holm-corrected verdicts, and checks that name a verdict fragile.
+# - Its re-run at one commit holds the pendulum's `ria`, `no_intervention`, CaDM and TMCL, 10
+#   seeds each. RIA's lead over `no_intervention` shows on the primary measure, on the test
+#   settings on every reading and on the training settings (there fragile: not at the final
+#   step alone); over TMCL it shows on all four clustering measures (two fragile); over CaDM
+#   nothing on the clustering is shown, and CaDM predicts the test settings better than RIA (the
+#   paper's ranking reversed, in most of the 16 test settings; fragile).
+# - The earlier study (one K-means fit at the final step, runs from many commits) read four of
+#   these verdicts otherwise; the chapter says which and why. Its variants and MuJoCo families
+#   stand until the re-run reaches them.
 # - Without the intervention most of the clustering comes from the future segment, and with
 #   the intervention most of it stays without the segment; in the earlier study only without
 #   it ($M = 1$) does the intervention clearly improve the ARI.

@@ -18,9 +18,10 @@ SEEDS5=0,1,2,3,4
 # Stored so far (2026-12-18, all at commit 3ca2abe): the first four lines whole (pendulum ria,
 # no_intervention and cadm, 10 seeds each; the M = 1 pair, 10 seeds each; the float-rounding
 # rerun). That commit spelt the per-run knobs `--set future_length=1`; they are options now.
-# TMCL's runs (the line below; all 10 seeds stored, 2026-12-24, at 3ca2abe) wait in
-# ${OUT}_next: chapter 8 reads $OUT's methods at their full seed counts, and is rewritten on
-# TMCL when its 10 seeds are in; then they move into $OUT (no run records its folder).
+# TMCL's 10 seeds (stored 2026-12-24, at 3ca2abe) are in $OUT, read by chapter 8. Runs of the
+# lines after it wait in ${OUT}_next until all seeds of a line are in and chapter 8 is
+# rewritten on them, since it reads $OUT's methods at their full seed counts; then they move
+# into $OUT (no run records its folder).
 study --envs pendulum --methods ria,no_intervention --seeds $SEEDS10 --out $OUT
 study --envs pendulum --methods cadm --seeds $SEEDS10 --out $OUT
 study --envs pendulum --methods ria,no_intervention --seeds $SEEDS10 --out ${OUT}_m1 \
@@ -29,7 +30,7 @@ study --envs pendulum --methods ria,no_intervention --seeds $SEEDS10 --out ${OUT
 # ${OUT}_t2`): the central pair's seeds 0-2 again, each run on two threads, one at a time.
 $RIA sweep --scale study --jobs 1 --envs pendulum --methods ria,no_intervention --seeds 0,1,2 \
     --out ${OUT}_t2 --threads 2
-study --envs pendulum --methods tmcl --seeds $SEEDS10 --out ${OUT}_next
+study --envs pendulum --methods tmcl --seeds $SEEDS10 --out $OUT
 study --envs pendulum --seeds $SEEDS5 --out $OUT \
     --methods ria_symmetric,no_intervention_symmetric,true_label,true_label_symmetric,pets,ria_no_dist
 study --envs halfcheetah,cripple_halfcheetah --methods ria,no_intervention,cadm --seeds $SEEDS5 \
