@@ -59,6 +59,7 @@ from ria_core import (
     bootstrap_ci,
     cached_run,
     check,
+    context_measures,
     get_family,
     load_contexts,
     load_curves,
@@ -698,6 +699,112 @@ assert _ratio[MEASURED_NAMES["pred_error_norm_test"]] < 0.2, _ratio  # "a small 
 # ten paired seeds, to carry over: with the six reruns in place of their originals, one
 # verdict of the fifteen changed (the rerun column above), one that was already fragile at
 # the final step.
+
+# %% [markdown]
+# ### Why `ria`'s ARI is not the paper's 0.937
+#
+# The paper reports an ARI of 0.937 for RIA on the pendulum without saying which settings it
+# clustered; the re-run's `ria` scores about 0.58 on its nine training settings. Three things
+# differ that can be measured here: **which settings** are clustered, **how many steps** the
+# model trained, and **what data** the contexts come from. The first, from the stored
+# contexts of each `ria` run at its final step (`contexts.npz`: five held-out random-action
+# episodes per setting, ten contexts each), re-scored on smaller sets of the nine training
+# settings by the study's own measure (`context_measures`: K-means best of 50 restarts, with
+# the study's K-means seed, and the kNN accuracy); the first row re-scores all nine and must
+# give each run's stored final-step ARI:
+
+# %% tags=["hide-input"]
+SETTING_SETS = {
+    "all nine (the study's)": lambda mass, length: np.ones_like(mass, dtype=bool),
+    "three masses at length 1": lambda mass, length: length == 1,
+    "three lengths at mass 1": lambda mass, length: mass == 1,
+    "the four corners": lambda mass, length: (mass != 1) & (length != 1),
+    "the diagonal: (0.75, 0.75), (1, 1), (1.25, 1.25)": lambda mass, length: mass == length,
+    "two opposite corners: (0.75, 0.75), (1.25, 1.25)": lambda mass, length: (
+        (mass == length) & (mass != 1)
+    ),
+}
+_set_rows = []
+for _seed in sorted(balanced.loc[balanced["method"] == "ria", "seed"].astype(int)):
+    _dir = run_dir_for(BALANCED, "pendulum", "ria", _seed)
+    _c = load_contexts(_dir / CONTEXTS)
+    _train = _c.subset(~_c.is_test)
+    _mass, _length = _train.setting_values("mass"), _train.setting_values("length")
+    for _name, _pick in SETTING_SETS.items():
+        _sub = _train.subset(_pick(_mass, _length))
+        # seed 0: the K-means seed of the study's analysis (`analyse_run`), so row one
+        # reproduces the stored scores
+        _scores = context_measures(_sub.Z, _sub.labels, _sub.traj_ids, restarts=50, seed=0)
+        _set_rows.append(
+            {
+                "settings": _name,
+                "seed": _seed,
+                "n": len(_sub.names),
+                "ari": _scores["ari"],
+                "knn": _scores["knn_accuracy"],
+            }
+        )
+setting_sets = pd.DataFrame(_set_rows)
+set_table = (
+    setting_sets.groupby("settings", sort=False)
+    .agg(
+        settings_n=("n", "first"), ari=("ari", "mean"), ari_std=("ari", "std"), knn=("knn", "mean")
+    )
+    .rename(
+        columns={
+            "settings_n": "settings clustered",
+            "ari": "ARI (mean over seeds)",
+            "ari_std": "ARI std",
+            "knn": "kNN accuracy",
+        }
+    )
+)
+display(set_table.round(3))
+_ria_curve = (
+    load_curves(BALANCED)
+    .query("env == 'pendulum' and method == 'ria'")
+    .groupby("steps")["ari_train"]
+    .mean()
+)
+say(
+    "ria's mean training-settings ARI along its learning curve (nine settings, best of 50 "
+    "restarts): "
+    + ", ".join(f"{_ria_curve[s]:.2f} at {s:,.0f}" for s in (1000.0, 1800.0, 2400.0, 3000.0))
+    + " steps"
+)
+
+# %% tags=["remove-cell"]
+# Row one is the study's own final-step ARI, run by run.
+_stored_final = b_runs[b_runs["method"] == "ria"].set_index("seed")["cluster_train_ari"]
+_nine = setting_sets[setting_sets["settings"] == "all nine (the study's)"]
+assert len(_nine) == 10, _nine
+assert all(abs(r["ari"] - _stored_final[r["seed"]]) < 1e-12 for _, r in _nine.iterrows())
+_ari_of = setting_sets.groupby("settings", sort=False)["ari"].mean()
+_paper_ari = paper.CLUSTERING["pendulum"]["RIA"]["ari"]
+_small = _ari_of.drop("all nine (the study's)")
+assert _ari_of["all nine (the study's)"] < 0.65, _ari_of  # "about 0.58"
+assert (_small > 0.8).all(), _small  # "above 0.8 on every smaller set"
+assert _ari_of.filter(like="diagonal").iloc[0] > _paper_ari - 0.01, _ari_of  # "the paper's"
+assert _ari_of.filter(like="opposite").iloc[0] > _paper_ari, _ari_of
+assert (setting_sets.groupby("settings")["knn"].mean().drop("all nine (the study's)") > 0.95).all()
+# "still rising": by more than 0.05 over the last 1,200 steps, so more steps would add some.
+assert _ria_curve[3000.0] - _ria_curve[1800.0] > 0.05, _ria_curve
+assert _ria_curve[3000.0] < 0.65, _ria_curve
+
+# %% [markdown]
+# **Which settings decide most of the gap.** The same contexts score above 0.8 on every
+# smaller set of the nine, and on three settings along the diagonal or two opposite corners
+# they reach the paper's 0.937 (the table): what pulls the study's ARI down is that its nine
+# settings are neighbours, 0.25 apart in mass and in length, and K-means must cut between
+# every pair of them; the kNN accuracy, which only asks whether a context's nearest
+# neighbours share its setting, is above 0.95 on every smaller set. So our 0.58 and the
+# paper's 0.937 measure different tasks until the paper's settings are known; the paper's
+# t-SNE figure suggests settings farther apart (masses 0.5 and 1.3 among them). **How many
+# steps** accounts for some of the rest: `ria`'s mean ARI on the nine settings was still
+# rising over the last 1,200 of its 3,000 steps (the line under the table), against the
+# paper's far longer training (chapter 5). **What data** cannot be measured here: the paper
+# does not say which episodes its contexts were encoded from; ours are held-out
+# random-action episodes.
 
 # %% [markdown]
 # ## The earlier study

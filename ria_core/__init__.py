@@ -32,6 +32,7 @@ PUBLIC: dict[str, tuple[str, str]] = {
     "cluster_scores": ("ria_core.analysis", "cluster_scores"),
     "kmeans_solutions": ("ria_core.analysis", "kmeans_solutions"),
     "knn_accuracy": ("ria_core.analysis", "knn_accuracy"),
+    "context_measures": ("ria_core.analysis", "context_measures"),
     "clustering_table": ("ria_core.analysis", "clustering_table"),
     "collect_contexts": ("ria_core.analysis", "collect_contexts"),
     "context_distances": ("ria_core.analysis", "context_distances"),

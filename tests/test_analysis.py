@@ -280,6 +280,21 @@ def test_contexts_round_trip_through_npz_without_pickles(tmp_path):
     assert back.param_names == c.param_names and back.names == c.names
 
 
+def test_contexts_subset_keeps_the_chosen_rows_and_only_their_setting_names(rng):
+    c = _far_setting_contexts(rng)
+    mass = c.setting_values("mass")
+    sub = c.subset(mass == 1.0)  # settings 0 and 3 have mass 1.0
+    assert len(sub) == 20 and set(sub.labels) == {0, 3}
+    assert sub.names == {0: "train a", 3: "train d"}
+    assert np.array_equal(sub.Z, c.Z[mass == 1.0])
+    assert np.array_equal(sub.traj_ids, c.traj_ids[mass == 1.0])
+    assert not sub.is_test.any() and sub.param_names == c.param_names
+    with pytest.raises(ValueError, match="bool mask of shape \\(50,\\)"):
+        c.subset(np.arange(50))
+    with pytest.raises(ValueError, match="unknown parameter 'damping'; allowed: mass, length"):
+        c.setting_values("damping")
+
+
 def test_analysis_of_a_family_with_a_zero_parameter(tmp_path):
     # cripple_halfcheetah's parameter is a joint index, 0 included: `ria analyse` (run by every
     # sweep) crashed on it once, in the ACDE-vs-parameter rank correlation's log distances.

@@ -48,6 +48,31 @@ class Contexts:
     def __len__(self) -> int:
         return len(self.Z)
 
+    def subset(self, keep: np.ndarray) -> "Contexts":
+        """The contexts of the rows where ``keep`` (``[N]`` bool) is True, with ``names``
+        restricted to the settings that remain, e.g. to score a chosen set of settings."""
+        keep = np.asarray(keep)
+        if keep.dtype != bool or keep.shape != (len(self),):
+            raise ValueError(
+                f"keep must be a bool mask of shape ({len(self)},), got {keep.dtype} {keep.shape}"
+            )
+        labels = self.labels[keep]
+        return Contexts(
+            Z=self.Z[keep],
+            labels=labels,
+            params=self.params[keep],
+            traj_ids=self.traj_ids[keep],
+            is_test=self.is_test[keep],
+            param_names=self.param_names,
+            names={k: v for k, v in self.names.items() if k in set(labels.tolist())},
+        )
+
+    def setting_values(self, name: str) -> np.ndarray:
+        """``[N]`` the value of parameter ``name`` (one of ``param_names``) of each row."""
+        if name not in self.param_names:
+            raise ValueError(f"unknown parameter {name!r}; allowed: {', '.join(self.param_names)}")
+        return self.params[:, self.param_names.index(name)]
+
 
 def analysis_settings(env: str, n_train: int = 5) -> dict[str, list[int]]:
     """Settings used for cluster analysis: ``n_train`` training settings evenly spread over the
