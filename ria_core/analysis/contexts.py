@@ -48,7 +48,7 @@ class Contexts:
     def __len__(self) -> int:
         return len(self.Z)
 
-    def subset(self, keep: np.ndarray) -> "Contexts":
+    def subset(self, keep: np.ndarray) -> Contexts:
         """The contexts of the rows where ``keep`` (``[N]`` bool) is True, with ``names``
         restricted to the settings that remain, e.g. to score a chosen set of settings."""
         keep = np.asarray(keep)
