@@ -483,14 +483,14 @@ display(Markdown(text))
 # chapter 7 measures that on many contexts: the AUROC of the similarity $w$ for telling
 # same-environment pairs from different-environment pairs (0.5 is chance, 1 a perfect
 # separation). The stored study runs of `ria` under `results/` (chapter 8) give it for
-# 3,000 gradient steps, with the paper's future segment ($M = 5$, `results/study`) and
-# without it ($M = 1$, `results/study_m1`, each context predicting only its own next
-# transition).
+# 3,000 gradient steps, with the paper's future segment ($M = 5$, `results/study_balanced`)
+# and without it ($M = 1$, `results/study_balanced_m1`, each context predicting only its own
+# next transition).
 
 # %%
 STORED = Path("..") / "results"
 frames = []
-for folder in ("study_m1", "study"):
+for folder in ("study_balanced_m1", "study_balanced"):
     runs = load_results(STORED / folder)
     runs = runs[(runs["env"] == "pendulum") & (runs["method"] == "ria")]
     steps = load_losses(STORED / folder).groupby(["env", "method", "seed"])["steps"].sum()
@@ -520,14 +520,15 @@ w_table = stored_w.groupby("stored runs").agg(
 w_table.round(3)
 
 # %% tags=["remove-cell"]
-_m1, _m5 = w_table.loc["results/study_m1"], w_table.loc["results/study"]
+_m1, _m5 = w_table.loc["results/study_balanced_m1"], w_table.loc["results/study_balanced"]
 assert _m1["M (future transitions)"] == 1 and _m5["M (future transitions)"] == 5, w_table
 assert _m1["gradient steps"] == _m5["gradient steps"] == 3000, w_table
-assert 0.7 < _m1["w AUROC, mean"] < _m5["w AUROC, mean"] < 0.9, w_table  # "about 0.8", "below 0.9"
+assert 0.7 < _m1["w AUROC, mean"] < _m5["w AUROC, mean"] < 0.9, w_table  # "0.75 to 0.8", "< 0.9"
+assert _m5["w AUROC, mean"] - _m1["w AUROC, mean"] < 0.1, w_table  # "a little higher"
 
 # %% [markdown]
-# After 3,000 gradient steps the AUROC of $w$ is about 0.8 with or without the future
-# segment, a little higher with it, and below 0.9 in both: many same-setting pairs are still
+# After 3,000 gradient steps the AUROC of $w$ is between 0.7 and 0.9 with or without the
+# future segment, a little higher with it: many same-setting pairs are still
 # farther apart than many different-setting pairs, so a batch with one or two same-setting
 # pairs can show the order inverted (the count above says how often this build's model does).
 # This build's own model, trained at the book preset, is measured the same way in chapter 7.

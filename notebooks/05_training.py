@@ -797,12 +797,12 @@ if SCALE != "smoke":  # a smoke run takes a few dozen steps: too short to learn 
 # The printed line gives this build's numbers. In a run long enough to learn (book scale and
 # above), the ratio falls while the raw dist loss need not: contexts of one trajectory end up
 # far closer, *relative to the spread of all contexts*, than they started, even when the raw
-# number grows with the model's use of $\hat z$. The stored study runs (chapter 8) show it
-# over 3,000 steps, those of them that log `acde_all` (the line above the table says which
-# seeds; the earlier runs were made before the trainer logged it):
+# number grows with the model's use of $\hat z$. The stored study runs (chapter 8's re-run,
+# `results/study_balanced`) show it over 3,000 steps (the line above the table names the
+# seeds that log `acde_all`; every run of the re-run does):
 
 # %%
-study_losses = load_losses(Path("..") / "results" / "study")
+study_losses = load_losses(Path("..") / "results" / "study_balanced")
 pendulum_ria = (study_losses["env"] == "pendulum") & (study_losses["method"] == "ria")
 logged = study_losses[pendulum_ria & study_losses["acde_all"].notna()]
 ends = []
@@ -828,7 +828,7 @@ print(
 study_ends.round(4)
 
 # %% tags=["remove-cell"]
-assert len(study_ends) >= 1
+assert len(study_ends) == len(all_seeds) == 10, study_ends  # "every run of the re-run does"
 assert (study_ends["dist, last epoch"] > study_ends["dist, first epoch"]).all(), study_ends
 assert (study_ends["ratio, last epoch"] < study_ends["ratio, first epoch"]).all(), study_ends
 

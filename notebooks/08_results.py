@@ -807,6 +807,149 @@ assert _ria_curve[3000.0] < 0.65, _ria_curve
 # random-action episodes.
 
 # %% [markdown]
+# ### What each term does: the ablations in the re-run
+#
+# If RIA's ordering holds only in part, which term of the loss does what? Each switch is
+# compared seed by seed with the method it changes, on the same five measures and estimator:
+# the **{term}`future segment`** (the central pair with $M = 1$, stored in
+# `results/study_balanced_m1`), the **{term}`relational head`** (the paper's concat head
+# against a symmetric one that can express similarity), the **dist loss** (`ria_no_dist`), and
+# the true-label oracle against `ria`. These pairs are not ranked by the paper, so each
+# verdict names the better of the two (*first better*, *second better*) or none
+# (*undecided*), read, like the paper's pairs, from Holm-corrected intervals, here over the
+# family of the eight pairs below times the five measures (40 comparisons).
+
+# %% tags=["hide-input"]
+BALANCED_M1 = Path("..") / "results" / "study_balanced_m1"
+_m1_runs = load_results(BALANCED_M1).query("env == 'pendulum'")
+_m1_estimates = load_estimates(BALANCED_M1).query("env == 'pendulum'")
+abl_runs = pd.concat(
+    [b_runs, _m1_runs.assign(method=_m1_runs["method"] + "_m1")], ignore_index=True
+)
+abl_estimates = pd.concat(
+    [balanced, _m1_estimates.assign(method=_m1_estimates["method"] + "_m1")], ignore_index=True
+)
+ABLATION_PAIRS = (
+    Pair("ria_m1", "no_intervention_m1", False),
+    Pair("ria", "ria_m1", False),
+    Pair("no_intervention", "no_intervention_m1", False),
+    Pair("ria_symmetric", "ria", False),
+    Pair("no_intervention_symmetric", "no_intervention", False),
+    Pair("true_label_symmetric", "true_label", False),
+    Pair("ria", "ria_no_dist", False),
+    Pair("true_label", "ria", False),
+)
+b_ablations = paired_comparisons(
+    abl_estimates,
+    "pendulum",
+    pairs=ABLATION_PAIRS,
+    metrics=MEASURED,
+    digests=abl_runs[["env", "method", "seed", "data_digest", "collect"]],
+)
+
+
+def corrected_view(table, names):
+    """A comparisons table to read: per pair and measure the seeds, the mean difference, the
+    Holm-corrected interval and the verdict read from it."""
+    return (
+        table.assign(
+            pair=table["method"] + " − " + table["baseline"],
+            measure=table["metric"].map(names),
+            mean=table["mean_diff"].map("{:+.3g}".format),
+            holm=[
+                f"[{lo:+.3g}, {hi:+.3g}]"
+                for lo, hi in zip(
+                    table["ci_low_corrected"], table["ci_high_corrected"], strict=True
+                )
+            ],
+        )
+        .set_index(["pair", "measure"])[["n_seeds", "mean", "holm", "verdict"]]
+        .rename(columns={"n_seeds": "seeds", "holm": "Holm interval"})
+    )
+
+
+display(corrected_view(b_ablations, MEASURED_NAMES))
+
+
+def ablation_sentences(table, names):
+    """One line per pair: on which measures which side is better, and where nothing is shown."""
+    lines = []
+    for (method, baseline), rows in table.groupby(["method", "baseline"], sort=False):
+        parts = []
+        for verdict, who in (
+            ("first better", f"`{method}` better"),
+            ("second better", f"`{baseline}` better"),
+            ("undecided", "not shown"),
+        ):
+            picked = [f"*{names[m]}*" for m in rows.loc[rows["verdict"] == verdict, "metric"]]
+            if picked:
+                parts.append(f"{who} on {', '.join(picked)}")
+        n = int(rows["n_seeds"].max())
+        lines.append(f"- `{method}` vs `{baseline}` ({n} seeds): " + "; ".join(parts) + ".")
+    return "\n".join(lines)
+
+
+display(Markdown(ablation_sentences(b_ablations, MEASURED_NAMES)))
+
+# %% [markdown]
+# What the measures mean, seen: the contexts of the nine **training** settings of one seed,
+# projected by PCA, for `ria` and its no-intervention ablation, with the paper's future
+# segment ($M = 5$, top) and without it ($M = 1$, bottom). Each colour is one setting. The
+# contexts were stored by `ria analyse` with each run (`contexts.npz`), so no model is needed
+# here; the ARI in each title is that run's stored final-step training-settings ARI.
+
+# %% tags=["hide-input"]
+FIGURE_SEED = 0
+panels = [
+    (BALANCED, "ria", "M = 5"),
+    (BALANCED, "no_intervention", "M = 5"),
+    (BALANCED_M1, "ria", "M = 1"),
+    (BALANCED_M1, "no_intervention", "M = 1"),
+]
+available = [
+    p for p in panels if (run_dir_for(p[0], "pendulum", p[1], FIGURE_SEED) / CONTEXTS).exists()
+]
+fig, axes = plt.subplots(2, 2, figsize=(10, 8.5), layout="constrained", squeeze=False)
+panel_ari = {}
+for ax, (root, method, segment) in zip(axes.flat, available, strict=False):
+    c = load_contexts(run_dir_for(root, "pendulum", method, FIGURE_SEED) / CONTEXTS)
+    train = ~c.is_test
+    frame = b_runs if root == BALANCED else _m1_runs
+    pick = (frame["env"] == "pendulum") & (frame["method"] == method)
+    row = frame[pick & (frame["seed"] == FIGURE_SEED)].iloc[0]
+    panel_ari[(method, segment)] = float(row["cluster_train_ari"])
+    plot_embedding(
+        c.Z[train],
+        c.labels[train],
+        method="pca",
+        label_names=c.names,
+        seed=FIGURE_SEED,
+        ax=ax,
+        title=f"{method}, {segment}: ARI {panel_ari[(method, segment)]:.2f}",
+    )
+for ax in list(axes.flat)[len(available) :]:
+    ax.set_visible(False)
+for ax in list(axes.flat)[1 : len(available)]:
+    if ax.get_legend() is not None:
+        ax.get_legend().remove()
+plt.show()
+
+# %% [markdown]
+# Read the panels with their ARIs (in the titles), since a two-dimensional projection hides
+# much. On this seed, with $M = 5$, K-means recovers more of `ria`'s settings than of
+# `no_intervention`'s; with $M = 1$ the ARI drops for both, and by more for
+# `no_intervention`. That is one seed; the table above gives the verdicts over ten.
+
+# %% tags=["remove-cell"]
+assert len(available) == 4, available
+assert panel_ari[("ria", "M = 5")] > panel_ari[("no_intervention", "M = 5")]
+assert panel_ari[("ria", "M = 5")] > panel_ari[("ria", "M = 1")]
+assert panel_ari[("no_intervention", "M = 5")] > panel_ari[("no_intervention", "M = 1")]
+_drop = {m: panel_ari[(m, "M = 5")] - panel_ari[(m, "M = 1")] for m in ("ria", "no_intervention")}
+assert _drop["no_intervention"] > _drop["ria"], _drop
+
+
+# %% [markdown]
 # ## The earlier study
 #
 # Before the re-run, the same methods (with the variants and MuJoCo families that the re-run
@@ -1187,65 +1330,6 @@ ablation_pairs = (
 )
 ablations = paired_comparisons(with_m1, "pendulum", pairs=ablation_pairs, correction="none")
 display(narrow(ablations[ablations["metric"].isin(["ari_train", "ari_test", "pred_error_test"])]))
-
-# %% [markdown]
-# What the ARIs mean, seen: the contexts of the five **training** settings of one seed,
-# projected by PCA, for `ria` and its no-intervention ablation, with the paper's future
-# segment ($M = 5$, top) and without it ($M = 1$, bottom). Each colour is one setting. The
-# contexts were stored by `ria analyse` with each run (`contexts.npz`), so no model is needed
-# here; the ARI in each title is that run's stored training-settings ARI.
-
-# %% tags=["hide-input"]
-FIGURE_SEED = 0
-panels = [
-    (STUDY, "ria", "M = 5"),
-    (STUDY, "no_intervention", "M = 5"),
-    (STUDY_M1, "ria", "M = 1"),
-    (STUDY_M1, "no_intervention", "M = 1"),
-]
-available = [
-    p for p in panels if (run_dir_for(p[0], "pendulum", p[1], FIGURE_SEED) / CONTEXTS).exists()
-]
-fig, axes = plt.subplots(2, 2, figsize=(10, 8.5), layout="constrained", squeeze=False)
-panel_ari = {}
-for ax, (root, method, segment) in zip(axes.flat, available, strict=False):
-    c = load_contexts(run_dir_for(root, "pendulum", method, FIGURE_SEED) / CONTEXTS)
-    train = ~c.is_test
-    frame = study if root == STUDY else study_m1
-    pick = (frame["env"] == "pendulum") & (frame["method"] == method)
-    row = frame[pick & (frame["seed"] == FIGURE_SEED)].iloc[0]
-    panel_ari[(method, segment)] = float(row["cluster_train_ari"])
-    plot_embedding(
-        c.Z[train],
-        c.labels[train],
-        method="pca",
-        label_names=c.names,
-        seed=FIGURE_SEED,
-        ax=ax,
-        title=f"{method}, {segment}: ARI {panel_ari[(method, segment)]:.2f}",
-    )
-for ax in list(axes.flat)[len(available) :]:
-    ax.set_visible(False)
-for ax in list(axes.flat)[1 : len(available)]:
-    if ax.get_legend() is not None:
-        ax.get_legend().remove()
-plt.show()
-
-# %% [markdown]
-# Read the panels with their ARIs (in the titles), since a two-dimensional projection hides
-# much: with $M = 5$ both methods separate most of the settings, neighbouring settings
-# overlapping in places (ARI above 0.6 for both); with $M = 1$ the ARI drops for both, and
-# far more for `no_intervention`, whose contexts smear across the settings, than for `ria`,
-# whose projection looks little changed while K-means splits its overlapping settings
-# worse. The intervention holds the settings apart when the context is free to carry what
-# is local to its window.
-
-# %% tags=["remove-cell"]
-assert len(available) == 4, available
-assert panel_ari[("ria", "M = 5")] > panel_ari[("ria", "M = 1")]
-assert panel_ari[("no_intervention", "M = 5")] > panel_ari[("no_intervention", "M = 1")]
-assert panel_ari[("ria", "M = 1")] > panel_ari[("no_intervention", "M = 1")] + 0.1
-assert min(panel_ari[("ria", "M = 5")], panel_ari[("no_intervention", "M = 5")]) > 0.6
 
 # %% [markdown]
 # ### What the study says
@@ -1914,10 +1998,10 @@ if check("ratio", ratio, 0.15, tol=0.005, hint=hint_1):
 # ### Exercise 2: is the difference bigger than the spread?
 #
 # A difference of means means little unless it exceeds the spread over seeds. From the stored
-# study (the pendulum rows of `study`, column `cluster_train_ari`), compute whether `ria`'s
-# mean training-settings ARI exceeds `no_intervention`'s by more than the larger of their two
-# standard deviations over seeds (pandas' `std`, with `ddof=1`; a crude check, which the paired
-# intervals above refine). Set `clear_win` to True or False.
+# re-run (the rows of `balanced`, the run estimates, column `knn_train`), compute whether
+# `ria`'s mean training-settings kNN accuracy exceeds `no_intervention`'s by more than the
+# larger of their two standard deviations over seeds (pandas' `std`, with `ddof=1`; a crude
+# check, which the paired intervals above refine). Set `clear_win` to True or False.
 
 # %%
 clear_win = "?"  # your code
@@ -1925,15 +2009,15 @@ clear_win = "?"  # your code
 # %% tags=["hide-cell"]
 # Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
 if solutions_enabled():
-    ari = study[study["env"] == "pendulum"].groupby("method")["cluster_train_ari"]
-    means, stds = ari.mean(), ari.std()
+    knn = balanced.groupby("method")["knn_train"]
+    means, stds = knn.mean(), knn.std()
     gap = means["ria"] - means["no_intervention"]
     clear_win = bool(gap > max(stds["ria"], stds["no_intervention"]))
 
 # %%
-_train_ari = study[study["env"] == "pendulum"].groupby("method")["cluster_train_ari"]
-_spread = max(_train_ari.std()["ria"], _train_ari.std()["no_intervention"])
-expected_win = bool(_train_ari.mean()["ria"] - _train_ari.mean()["no_intervention"] > _spread)
+_knn_train = balanced.groupby("method")["knn_train"]
+_spread = max(_knn_train.std()["ria"], _knn_train.std()["no_intervention"])
+expected_win = bool(_knn_train.mean()["ria"] - _knn_train.mean()["no_intervention"] > _spread)
 hint_2 = "compare the gap of the two means with the larger of their two standard deviations"
 if check("clear_win", clear_win, expected_win, hint=hint_2):
     print("ria beats no_intervention by more than the seed spread:", clear_win)
