@@ -132,6 +132,21 @@ def narrow(table):
     )
 
 
+def mean_of(frame, method, column):
+    """Mean over the pendulum seeds of ``method`` of one column of a results frame."""
+    sub = frame[(frame["env"] == "pendulum") & (frame["method"] == method)]
+    return float(sub[column].mean())
+
+
+def comparison(method, baseline, metric, table):
+    """The row of ``table`` for one pair and metric."""
+    rows = table[
+        (table["method"] == method) & (table["baseline"] == baseline) & (table["metric"] == metric)
+    ]
+    assert len(rows) == 1, (method, baseline, metric)
+    return rows.iloc[0]
+
+
 # %% [markdown]
 # ## The answer first
 #
@@ -306,8 +321,14 @@ assert _cells(_fragile_rows, "estimate", "agrees") == {
 assert _cells(_fragile_rows, "estimate", "contradicts") == {("cadm", "pred_error_norm_test")}
 assert (_fragile_rows["final"] == "undecided").all()  # each fragile at the final step alone
 assert not (robust.loc[robust["estimate"] == "undecided", readings] != "undecided").any().any()
-# The re-run holds the four methods of these pairs only (the variants and MuJoCo follow).
-assert set(b_runs["method"]) == {"ria", "no_intervention", "cadm", "tmcl"}, set(b_runs["method"])
+# The re-run holds every pendulum method (10 seeds for the core four, 5 for the rest); the
+# MuJoCo families follow.
+_b_seeds = b_runs.groupby("method")["seed"].nunique()
+# (tmcl_no_adapt differs from tmcl only when planning, which the study does not; ria_backward
+# is not one of the study's methods.)
+assert set(_b_seeds.index) == set(METHODS) - {"tmcl_no_adapt", "ria_backward"}, _b_seeds
+assert (_b_seeds[["ria", "no_intervention", "cadm", "tmcl"]] == 10).all(), _b_seeds
+assert (_b_seeds.drop(["ria", "no_intervention", "cadm", "tmcl"]) == 5).all(), _b_seeds
 assert set(load_results(BALANCED)["env"]) == {"pendulum"}
 
 # %% [markdown]
@@ -322,9 +343,10 @@ assert set(load_results(BALANCED)["env"]) == {"pendulum"}
 # settings better than `ria`, on the estimator fixed before the runs, though not at the final
 # step alone. No verdict gained from a raw interval was lost to the correction.
 #
-# The re-run holds these four methods only so far. Its variants (the ablations, the oracle,
-# PETS) and the two MuJoCo families come next in `results/study.sh`; until they are stored,
-# the sections on them read the **earlier study** (section "The earlier study"), and say so.
+# The re-run holds every pendulum method so far (the core four at 10 seeds, the ablations,
+# the oracle and PETS at 5). The two MuJoCo families come next in `results/study.sh`; until
+# they are stored, the section on them reads the **earlier study** (section "The earlier
+# study"), and says so.
 # That study's measurement was one K-means fit of five training settings at each run's final
 # step, its runs came from many commits, and where its verdicts differ from the re-run's the
 # book's answer is the re-run's (section "What changed from the earlier study" says which
@@ -948,12 +970,82 @@ assert panel_ari[("no_intervention", "M = 5")] > panel_ari[("no_intervention", "
 _drop = {m: panel_ari[(m, "M = 5")] - panel_ari[(m, "M = 1")] for m in ("ria", "no_intervention")}
 assert _drop["no_intervention"] > _drop["ria"], _drop
 
+# %% tags=["remove-cell"]
+assert b_ablations["unpaired_seeds"].map(len).eq(0).all()  # every pair on one dataset
+assert len(b_ablations) == 40, len(b_ablations)  # the family: 8 pairs x 5 measures
+_a = b_ablations.set_index(["method", "baseline", "metric"])["verdict"]
+CLUSTERING = ["knn_train", "knn_test", "ari_train", "ari_test"]
+
+
+def _verdicts(method, baseline):
+    return _a[method, baseline]
+
+
+# Without the future segment the intervention wins on all four clustering measures; the error
+# is not shown.
+assert (_verdicts("ria_m1", "no_intervention_m1")[CLUSTERING] == "first better").all()
+assert _verdicts("ria_m1", "no_intervention_m1")["pred_error_norm_test"] == "undecided"
+_m1_gap = comparison("ria_m1", "no_intervention_m1", "knn_train", b_ablations)["mean_diff"]
+_m5_gap = comparison("ria", "no_intervention", "knn_train", b_answer)["mean_diff"]
+assert _m1_gap > 3 * _m5_gap, (_m1_gap, _m5_gap)  # "about four times"
+# The segment helps both methods' clustering, no_intervention's more (every measure).
+assert (_verdicts("no_intervention", "no_intervention_m1")[CLUSTERING] == "first better").all()
+assert (_verdicts("ria", "ria_m1")[["knn_train", "knn_test", "ari_train"]] == "first better").all()
+for _m in CLUSTERING:
+    _gain_none = comparison("no_intervention", "no_intervention_m1", _m, b_ablations)["mean_diff"]
+    _gain_ria = comparison("ria", "ria_m1", _m, b_ablations)["mean_diff"]
+    assert _gain_none > _gain_ria > 0, _m
+# The head, the dist loss and the oracle: nothing shown but ria_symmetric's test-settings ARI.
+_rest = b_ablations[
+    b_ablations["method"].isin(
+        ["ria_symmetric", "no_intervention_symmetric", "true_label_symmetric", "ria", "true_label"]
+    )
+    & ~b_ablations["baseline"].isin(["ria_m1"])
+]
+assert _cells(_rest, "verdict", "first better") == {("ria", "ari_test")}, _rest  # ria_symmetric
+assert set(_rest.loc[_rest["verdict"] == "first better", "method"]) == {"ria_symmetric"}
+assert not (_rest["verdict"] == "second better").any(), _rest
+assert len(_rest) == 25, len(_rest)
+
+# %% [markdown]
+# **The future segment does most of the clustering, and the intervention matters most
+# without it.** Without the segment ($M = 1$), `ria`'s contexts beat `no_intervention`'s on
+# all four clustering measures, its lead in training-settings kNN accuracy about four times
+# the lead at $M = 5$ (chapter's top). Adding the segment improves both methods' clustering,
+# `no_intervention`'s on every measure and by more than `ria`'s: the segment gives the
+# ablation most of what the intervention gives `ria`. Neither verdict reaches the test
+# prediction error. **The symmetric head, the dist loss and the true-label oracle change
+# little that five seeds can show**: of their 25 comparisons, one is decided, the symmetric
+# head's better ARI on the test settings; in particular the oracle, told which samples share
+# a setting, does not cluster measurably better than `ria` (it learns from the label only
+# through the same heads, cause 2 below).
+
+# %% [markdown]
+# ### What the re-run says
+#
+# Read together, on the pendulum (every claim is one of the verdicts above, asserted in the
+# hidden cells beside them):
+#
+# - **RIA's intervention makes the contexts name their setting more often** than the same
+#   model without it, on the training and on the unseen test settings (the kNN accuracy); the
+#   ARI and the test prediction error do not show it. Without the future segment the lead is
+#   about four times as large and shows on every clustering measure.
+# - **Against the baselines**, RIA clusters better than TMCL on every clustering measure,
+#   and not measurably better than CaDM, whose one-step test error is lower than RIA's
+#   (the paper's ranking reversed, though not at the final step alone).
+# - **Of the seven decided verdicts on the pairs the paper ranks, three hold on every other
+#   reading**; four are fragile, each undecided at the final step alone.
+# - **The ARI's distance to the paper's 0.937** is mostly which settings are clustered: the
+#   same contexts reach it on settings far apart.
+# - **The heads, the dist loss and the oracle** make no difference that five seeds show, but
+#   for the symmetric head's test-settings ARI.
+
 
 # %% [markdown]
 # ## The earlier study
 #
-# Before the re-run, the same methods (with the variants and MuJoCo families that the re-run
-# has not reached yet) were trained at the same preset and measured the legacy way: one
+# Before the re-run, the same methods and variants (and the MuJoCo families, which the
+# re-run has not reached yet) were trained at the same preset and measured the legacy way: one
 # K-means fit (10 restarts) of the contexts of two episodes in each of five training settings
 # and one test setting per group, at each run's final step; prediction errors on the first
 # settings of a split; runs from many commits. Its answer to the same question, on its five
@@ -1127,21 +1219,6 @@ print(
 )
 
 
-def mean_of(frame, method, column):
-    """Mean over the pendulum seeds of ``method`` of one column of a results frame."""
-    sub = frame[(frame["env"] == "pendulum") & (frame["method"] == method)]
-    return float(sub[column].mean())
-
-
-def comparison(method, baseline, metric, table=comparisons):
-    """The row of ``table`` for one pair and metric."""
-    rows = table[
-        (table["method"] == method) & (table["baseline"] == baseline) & (table["metric"] == metric)
-    ]
-    assert len(rows) == 1, (method, baseline, metric)
-    return rows.iloc[0]
-
-
 # %% [markdown]
 # The same verdicts as sentences, generated from the table above (so they cannot disagree
 # with it):
@@ -1307,13 +1384,12 @@ if "halfcheetah" in other_families:
     assert _h["cluster_train_ari"].max() < pendulum_ria["cluster_train_ari"].min() - 0.2
 
 # %% [markdown]
-# ### What each term does: the ablations
+# ### Its ablations
 #
-# If RIA's ordering does not reproduce, which term of the loss does what? Three switches,
-# each compared seed by seed with the full method: the **{term}`relational head`** (the paper's
-# concat head vs a symmetric one that can express similarity), the **dist loss**
-# (`ria_no_dist`), and the **{term}`future segment`** (the same methods with $M = 1$, stored in
-# `results/study_m1`).
+# The earlier study's ablations, the same switches as the re-run's (section "What each term
+# does: the ablations in the re-run"), read from raw 95% intervals as this book read them
+# before the re-run; section "What changed from the earlier study" sets them beside the
+# re-run's verdicts.
 
 # %%
 m1 = study_m1.assign(method=study_m1["method"] + "_m1") if not study_m1.empty else study_m1
@@ -1330,129 +1406,6 @@ ablation_pairs = (
 )
 ablations = paired_comparisons(with_m1, "pendulum", pairs=ablation_pairs, correction="none")
 display(narrow(ablations[ablations["metric"].isin(["ari_train", "ari_test", "pred_error_test"])]))
-
-# %% [markdown]
-# ### What the study says
-#
-# The tables above, read together. Each claim below is checked by a hidden assertion on the
-# stored runs, so it cannot drift from them; the numbers behind them follow in a generated
-# list (mean difference of the first method minus the second, its 95% t interval, the seeds).
-#
-# - **After 3,000 steps the contexts cluster by environment, but far from perfectly**, for
-#   every method with a context: each one's mean training-settings ARI lies between 0.45 and
-#   0.8 (an ARI of 0 is what a random assignment scores, 1 a perfect one). `ria`'s is well below the
-#   paper's 0.937, and the two baselines, CaDM and TMCL, cluster least.
-# - **Without the intervention, most of the clustering comes from the future segment.** With
-#   $M = 1$ (each context predicts only its own next transition) the training-settings ARI
-#   drops for both methods: by about 0.5 (in ARI points) for `no_intervention`, most of its
-#   value, but only by about 0.1 for `ria`, which keeps most of its value. Either the future
-#   segment or the intervention gives most of the clustering; with both, the intervention's
-#   lead on the ARI is not shown (below).
-# - **Without the future segment, the intervention makes the difference.** At $M = 1$, `ria`
-#   clusters the training settings far better than `no_intervention`, on every seed, and
-#   predicts better, train and test.
-# - **With it (the paper's $M = 5$), RIA's lead on clustering is not shown.** With 10 seeds no
-#   ARI interval of `ria` against `no_intervention` excludes 0: training, test or pooled
-#   settings. The lower test prediction error remains, with a raw interval that only just
-#   excludes 0 (not after the Holm correction, the summary's reading). The paper's central
-#   claim, that the intervention makes the contexts cluster by environment, holds in the
-#   earlier study only for a model that is not also trained to
-#   predict several steps ahead; the re-run's primary measure, the kNN accuracy, does show the
-#   lead at $M = 5$ (section "The re-run so far").
-# - **The dist loss** makes no measurable difference to the clustering (`ria` vs
-#   `ria_no_dist`, 5 seeds: no ARI interval excludes 0) and costs a little test prediction
-#   error.
-# - **The pooled clustering,** which mixes training settings with far-out test settings,
-#   separates RIA from TMCL only: against `no_intervention` and CaDM its intervals contain 0.
-# - **The symmetric head**, although it is the only head that can express similarity (causes
-#   below), does not change `ria`'s clustering measurably at 5 seeds (no ARI interval excludes
-#   0) and costs a little training prediction error. The encoder learns to cluster from the
-#   prediction loss over the future segment, not from the head.
-# - **Against the baselines** the verdicts are generated, in the lines after the list.
-
-
-# %% tags=["hide-input"]
-def finding(method, baseline, metric, table):
-    """One comparison in words: mean difference, 95% interval, seeds, verdict."""
-    row = comparison(method, baseline, metric, table)
-    return (
-        f"{METRIC_NAMES[metric]} {row['mean_diff']:+.3g} [{row['ci_low']:+.3g}, "
-        f"{row['ci_high']:+.3g}], {row['n_seeds']} seeds: *{row['verdict']}*"
-    )
-
-
-KEY_PAIRS = {
-    "`ria` - `no_intervention`, M = 5": ("ria", "no_intervention", comparisons),
-    "`ria` - `no_intervention`, M = 1": ("ria_m1", "no_intervention_m1", ablations),
-    "`ria`, M = 5 - M = 1": ("ria", "ria_m1", ablations),
-    "`no_intervention`, M = 5 - M = 1": ("no_intervention", "no_intervention_m1", ablations),
-    "`ria` - `ria_no_dist`": ("ria", "ria_no_dist", ablations),
-    "`ria_symmetric` - `ria`": ("ria_symmetric", "ria", ablations),
-    "`ria` - `cadm`": ("ria", "cadm", comparisons),
-    "`ria` - `tmcl`": ("ria", "tmcl", comparisons),
-}
-KEY_METRICS = ("ari_train", "ari_test", "ari_both", "pred_error_test", "pred_error_train")
-key_lines = [
-    f"- {title}: " + "; ".join(finding(m, b, metric, t) for metric in KEY_METRICS)
-    for title, (m, b, t) in KEY_PAIRS.items()
-]
-
-
-display(
-    Markdown(
-        "\n".join(key_lines)
-        + "\n\n**Against the baselines**, the paper's ranking of RIA:\n\n"
-        + verdict_sentences(ranked[ranked["baseline"].isin(["cadm", "tmcl"])])
-    )
-)
-
-# %% tags=["remove-cell"]
-study_train_ari = mean_of(study, "ria", "cluster_train_ari")
-assert study_train_ari < 0.937 - 0.1, study_train_ari
-_by_method = study[study["env"] == "pendulum"].groupby("method")["cluster_train_ari"].mean()
-assert _by_method.dropna().between(0.45, 0.8).all(), _by_method  # every method with contexts
-assert set(_by_method.dropna().nsmallest(2).index) == {"cadm", "tmcl"}, _by_method
-
-
-def verdict_of(method, baseline, metric, table=ablations):
-    return comparison(method, baseline, metric, table)["verdict"]
-
-
-# The future segment: both methods cluster better with it, no_intervention far more so.
-assert verdict_of("ria", "ria_m1", "ari_train") == "first better"
-assert verdict_of("no_intervention", "no_intervention_m1", "ari_train") == "first better"
-drop_ria = comparison("ria", "ria_m1", "ari_train", ablations)["mean_diff"]
-drop_none = comparison("no_intervention", "no_intervention_m1", "ari_train", ablations)["mean_diff"]
-assert 0.05 < drop_ria < 0.2 and 0.4 < drop_none < 0.6, (drop_ria, drop_none)
-assert drop_none > 0.5 * mean_of(study, "no_intervention", "cluster_train_ari")  # "most of it"
-assert drop_ria < 0.5 * mean_of(study, "ria", "cluster_train_ari")  # "keeps most of its value"
-# Without it, the intervention wins on training-settings clustering (every seed) and errors.
-m1_lead = comparison("ria_m1", "no_intervention_m1", "ari_train", ablations)
-assert m1_lead["verdict"] == "first better" and min(m1_lead["differences"]) > 0.1, m1_lead
-assert m1_lead["mean_diff"] > 0.3, m1_lead
-for metric in ("pred_error_test", "pred_error_train"):
-    assert verdict_of("ria_m1", "no_intervention_m1", metric) == "first better", metric
-# With it, no ARI lead; the test-error lead only just.
-lead = comparisons[
-    (comparisons["method"] == "ria") & (comparisons["baseline"] == "no_intervention")
-]
-assert (lead["n_seeds"] == 10).all(), lead
-for metric in ("ari_train", "ari_test", "ari_both"):
-    assert comparison("ria", "no_intervention", metric)["verdict"] == "undecided", metric
-test_lead = comparison("ria", "no_intervention", "pred_error_test")
-assert test_lead["verdict"] == "agrees", test_lead
-assert test_lead["ci_high"] > test_lead["mean_diff"] / 20, test_lead  # only just below 0
-# The dist loss and the symmetric head, at the 5 seeds the text names.
-for pair in (("ria", "ria_no_dist"), ("ria_symmetric", "ria")):
-    assert comparison(*pair, "ari_train", ablations)["n_seeds"] == 5, pair
-for metric in ("ari_train", "ari_test", "ari_both"):
-    assert verdict_of("ria", "ria_no_dist", metric) == "undecided", metric
-    assert verdict_of("ria_symmetric", "ria", metric) == "undecided", metric
-assert verdict_of("ria", "ria_no_dist", "pred_error_test") == "second better"
-assert verdict_of("ria_symmetric", "ria", "pred_error_train") == "second better"
-# The pooled clustering ranks ria above tmcl only.
-_pooled = ranked[ranked["metric"] == "ari_both"].set_index("baseline")["verdict"]
-assert _pooled.to_dict() == {"no_intervention": "undecided", "cadm": "undecided", "tmcl": "agrees"}
 
 # %% [markdown]
 # ### What changed from the earlier study
@@ -1548,6 +1501,58 @@ assert (
 # The other verdicts on these measures are unchanged, and the re-run adds those the earlier
 # study could not give: the kNN accuracy's leads of `ria` over `no_intervention` and TMCL.
 
+# %% [markdown]
+# The ablations, pair by pair on the same three measures: the earlier study's verdict as this
+# book read it (from the raw 95% interval), the re-run's from its raw interval, and the
+# re-run's verdict, from the Holm-corrected one:
+
+# %% tags=["hide-input"]
+_old_abl = ablations.set_index(["method", "baseline", "metric"])["verdict"]
+_new_abl = b_ablations.set_index(["method", "baseline", "metric"])
+abl_changes = pd.DataFrame(
+    [
+        {
+            "pair": f"{p.method} − {p.baseline}",
+            "measure": MEASURED_NAMES[new],
+            "earlier study (raw)": _old_abl[(p.method, p.baseline, old)],
+            "re-run (raw)": _new_abl.loc[(p.method, p.baseline, new), "verdict_raw"],
+            "re-run": _new_abl.loc[(p.method, p.baseline, new), "verdict"],
+        }
+        for p in ABLATION_PAIRS
+        if (p.method, p.baseline)
+        in set(zip(ablations["method"], ablations["baseline"], strict=True))
+        for old, new in SAME_MEASURE.items()
+    ]
+).set_index(["pair", "measure"])
+display(abl_changes)
+_abl_changed = abl_changes[abl_changes["earlier study (raw)"] != abl_changes["re-run"]]
+_lost = _abl_changed[_abl_changed["re-run"] == "undecided"]
+_gained = _abl_changed[_abl_changed["earlier study (raw)"] == "undecided"]
+say(
+    f"{len(_abl_changed)} of the {len(abl_changes)} ablation verdicts differ from the earlier "
+    f"study's: {len(_lost)} decided there and undecided in the re-run, {len(_gained)} "
+    "undecided there and decided in the re-run"
+)
+
+# %% tags=["remove-cell"]
+assert len(abl_changes) == 21, abl_changes  # 7 shared pairs x 3 measures
+assert len(_lost) + len(_gained) == len(_abl_changed), _abl_changed  # "no ... is reversed"
+_err = MEASURED_NAMES["pred_error_norm_test"]
+assert abl_changes.loc[("ria − ria_no_dist", _err), "earlier study (raw)"] == "second better"
+assert abl_changes.loc[("ria − ria_no_dist", _err), "re-run"] == "undecided"
+_oracle = ("true_label_symmetric − true_label", _err)
+assert abl_changes.loc[_oracle, "earlier study (raw)"] == "first better"
+assert abl_changes.loc[_oracle, "re-run"] == "undecided"
+
+# %% [markdown]
+# No ablation verdict is reversed. The differences are of two kinds (the line under the
+# table counts them): verdicts the earlier study called from a raw interval that the re-run
+# leaves undecided (the third column says whether its raw interval or only its correction over
+# the family of forty does), and verdicts the earlier study could not give that the re-run's
+# finer measurement decides. The earlier study's claims that the
+# dist loss costs test prediction error and that the symmetric head lowers the oracle's are
+# among the first kind: the re-run does not show them.
+
 
 # %% [markdown]
 # ## Why the book's first runs could not show it: four root causes
@@ -1558,8 +1563,9 @@ assert (
 # ACDE ranked two trajectories of one setting as farther apart than trajectories of
 # different settings, and the dist loss rose. The stored sweep of those runs has been retired
 # with their preset, so what follows is history: the causes found, each told with what the
-# library's tests and the study measure today. The study's means over seeds of the measures
-# the causes refer to, on the pendulum:
+# library's tests and the study measure today. The re-run's means over seeds of the measures
+# the causes refer to, on the pendulum, at each run's final step (the ARIs best of 50
+# K-means restarts on the nine training settings and, pooled, with every test setting):
 
 # %% tags=["hide-input"]
 probe_columns = {
@@ -1568,12 +1574,7 @@ probe_columns = {
     "w_auroc": "AUROC of w",
     "head_auroc": "AUROC of the head",
 }
-causes = (
-    study[study["env"] == "pendulum"]
-    .groupby("method")[list(probe_columns)]
-    .mean()
-    .rename(columns=probe_columns)
-)
+causes = b_runs.groupby("method")[list(probe_columns)].mean().rename(columns=probe_columns)
 causes = causes.loc[[m for m in METHODS if m in causes.index]]
 display(causes.round(3))
 
@@ -1595,39 +1596,33 @@ display(causes.round(3))
 _head = causes["AUROC of the head"].dropna()
 assert (_head[[m for m in _head.index if not m.endswith("_symmetric")]] < 0.7).all(), _head
 for m in ("ria", "no_intervention", "true_label"):
-    assert mean_of(study, m, "head_auroc") < 0.7, (m, mean_of(study, m, "head_auroc"))
+    assert mean_of(b_runs, m, "head_auroc") < 0.7, (m, mean_of(b_runs, m, "head_auroc"))
     sym = f"{m}_symmetric"
-    assert mean_of(study, sym, "head_auroc") > mean_of(study, m, "head_auroc") + 0.1, m
+    assert mean_of(b_runs, sym, "head_auroc") > mean_of(b_runs, m, "head_auroc") + 0.1, m
 
 # %% [markdown]
 # **2. Why the oracle had no advantage.** `true_label` is told which samples share an
 # environment, but it learns from that label only through the same concat head (cause 1),
-# which cannot use it, and through its dist loss. In the study, trained long enough,
-# `true_label` clusters the training settings about as well as `ria`, not better, and with
-# the symmetric head it has the lower test error (the ablation table above).
+# which cannot use it, and through its dist loss. In the re-run, trained long enough,
+# `true_label` clusters the training settings about as well as `ria`, not better (its mean
+# ARI within 0.1 of `ria`'s, the table above; none of its five comparisons with `ria` is
+# decided, section "What each term does"), and with the symmetric head, which can use the
+# label, it is not measurably better either.
 
 # %% tags=["remove-cell"]
-assert mean_of(study, "true_label", "cluster_train_ari") > 0.6
-_oracle_gap = mean_of(study, "true_label", "cluster_train_ari") - mean_of(
-    study, "ria", "cluster_train_ari"
+_oracle_gap = mean_of(b_runs, "true_label", "cluster_train_ari") - mean_of(
+    b_runs, "ria", "cluster_train_ari"
 )
 assert -0.1 < _oracle_gap <= 0, _oracle_gap
-assert verdict_of("true_label_symmetric", "true_label", "pred_error_test") == "first better"
-assert (
-    max(
-        comparison("true_label_symmetric", "true_label", "pred_error_test", ablations)[
-            "differences"
-        ]
-    )
-    < 0
-)
+assert (_verdicts("true_label", "ria") == "undecided").all()
+assert (_verdicts("true_label_symmetric", "true_label") == "undecided").all()
 
 # %% [markdown]
 #
 # **3. Why the ACDE can rank a batch the wrong way round.** One batch is one draw (chapter 3
 # counts how often this build's model inverts the order over many batches). The
 # AUROC of $w$ says how often a same-environment pair is more similar than a
-# different-environment pair over *all* pairs. In the study it is well above chance but below
+# different-environment pair over *all* pairs. In the re-run it is well above chance but below
 # 0.9 for every method, so a single batch can still rank a pair the wrong way round. It is
 # about as high for the methods without any intervention (`no_intervention` and
 # `no_intervention_symmetric`, within 0.03 of `ria`): the separation of environments by the
@@ -1754,11 +1749,15 @@ display(
 # %% tags=["remove-cell"]
 _pets = return_cmp.set_index("baseline").loc["pets"]
 paper_gap = paper.TEST_RETURNS["pendulum"]["RIA"] - paper.TEST_RETURNS["pendulum"]["PETS"]
-assert _pets["n_seeds"] == 3 and _pets["verdict"] == "undecided", _pets  # "3 seeds of each"
-assert abs(_pets["mean_diff"]) < 10, _pets  # "differ by only"
+assert _pets["n_seeds"] >= 3, _pets  # an interval, at the seeds stored
 _excludes_gap = bool(_pets["ci_high_corrected"] < paper_gap)  # the text says which
 _pets_half_width = (_pets["ci_high_corrected"] - _pets["ci_low_corrected"]) / 2
-assert _pets_half_width > 2 * abs(_pets["mean_diff"]), _pets  # "is wide"
+_pets_wide = bool(_pets_half_width > 2 * abs(_pets["mean_diff"]))  # the text says which
+PETS_WORDS = {
+    "undecided": "whether the two plan alike or not, these seeds do not show",
+    "agrees": "RIA plans better than PETS here, as the paper says",
+    "contradicts": "PETS plans better than RIA here, against the paper",
+}
 _with_interval = return_cmp[return_cmp["n_seeds"] > 1]  # a pair at one shared seed has none
 _ranked = _with_interval[_with_interval["paper_ranks"]]  # the Holm family
 _undecided = _ranked[_ranked["verdict"] == "undecided"]
@@ -1796,13 +1795,17 @@ def _decided_sentence():
 # %% tags=["hide-input"]
 display(
     Markdown(
-        f"**RIA against PETS (3 seeds of each):** after 5 iterations their mean returns differ "
-        f"by only {_pets['mean_diff']:+.0f} per seed (RIA minus PETS), and the Holm interval, "
-        f"[{_pets['ci_low_corrected']:+.0f}, {_pets['ci_high_corrected']:+.0f}] over the "
-        f"{len(_ranked)} ranked pairs with an interval so far, is wide. It "
+        f"**RIA against PETS ({_pets['n_seeds']} shared seeds):** after 5 iterations their "
+        f"mean returns differ by {_pets['mean_diff']:+.0f} per seed (RIA minus PETS), and the "
+        f"Holm interval, [{_pets['ci_low_corrected']:+.0f}, {_pets['ci_high_corrected']:+.0f}] "
+        f"over the {len(_ranked)} ranked pairs with an interval so far, is "
+        + ("far wider than that difference" if _pets_wide else "not much wider than that")
+        + ". It "
         + ("excludes" if _excludes_gap else "contains")
-        + f" a lead as large as the paper's ({paper_gap:.1f}, after 20 iterations): whether the "
-        "two plan alike or not, these seeds do not show. " + _decided_sentence()
+        + f" a lead as large as the paper's ({paper_gap:.1f}, after 20 iterations): "
+        + PETS_WORDS[_pets["verdict"]]
+        + ". "
+        + _decided_sentence()
     )
 )
 
