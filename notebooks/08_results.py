@@ -557,11 +557,21 @@ assert (_means.idxmin() == "tmcl").all(), _means
 
 # %% [markdown]
 # Not every run has converged on every measure by the criterion fixed above (the counts
-# printed), so none of them is called flat here. TMCL clusters least on every clustering
-# measure, which is where its four verdicts at the top come from.
+# printed), so none of them is called flat here. Their learning curves, one line per method
+# (the mean over seeds, the band from the lowest to the highest seed): the ARI of the nine
+# training settings (left) and the raw test error (right), against gradient steps; each
+# run's estimate is the mean of its last three points.
+
+# %% tags=["hide-input"]
+display(plot_curves(BALANCED, "pendulum"))
+plt.close("all")
+
+# %% [markdown]
+# TMCL clusters least on every clustering measure (the table above), which is where its four
+# verdicts at the top come from.
 #
 # **Where CaDM's lower test error comes from.** Per test setting (the mean over the ten seeds
-# of each method), CaDM's error is the lowest of the four methods' in most settings, the two
+# of each method), CaDM's error is the lowest of the four core methods' in most settings, the two
 # settings whose errors dominate the mean included, so no single setting makes the
 # difference:
 #
