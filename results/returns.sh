@@ -10,8 +10,10 @@
 # running (tmcl seed 2 and tmcl_no_adapt seed 0, metrics.json's wall_time), 31-46 beside other
 # work. 40 runs (tmcl and tmcl_no_adapt are run apart: their MPC collections differ), about 7.5
 # hours. The order puts the
-# widest gap of the paper first (RIA against PETS), then seeds 0-2 of every method, then the
-# rest of the seeds: 10 for ria, 5 for every other method.
+# widest gap of the paper first (RIA against PETS), then seeds 0-2 of every method, then seed 3
+# and seed 4 of every method (each pass adds a shared seed to every pair, since a pair is read
+# on the seeds both its methods ran), then ria's seeds 5-9 (10 for ria, as the paper).
+# Stored so far (all at 77c862b): seeds 0-2 of every method; seeds 3 onwards as they land.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 RIA=${RIA:-.venv/bin/ria}
@@ -20,5 +22,7 @@ returns() { $RIA sweep --scale returns --envs pendulum --jobs 2 --out "$OUT" "$@
 returns --methods ria,pets --seeds 0,1,2
 returns --methods no_intervention,cadm --seeds 0,1,2
 returns --methods tmcl,tmcl_no_adapt,true_label --seeds 0,1,2
-returns --methods ria --seeds 3,4,5,6,7,8,9
-returns --methods no_intervention,cadm,pets,tmcl,tmcl_no_adapt,true_label --seeds 3,4
+ALL=ria,no_intervention,cadm,pets,tmcl,tmcl_no_adapt,true_label
+returns --methods $ALL --seeds 3
+returns --methods $ALL --seeds 4
+returns --methods ria --seeds 5,6,7,8,9
