@@ -21,7 +21,7 @@
 # **You will learn**
 #
 # - whether RIA's contexts cluster by environment better than its ablations and baselines
-#   when the models are trained long enough (the **study**), with seeds and intervals;
+#   after 3,000 gradient steps (the **study**), with seeds and intervals;
 # - how the paper's {cite:p}`guo2022relational` clustering and test prediction error tables
 #   compare with what this code measures, and its zero-shot returns (Table 1) at a protocol a
 #   CPU affords;
@@ -154,7 +154,8 @@ def comparison(method, baseline, metric, table):
 # CaDM and TMCL. The study trains each of the four on 10 seeds, all at one commit, and compares
 # each pair seed by seed on five measures fixed before its runs (section "How the study is
 # read, fixed before its runs"): the accuracy with which a context names its setting (the
-# primary measure, a k-nearest-neighbour classifier) and the ARI of K-means, each on the
+# primary measure, a k-nearest-neighbour classifier) and the ARI (adjusted Rand index: 1
+# for a clustering that matches the settings exactly, 0 for chance) of K-means, each on the
 # training and on the test settings, and the test prediction error. Each row of the figure is
 # one comparison: the mean of the per-seed differences (RIA minus the other, a dot), its raw
 # 95% Student-t interval (thick bar) and the same interval corrected for reading fifteen
@@ -186,9 +187,29 @@ display(
         corrected_label="Holm-corrected interval",
     )
 )
+_lead = b_answer.set_index(["baseline", "metric"])["mean_diff"]
+_chance = b_runs[["chance_train", "chance_test"]].mean()
+display(
+    Markdown(
+        "**In short**, read by rules fixed before its runs: **the intervention's lead shows on "
+        "the primary measure**. `ria`'s contexts name their setting more often than "
+        f"`no_intervention`'s, by {100 * _lead['no_intervention', 'knn_train']:.1f} points of "
+        "accuracy on the nine training settings and by "
+        f"{100 * _lead['no_intervention', 'knn_test']:.1f} on the sixteen unseen test settings "
+        f"(chance: {_chance['chance_train']:.0%} and {_chance['chance_test']:.0%}). On the test "
+        "settings that lead holds under every other reading; on the training settings it does "
+        "not hold at the final step alone. It does not show on the ARI, nor on the test "
+        "prediction error. **Against TMCL the paper's ranking holds on all four clustering "
+        "measures** (two of them fragile), not on the error. **Against CaDM nothing on the "
+        "clustering is shown, and the paper's ranking is reversed on the test prediction "
+        "error**: CaDM predicts the unseen settings better than `ria` on the estimator fixed "
+        "before the runs, though not at the final step alone."
+    )
+)
 
 # %% [markdown]
-# In words, generated from the figure's table (so they cannot disagree with it):
+# The same, comparison by comparison, generated from the figure's table (so they cannot
+# disagree with it):
 
 # %% tags=["hide-input"]
 VERDICT_WORDS = {
@@ -246,7 +267,7 @@ READINGS = {
     "final": "the final step alone",
     "neighbour": "one curve point earlier",
     "refit": "the final step with K-means refitted",
-    "rerun": "the rerun with other float rounding",
+    "rerun": "the two-thread repeat (other float rounding)",
 }
 readings = ["estimate", *(c for c in READINGS if c in robust)]
 _decided_rows = robust[robust["estimate"] != "undecided"]
@@ -255,8 +276,10 @@ _fragile_rows = _decided_rows[_decided_rows["fragile"]]
 
 
 def _where_it_changes(row):
-    """The readings under which ``row``'s verdict is not the estimator's."""
-    return "; ".join(READINGS[c] for c in READINGS if c in row and row[c] != row["estimate"])
+    """The readings under which ``row``'s verdict is not the estimator's (the refit reading
+    only for the ARIs: the other measures involve no K-means, so it is the final step's)."""
+    shown = [c for c in READINGS if c in row and (c != "refit" or row["metric"].startswith("ari"))]
+    return "; ".join(READINGS[c] for c in shown if row[c] != row["estimate"])
 
 
 display(
@@ -303,8 +326,9 @@ assert _cells(b_answer, "verdict", "agrees") == B_AGREES, b_answer
 assert _cells(b_answer, "verdict", "contradicts") == {("cadm", "pred_error_norm_test")}
 assert (b_answer["verdict"] == b_answer["verdict_raw"]).all()  # "every verdict is the same"
 _d = b_answer.set_index(["baseline", "metric"])["mean_diff"]
-assert 0.04 < _d["no_intervention", "knn_train"] < 0.07, _d  # "by 4 to 7 points"
-assert 0.04 < _d["no_intervention", "knn_test"] < 0.07, _d
+assert (_d[[("no_intervention", "knn_train"), ("no_intervention", "knn_test")]] > 0).all(), _d
+# "on the test settings that lead holds under every other reading; on the training settings
+# not at the final step alone": checked with the fragile verdicts below.
 assert _d["cadm", "pred_error_norm_test"] > 0  # CaDM's test error lower on average
 # What holds on every reading: the test-settings kNN lead over no_intervention and TMCL, and
 # the training-settings ARI lead over TMCL; the other four decided verdicts are fragile.
@@ -332,19 +356,9 @@ assert (_b_seeds.drop(["ria", "no_intervention", "cadm", "tmcl"]) == 5).all(), _
 assert set(load_results(BALANCED)["env"]) == {"pendulum"}
 
 # %% [markdown]
-# Read by rules fixed before its runs, then, **the intervention's lead shows on the primary
-# measure**: `ria`'s contexts name their setting more often than `no_intervention`'s, by 4 to
-# 7 points of accuracy on average, on the training and on the unseen test settings; on the
-# test settings that lead holds under every reading, on the training settings it does not
-# hold at the final step alone. It does not show on the ARI, nor on the test prediction error.
-# **Against TMCL the paper's ranking holds on all four clustering measures** (two of them
-# fragile), not on the error. **Against CaDM nothing on the clustering is shown, and the
-# paper's ranking is reversed on the test prediction error**: CaDM predicts the unseen
-# settings better than `ria`, on the estimator fixed before the runs, though not at the final
-# step alone. No verdict gained from a raw interval was lost to the correction.
-#
 # The re-run holds every pendulum method so far (the core four at 10 seeds, the ablations,
-# the oracle and PETS at 5). The two MuJoCo families come next in `results/study.sh`; until
+# the oracle and PETS at 5, and beside them the $M = 1$ pair at 10). The two MuJoCo families
+# come next in `results/study.sh`; until
 # they are stored, the section on them reads the **earlier study** (section "The earlier
 # study"), and says so.
 # That study's measurement was one K-means fit of five training settings at each run's final
@@ -436,6 +450,14 @@ assert len(family) == 15 and list(MEASURED)[0] == "knn_train"
 # - **Provenance:** every run records its commit, whether the tree was clean and a digest of its
 #   training data; `ria report` names the commits and flags any pair that did not train on the
 #   same data, and `ria verify` reruns sampled configs figure by figure.
+#
+# Two things these rules do not settle, said here so that a reader can weigh them. The kNN
+# accuracy was chosen as the primary measure after the earlier study had been read (on the
+# grounds above: it cannot jump between K-means solutions), so it is not blind to that
+# study's results; the K-means scores stand beside it in the same family, and where they
+# disagree the chapter says so. And no rule fixed in advance which verdicts would count as
+# "the intervention works": the chapter reports each verdict and which of them hold under
+# every reading, and leaves the summing-up to the reader.
 
 # %% [markdown]
 # ## Where the numbers come from
@@ -474,6 +496,15 @@ say(
     f"{b_runs['train_seconds'].sum() / 3600:.1f} hours",
     indent="  ",
 )
+for _folder in ("study_balanced_m1", "study_balanced_t2"):
+    _runs = load_results(Path("..") / "results" / _folder)
+    say(
+        f"results/{_folder}: {len(_runs)} runs ("
+        + ", ".join(f"{m} x{n}" for m, n in _runs.groupby("method")["seed"].nunique().items())
+        + f"); commits: {', '.join(c[:10] for c in sorted(_runs['commit'].unique()))}; clean "
+        f"tree: {bool(_runs['clean'].all())}",
+        indent="  ",
+    )
 print(f"earlier study: {len(study)} runs in {STUDY}, {len(study_m1)} in {STUDY_M1}")
 for root, frame in ((STUDY, study), (STUDY_M1, study_m1)):
     versions = frame["code_version"]
@@ -490,6 +521,9 @@ for env, runs in study.groupby("env"):
 # %% tags=["remove-cell"]
 assert b_runs["commit"].nunique() == 1 and b_runs["clean"].all()
 assert (b_runs["measurement"] == "balanced").all() and (b_runs["scale"] == "study").all()
+for _folder in ("study_balanced_m1", "study_balanced_t2"):  # the same commit, clean
+    _runs = load_results(Path("..") / "results" / _folder)
+    assert set(_runs["commit"]) == set(b_runs["commit"]) and _runs["clean"].all(), _folder
 _seeds = study.groupby(["env", "method"])["seed"].nunique()
 assert _seeds["pendulum"].between(5, 10).all(), _seeds["pendulum"]
 for _env in set(study["env"]) - {"pendulum"}:
@@ -548,6 +582,43 @@ say(
 )
 _b = b_answer.set_index(["baseline", "metric"])["verdict"]
 
+# %% [markdown]
+# Two things the rules promise beside the table, at each run's final step: how far the ARI
+# moves between K-means solutions within 2% of the best inertia (the range over those
+# near-ties, mean over seeds), and the median of the normalised test error beside its mean
+# (the mean is dominated by a few far settings, below):
+
+# %% tags=["hide-input"]
+beside = (
+    b_runs.groupby("method")[
+        [
+            "cluster_train_ari_min",
+            "cluster_train_ari_max",
+            "pred_normalised_test_mean",
+            "pred_normalised_test_median",
+        ]
+    ]
+    .mean()
+    .reindex([m for m in METHODS if m in set(b_runs["method"])])
+    .rename(
+        columns={
+            "cluster_train_ari_min": "ARI train, near-tie min",
+            "cluster_train_ari_max": "ARI train, near-tie max",
+            "pred_normalised_test_mean": "test error (norm.), mean",
+            "pred_normalised_test_median": "test error (norm.), median",
+        }
+    )
+)
+display(beside.map("{:.3g}".format))
+
+# %% tags=["remove-cell"]
+# "dominated by a few far settings": the mean is many times the median for every method.
+assert (beside["test error (norm.), mean"] > 20 * beside["test error (norm.), median"]).all()
+_ctx = beside["ARI train, near-tie min"].notna()
+assert (
+    beside.loc[_ctx, "ARI train, near-tie max"] >= beside.loc[_ctx, "ARI train, near-tie min"]
+).all()
+
 # %% tags=["remove-cell"]
 # "Not every run has converged": the word "flat" is not used of these runs.
 assert min(converged.values()) < len(balanced), converged
@@ -563,17 +634,21 @@ assert (_means.idxmin() == "tmcl").all(), _means
 # run's estimate is the mean of its last three points.
 
 # %% tags=["hide-input"]
-display(plot_curves(BALANCED, "pendulum"))
+_fig = plot_curves(BALANCED, "pendulum")
+_fig.suptitle("the re-run (results/study_balanced), " + _fig.get_suptitle())
+display(_fig)
 plt.close("all")
 
 # %% [markdown]
 # TMCL clusters least on every clustering measure (the table above), which is where its four
 # verdicts at the top come from.
 #
-# **Where CaDM's lower test error comes from.** Per test setting (the mean over the ten seeds
-# of each method), CaDM's error is the lowest of the four core methods' in most settings, the two
-# settings whose errors dominate the mean included, so no single setting makes the
-# difference:
+# **Where CaDM's lower test error comes from.** Per test setting, the normalised one-step
+# error (the mean over the ten seeds of each method): CaDM's is the lowest of the four core
+# methods' in most settings, the two that dominate the mean (length 0.2, far below the
+# training range) included. But those two also supply most of the gap between `ria`'s mean
+# and CaDM's (the line under the table), so the verdict on the mean rests mostly on them,
+# while CaDM's lead in the other settings is smaller and broad:
 #
 # %% tags=["hide-input"]
 setting_errors = load_setting_errors(BALANCED)
@@ -590,27 +665,37 @@ per_setting.index = [
 ]
 cadm_lower = int((per_setting["cadm"] < per_setting["ria"]).sum())
 display(per_setting[["ria", "no_intervention", "cadm", "tmcl"]].map("{:.3g}".format))
+_gap = per_setting["ria"] - per_setting["cadm"]
+_extreme = per_setting["ria"].nlargest(2).index  # the two settings that dominate the mean
+extreme_share = float(_gap[_extreme].sum() / _gap.sum())
 say(
     f"CaDM's error is below ria's in {cadm_lower} of the {len(per_setting)} test settings; "
-    f"the median ratio CaDM / ria is {(per_setting['cadm'] / per_setting['ria']).median():.2f}"
+    f"the median ratio CaDM / ria is {(per_setting['cadm'] / per_setting['ria']).median():.2f}; "
+    f"the two settings with ria's largest errors ({', '.join(_extreme)}) make "
+    f"{extreme_share:.0%} of the summed gap ria - CaDM"
 )
 
 # %% tags=["remove-cell"]
 assert cadm_lower >= 12 and len(per_setting) == 16, (cadm_lower, len(per_setting))
 _lowest = per_setting[["ria", "no_intervention", "cadm", "tmcl"]].idxmin(axis=1)
 assert (_lowest == "cadm").sum() > len(per_setting) / 2, _lowest.value_counts()
-_extreme = per_setting["ria"].nlargest(2).index  # the two settings that dominate the mean
 assert (per_setting.loc[_extreme, "cadm"] < per_setting.loc[_extreme, "ria"]).all()
+assert all("length 0.2" in name for name in _extreme), _extreme
+assert extreme_share > 0.75, extreme_share  # "most of the gap"
+assert (per_setting["cadm"] / per_setting["ria"]).median() < 1  # "smaller and broad"
 
 # %% [markdown]
-# **Does the verdict survive a second look?** The same comparisons read at the final step
-# alone, one curve point earlier, with K-means refitted from other random starts, and with
-# six runs made again with other float rounding (`ria report results/study_balanced
-# --robustness --rerun results/study_balanced_t2`, which stores this table in
-# `pendulum/robustness.json`). The rerun is `ria` and `no_intervention`, seeds 0-2, trained
-# on two threads instead of one (`--threads 2`): the same data, summed in another order,
-# as another CPU would sum it; the rerun reading puts those six runs in place of their
-# originals:
+# ### Does the verdict survive a second look?
+#
+# The same comparisons read at the final step alone (column `final`), one curve point
+# earlier (`neighbour`), with K-means refitted from other random starts (`refit`), and with
+# six runs made again with other float rounding (`rerun`, the two-thread repeat), beside the
+# estimator fixed before the runs (`estimate`, the mean of the last three curve points).
+# `ria report results/study_balanced --robustness --rerun results/study_balanced_t2` makes the
+# table and stores it in `pendulum/robustness.json`. The two-thread repeat is `ria` and
+# `no_intervention`, seeds 0-2, trained on two threads instead of one (`--threads 2`): the
+# same data, summed in another order, as another CPU would sum it; its reading puts those six
+# runs in place of their originals:
 
 # %% tags=["hide-input"]
 display(
@@ -668,9 +753,9 @@ for _cell in _holds:
 # the final step with the ARIs' K-means refitted; the kNN accuracy involves no K-means, so
 # under it the kNN verdicts are the final step's.) One of the four, the lead over TMCL on the
 # training-settings kNN accuracy, also fails the rerun reading, which puts three reruns of
-# `ria` in place of their originals against TMCL's unchanged runs. The lead of `ria` on the
-# test settings, the settings no run trained on, over `no_intervention` and over TMCL, and
-# its lead over TMCL on the training-settings ARI hold on every reading.
+# `ria` in place of their originals against TMCL's unchanged runs. The kNN accuracy's lead of
+# `ria` on the test settings, the settings no run trained on, over `no_intervention` and over
+# TMCL, and its lead over TMCL on the training-settings ARI hold on every reading.
 #
 # **What another machine gives.** How far the six reruns moved from their originals, per
 # measure (`rerun_drift`), beside the spread of the same measure between the ten seeds of a
@@ -727,16 +812,20 @@ assert _ratio[MEASURED_NAMES["pred_error_norm_test"]] < 0.2, _ratio  # "a small 
 # clustering measures a rerun's typical move is comparable to the spread between seeds (from
 # about half of it to about once, the last column); on the test error it is a small part of
 # it. So a reader who reruns a stored config on another machine should expect each run's
-# clustering numbers to differ as if it were another seed, and only the verdicts, read from
-# ten paired seeds, to carry over: with the six reruns in place of their originals, one
-# verdict of the fifteen changed (the rerun column above), one that was already fragile at
-# the final step.
+# clustering numbers to differ as if it were another seed. What may carry over are the
+# verdicts that do not hang on a few runs: with six reruns in place of their originals (a
+# third of the central pair's runs), one verdict of the fifteen changed (the `rerun` column
+# above), one already fragile at the final step. A full rerun on another machine, which this
+# check does not make, could move the other fragile ones too; the three verdicts that hold
+# on every reading are the ones to expect.
 
 # %% [markdown]
 # ### Why `ria`'s ARI is not the paper's 0.937
 #
 # The paper reports an ARI of 0.937 for RIA on the pendulum without saying which settings it
-# clustered; the re-run's `ria` scores about 0.58 on its nine training settings. Three things
+# clustered; the re-run's `ria` scores about 0.56 on its nine training settings (the
+# estimator; about 0.58 at the final step, whose contexts are the ones stored and re-scored
+# below). Three things
 # differ that can be measured here: **which settings** are clustered, **how many steps** the
 # model trained, and **what data** the contexts come from. The first, from the stored
 # contexts of each `ria` run at its final step (`contexts.npz`: five held-out random-action
@@ -814,7 +903,8 @@ assert all(abs(r["ari"] - _stored_final[r["seed"]]) < 1e-12 for _, r in _nine.it
 _ari_of = setting_sets.groupby("settings", sort=False)["ari"].mean()
 _paper_ari = paper.CLUSTERING["pendulum"]["RIA"]["ari"]
 _small = _ari_of.drop("all nine (the study's)")
-assert _ari_of["all nine (the study's)"] < 0.65, _ari_of  # "about 0.58"
+assert round(_ari_of["all nine (the study's)"], 2) == 0.58, _ari_of  # "about 0.58"
+assert round(balanced.loc[balanced["method"] == "ria", "ari_train"].mean(), 2) == 0.56
 assert (_small > 0.8).all(), _small  # "above 0.8 on every smaller set"
 assert _ari_of.filter(like="diagonal").iloc[0] > _paper_ari - 0.01, _ari_of  # "the paper's"
 assert _ari_of.filter(like="opposite").iloc[0] > _paper_ari, _ari_of
@@ -968,8 +1058,9 @@ plt.show()
 
 # %% [markdown]
 # Read the panels with their ARIs (in the titles), since a two-dimensional projection hides
-# much. On this seed, with $M = 5$, K-means recovers more of `ria`'s settings than of
-# `no_intervention`'s; with $M = 1$ the ARI drops for both, and by more for
+# much. On this seed (seed 0, whose `ria` ARI at $M = 5$ is above `ria`'s mean over seeds,
+# so the contrast is flattering), with $M = 5$, K-means recovers more of `ria`'s settings than
+# of `no_intervention`'s; with $M = 1$ the ARI drops for both, and by more for
 # `no_intervention`. That is one seed; the table above gives the verdicts over ten.
 
 # %% tags=["remove-cell"]
@@ -978,6 +1069,9 @@ assert panel_ari[("ria", "M = 5")] > panel_ari[("no_intervention", "M = 5")]
 assert panel_ari[("ria", "M = 5")] > panel_ari[("ria", "M = 1")]
 assert panel_ari[("no_intervention", "M = 5")] > panel_ari[("no_intervention", "M = 1")]
 _drop = {m: panel_ari[(m, "M = 5")] - panel_ari[(m, "M = 1")] for m in ("ria", "no_intervention")}
+assert FIGURE_SEED == 0 and panel_ari[("ria", "M = 5")] > mean_of(
+    b_runs, "ria", "cluster_train_ari"
+)
 assert _drop["no_intervention"] > _drop["ria"], _drop
 
 # %% tags=["remove-cell"]
@@ -1038,15 +1132,18 @@ assert len(_rest) == 25, len(_rest)
 #
 # - **RIA's intervention makes the contexts name their setting more often** than the same
 #   model without it, on the training and on the unseen test settings (the kNN accuracy); the
-#   ARI and the test prediction error do not show it. Without the future segment the lead is
-#   about four times as large and shows on every clustering measure.
+#   ARI and the test prediction error do not show it. Without the future segment the lead
+#   shows on all four clustering measures, and on the training settings' kNN accuracy it is
+#   about four times as large.
 # - **Against the baselines**, RIA clusters better than TMCL on every clustering measure,
 #   and not measurably better than CaDM, whose one-step test error is lower than RIA's
 #   (the paper's ranking reversed, though not at the final step alone).
 # - **Of the seven decided verdicts on the pairs the paper ranks, three hold on every other
 #   reading**; four are fragile, each undecided at the final step alone.
-# - **The ARI's distance to the paper's 0.937** is mostly which settings are clustered: the
-#   same contexts reach it on settings far apart.
+# - **The ARI's distance to the paper's 0.937** depends first on which settings are
+#   clustered: the same contexts reach it on two or three settings far apart (sets chosen
+#   here to show that; the paper does not say which it clustered), and the ARI was still
+#   rising at 3,000 steps.
 # - **The heads, the dist loss and the oracle** make no difference that five seeds show, but
 #   for the symmetric head's test-settings ARI.
 
@@ -1111,10 +1208,10 @@ assert len(_changed) == 6 and (_changed["verdict"] == "undecided").all(), _chang
 # %% [markdown]
 # ## The earlier study in detail: does RIA cluster the environments better?
 #
-# The study trains every model for 3,000 gradient steps (the budget chapter 5 chose from two
-# pilot runs; the learning curves below show how far each method's measures still move by
-# then) and then measures what the paper's clustering and prediction-error tables measure.
-# Its preset, from the library:
+# The earlier study trained every model for 3,000 gradient steps (the budget chapter 5 chose
+# from two pilot runs; the learning curves below show how far each method's measures still
+# moved by then) and then measured what the paper's clustering and prediction-error tables
+# measure, the legacy way. Its preset, the re-run's too, from the library:
 
 # %% tags=["hide-input"]
 study_cfg = Config.for_scale("study")
@@ -1224,14 +1321,15 @@ display(narrow(comparisons))
 ranked = comparisons[comparisons["paper_ranks"]]
 tally = ranked["verdict"].value_counts()
 print(
-    f"pairs the paper ranks: {len(ranked)} comparisons; "
+    f"pairs the paper ranks: {len(ranked)} comparisons; read from raw 95% intervals: "
     + ", ".join(f"{v}: {n}" for v, n in tally.items())
 )
 
 
 # %% [markdown]
-# The same verdicts as sentences, generated from the table above (so they cannot disagree
-# with it):
+# The same raw-interval verdicts as sentences, generated from the table above (so they
+# cannot disagree with it; the section's opening figure reads the Holm-corrected ones, which
+# call fewer):
 
 
 # %% tags=["hide-input"]
@@ -1263,6 +1361,7 @@ display(Markdown(verdict_sentences(comparisons)))
 
 # %%
 fig = plot_curves(STUDY, "pendulum")
+fig.suptitle("the earlier study (results/study), " + fig.get_suptitle())
 display(fig)
 curve_means = (
     load_curves(STUDY)
@@ -1282,8 +1381,8 @@ for method in ("ria", "cadm", "tmcl"):
 # at 1,800 steps, but CaDM's falls over the last third of the run and TMCL's still rises
 # (the lines above). So any verdict on CaDM's or TMCL's ARI depends on the step it is read
 # at: `ria`'s lead over CaDM at the final step, in the comparisons above, comes from that late
-# fall. The re-run (section "The re-run so far") reads every run at the mean of its last
-# three curve points instead, and counts which runs converged.
+# fall. The re-run (section "The re-run so far: the pendulum at one commit") reads every run
+# at the mean of its last three curve points instead, and counts which runs converged.
 
 # %% tags=["remove-cell"]
 _ari = curve_means
@@ -1432,12 +1531,19 @@ SAME_MEASURE = {
     "ari_test": "ari_test",
     "pred_error_test": "pred_error_norm_test",
 }
+# The names of the shared measures; the error is raw in the earlier study, normalised in the
+# re-run (their verdicts compare, their values do not).
+SHARED_NAMES = {
+    "ari_train": MEASURED_NAMES["ari_train"],
+    "ari_test": MEASURED_NAMES["ari_test"],
+    "pred_error_norm_test": "test prediction error (earlier: raw; re-run: normalised)",
+}
 _old = answer.set_index(["baseline", "metric"])["verdict"]
 changes = pd.DataFrame(
     [
         {
             "pair": f"ria − {b}",
-            "measure": MEASURED_NAMES[new],
+            "measure": SHARED_NAMES[new],
             "earlier study": _old.get((b, old), "—"),
             "re-run": _b[(b, new)],
         }
@@ -1456,10 +1562,10 @@ old_cadm_ari = mean_std_table(study, "cluster_train_ari", "pendulum")["mean"]
 # ARI leads, undecided before, now agree.
 _changed = {tuple(i): (r["earlier study"], r["re-run"]) for i, r in changed.iterrows()}
 assert _changed == {
-    ("ria − cadm", MEASURED_NAMES["ari_train"]): ("agrees", "undecided"),
-    ("ria − cadm", MEASURED_NAMES["pred_error_norm_test"]): ("undecided", "contradicts"),
-    ("ria − tmcl", MEASURED_NAMES["ari_train"]): ("undecided", "agrees"),
-    ("ria − tmcl", MEASURED_NAMES["ari_test"]): ("undecided", "agrees"),
+    ("ria − cadm", SHARED_NAMES["ari_train"]): ("agrees", "undecided"),
+    ("ria − cadm", SHARED_NAMES["pred_error_norm_test"]): ("undecided", "contradicts"),
+    ("ria − tmcl", SHARED_NAMES["ari_train"]): ("undecided", "agrees"),
+    ("ria − tmcl", SHARED_NAMES["ari_test"]): ("undecided", "agrees"),
 }, _changed
 # Why the ARI one: CaDM's training-settings ARI was far below ria's in the earlier study and
 # is level with it now (within 0.05).
@@ -1493,8 +1599,8 @@ assert (
 # %% [markdown]
 # Four verdicts changed, two against CaDM and two against TMCL. The earlier study's lead of
 # `ria` over CaDM on the training-settings ARI is not shown by the re-run: the earlier figure
-# read CaDM at one K-means fit of five settings at the final step, where CaDM's clustering
-# flipped between solutions late in training (the learning curves above); averaged over three
+# read CaDM at one K-means fit of five settings at the final step, after CaDM's mean ARI had
+# fallen late in training (the earlier study's learning curves above); averaged over three
 # curve points,
 # nine settings and 50 restarts, CaDM's mean training-settings ARI is level with `ria`'s (the
 # re-run's table), where the earlier study had it far below. And the test prediction error,
@@ -1509,7 +1615,43 @@ assert (
 # earlier study had one fit at the final step, of five training settings and one test
 # setting per group.
 # The other verdicts on these measures are unchanged, and the re-run adds those the earlier
-# study could not give: the kNN accuracy's leads of `ria` over `no_intervention` and TMCL.
+# study could not give: the kNN accuracy's leads of `ria` over `no_intervention` and TMCL. The
+# earlier study's one other corrected verdict, `ria`'s lower training error than TMCL's, has
+# no counterpart: the re-run's measures, fixed before its runs, include no training error.
+#
+# The levels moved too, for the reasons the verdicts did:
+
+# %% tags=["hide-input"]
+_ria_old = study[(study["env"] == "pendulum") & (study["method"] == "ria")]
+_ria_new = balanced[balanced["method"] == "ria"]
+levels = {
+    "train_old": _ria_old["cluster_train_ari"].mean(),
+    "train_new": _ria_new["ari_train"].mean(),
+    "test_old": _ria_old["cluster_test_ari"].mean(),
+    "test_new": _ria_new["ari_test"].mean(),
+}
+display(
+    Markdown(
+        f"`ria`'s mean training-settings ARI was {levels['train_old']:.2f} in the earlier "
+        f"study, on five settings, and is {levels['train_new']:.2f} in the re-run, on nine "
+        f"nearer ones; its test-settings ARI was {levels['test_old']:.2f} on one setting per "
+        f"test group (four) and is {levels['test_new']:.2f} on all sixteen, where K-means must "
+        "split many more settings, several of them close together. The raw test error was the "
+        "mean over the first ten test settings in list order, which leave out the heaviest "
+        "group (whose errors dominate a mean), and is now over all sixteen; the verdicts read "
+        "the error in the model's normalised space."
+    )
+)
+
+# %% tags=["remove-cell"]
+assert levels["train_old"] > levels["train_new"] and levels["test_old"] > levels["test_new"] + 0.2
+_old_tmcl_train = answer.set_index(["baseline", "metric"]).loc[("tmcl", "pred_error_train")]
+assert _old_tmcl_train["verdict"] == "agrees", _old_tmcl_train  # "one other corrected verdict"
+assert set(_cells(answer, "verdict", "agrees")) == {
+    ("cadm", "ari_train"),
+    ("tmcl", "pred_error_train"),
+}
+assert "pred_error_train" not in MEASURED and "pred_error_norm_train" not in MEASURED
 
 # %% [markdown]
 # The ablations, pair by pair on the same three measures: the earlier study's verdict as this
@@ -1523,7 +1665,7 @@ abl_changes = pd.DataFrame(
     [
         {
             "pair": f"{p.method} − {p.baseline}",
-            "measure": MEASURED_NAMES[new],
+            "measure": SHARED_NAMES[new],
             "earlier study (raw)": _old_abl[(p.method, p.baseline, old)],
             "re-run (raw)": _new_abl.loc[(p.method, p.baseline, new), "verdict_raw"],
             "re-run": _new_abl.loc[(p.method, p.baseline, new), "verdict"],
@@ -1547,7 +1689,7 @@ say(
 # %% tags=["remove-cell"]
 assert len(abl_changes) == 21, abl_changes  # 7 shared pairs x 3 measures
 assert len(_lost) + len(_gained) == len(_abl_changed), _abl_changed  # "no ... is reversed"
-_err = MEASURED_NAMES["pred_error_norm_test"]
+_err = SHARED_NAMES["pred_error_norm_test"]
 assert abl_changes.loc[("ria − ria_no_dist", _err), "earlier study (raw)"] == "second better"
 assert abl_changes.loc[("ria − ria_no_dist", _err), "re-run"] == "undecided"
 _oracle = ("true_label_symmetric − true_label", _err)
@@ -1613,11 +1755,11 @@ for m in ("ria", "no_intervention", "true_label"):
 # %% [markdown]
 # **2. Why the oracle had no advantage.** `true_label` is told which samples share an
 # environment, but it learns from that label only through the same concat head (cause 1),
-# which cannot use it, and through its dist loss. In the re-run, trained long enough,
+# which cannot use it, and through its dist loss. In the re-run, after 3,000 steps,
 # `true_label` clusters the training settings about as well as `ria`, not better (its mean
 # ARI within 0.1 of `ria`'s, the table above; none of its five comparisons with `ria` is
-# decided, section "What each term does"), and with the symmetric head, which can use the
-# label, it is not measurably better either.
+# decided, section "What each term does: the ablations in the re-run"), and with the
+# symmetric head, which can use the label, it is not measurably better either.
 
 # %% tags=["remove-cell"]
 _oracle_gap = mean_of(b_runs, "true_label", "cluster_train_ari") - mean_of(

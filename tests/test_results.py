@@ -53,3 +53,20 @@ def test_paired_difference_uses_shared_seeds_only(tmp_path):
     assert diff["difference"].tolist() == [50.0]
     assert paired_difference(df, "test_return", "pendulum", "tmcl", "ria").empty
     assert paired_difference(load_results(tmp_path / "none"), "test_return", "x", "a", "b").empty
+
+
+def test_measured_table_writes_mean_std_and_a_dash_where_a_method_has_no_value():
+    import numpy as np
+    import pandas as pd
+
+    from ria_core.experiment.report import MEASURED, MEASURED_NAMES, measured_table
+
+    rows = []
+    for method, seed, value in (("ria", 0, 0.5), ("ria", 1, 0.7), ("pets", 0, np.nan)):
+        row = {"env": "pendulum", "method": method, "seed": seed}
+        row.update({column: value for column, _ in MEASURED.values()})
+        rows.append(row)
+    table = measured_table(pd.DataFrame(rows), "pendulum")
+    knn = MEASURED_NAMES["knn_train"]
+    assert table.loc[knn, "ria"] == "0.6 ± 0.1"  # std over seeds with ddof=0, as the report's
+    assert table.loc[knn, "pets"] == "—"

@@ -118,12 +118,16 @@ MEASURED_NAMES: dict[str, str] = {
 
 def measured_table(estimates: pd.DataFrame, env: str) -> pd.DataFrame:
     """The measures of :data:`MEASURED` (rows, named by :data:`MEASURED_NAMES`) per method
-    (columns), each cell ``"mean ± std"`` over seeds of ``estimates`` (``load_estimates``)."""
+    (columns), each cell ``"mean ± std"`` over seeds of ``estimates`` (``load_estimates``), or
+    ``"—"`` where a method has no value (PETS has no context to cluster)."""
     return pd.concat(
         {
             MEASURED_NAMES[m]: mean_std_table(estimates, column, env, digits=4)
             .drop(columns="seeds")
-            .apply(lambda r: f"{r['mean']:.3g} ± {r['std']:.2g}", axis=1)
+            .apply(
+                lambda r: "—" if pd.isna(r["mean"]) else f"{r['mean']:.3g} ± {r['std']:.2g}",
+                axis=1,
+            )
             for m, (column, _) in MEASURED.items()
         },
         axis=1,
