@@ -460,6 +460,66 @@ assert len(family) == 15 and list(MEASURED)[0] == "knn_train"
 # every reading, and leaves the summing-up to the reader.
 
 # %% [markdown]
+# ### Paired differences with intervals
+#
+# Runs with the same seed share their data and initial draws, so each pair of methods is
+# compared seed by seed: the mean of the per-seed differences (first method minus second)
+# and its 95% Student-t interval, $\bar d \pm t_{0.975,\,n-1}\, s / \sqrt n$ over the $n$
+# shared seeds. For ARI higher is better, for errors lower. Where the paper ranks the pair
+# (RIA above its no-intervention ablation, CaDM and TMCL), the verdict says whether our
+# interval *agrees*, *contradicts* or leaves it *undecided* (the interval contains 0); for our
+# own pairs it says which is better. Read an "undecided" as "not shown at this many seeds",
+# not as "equal".
+#
+# Why Student's t and not a bootstrap interval (which the first versions of this chapter
+# used): with few seeds a percentile bootstrap interval is too narrow. At 3 seeds it is just
+# the range of the differences, which excludes 0 whenever all three share a sign: one time in
+# four when the two methods are the same. The cell below simulates two identical methods
+# (standard-normal per-seed differences) and counts how often each 95% interval calls a
+# difference, which should be 5% of the time:
+
+# %%
+calibration = pd.DataFrame(
+    {
+        n: {
+            "Student t": null_exclusion_rate(t_interval, n, trials=2000),
+            "percentile bootstrap": null_exclusion_rate(
+                lambda d: bootstrap_ci(d, n_resamples=2000), n, trials=2000
+            ),
+        }
+        for n in (3, 5, 10)
+    }
+).T.rename_axis("seeds")
+display(calibration.round(3))
+
+# %% [markdown]
+# Student's t stays near 5% at every seed count; the bootstrap calls a difference between
+# identical methods far more often, the more so the fewer the seeds: nearly twice as often
+# as t at 10 seeds, about five times at 3. So every verdict of this chapter uses t
+# (`paired_comparisons(..., interval="bootstrap")` gives the other). With some fifteen
+# intervals read, one or two may exclude 0 by chance alone, so each verdict is read from a
+# Holm-corrected interval (`ria report` prints the raw and the corrected ones; the forest
+# figures draw both): Holm's step-down correction widens each of the fifteen intervals of the
+# pairs the paper ranks (the first to the level 1 - 0.05/15, about 99.7%, later ones a
+# little lower), so that the chance of any false call among the fifteen stays at 5%. How an
+# interval gets its level (`holm_levels`): sort the fifteen t-test p-values; the smallest is
+# tested at $0.05 / 15$, the next at $0.05 / 14$, and so on while each is rejected; from the
+# first that is not, every later one keeps that step's level. Each comparison's t interval is
+# then drawn at the level $1 - \alpha_i$ of its step, so it excludes 0 exactly when Holm's
+# test rejects.
+
+# %% tags=["remove-cell"]
+# The levels of the re-run's corrected intervals: at most 1 - 0.05/15, none below 95%.
+assert (
+    b_answer["level_corrected"].max() == 1 - 0.05 / 15 and b_answer["level_corrected"].min() > 0.95
+)
+_ratio = calibration["percentile bootstrap"] / calibration["Student t"]
+assert calibration["Student t"].between(0.03, 0.075).all(), calibration
+assert calibration["percentile bootstrap"].is_monotonic_decreasing, calibration
+assert 1.4 < _ratio[10] < 2.5 and 3.5 < _ratio[3] < 7, _ratio
+assert 0.2 < calibration.loc[3, "percentile bootstrap"] < 0.3, calibration  # one in four
+
+# %% [markdown]
 # ## Where the numbers come from
 #
 # Every stored run is made by `ria sweep` at the study preset (`--scale study`): the paper's
@@ -1260,61 +1320,10 @@ for split in ("train", "test", "both"):
 display(as_text(prediction_table(study, "pendulum"), fmt=".2e"))
 
 # %% [markdown]
-# ### Paired differences with intervals
+# ### Its paired differences, from raw intervals
 #
-# Runs with the same seed share their data and initial draws, so each pair of methods is
-# compared seed by seed: the mean of the per-seed differences (first method minus second)
-# and its 95% Student-t interval, $\bar d \pm t_{0.975,\,n-1}\, s / \sqrt n$ over the $n$
-# shared seeds. For ARI higher is better, for errors lower. Where the paper ranks the pair
-# (RIA above its no-intervention ablation, CaDM and TMCL), the verdict says whether our
-# interval *agrees*, *contradicts* or leaves it *undecided* (the interval contains 0); for our
-# own pairs it says which is better. Read an "undecided" as "not shown at this many seeds",
-# not as "equal".
-#
-# Why Student's t and not a bootstrap interval (which the first versions of this chapter
-# used): with few seeds a percentile bootstrap interval is too narrow. At 3 seeds it is just
-# the range of the differences, which excludes 0 whenever all three share a sign: one time in
-# four when the two methods are the same. The cell below simulates two identical methods
-# (standard-normal per-seed differences) and counts how often each 95% interval calls a
-# difference, which should be 5% of the time:
-
-# %%
-calibration = pd.DataFrame(
-    {
-        n: {
-            "Student t": null_exclusion_rate(t_interval, n, trials=2000),
-            "percentile bootstrap": null_exclusion_rate(
-                lambda d: bootstrap_ci(d, n_resamples=2000), n, trials=2000
-            ),
-        }
-        for n in (3, 5, 10)
-    }
-).T.rename_axis("seeds")
-display(calibration.round(3))
-
-# %% [markdown]
-# Student's t stays near 5% at every seed count; the bootstrap calls a difference between
-# identical methods far more often, the more so the fewer the seeds: nearly twice as often
-# as t at 10 seeds, about five times at 3. So every verdict of this chapter uses t
-# (`paired_comparisons(..., interval="bootstrap")` gives the other). The earlier study's tables
-# below read them from uncorrected 95% intervals (`correction="none"`): with some fifteen
-# intervals read, one or two may exclude 0 by chance alone. `ria report` prints Holm-corrected
-# verdicts beside them, and the two forest figures (the re-run's at the top of the chapter, the
-# earlier study's in its section) draw them: Holm's step-down correction widens each of the
-# fifteen intervals of the pairs the paper ranks (in the earlier study to levels of
-# 99.6-99.7%), so that
-# the chance of any false call among the fifteen stays at 5%. How an interval gets its level
-# (`holm_levels`): sort the fifteen t-test p-values; the smallest is tested at
-# $0.05 / 15$, the next at $0.05 / 14$, and so on while each is rejected; from the first that
-# is not, every later one keeps that step's level. Each comparison's t interval is then drawn
-# at the level $1 - \alpha_i$ of its step, so it excludes 0 exactly when Holm's test rejects.
-
-# %% tags=["remove-cell"]
-_ratio = calibration["percentile bootstrap"] / calibration["Student t"]
-assert calibration["Student t"].between(0.03, 0.075).all(), calibration
-assert calibration["percentile bootstrap"].is_monotonic_decreasing, calibration
-assert 1.4 < _ratio[10] < 2.5 and 3.5 < _ratio[3] < 7, _ratio
-assert 0.2 < calibration.loc[3, "percentile bootstrap"] < 0.3, calibration  # one in four
+# The earlier study's comparisons as this book read them before the re-run, from the raw 95%
+# Student-t intervals (section "Paired differences with intervals"):
 
 # %% tags=["hide-input"]
 display(narrow(comparisons))
