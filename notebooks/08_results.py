@@ -1209,6 +1209,42 @@ assert len(_rest) == 25, len(_rest)
 
 
 # %% [markdown]
+# ### HalfCheetah and Cripple HalfCheetah in the re-run
+#
+# The same reading for the two MuJoCo families, from the last lines of `results/study.sh`
+# (`ria`, `no_intervention` and CaDM at 5 seeds, `ria_symmetric` and TMCL at 3): per family
+# the measures' table and the paper-ranked comparisons present, Holm-corrected within the
+# family.
+
+# %% tags=["hide-input"]
+_all_runs = load_results(BALANCED)
+_all_estimates = load_estimates(BALANCED)
+mujoco_rerun = sorted(set(_all_runs["env"]) - {"pendulum"})
+mujoco_answers = {}
+for env in mujoco_rerun:
+    _runs_env = _all_runs[_all_runs["env"] == env]
+    _est_env = _all_estimates[_all_estimates["env"] == env]
+    display(Markdown(f"**{env}**, the re-run's measures (mean ± std over seeds):"))
+    display(measured_table(_est_env, env))
+    _pairs_env = tuple(
+        p for p in PAIRS if p.paper_ranks and {p.method, p.baseline} <= set(_est_env["method"])
+    )
+    mujoco_answers[env] = paired_comparisons(
+        _est_env,
+        env,
+        pairs=_pairs_env,
+        metrics=MEASURED,
+        digests=_runs_env[["env", "method", "seed", "data_digest", "collect"]],
+    )
+    display(corrected_view(mujoco_answers[env], MEASURED_NAMES))
+    display(Markdown(answer_sentences(mujoco_answers[env], MEASURED_NAMES)))
+if not mujoco_rerun:
+    say(
+        "No MuJoCo run of the re-run is stored yet; until they are, the earlier study's "
+        "section on the two families (below) is the chapter's account of them."
+    )
+
+# %% [markdown]
 # ## The earlier study
 #
 # Before the re-run, the same methods and variants (and the MuJoCo families, which the
