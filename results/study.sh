@@ -18,10 +18,11 @@ SEEDS5=0,1,2,3,4
 # Stored so far (2026-12-18, all at commit 3ca2abe): the first four lines whole (pendulum ria,
 # no_intervention and cadm, 10 seeds each; the M = 1 pair, 10 seeds each; the float-rounding
 # rerun). That commit spelt the per-run knobs `--set future_length=1`; they are options now.
-# TMCL's 10 seeds (stored 2026-12-24, at 3ca2abe) are in $OUT, read by chapter 8. Runs of the
-# lines after it wait in ${OUT}_next until all seeds of a line are in and chapter 8 is
-# rewritten on them, since it reads $OUT's methods at their full seed counts; then they move
-# into $OUT (no run records its folder).
+# TMCL's 10 seeds and the next line's six methods at 5 seeds (stored 2026-12-24, at 3ca2abe)
+# are in $OUT, read by chapter 8: the pendulum is complete. Runs of the MuJoCo lines wait in
+# ${OUT}_next until all seeds of a line are in and chapter 8 is rewritten on them, since it
+# reads $OUT's methods at their full seed counts; then they move into $OUT (no run records
+# its folder).
 study --envs pendulum --methods ria,no_intervention --seeds $SEEDS10 --out $OUT
 study --envs pendulum --methods cadm --seeds $SEEDS10 --out $OUT
 study --envs pendulum --methods ria,no_intervention --seeds $SEEDS10 --out ${OUT}_m1 \
