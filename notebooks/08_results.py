@@ -163,7 +163,8 @@ def comparison(method, baseline, metric, table):
 # differences with intervals"). Each interval is coloured by what it says: green, it excludes
 # 0 on the side the paper predicts; red, on the other side; grey, it contains 0, which means
 # "not shown at this many seeds", not "equal". Higher is better for an accuracy or an ARI,
-# lower for an error.
+# lower for an error. The number in parentheses after a pair is its count of shared seeds, and
+# accuracies are fractions (a difference of 0.06 is 6 points of accuracy).
 
 # %% tags=["hide-input"]
 BALANCED = Path("..") / "results" / "study_balanced"
