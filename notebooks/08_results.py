@@ -70,6 +70,7 @@ from ria_core import (
     load_setting_errors,
     load_setting_returns,
     mean_std_table,
+    measured_comparisons,
     measured_table,
     method_colors,
     null_exclusion_rate,
@@ -173,13 +174,7 @@ b_runs = b_runs[b_runs["env"] == "pendulum"]
 balanced = load_estimates(BALANCED)
 balanced = balanced[balanced["env"] == "pendulum"]
 b_pairs = tuple(p for p in PAIRS if p.paper_ranks)
-b_answer = paired_comparisons(
-    balanced,
-    "pendulum",
-    pairs=b_pairs,
-    metrics=MEASURED,
-    digests=b_runs[["env", "method", "seed", "data_digest", "collect"]],
-)
+b_answer = measured_comparisons(balanced, b_runs, "pendulum", pairs=b_pairs)
 display(
     plot_forest(
         b_answer,
@@ -1022,13 +1017,7 @@ ABLATION_PAIRS = (
     Pair("ria", "ria_no_dist", False),
     Pair("true_label", "ria", False),
 )
-b_ablations = paired_comparisons(
-    abl_estimates,
-    "pendulum",
-    pairs=ABLATION_PAIRS,
-    metrics=MEASURED,
-    digests=abl_runs[["env", "method", "seed", "data_digest", "collect"]],
-)
+b_ablations = measured_comparisons(abl_estimates, abl_runs, "pendulum", pairs=ABLATION_PAIRS)
 
 
 def corrected_view(table, names):
@@ -1230,13 +1219,7 @@ for env in mujoco_rerun:
     _pairs_env = tuple(
         p for p in PAIRS if p.paper_ranks and {p.method, p.baseline} <= set(_est_env["method"])
     )
-    mujoco_answers[env] = paired_comparisons(
-        _est_env,
-        env,
-        pairs=_pairs_env,
-        metrics=MEASURED,
-        digests=_runs_env[["env", "method", "seed", "data_digest", "collect"]],
-    )
+    mujoco_answers[env] = measured_comparisons(_est_env, _runs_env, env, pairs=_pairs_env)
     display(corrected_view(mujoco_answers[env], MEASURED_NAMES))
     display(Markdown(answer_sentences(mujoco_answers[env], MEASURED_NAMES)))
 if not mujoco_rerun:

@@ -115,6 +115,7 @@ PUBLIC: dict[str, tuple[str, str]] = {
     "CONVERGED_CHANGE": ("ria_core.experiment.results", "CONVERGED_CHANGE"),
     "SPREAD_INERTIA": ("ria_core.analysis.clustering", "SPREAD_INERTIA"),
     "paired_comparisons": ("ria_core.experiment.report", "paired_comparisons"),
+    "measured_comparisons": ("ria_core.experiment.report", "measured_comparisons"),
     "plot_curves": ("ria_core.experiment.report", "plot_curves"),
     "plot_return_curves": ("ria_core.experiment.report", "plot_return_curves"),
     "returns_table": ("ria_core.experiment.report", "returns_table"),

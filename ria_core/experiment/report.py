@@ -409,6 +409,20 @@ def paired_comparisons(
     return table
 
 
+DIGEST_COLUMNS = ["env", "method", "seed", "data_digest", "collect"]
+"""The columns of ``load_results`` that :func:`paired_comparisons` checks the pairing with."""
+
+
+def measured_comparisons(
+    estimates: pd.DataFrame, runs: pd.DataFrame, env: str, pairs: tuple[Pair, ...] = PAIRS
+) -> pd.DataFrame:
+    """:func:`paired_comparisons` of a ``balanced`` study: the measures of :data:`MEASURED`
+    read from ``estimates`` (``load_estimates``), each pair's data checked against ``runs``
+    (``load_results``), Holm-corrected within each family of ``pairs``."""
+    digests = runs[DIGEST_COLUMNS] if not runs.empty else None
+    return paired_comparisons(estimates, env, pairs=pairs, metrics=MEASURED, digests=digests)
+
+
 def _unpaired(digests: pd.DataFrame | None, env: str, pair: Pair, seeds) -> tuple[int, ...]:
     """Seeds (of ``seeds``) where both runs of ``pair`` collected with random actions but
     their data digests differ: a "paired" difference there is not paired."""
@@ -761,12 +775,7 @@ def _measured_report(
             + _converged_text(estimates, env)
         )
     )
-    comparisons = paired_comparisons(
-        estimates,
-        env,
-        metrics=MEASURED,
-        digests=sub[["env", "method", "seed", "data_digest", "collect"]],
-    )
+    comparisons = measured_comparisons(estimates, sub, env)
     parts.append(
         _note(
             "Paired comparisons (method - baseline per shared seed) of the measures above: the "

@@ -26,7 +26,7 @@ import pandas as pd
 
 from ria_core.analysis.clustering import kmeans_solutions
 from ria_core.analysis.contexts import load_contexts
-from ria_core.experiment.report import MEASURED, paired_comparisons
+from ria_core.experiment.report import MEASURED, measured_comparisons
 from ria_core.experiment.results import load_curves, load_estimates, load_results
 from ria_core.experiment.run_folder import CONTEXTS, ROBUSTNESS, run_dir_for
 from ria_core.files import read_json, write_json_atomic
@@ -108,7 +108,6 @@ def verdict_robustness(
     ``metric``, the verdict under each reading (module docstring) and ``fragile`` (the
     verdicts differ). Verdicts are Holm-corrected within each reading."""
     df = load_results(folder)
-    digests = df[["env", "method", "seed", "data_digest", "collect"]] if not df.empty else None
     readings = {
         "estimate": load_estimates(folder),
         "final": load_estimates(folder, read_at="final"),
@@ -123,7 +122,7 @@ def verdict_robustness(
     for name, estimates in readings.items():
         if estimates.empty or env not in set(estimates["env"]):
             continue
-        comp = paired_comparisons(estimates, env, metrics=MEASURED, digests=digests)
+        comp = measured_comparisons(estimates, df, env)
         comp = comp[comp["paper_ranks"]][["method", "baseline", "metric", "verdict"]]
         comp = comp.rename(columns={"verdict": name})
         table = comp if table is None else table.merge(comp, how="outer")
