@@ -263,7 +263,7 @@ READINGS = {
     "final": "the final step alone",
     "neighbour": "one curve point earlier",
     "refit": "the final step with K-means refitted",
-    "rerun": "the two-thread repeat (other float rounding)",
+    "rerun": "the two-thread repeat, with other float rounding",
 }
 readings = ["estimate", *(c for c in READINGS if c in robust)]
 _decided_rows = robust[robust["estimate"] != "undecided"]
