@@ -170,6 +170,14 @@ def test_report_flags_pairs_that_trained_on_different_data(tmp_path):
     )
     assert table.loc[0, "unpaired_seeds"] == (2,)
     assert table.loc[0, "mean_diff"] == pytest.approx(0.1)
+    # The study's one call checks the same pairing, on every measure of MEASURED it has.
+    from ria_core.experiment.report import measured_comparisons
+
+    measured = measured_comparisons(
+        est, load_results(tmp_path), "pendulum", pairs=(Pair("ria", "no_intervention", True),)
+    )
+    knn = measured[measured["metric"] == "knn_train"].iloc[0]
+    assert knn["unpaired_seeds"] == (2,) and knn["mean_diff"] == pytest.approx(0.1)
 
 
 # ---------------------------------------------------------------------- provenance, verify
