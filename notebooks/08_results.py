@@ -2214,18 +2214,20 @@ if check("clear_win", clear_win, expected_win, hint=hint_2):
 # - The study (3,000 gradient steps, the paper's future segment $M = 5$) is read by rules fixed
 #   before its runs: a kNN accuracy of the setting as the primary measure, K-means scores beside
 #   it, one estimator per run, Holm-corrected verdicts, and checks that name a verdict fragile.
-# - Its re-run at one commit holds the pendulum's `ria`, `no_intervention`, CaDM and TMCL, 10
-#   seeds each. RIA's lead over `no_intervention` shows on the primary measure, on the test
-#   settings on every reading and on the training settings (there fragile: not at the final
-#   step alone); over TMCL it shows on all four clustering measures (two fragile); over CaDM
-#   nothing on the clustering is shown, and CaDM predicts the test settings better than RIA (the
-#   paper's ranking reversed, in most of the 16 test settings; fragile).
+# - Its re-run at one commit holds every pendulum method (`ria`, `no_intervention`, CaDM and
+#   TMCL at 10 seeds each, the ablations, the oracle and PETS at 5). RIA's lead over
+#   `no_intervention` shows on the primary measure, on the test settings on every reading and
+#   on the training settings (there fragile: not at the final step alone); over TMCL it shows
+#   on all four clustering measures (two fragile); over CaDM nothing on the clustering is
+#   shown, and CaDM predicts the test settings better than RIA (the paper's ranking reversed,
+#   in most of the 16 test settings, the mean resting mostly on two of them; fragile).
 # - The earlier study (one K-means fit at the final step, runs from many commits) read four of
-#   these verdicts otherwise; the chapter says which and why. Its variants and MuJoCo families
-#   stand until the re-run reaches them.
-# - Without the intervention most of the clustering comes from the future segment, and with
-#   the intervention most of it stays without the segment; in the earlier study only without
-#   it ($M = 1$) does the intervention clearly improve the ARI.
+#   these verdicts otherwise, and six of its ablation verdicts; the chapter says which and
+#   why. Its MuJoCo families stand until the re-run reaches them.
+# - The future segment gives `no_intervention` most of what the intervention gives `ria`:
+#   without the segment ($M = 1$) the intervention wins on all four clustering measures, with
+#   it only on the kNN accuracy. The symmetric head, the dist loss and the true-label oracle
+#   make no difference that five seeds show, but for the symmetric head's test-settings ARI.
 # - Prediction errors are comparable only in their ordering, since the paper does not define
 #   its metric; the paper's homogeneity column is unreliable and left out.
 # - Returns (the paper's Table 1) are measured at the `returns` protocol of chapter 6, 5
