@@ -1935,7 +1935,7 @@ _excludes_gap = bool(_pets["ci_high_corrected"] < paper_gap)  # the text says wh
 _pets_half_width = (_pets["ci_high_corrected"] - _pets["ci_low_corrected"]) / 2
 _pets_wide = bool(_pets_half_width > 2 * abs(_pets["mean_diff"]))  # the text says which
 PETS_WORDS = {
-    "undecided": "whether the two plan alike or not, these seeds do not show",
+    "undecided": "neither is shown to plan better than the other at these seeds",
     "agrees": "RIA plans better than PETS here, as the paper says",
     "contradicts": "PETS plans better than RIA here, against the paper",
 }

@@ -99,7 +99,7 @@ def paper_figure_contexts(
     masses = paper.FIGURE_TEST_MASSES.get(env)
     if masses is None or "mass" not in contexts.param_names:
         return None
-    mass = contexts.params[:, contexts.param_names.index("mass")]
+    mass = contexts.setting_values("mass")
     keep = ~contexts.is_test | np.isin(np.round(mass, 6), np.round(masses, 6))
     if not (contexts.is_test & keep).any():
         return None
