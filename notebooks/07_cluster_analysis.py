@@ -528,10 +528,11 @@ assert table.loc[ria_name, ("ari", "ours")] < table.loc[ria_name, ("ari", "paper
 #
 # Chapter 8 answers the question with the stored **study**: the same analysis on models
 # trained for 3,000 gradient steps, 10 seeds for each core pendulum method (5 for the
-# variants), at one commit, with a measurement fixed before its runs (the kNN accuracy as its primary measure, K-means with 50
-# restarts, nine training settings and every test setting, each run read at the mean of its
-# last three curve points) and intervals. Its scores for `ria`, read from the stored runs,
-# beside the paper's ARI (which does not say which settings it clustered):
+# variants), at one commit, with a measurement fixed before its runs (the kNN accuracy as its
+# primary measure, K-means with 50 restarts, nine training settings and every test setting,
+# each run read at the mean of its last three curve points) and intervals. Its scores for
+# `ria`, read from the stored runs, beside the paper's ARI (which does not say which settings
+# it clustered):
 
 # %%
 from pathlib import Path
