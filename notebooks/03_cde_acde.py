@@ -483,14 +483,14 @@ display(Markdown(text))
 # chapter 7 measures that on many contexts: the AUROC of the similarity $w$ for telling
 # same-environment pairs from different-environment pairs (0.5 is chance, 1 a perfect
 # separation). The stored study runs of `ria` under `results/` (chapter 8) give it for
-# 3,000 gradient steps, with the paper's future segment ($M = 5$, `results/study_balanced`)
-# and without it ($M = 1$, `results/study_balanced_m1`, each context predicting only its own
+# 3,000 gradient steps, with the paper's future segment ($M = 5$, `results/study`)
+# and without it ($M = 1$, `results/study_m1`, each context predicting only its own
 # next transition).
 
 # %%
 STORED = Path("..") / "results"
 frames = []
-for folder in ("study_balanced_m1", "study_balanced"):
+for folder in ("study_m1", "study"):
     runs = load_results(STORED / folder)
     runs = runs[(runs["env"] == "pendulum") & (runs["method"] == "ria")]
     steps = load_losses(STORED / folder).groupby(["env", "method", "seed"])["steps"].sum()
@@ -520,7 +520,7 @@ w_table = stored_w.groupby("stored runs").agg(
 w_table.round(3)
 
 # %% tags=["remove-cell"]
-_m1, _m5 = w_table.loc["results/study_balanced_m1"], w_table.loc["results/study_balanced"]
+_m1, _m5 = w_table.loc["results/study_m1"], w_table.loc["results/study"]
 assert _m1["M (future transitions)"] == 1 and _m5["M (future transitions)"] == 5, w_table
 assert _m1["gradient steps"] == _m5["gradient steps"] == 3000, w_table
 assert 0.7 < _m1["w AUROC, mean"] < _m5["w AUROC, mean"] < 0.9, w_table  # "0.75 to 0.8", "< 0.9"

@@ -717,7 +717,7 @@ for method, row in live_heads.iterrows():
 # `_symmetric` twin, where both are stored.
 
 # %%
-STUDY = Path("..") / "results" / "study_balanced"
+STUDY = Path("..") / "results" / "study"
 stored = load_results(STUDY)
 stored = stored[stored["env"] == "pendulum"]
 steps = load_losses(STUDY).groupby(["env", "method", "seed"])["steps"].sum()

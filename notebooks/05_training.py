@@ -798,11 +798,11 @@ if SCALE != "smoke":  # a smoke run takes a few dozen steps: too short to learn 
 # above), the ratio falls while the raw dist loss need not: contexts of one trajectory end up
 # far closer, *relative to the spread of all contexts*, than they started, even when the raw
 # number grows with the model's use of $\hat z$. The stored study runs (chapter 8's re-run,
-# `results/study_balanced`) show it over 3,000 steps (the line above the table names the
+# `results/study`) show it over 3,000 steps (the line above the table names the
 # seeds that log `acde_all`; every run of the re-run does):
 
 # %%
-study_losses = load_losses(Path("..") / "results" / "study_balanced")
+study_losses = load_losses(Path("..") / "results" / "study")
 pendulum_ria = (study_losses["env"] == "pendulum") & (study_losses["method"] == "ria")
 logged = study_losses[pendulum_ria & study_losses["acde_all"].notna()]
 ends = []

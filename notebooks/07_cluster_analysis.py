@@ -537,7 +537,7 @@ assert table.loc[ria_name, ("ari", "ours")] < table.loc[ria_name, ("ari", "paper
 # %%
 from pathlib import Path
 
-study = load_estimates(Path("..") / "results" / "study_balanced")
+study = load_estimates(Path("..") / "results" / "study")
 study_ria = study[(study["env"] == "pendulum") & (study["method"] == "ria")]
 paper_ari = paper.CLUSTERING["pendulum"]["RIA"]["ari"]
 for split in ("train", "test", "both"):

@@ -94,8 +94,8 @@ from ria_core import (
     t_interval,
 )
 
-STUDY = Path("..") / "results" / "study"
-STUDY_M1 = Path("..") / "results" / "study_m1"
+STUDY = Path("..") / "results" / "earlier" / "study"
+STUDY_M1 = Path("..") / "results" / "earlier" / "study_m1"
 study = load_results(STUDY)
 study_m1 = load_results(STUDY_M1) if STUDY_M1.exists() else pd.DataFrame()
 METRIC_NAMES = {
@@ -168,7 +168,7 @@ def comparison(method, baseline, metric, table):
 # accuracies are fractions (a difference of 0.06 is 6 points of accuracy).
 
 # %% tags=["hide-input"]
-BALANCED = Path("..") / "results" / "study_balanced"
+BALANCED = Path("..") / "results" / "study"
 b_runs = load_results(BALANCED)
 b_runs = b_runs[b_runs["env"] == "pendulum"]
 balanced = load_estimates(BALANCED)
@@ -525,17 +525,17 @@ assert 0.2 < calibration.loc[3, "percentile bootstrap"] < 0.3, calibration  # on
 # training data and its metrics. `ria sweep` skips runs that are already complete, so a
 # stopped sweep resumes where it left off. The folders:
 #
-# - `results/study_balanced/`: **the re-run**, made by `bash results/study.sh` from a clean
-#   checkout of one commit and read by `ria report results/study_balanced`; beside it
-#   `results/study_balanced_m1/` (the same with one-step targets, $M = 1$) and
-#   `results/study_balanced_t2/` (six runs made again on two threads, for the float-rounding
-#   check). `ria verify results/study_balanced --sample N` reruns N stored configs at the
+# - `results/study/`: **the re-run**, made by `bash results/study.sh` from a clean
+#   checkout of one commit and read by `ria report results/study`; beside it
+#   `results/study_m1/` (the same with one-step targets, $M = 1$) and
+#   `results/study_t2/` (six runs made again on two threads, for the float-rounding
+#   check). `ria verify results/study --sample N` reruns N stored configs at the
 #   current code and compares them figure by figure.
-# - `results/study/` and `results/study_m1/`: **the earlier study**, made by the commands kept,
-#   commented out, in the last part of `results/study.sh`, measured the legacy way and from
-#   many code versions (printed below). Rerunning a stored config gives its metrics only at
-#   the code that made it, and a run from a tree with uncommitted changes names no such code:
-#   that is one reason the re-run replaces it.
+# - `results/earlier/study/` and `results/earlier/study_m1/`: **the earlier study**, made by
+#   the commands kept, commented out, in the last part of `results/study.sh`, measured the
+#   legacy way and from many code versions (printed below). Rerunning a stored config gives
+#   its metrics only at the code that made it, and a run from a tree with uncommitted changes
+#   names no such code: that is one reason the re-run replaces it.
 #
 # The last section recomputes the current scale's numbers live from the cached runs of
 # chapters 5-7.
@@ -552,7 +552,7 @@ say(
     f"{b_runs['train_seconds'].sum() / 3600:.1f} hours",
     indent="  ",
 )
-for _folder in ("study_balanced_m1", "study_balanced_t2"):
+for _folder in ("study_m1", "study_t2"):
     _runs = load_results(Path("..") / "results" / _folder)
     say(
         f"results/{_folder}: {len(_runs)} runs ("
@@ -577,7 +577,7 @@ for env, runs in study.groupby("env"):
 # %% tags=["remove-cell"]
 assert b_runs["commit"].nunique() == 1 and b_runs["clean"].all()
 assert (b_runs["measurement"] == "balanced").all() and (b_runs["scale"] == "study").all()
-for _folder in ("study_balanced_m1", "study_balanced_t2"):  # the same commit, clean
+for _folder in ("study_m1", "study_t2"):  # the same commit, clean
     _runs = load_results(Path("..") / "results" / _folder)
     assert set(_runs["commit"]) == set(b_runs["commit"]) and _runs["clean"].all(), _folder
 _seeds = study.groupby(["env", "method"])["seed"].nunique()
@@ -691,7 +691,7 @@ assert (_means.idxmin() == "tmcl").all(), _means
 
 # %% tags=["hide-input"]
 _fig = plot_curves(BALANCED, "pendulum")
-_fig.suptitle("the re-run (results/study_balanced), " + _fig.get_suptitle())
+_fig.suptitle("the re-run (results/study), " + _fig.get_suptitle())
 display(_fig)
 plt.close("all")
 
@@ -747,7 +747,7 @@ assert (per_setting["cadm"] / per_setting["ria"]).median() < 1  # "smaller and b
 # earlier (`neighbour`), with K-means refitted from other random starts (`refit`), and with
 # six runs made again with other float rounding (`rerun`, the two-thread repeat), beside the
 # estimator fixed before the runs (`estimate`, the mean of the last three curve points).
-# `ria report results/study_balanced --robustness --rerun results/study_balanced_t2` makes the
+# `ria report results/study --robustness --rerun results/study_t2` makes the
 # table and stores it in `pendulum/robustness.json`. The two-thread repeat is `ria` and
 # `no_intervention`, seeds 0-2, trained on two threads instead of one (`--threads 2`): the
 # same data, summed in another order, as another CPU would sum it; its reading puts those six
@@ -780,7 +780,7 @@ display(
 )
 
 # %% tags=["remove-cell"]
-assert robust.attrs["rerun_folder"] == "study_balanced_t2" and "rerun" in robust
+assert robust.attrs["rerun_folder"] == "study_t2" and "rerun" in robust
 _r = robust.set_index(["baseline", "metric"])
 # "fragile", the four of them in the same way: each holds on the study's estimator and one
 # point earlier, not at the final step alone.
@@ -818,7 +818,7 @@ for _cell in _holds:
 # method (the standard deviation, averaged over the two methods):
 
 # %% tags=["hide-input"]
-RERUN = Path("..") / "results" / "study_balanced_t2"
+RERUN = Path("..") / "results" / "study_t2"
 drift = rerun_drift(BALANCED, RERUN)
 drift = drift[drift["env"] == "pendulum"]
 _rerun_runs = load_results(RERUN)
@@ -990,7 +990,7 @@ assert _ria_curve[3000.0] < 0.65, _ria_curve
 # If RIA's ordering holds only in part, which term of the loss does what? Each switch is
 # compared seed by seed with the method it changes, on the same five measures and estimator:
 # the **{term}`future segment`** (the central pair with $M = 1$, stored in
-# `results/study_balanced_m1`), the **{term}`relational head`** (the paper's concat head
+# `results/study_m1`), the **{term}`relational head`** (the paper's concat head
 # against a symmetric one that can express similarity), the **dist loss** (`ria_no_dist`), and
 # the true-label oracle against `ria`. These pairs are not ranked by the paper, so each
 # verdict names the better of the two (*first better*, *second better*) or none
@@ -998,7 +998,7 @@ assert _ria_curve[3000.0] < 0.65, _ria_curve
 # family of the eight pairs below times the five measures (40 comparisons).
 
 # %% tags=["hide-input"]
-BALANCED_M1 = Path("..") / "results" / "study_balanced_m1"
+BALANCED_M1 = Path("..") / "results" / "study_m1"
 _m1_runs = load_results(BALANCED_M1).query("env == 'pendulum'")
 _m1_estimates = load_estimates(BALANCED_M1).query("env == 'pendulum'")
 abl_runs = pd.concat(
@@ -1390,7 +1390,7 @@ display(Markdown(verdict_sentences(comparisons)))
 
 # %%
 fig = plot_curves(STUDY, "pendulum")
-fig.suptitle("the earlier study (results/study), " + fig.get_suptitle())
+fig.suptitle("the earlier study (results/earlier/study), " + fig.get_suptitle())
 display(fig)
 curve_means = (
     load_curves(STUDY)
@@ -1428,7 +1428,7 @@ assert _ari.loc[3000.0, "ria"] - _ari.loc[3000.0, "cadm"] > 0.2
 # The same tables for the two MuJoCo families of the study, with fewer methods and seeds (the
 # counts are printed under "Where the numbers come from"; a pair with fewer than two shared
 # seeds is "undecided" by construction).
-# `ria report results/study` prints them in full, with all three clustering splits.
+# `ria report results/earlier/study` prints them in full, with all three clustering splits.
 
 # %% tags=["hide-input"]
 other_families = [env for env in sorted(study["env"].unique()) if env != "pendulum"]

@@ -30,7 +30,7 @@
 # 8 for what the measures mean.
 #
 # Nothing here is trained while the book builds: the page reads the stored runs of
-# `results/study_balanced/`, made by the commands below.
+# `results/study/`, made by the commands below.
 
 # %% tags=["hide-input"]
 import json
@@ -51,7 +51,7 @@ from ria_core import (
     paired_comparisons,
 )
 
-STUDY = Path("..") / "results" / "study_balanced"
+STUDY = Path("..") / "results" / "study"
 CELL = ("ria", "no_intervention")
 PAIR = Pair(*CELL, True)
 ENV = "pendulum"
@@ -97,7 +97,7 @@ assert cfg.kmeans_restarts == 50 and cfg.collect == "random"
 # takes as long as one run; `--record FILE` also stores what it found):
 #
 # ```bash
-# .venv/bin/ria verify results/study_balanced --sample 3
+# .venv/bin/ria verify results/study --sample 3
 # ```
 #
 # ## How long it takes
@@ -195,7 +195,7 @@ display(
 # %% [markdown]
 # A verdict is only as good as its reading. Chapter 8 reads each one again: at the final step
 # instead of the estimator, at a neighbouring step, with the K-means refitted, and after a
-# rerun with other float rounding (`ria report results/study_balanced --robustness`). A
+# rerun with other float rounding (`ria report results/study --robustness`). A
 # verdict that changes under one of them is called **fragile** there; of this cell's:
 
 # %% tags=["hide-input"]

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The study with the balanced measurement (results/study_balanced, and results/study_balanced_m1
+# The study with the balanced measurement (results/study, and results/study_m1
 # for the M = 1 ablation): every run through `ria sweep --scale study`, resumable (rerun this
 # script after a stop and it redoes only what is missing), all at one commit: run it from a
 # clean checkout, since every run records its commit and whether the tree was clean.
@@ -11,7 +11,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 RIA=${RIA:-.venv/bin/ria}
-OUT=${OUT:-results/study_balanced}
+OUT=${OUT:-results/study}
 study() { $RIA sweep --scale study --jobs 2 "$@"; }
 SEEDS10=0,1,2,3,4,5,6,7,8,9
 SEEDS5=0,1,2,3,4
@@ -41,7 +41,7 @@ exit 0
 
 # ---- The earlier study (legacy measurement: K-means with 10 restarts on 2 episodes of 5
 # training settings and one test setting per group; prediction errors on the first settings of
-# a split), stored in results/study and results/study_m1 and read by chapter 8 until the study
+# a split), stored in results/earlier/study and results/earlier/study_m1 and read by chapter 8 until the study
 # above replaces it. Its runs span many commits; `ria report` names them.
 # cd "$(dirname "$0")/.."
 # RIA=${RIA:-.venv/bin/ria}
@@ -49,32 +49,32 @@ exit 0
 # CHEETAH=ria,ria_symmetric,no_intervention,cadm,tmcl
 # FAMILIES=halfcheetah,cripple_halfcheetah
 # study() { $RIA sweep --scale study --jobs 2 "$@"; }
-# study --envs pendulum --methods $PENDULUM --seeds 0,1,2 --out results/study
+# study --envs pendulum --methods $PENDULUM --seeds 0,1,2 --out results/earlier/study
 # # Ablations on pendulum: without the dist loss; with a one-step future segment (M = 1).
-# study --envs pendulum --methods ria_no_dist --seeds 0,1,2 --out results/study
+# study --envs pendulum --methods ria_no_dist --seeds 0,1,2 --out results/earlier/study
 # study --envs pendulum --methods ria,no_intervention --seeds 0,1,2 \
-#     --out results/study_m1 --future-length 1
+#     --out results/earlier/study_m1 --future-length 1
 # # Seeds 3 and 4 of the central pair, then the MuJoCo families.
-# study --envs pendulum --methods ria,no_intervention --seeds 3,4 --out results/study
-# study --envs $FAMILIES --methods $CHEETAH --seeds 0 --out results/study
-# study --envs halfcheetah --methods ria,no_intervention --seeds 1 --out results/study
+# study --envs pendulum --methods ria,no_intervention --seeds 3,4 --out results/earlier/study
+# study --envs $FAMILIES --methods $CHEETAH --seeds 0 --out results/earlier/study
+# study --envs halfcheetah --methods ria,no_intervention --seeds 1 --out results/earlier/study
 # # Seeds 3-4 of every other pendulum method.
-# study --envs pendulum --methods $PENDULUM,ria_no_dist --seeds 3,4 --out results/study
+# study --envs pendulum --methods $PENDULUM,ria_no_dist --seeds 3,4 --out results/earlier/study
 # study --envs pendulum --methods ria,no_intervention --seeds 3,4 \
-#     --out results/study_m1 --future-length 1
+#     --out results/earlier/study_m1 --future-length 1
 # # More seeds of the central pair, where one seed's noise decides most verdicts.
 # study --envs cripple_halfcheetah,halfcheetah --methods ria,no_intervention --seeds 1,2 \
-#     --out results/study
-# study --envs halfcheetah --methods ria_symmetric,cadm --seeds 1,2 --out results/study
-# study --envs pendulum --methods ria,no_intervention --seeds 5,6,7,8,9 --out results/study
+#     --out results/earlier/study
+# study --envs halfcheetah --methods ria_symmetric,cadm --seeds 1,2 --out results/earlier/study
+# study --envs pendulum --methods ria,no_intervention --seeds 5,6,7,8,9 --out results/earlier/study
 # study --envs pendulum --methods ria,no_intervention --seeds 5,6,7,8,9 \
-#     --out results/study_m1 --future-length 1
+#     --out results/earlier/study_m1 --future-length 1
 # study --envs halfcheetah,cripple_halfcheetah --methods ria,no_intervention --seeds 3,4 \
-#     --out results/study
-# study --envs pendulum --methods cadm,tmcl --seeds 5,6,7,8,9 --out results/study
+#     --out results/earlier/study
+# study --envs pendulum --methods cadm,tmcl --seeds 5,6,7,8,9 --out results/earlier/study
 # # ---- stored up to here (2026-12-16), except cripple_halfcheetah tmcl seed 0; the lines
 # # below did not fit the sessions' budgets (TMCL on the MuJoCo families takes 20-45 minutes
 # # per run on 2 cores) ----
-# study --envs cripple_halfcheetah --methods tmcl --seeds 0 --out results/study
-# study --envs cripple_halfcheetah --methods ria_symmetric,cadm --seeds 1,2 --out results/study
-# study --envs $FAMILIES --methods tmcl --seeds 1,2 --out results/study
+# study --envs cripple_halfcheetah --methods tmcl --seeds 0 --out results/earlier/study
+# study --envs cripple_halfcheetah --methods ria_symmetric,cadm --seeds 1,2 --out results/earlier/study
+# study --envs $FAMILIES --methods tmcl --seeds 1,2 --out results/earlier/study

@@ -325,8 +325,11 @@ def test_empty_folder_is_a_clear_error(tmp_path):
 
 @pytest.mark.skipif(not STUDY_RESULTS.exists(), reason="no stored study results")
 def test_format_report_on_the_study_results():
+    from ria_core.experiment.results import load_results
+
     text = format_report(STUDY_RESULTS)
-    assert "=== pendulum" in text and "=== halfcheetah" in text
+    for env in set(load_results(STUDY_RESULTS)["env"]):  # every stored family has its section
+        assert f"=== {env}" in text
     assert "Paired comparisons" in text and "ria_symmetric" in text
 
 
