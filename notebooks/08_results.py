@@ -275,27 +275,54 @@ def _where_it_changes(row):
     """The readings under which ``row``'s verdict is not the estimator's (the refit reading
     only for the ARIs: the other measures involve no K-means, so it is the final step's)."""
     shown = [c for c in READINGS if c in row and (c != "refit" or row["metric"].startswith("ari"))]
-    return "; ".join(READINGS[c] for c in shown if row[c] != row["estimate"])
+    changed = [c for c in shown if row[c] != row["estimate"]]
+    return "; ".join(
+        f"{verdict} under " + " and ".join(READINGS[c] for c in changed if row[c] == verdict)
+        for verdict in dict.fromkeys(row[c] for c in changed)
+    )
 
 
-display(
-    Markdown(
-        f"Of the {len(_decided_rows)} decided verdicts, **{len(_holding)} hold under every "
-        'other reading** (section "Does the verdict survive a second look?"): '
-        + "; ".join(
-            f"`{r['method']}` vs `{r['baseline']}` on *{MEASURED_NAMES[r['metric']]}*"
-            for _, r in _holding.iterrows()
-        )
-        + f". The other {len(_fragile_rows)} are **fragile**, each undecided under some "
-        "reading: "
+def robustness_sentence(table):
+    """Which decided verdicts of a robustness ``table`` hold under every reading, and under
+    which readings each of the others changes."""
+    decided = table[table["estimate"] != "undecided"]
+    unsure = table[(table["estimate"] == "undecided") & table["fragile"]]
+    tail = (
+        f" Of the undecided, {len(unsure)} would be decided under another reading: "
         + "; ".join(
             f"`{r['method']}` vs `{r['baseline']}` on *{MEASURED_NAMES[r['metric']]}* "
-            f"(undecided under {_where_it_changes(r)})"
-            for _, r in _fragile_rows.iterrows()
+            f"({_where_it_changes(r)})"
+            for _, r in unsure.iterrows()
         )
         + "."
+        if len(unsure)
+        else ""
     )
-)
+    if decided.empty:
+        return "No verdict is decided by the estimator." + tail
+    holding, fragile = decided[~decided["fragile"]], decided[decided["fragile"]]
+    text = f"Of the {len(decided)} decided verdicts, **{len(holding)} hold under every other "
+    text += 'reading** (section "Does the verdict survive a second look?")'
+    text += (": " if len(holding) else "") + "; ".join(
+        f"`{r['method']}` vs `{r['baseline']}` on *{MEASURED_NAMES[r['metric']]}*"
+        for _, r in holding.iterrows()
+    )
+    if fragile.empty:
+        return text + "." + tail
+    return (
+        text
+        + f". The other {len(fragile)} are **fragile**, each changing under some reading: "
+        + "; ".join(
+            f"`{r['method']}` vs `{r['baseline']}` on *{MEASURED_NAMES[r['metric']]}* "
+            f"({_where_it_changes(r)})"
+            for _, r in fragile.iterrows()
+        )
+        + "."
+        + tail
+    )
+
+
+display(Markdown(robustness_sentence(robust)))
 
 # %% tags=["remove-cell"]
 # The whole family: three pairs x five measures, 10 shared seeds each, every pair on one
@@ -349,19 +376,45 @@ _b_seeds = b_runs.groupby("method")["seed"].nunique()
 assert set(_b_seeds.index) == set(METHODS) - {"tmcl_no_adapt", "ria_backward"}, _b_seeds
 assert (_b_seeds[["ria", "no_intervention", "cadm", "tmcl"]] == 10).all(), _b_seeds
 assert (_b_seeds.drop(["ria", "no_intervention", "cadm", "tmcl"]) == 5).all(), _b_seeds
-assert set(load_results(BALANCED)["env"]) == {"pendulum"}
+# The MuJoCo part of the re-run, as far as it is stored: the methods and seeds of
+# results/study.sh's last two lines (5 seeds of the central three, 3 of the other two).
+MUJOCO_PLAN = {"ria": 5, "no_intervention": 5, "cadm": 5, "ria_symmetric": 3, "tmcl": 3}
+_mujoco_runs = load_results(BALANCED).query("env != 'pendulum'")
+assert set(_mujoco_runs["env"]) <= {"halfcheetah", "cripple_halfcheetah"}, set(_mujoco_runs["env"])
+assert set(_mujoco_runs["method"]) <= set(MUJOCO_PLAN), set(_mujoco_runs["method"])
+mujoco_seeds = {
+    env: _mujoco_runs[_mujoco_runs["env"] == env].groupby("method")["seed"].nunique().to_dict()
+    for env in ("halfcheetah", "cripple_halfcheetah")
+}
+mujoco_complete = all(mujoco_seeds[e] == MUJOCO_PLAN for e in mujoco_seeds)
+
+# %% tags=["hide-input"]
+_stored = "; ".join(
+    f"{env}: " + (", ".join(f"`{m}` {n}" for m, n in seeds.items()) if seeds else "none")
+    for env, seeds in mujoco_seeds.items()
+)
+_planned = ", ".join(f"`{m}` {n}" for m, n in MUJOCO_PLAN.items())
+display(
+    Markdown(
+        "The re-run holds every pendulum method (the core four at 10 seeds, the ablations, the "
+        "oracle and PETS at 5, and beside them the $M = 1$ pair at 10). The two MuJoCo "
+        f"families, the last lines of `results/study.sh`, plan per family (seeds) {_planned}; "
+        + (
+            f'all of them are stored ({_stored}), read in section "HalfCheetah and Cripple '
+            'HalfCheetah in the re-run".'
+            if mujoco_complete
+            else f'stored so far: {_stored}. Section "HalfCheetah and Cripple HalfCheetah in '
+            'the re-run" reads what is stored; until the rest is, the **earlier study** '
+            '(section "The earlier study") is the chapter\'s fuller account of those families, '
+            "and says so. That study's measurement was one K-means fit of five training "
+            "settings at each run's final step, its runs came from many commits, and where its "
+            "verdicts differ from the re-run's the book's answer is the re-run's (section "
+            '"What changed from the earlier study" says which differ, and why).'
+        )
+    )
+)
 
 # %% [markdown]
-# The re-run holds every pendulum method so far (the core four at 10 seeds, the ablations,
-# the oracle and PETS at 5, and beside them the $M = 1$ pair at 10). The two MuJoCo families
-# come next in `results/study.sh`; until
-# they are stored, the section on them reads the **earlier study** (section "The earlier
-# study"), and says so.
-# That study's measurement was one K-means fit of five training settings at each run's final
-# step, its runs came from many commits, and where its verdicts differ from the re-run's the
-# book's answer is the re-run's (section "What changed from the earlier study" says which
-# differ, and why).
-#
 # The rest of the chapter is the machinery behind this figure: how the study is read and
 # where its runs come from, what each method switches on, the re-run's tables and the checks
 # behind "fragile", the earlier study with its learning curves, MuJoCo families and
@@ -1204,7 +1257,8 @@ assert len(_rest) == 25, len(_rest)
 # The same reading for the two MuJoCo families, from the last lines of `results/study.sh`
 # (`ria`, `no_intervention` and CaDM at 5 seeds, `ria_symmetric` and TMCL at 3): per family
 # the measures' table and the paper-ranked comparisons present, Holm-corrected within the
-# family.
+# family, and which verdicts survive the second looks of the pendulum's (the final step alone,
+# one curve point earlier, K-means refitted; `ria report results/study --robustness`).
 
 # %% tags=["hide-input"]
 _all_runs = load_results(BALANCED)
@@ -1222,6 +1276,9 @@ for env in mujoco_rerun:
     mujoco_answers[env] = measured_comparisons(_est_env, _runs_env, env, pairs=_pairs_env)
     display(corrected_view(mujoco_answers[env], MEASURED_NAMES))
     display(Markdown(answer_sentences(mujoco_answers[env], MEASURED_NAMES)))
+    # The same second looks as the pendulum's, but no two-thread repeat: that one is the
+    # pendulum's, standing in for another CPU.
+    display(Markdown(robustness_sentence(load_robustness(BALANCED, env))))
 if not mujoco_rerun:
     say(
         "No MuJoCo run of the re-run is stored yet; until they are, the earlier study's "
