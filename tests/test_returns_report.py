@@ -134,3 +134,25 @@ def test_iterations_to_plateau_reads_the_rule_by_hand(returns, expected):
 def test_iterations_to_plateau_rejects_bad_input(returns, tolerance):
     with pytest.raises(ValueError, match="returns must be|tolerance must be"):
         iterations_to_plateau(returns, tolerance)
+
+
+def test_group_returns_average_each_test_groups_settings_and_compare_per_group(folder):
+    from ria_core.experiment.report import (
+        group_return_comparisons,
+        group_returns,
+        return_group_names,
+    )
+
+    # Settings 0 and 5 lie in pendulum's test groups 0 and 1 (four settings each).
+    names = return_group_names("pendulum")
+    assert names["group_0"] == "mass 0.2-0.4, length 1.6-1.8" and len(names) == 4
+    wide = group_returns(folder, "pendulum").set_index(["method", "seed"])
+    assert list(wide.filter(like="group_").columns) == ["group_0", "group_1"]
+    assert wide.loc[("ria", 0), "group_0"] == pytest.approx(-650.0)
+    assert wide.loc[("ria", 0), "group_1"] == pytest.approx(-550.0)
+    table = group_return_comparisons(folder, "pendulum")
+    pets = table[table["baseline"] == "pets"].set_index("metric")
+    # Both settings of a run move with its mean, so each group's gap is the run's gap.
+    assert pets.loc["group_0", "differences"] == pytest.approx(GAPS["pets"])
+    assert (table["verdict"] == table["verdict_raw"]).all()  # raw intervals: no correction
+    assert "per test group" in format_report(folder)

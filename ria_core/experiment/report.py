@@ -817,6 +817,54 @@ def setting_returns_table(folder: str | Path, env: str) -> pd.DataFrame:
     return table
 
 
+def return_group_names(env: str) -> dict[str, str]:
+    """``{"group_G": "mass 0.2-0.4, length 1.6-1.8", ...}``: each test group of ``env``
+    (``Family.test_groups``) named by the range of each parameter over its settings."""
+    from ria_core.envs import get_family
+
+    family = get_family(env)
+    settings = family.settings("test")
+    names = {}
+    for g, members in enumerate(family.test_groups):
+        ranges = []
+        for param in family.param_names:
+            values = sorted({settings[i][param] for i in members})
+            span = f"{values[0]:g}" if len(values) == 1 else f"{values[0]:g}-{values[-1]:g}"
+            ranges.append(f"{param} {span}")
+        names[f"group_{g}"] = ", ".join(ranges)
+    return names
+
+
+def group_returns(folder: str | Path, env: str) -> pd.DataFrame:
+    """One row per run of ``env`` with returns: ``env``, ``method``, ``seed`` and, per test
+    group ``G`` with an evaluated setting, ``group_G``, the mean return over the group's
+    evaluated settings (:func:`return_group_names` says which settings a group holds)."""
+    from ria_core.envs import get_family
+
+    returns = load_setting_returns(folder)
+    if returns.empty or env not in set(returns["env"]):
+        return pd.DataFrame(columns=["env", "method", "seed"])
+    sub = returns[returns["env"] == env].copy()
+    group_of = {s: g for g, members in enumerate(get_family(env).test_groups) for s in members}
+    sub["group"] = sub["setting"].map(group_of).map("group_{}".format)
+    wide = sub.pivot_table(
+        index=["env", "method", "seed"], columns="group", values="test_return", aggfunc="mean"
+    )
+    wide.columns.name = None
+    return wide.reset_index()
+
+
+def group_return_comparisons(folder: str | Path, env: str) -> pd.DataFrame:
+    """:func:`paired_comparisons` of :data:`RETURN_PAIRS` per test group (:func:`group_returns`,
+    one ``metric`` per group), raw 95% intervals only: a look at where one method wins and the
+    other loses, read after the table, so it decides nothing (``correction="none"``)."""
+    wide = group_returns(folder, env)
+    metrics = {c: (c, True) for c in wide.columns if c.startswith("group_")}
+    if not metrics:
+        return pd.DataFrame()
+    return paired_comparisons(wide, env, pairs=RETURN_PAIRS, metrics=metrics, correction="none")
+
+
 def return_comparisons(df: pd.DataFrame, env: str) -> pd.DataFrame:
     """The paired comparisons of :data:`RETURN_PAIRS` on test return (:func:`paired_comparisons`
     with Holm's correction over the pairs the paper ranks)."""
@@ -943,6 +991,19 @@ def _returns_report(folder: str | Path, df: pd.DataFrame, env: str) -> str:
         + "\n"
         + (_corrected_text(comparisons) if not comparisons.empty else "(no compared pair)")
     )
+    groups = group_return_comparisons(folder, env)
+    if not groups.empty:
+        names = return_group_names(env)
+        view = groups.assign(group=groups["metric"].map(names))
+        view = view[["method", "baseline", "group", "n_seeds", "mean_diff", "ci_low", "ci_high"]]
+        parts.append(
+            _note(
+                "The same differences per test group (the mean over its settings): raw 95% "
+                "intervals only, a look at where each method wins or loses, not a verdict."
+            )
+            + "\n"
+            + view.to_string(index=False, float_format=lambda x: f"{x:+.0f}")
+        )
     return "\n\n".join(parts)
 
 
