@@ -122,6 +122,7 @@ PUBLIC: dict[str, tuple[str, str]] = {
     "setting_returns_table": ("ria_core.experiment.report", "setting_returns_table"),
     "return_comparisons": ("ria_core.experiment.report", "return_comparisons"),
     "group_returns": ("ria_core.experiment.report", "group_returns"),
+    "group_errors": ("ria_core.experiment.report", "group_errors"),
     "group_return_comparisons": ("ria_core.experiment.report", "group_return_comparisons"),
     "return_group_names": ("ria_core.experiment.report", "return_group_names"),
     "RETURN_PAIRS": ("ria_core.experiment.report", "RETURN_PAIRS"),

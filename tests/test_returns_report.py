@@ -156,3 +156,23 @@ def test_group_returns_average_each_test_groups_settings_and_compare_per_group(f
     assert pets.loc["group_0", "differences"] == pytest.approx(GAPS["pets"])
     assert (table["verdict"] == table["verdict_raw"]).all()  # raw intervals: no correction
     assert "per test group" in format_report(folder)
+
+
+def test_group_errors_average_the_test_settings_errors_of_each_group(tmp_path):
+    from ria_core.experiment.report import group_errors
+
+    d = tmp_path / "pendulum" / "ria" / "seed0"
+    d.mkdir(parents=True)
+    # Test settings 0 and 1 (group 0) and 4 (group 1); a training setting that must not count.
+    test = {"0": 1.0, "1": 3.0, "4": 10.0}
+    detail = {
+        "test": {"raw": {"per_setting": test}, "normalised": {"per_setting": test}},
+        "train": {"raw": {"per_setting": {"0": 99.0}}, "normalised": {"per_setting": {"0": 99.0}}},
+    }
+    metrics = {"env": "pendulum", "method": "ria", "seed": 0, "scale": "smoke"}
+    metrics |= {"test_return": None, "prediction_error": {"test": 1.0, "train": 99.0}}
+    (d / "metrics.json").write_text(json.dumps({**metrics, "prediction_error_detail": detail}))
+    row = group_errors(tmp_path, "pendulum").iloc[0]
+    assert row["group_0"] == pytest.approx(2.0) and row["group_1"] == pytest.approx(10.0)
+    with pytest.raises(ValueError, match="allowed: normalised, raw"):
+        group_errors(tmp_path, "pendulum", space="log")

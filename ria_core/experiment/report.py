@@ -835,23 +835,40 @@ def return_group_names(env: str) -> dict[str, str]:
     return names
 
 
+def _per_group(rows: pd.DataFrame, env: str, value: str) -> pd.DataFrame:
+    """``rows`` (one per run and test setting: ``env``, ``method``, ``seed``, ``setting`` and
+    ``value``) averaged per run over each test group's settings present: one row per run
+    with ``env``, ``method``, ``seed`` and a ``group_G`` column per group."""
+    from ria_core.envs import get_family
+
+    if rows.empty or env not in set(rows["env"]):
+        return pd.DataFrame(columns=["env", "method", "seed"])
+    sub = rows[rows["env"] == env].copy()
+    group_of = {s: g for g, members in enumerate(get_family(env).test_groups) for s in members}
+    sub["group"] = sub["setting"].map(group_of).map("group_{}".format)
+    wide = sub.pivot_table(
+        index=["env", "method", "seed"], columns="group", values=value, aggfunc="mean"
+    )
+    wide.columns.name = None
+    return wide.reset_index()
+
+
 def group_returns(folder: str | Path, env: str) -> pd.DataFrame:
     """One row per run of ``env`` with returns: ``env``, ``method``, ``seed`` and, per test
     group ``G`` with an evaluated setting, ``group_G``, the mean return over the group's
     evaluated settings (:func:`return_group_names` says which settings a group holds)."""
-    from ria_core.envs import get_family
+    return _per_group(load_setting_returns(folder), env, "test_return")
 
-    returns = load_setting_returns(folder)
-    if returns.empty or env not in set(returns["env"]):
-        return pd.DataFrame(columns=["env", "method", "seed"])
-    sub = returns[returns["env"] == env].copy()
-    group_of = {s: g for g, members in enumerate(get_family(env).test_groups) for s in members}
-    sub["group"] = sub["setting"].map(group_of).map("group_{}".format)
-    wide = sub.pivot_table(
-        index=["env", "method", "seed"], columns="group", values="test_return", aggfunc="mean"
-    )
-    wide.columns.name = None
-    return wide.reset_index()
+
+def group_errors(folder: str | Path, env: str, space: str = "normalised") -> pd.DataFrame:
+    """:func:`group_returns`'s layout for the one-step test prediction error in ``space``
+    (``"normalised"`` or ``"raw"``), each group's the mean over its settings' errors."""
+    if space not in ("normalised", "raw"):
+        raise ValueError(f"unknown error space {space!r}; allowed: normalised, raw")
+    errors = load_setting_errors(folder)
+    if not errors.empty:
+        errors = errors[errors["split"] == "test"]
+    return _per_group(errors, env, space)
 
 
 def group_return_comparisons(folder: str | Path, env: str) -> pd.DataFrame:
