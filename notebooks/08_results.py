@@ -61,6 +61,9 @@ from ria_core import (
     check,
     context_measures,
     get_family,
+    group_errors,
+    group_return_comparisons,
+    group_returns,
     load_contexts,
     load_curves,
     load_estimates,
@@ -86,6 +89,7 @@ from ria_core import (
     read_iterations,
     rerun_drift,
     return_comparisons,
+    return_group_names,
     returns_table,
     run_dir_for,
     setting_returns_table,
@@ -2132,6 +2136,115 @@ display(
         )
     )
 )
+
+# %% [markdown]
+# A run's mean test error, though, is an average over settings whose errors differ by orders
+# of magnitude: the heaviest, shortest pendulums lie far outside the training range, and
+# their errors dwarf the others', so the mean says little about the settings where returns
+# are won or lost. The same question **per test group** (four settings each), read after the
+# tables above, so it decides nothing (raw intervals, no verdict): each method's mean return
+# and test error in each group, RIA's paired difference of return against each other method
+# there, and within each group the rank correlation of error and return over all runs.
+
+# %% tags=["hide-input"]
+group_names = return_group_names("pendulum")
+_groups = list(group_names)
+g_returns = group_returns(RETURNS, "pendulum")
+g_errors = group_errors(RETURNS, "pendulum")
+ret_by_group = g_returns.groupby("method")[_groups].mean().rename(columns=group_names)
+err_by_group = g_errors.groupby("method")[_groups].mean().rename(columns=group_names)
+say("Test return per test group, mean over seeds (higher is better):")
+display(ret_by_group.T.round(0))
+say("Test prediction error (normalised) per test group, mean over seeds (lower is better):")
+display(err_by_group.T.map("{:.3g}".format))
+group_cmp = group_return_comparisons(RETURNS, "pendulum")
+# No correction: the corrected interval drawn is the raw one.
+_raw_only = group_cmp.assign(ci_low_corrected=group_cmp["ci_low"])
+_raw_only["ci_high_corrected"] = group_cmp["ci_high"]
+_forest = plot_forest(
+    _raw_only, group_names, raw_label="raw 95% interval", corrected_label="(no correction)"
+)
+say(
+    "RIA minus each method, test return per test group (exploratory: the colour and word at "
+    "the right read each raw interval, and decide nothing):"
+)
+display(_forest)
+_both = g_returns.merge(g_errors, on=["env", "method", "seed"], suffixes=("_return", "_error"))
+
+
+def _group_rho(frame):
+    """Spearman's rho and p of error against return within each group, over ``frame``'s runs."""
+    rows = {}
+    for g in _groups:
+        rho, p = spearmanr(frame[f"{g}_error"], frame[f"{g}_return"])
+        rows[group_names[g]] = {"rho": rho, "p": p}
+    return pd.DataFrame(rows).T
+
+
+group_rho = _group_rho(_both)
+# tmcl_no_adapt has the largest errors and the lowest returns in most groups: without it,
+# is there still a link?
+group_rho_without = _group_rho(_both[_both["method"] != "tmcl_no_adapt"])
+say(
+    f"rank correlation of test error and test return within each group, over the "
+    f"{len(_both)} runs (and over the {int((_both['method'] != 'tmcl_no_adapt').sum())} "
+    "without tmcl_no_adapt):"
+)
+display(
+    pd.concat({"all runs": group_rho, "without tmcl_no_adapt": group_rho_without}, axis=1).round(3)
+)
+
+# %% tags=["hide-input"]
+_gdiff = group_cmp.pivot_table(index="metric", columns="baseline", values="mean_diff")
+ria_ahead = [g for g in _groups if (_gdiff.loc[g] > 0).all()]
+ria_behind = [g for g in _groups if (_gdiff.loc[g] < 0).all()]
+_linked = group_rho[(group_rho["rho"] < 0) & (group_rho["p"] < 0.05)]
+_linked_without = group_rho_without[
+    (group_rho_without["rho"] < 0) & (group_rho_without["p"] < 0.05)
+]
+
+
+def _group_list(groups):
+    """ "the group *X*", "the groups *X*; *Y*" or "no group"."""
+    if not groups:
+        return "no group"
+    return ("the group " if len(groups) == 1 else "the groups ") + "; ".join(
+        f"*{group_names[g]}*" for g in groups
+    )
+
+
+_neg, _neg_without = int((group_rho["rho"] < 0).sum()), int((group_rho_without["rho"] < 0).sum())
+_same_sign = _neg == _neg_without == len(_groups)
+display(
+    Markdown(
+        f"RIA's mean return is above every other method's in {_group_list(ria_ahead)}"
+        f", and below every other method's in {_group_list(ria_behind)}. Within a group, the "
+        f"rank correlation of error and return is negative in {_neg} of the {len(_groups)} "
+        f"groups, and below 0 at p < 0.05 in {len(_linked)} ("
+        + ", ".join(f"{r['rho']:+.2f}" for _, r in _linked.iterrows())
+        + f"); without `tmcl_no_adapt`, negative in {_neg_without}, at p < 0.05 in "
+        f"{len(_linked_without)}. "
+        + (
+            "So, group by group, runs with the better model tend to plan better here, which "
+            "the run's mean error, dominated by the heaviest group, hid"
+            + (" (its correlation above shows no link)" if error_return_p > 0.05 else "")
+            + ". "
+            if _same_sign
+            else "So even group by group the link between model error and return is unclear. "
+        )
+        + "These are looks after the fact, not tests fixed before the runs: they say where to "
+        "look next, and the verdicts above stand as read."
+    )
+)
+
+# %% tags=["remove-cell"]
+assert set(_gdiff.columns) == {p.baseline for p in RETURN_PAIRS}, _gdiff.columns
+assert set(ria_ahead).isdisjoint(ria_behind)
+# "orders of magnitude": the heaviest, shortest group's errors against the other groups'.
+_heavy = "group_3"
+assert group_names[_heavy] == "mass 1.6-1.8, length 0.2-0.4"
+_others = err_by_group.drop(columns=group_names[_heavy]).max(axis=1)
+assert (err_by_group[group_names[_heavy]] > 10 * _others).all()
 
 # %% [markdown]
 # How much of a run's return is the luck of its episodes? One model, planned twice, tells. The
