@@ -19,10 +19,10 @@ SEEDS5=0,1,2,3,4
 # no_intervention and cadm, 10 seeds each; the M = 1 pair, 10 seeds each; the float-rounding
 # rerun). That commit spelt the per-run knobs `--set future_length=1`; they are options now.
 # TMCL's 10 seeds and the next line's six methods at 5 seeds (stored 2026-12-24, at 3ca2abe)
-# are in $OUT, read by chapter 8: the pendulum is complete. Runs of the MuJoCo lines wait in
-# ${OUT}_next until all seeds of a line are in and chapter 8 is rewritten on them, since it
-# reads $OUT's methods at their full seed counts; then they move into $OUT (no run records
-# its folder).
+# are in $OUT, read by chapter 8: the pendulum is complete. The MuJoCo lines' runs go into
+# $OUT as they finish (chapter 8 reads them per family, whatever is stored), run seed by seed
+# (`--seeds 0`, then 1, ...) so that every pass adds a shared seed to every pair; after each
+# landing, `ria report $OUT --robustness --rerun ${OUT}_t2` remakes the robustness files.
 study --envs pendulum --methods ria,no_intervention --seeds $SEEDS10 --out $OUT
 study --envs pendulum --methods cadm --seeds $SEEDS10 --out $OUT
 study --envs pendulum --methods ria,no_intervention --seeds $SEEDS10 --out ${OUT}_m1 \
