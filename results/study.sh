@@ -34,9 +34,14 @@ $RIA sweep --scale study --jobs 1 --envs pendulum --methods ria,no_intervention 
 study --envs pendulum --methods tmcl --seeds $SEEDS10 --out $OUT
 study --envs pendulum --seeds $SEEDS5 --out $OUT \
     --methods ria_symmetric,no_intervention_symmetric,true_label,true_label_symmetric,pets,ria_no_dist
-study --envs halfcheetah,cripple_halfcheetah --methods ria,no_intervention,cadm --seeds $SEEDS5 \
-    --out $OUT
-study --envs halfcheetah,cripple_halfcheetah --methods ria_symmetric,tmcl --seeds 0,1,2 --out $OUT
+for seed in 0 1 2 3 4; do
+    study --envs halfcheetah,cripple_halfcheetah --methods ria,no_intervention,cadm \
+        --seeds $seed --out $OUT
+done
+for seed in 0 1 2; do
+    study --envs halfcheetah,cripple_halfcheetah --methods ria_symmetric,tmcl --seeds $seed \
+        --out $OUT
+done
 exit 0
 
 # ---- The earlier study (legacy measurement: K-means with 10 restarts on 2 episodes of 5
