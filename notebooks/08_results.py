@@ -2052,6 +2052,77 @@ display(
 )
 
 # %% [markdown]
+# How far is that from the paper? For each ranked pair the paper's Table 1 gives both
+# returns of, its gap (RIA's return minus the other's, after 20 iterations) beside ours, and
+# whether our Holm interval contains it; then the order of the methods' mean returns here:
+
+# %% tags=["hide-input"]
+_paper_returns = paper.TEST_RETURNS["pendulum"]
+
+
+def _paper_gap(baseline):
+    """RIA's return minus ``baseline``'s in the paper's Table 1 (None where it gives none)."""
+    name = paper.METHOD_NAMES.get(baseline)
+    return _paper_returns["RIA"] - _paper_returns[name] if name in _paper_returns else None
+
+
+paper_gaps = pd.DataFrame(
+    [
+        {
+            "pair": f"ria − {r['baseline']}",
+            "paper gap": _paper_gap(r["baseline"]),
+            "our mean difference": r["mean_diff"],
+            "Holm interval": f"[{r['ci_low_corrected']:+.0f}, {r['ci_high_corrected']:+.0f}]",
+            "contains the paper gap": bool(
+                r["ci_low_corrected"] <= _paper_gap(r["baseline"]) <= r["ci_high_corrected"]
+            ),
+        }
+        for _, r in _ranked.iterrows()
+        if _paper_gap(r["baseline"]) is not None
+    ]
+).set_index("pair")
+display(paper_gaps.round(1))
+_order = returns_runs.groupby("method")["test_return"].mean().sort_values(ascending=False)
+ria_rank = list(_order.index).index("ria") + 1
+say(
+    "mean test return, highest first: "
+    + ", ".join(f"{m} {v:.0f}" for m, v in _order.items())
+    + f" (ria: {ria_rank} of {len(_order)})"
+)
+
+
+def _gap_list(pairs):
+    return ", ".join(f"`{p}` ({paper_gaps.loc[p, 'paper gap']:+.0f})" for p in pairs) or "none"
+
+
+_excluded = list(paper_gaps.index[~paper_gaps["contains the paper gap"]])
+_kept = list(paper_gaps.index[paper_gaps["contains the paper gap"]])
+_below = list(_ranked.loc[_ranked["mean_diff"] < 0, "baseline"])
+display(
+    Markdown(
+        f"Here `ria`'s mean return ranks {ria_rank} of {len(_order)}, and its mean difference "
+        f"is negative against {_names(_below) if _below else 'none'} of the ranked "
+        "baselines. Of the paper's gaps, our corrected intervals **exclude** "
+        + _gap_list(_excluded)
+        + " and contain "
+        + _gap_list(_kept)
+        + "."
+        + (
+            " Where an interval excludes the paper's gap, RIA's lead at this protocol is "
+            "smaller than the paper reports, whatever its sign."
+            if _excluded
+            else ""
+        )
+    )
+)
+
+# %% tags=["remove-cell"]
+# "smaller than the paper reports": every excluded gap lies above its interval.
+for _p in _excluded:
+    _row = _ranked.set_index("baseline").loc[_p.split(" − ")[1]]
+    assert _row["ci_high_corrected"] < paper_gaps.loc[_p, "paper gap"], _p
+
+# %% [markdown]
 # The pilot's one seed (chapter 6: RIA ahead of PETS by 290 after 8 iterations, in every test
 # setting) would fit a gap that opens with more data; this table, stopped at 5 iterations,
 # cannot test that. The pair that asks whether the intervention helps planning is RIA against
