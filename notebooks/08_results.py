@@ -2001,6 +2001,9 @@ PETS_WORDS = {
     "contradicts": "PETS plans better than RIA here, against the paper",
 }
 _with_interval = return_cmp[return_cmp["n_seeds"] > 1]  # a pair at one shared seed has none
+# The table as results/returns.sh plans it: 10 seeds of ria, 5 of every other method.
+_planned_seeds = {p.baseline: 5 for p in RETURN_PAIRS} | {"ria": 10}
+_complete = returns_runs.groupby("method")["seed"].nunique().to_dict() == _planned_seeds
 _ranked = _with_interval[_with_interval["paper_ranks"]]  # the Holm family
 _undecided = _ranked[_ranked["verdict"] == "undecided"]
 _agrees = list(_ranked.loc[_ranked["verdict"] == "agrees", "baseline"])
@@ -2026,7 +2029,7 @@ def _decided_sentence():
         text = f"**{n} of the {len(_ranked)} ranked pairs are decided**: " + "; ".join(decided)
         text += f"; the other {len(_undecided)} are not shown" if len(_undecided) else ""
     else:
-        text = "**No ranked pair is decided yet**"
+        text = "**No ranked pair is decided" + ("" if _complete else " yet") + "**"
     if not len(_undecided):
         return text + "."
     wide = "is far wider than its mean difference" if _far_wider else "contains 0"
@@ -2040,7 +2043,9 @@ display(
         f"**RIA against PETS ({_pets['n_seeds']} shared seeds):** after 5 iterations their "
         f"mean returns differ by {_pets['mean_diff']:+.0f} per seed (RIA minus PETS), and the "
         f"Holm interval, [{_pets['ci_low_corrected']:+.0f}, {_pets['ci_high_corrected']:+.0f}] "
-        f"over the {len(_ranked)} ranked pairs with an interval so far, is "
+        f"over the {len(_ranked)} ranked pairs"
+        + ("" if _complete else " with an interval so far")
+        + ", is "
         + ("far wider than that difference" if _pets_wide else "not much wider than that")
         + ". It "
         + ("excludes" if _excludes_gap else "contains")
@@ -2135,8 +2140,9 @@ for _p in _excluded:
 # which method ends highest after the paper's 20 iterations of 10 episodes, where the
 # pilot's `ria` curve had not yet stopped climbing (chapter 6). Each pair is read on the seeds
 # both of its methods ran. Chapter 6's reading corrects over all five ranked pairs, at 10 seeds
-# for `ria` and 5 for the others; until those runs are stored, the Holm family holds the ranked
-# pairs present, at the seeds stored:
+# for `ria` and 5 for the others: `ria`'s five extra seeds enter its mean in the table, not the
+# paired differences, which use the seeds both methods ran. The Holm family and the seeds each
+# pair rests on:
 
 # %% tags=["hide-input"]
 _n_ranked = sum(p.paper_ranks for p in RETURN_PAIRS)
@@ -2288,8 +2294,9 @@ _neg, _neg_without = int((group_rho["rho"] < 0).sum()), int((group_rho_without["
 _same_sign = _neg == _neg_without == len(_groups)
 display(
     Markdown(
-        f"RIA's mean return is above every other method's in {_group_list(ria_ahead)}"
-        f", and below every other method's in {_group_list(ria_behind)}. Within a group, the "
+        "Per shared seed, RIA's mean difference of return is positive against every other "
+        f"method in {_group_list(ria_ahead)}, and negative against every other method in "
+        f"{_group_list(ria_behind)}. Within a group, the "
         f"rank correlation of error and return is negative in {_neg} of the {len(_groups)} "
         f"groups, and below 0 at p < 0.05 in {len(_linked)} ("
         + ", ".join(f"{r['rho']:+.2f}" for _, r in _linked.iterrows())
@@ -2473,14 +2480,16 @@ if check("clear_win", clear_win, expected_win, hint=hint_2):
 #   its metric; the paper's homogeneity column is unreliable and left out.
 # - Returns (the paper's Table 1) are measured at the `returns` protocol of chapter 6, 5
 #   iterations of Algorithm 1 rather than the paper's 20, and read by the rule fixed there;
-#   the runs stored so far and their verdicts:
+#   the runs of `results/returns.sh` and their verdicts:
 
 # %% tags=["hide-input"]
 display(
     Markdown(
         "\n".join(
             [
-                "; ".join(f"{m}: {len(seeds)} seeds" for m, seeds in _per_method.items()) + ".",
+                ("All of them: " if _complete else "Stored so far: ")
+                + "; ".join(f"{m}: {len(seeds)} seeds" for m, seeds in _per_method.items())
+                + ".",
                 *(
                     f"- RIA − {r['baseline']}: "
                     + RETURN_WORDS[_word(r)].format(baseline=r["baseline"], n=r["n_seeds"])
@@ -2490,6 +2499,9 @@ display(
             ]
         )
         + ("\n\nNot yet stored: " + ", ".join(missing_pairs) + "." if missing_pairs else "")
+        + "\n\nOf the paper's own gaps, the corrected intervals exclude "
+        + _gap_list(_excluded)
+        + f"; `ria`'s mean return ranks {ria_rank} of {len(_order)} here."
     )
 )
 

@@ -13,7 +13,8 @@
 # widest gap of the paper first (RIA against PETS), then seeds 0-2 of every method, then seed 3
 # and seed 4 of every method (each pass adds a shared seed to every pair, since a pair is read
 # on the seeds both its methods ran), then ria's seeds 5-9 (10 for ria, as the paper).
-# Stored so far (all at 77c862b): seeds 0-2 of every method; seeds 3 onwards as they land.
+# Stored: all 40 runs, at 77c862b from a clean tree (2026-12-18 to 2026-12-24); their
+# metrics.json wall times run from 10.6 to 46.1 minutes (median 20.7), by what ran beside them.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 RIA=${RIA:-.venv/bin/ria}
