@@ -35,6 +35,7 @@
 
 # %% tags=["hide-input"]
 # %matplotlib inline
+import json
 import textwrap
 from pathlib import Path
 
@@ -1915,6 +1916,20 @@ say(
 display(returns_table(returns_runs, "pendulum"))
 display(plot_return_curves(RETURNS, "pendulum"))
 plt.close("all")
+
+# %% tags=["hide-input"]
+_hc_cost = json.loads(
+    (Path("..") / "bench" / "results" / "returns_cost-halfcheetah.json").read_text()
+)
+_hc_stored = load_results(RETURNS).query("env == 'halfcheetah'")
+say(
+    f"HalfCheetah: one run of the same preset costs about {_hc_cost['protocol_minutes']:.0f} "
+    "minutes of one core (bench/results/returns_cost-halfcheetah.json, projected from its "
+    f"measured phases), so the last lines of results/returns.sh, ria, cadm and pets at 3 seeds "
+    f"each, take about {9 * _hc_cost['protocol_minutes'] / 60:.0f} hours of one core; "
+    f"{len(_hc_stored)} of those 9 runs are stored"
+    + (", so this section reads the pendulum only." if _hc_stored.empty else ".")
+)
 
 # %% tags=["hide-input"]
 say("Test return per test setting (mass, length), mean over seeds:")
