@@ -172,7 +172,6 @@ def test_a_folder_without_metrics_json_is_incomplete(analysed_sweep, tmp_path):
         "study",
         "study_m1",
         "study_t2",
-        "study_next",
         "earlier/study",
         "earlier/study_m1",
         "returns",
