@@ -251,8 +251,10 @@ def answer_sentences(table, metric_names):
     else:
         after = " or ".join(f"*{v}*" for v in changed["verdict"].unique())
         lines.append(
-            f"- Read from the raw 95% intervals, {len(changed)} of the {n} verdicts differ, "
-            f"each {after} after the correction: "
+            f"- Read from the raw 95% intervals, {len(changed)} of the {n} verdicts "
+            + ("differs, " if len(changed) == 1 else "differ, ")
+            + ("" if len(changed) == 1 else "each ")
+            + f"{after} after the correction: "
             + "; ".join(
                 f"*{raw}* for {pair_list(sub, table, metric_names)}"
                 for raw, sub in changed.groupby("verdict_raw", sort=False)
@@ -402,7 +404,7 @@ _planned = ", ".join(f"`{m}` {n}" for m, n in MUJOCO_PLAN.items())
 display(
     Markdown(
         "The re-run holds every pendulum method (the core four at 10 seeds, the ablations, the "
-        "oracle and PETS at 5, and beside them the $M = 1$ pair at 10). The two MuJoCo "
+        "oracle and PETS at 5, and beside them the M = 1 pair at 10). The two MuJoCo "
         f"families, the last lines of `results/study.sh`, plan per family (seeds) {_planned}; "
         + (
             f'all of them are stored ({_stored}), read in section "HalfCheetah and Cripple '
@@ -1260,10 +1262,12 @@ assert len(_rest) == 25, len(_rest)
 # ### HalfCheetah and Cripple HalfCheetah in the re-run
 #
 # The same reading for the two MuJoCo families, from the last lines of `results/study.sh`
-# (`ria`, `no_intervention` and CaDM at 5 seeds, `ria_symmetric` and TMCL at 3): per family
-# the measures' table and the paper-ranked comparisons present, Holm-corrected within the
-# family, and which verdicts survive the second looks of the pendulum's (the final step alone,
-# one curve point earlier, K-means refitted; `ria report results/study --robustness`).
+# (planned: `ria`, `no_intervention` and CaDM at 5 seeds, `ria_symmetric` and TMCL at 3; the
+# paragraph after "The answer first" says how many are stored). Per family, from the runs
+# stored: the measures' table; the comparisons the paper ranks whose two methods are stored,
+# Holm-corrected within the family; and which verdicts change under the pendulum's other
+# readings (the final step alone, one curve point earlier, K-means refitted; `ria report
+# results/study --robustness`).
 
 # %% tags=["hide-input"]
 _all_runs = load_results(BALANCED)
@@ -1294,7 +1298,7 @@ if not mujoco_rerun:
 # ## The earlier study
 #
 # Before the re-run, the same methods and variants (and the MuJoCo families, which the
-# re-run has not reached yet) were trained at the same preset and measured the legacy way: one
+# re-run has not completed yet) were trained at the same preset and measured the legacy way: one
 # K-means fit (10 restarts) of the contexts of two episodes in each of five training settings
 # and one test setting per group, at each run's final step; prediction errors on the first
 # settings of a split; runs from many commits. Its answer to the same question, on its five
@@ -1895,8 +1899,9 @@ for m in ("no_intervention", "no_intervention_symmetric"):
 #
 # The study trains on random-action data and runs no planner, so it measures no returns. The
 # returns runs do: Algorithm 1 at the `returns` preset, whose protocol and reading chapter 6
-# fixed before they ran ("The protocol of the returns table"): 5 iterations (5 random-action
-# episodes, then 5 MPC episodes per iteration in freshly drawn training settings), the
+# fixed before they ran ("The protocol of the returns table"): 5 iterations (iteration 0
+# collects 5 random-action episodes, iterations 1-4 collect 5 MPC episodes each in freshly
+# drawn training settings), the
 # study's networks, losses, $\beta$ and $M = 5$, and the final evaluation on all 16 test
 # settings, one episode each, the same episodes for every method. They are stored in
 # `results/returns/` (`bash results/returns.sh`, resumable; `ria report results/returns`
@@ -1975,7 +1980,7 @@ say("pairs with no runs stored yet: " + (", ".join(missing_pairs) if missing_pai
 RETURN_WORDS = {
     "agrees": "RIA earns more, as the paper says",
     "contradicts": "{baseline} earns more, against the paper",
-    "undecided": "not shown at {n} seeds (the corrected interval contains 0)",
+    "undecided": "not shown at {n} seeds (the interval contains 0)",
     "one seed": "no interval yet: one shared seed",
     "first better": "RIA earns more (the paper does not rank this pair)",
     "second better": "{baseline} earns more (the paper does not rank this pair)",
@@ -1990,9 +1995,16 @@ def _word(row):
 display(
     Markdown(
         "\n".join(
-            f"- RIA − {r['baseline']}: {r['mean_diff']:+.0f} over {r['n_seeds']} seed(s)"
+            f"- RIA − {r['baseline']}: {r['mean_diff']:+.0f} over {r['n_seeds']} "
+            + ("seed" if r["n_seeds"] == 1 else "seeds")
             + (
-                f", Holm interval [{r['ci_low_corrected']:+.0f}, {r['ci_high_corrected']:+.0f}]: "
+                (
+                    f", Holm interval [{r['ci_low_corrected']:+.0f}, "
+                    f"{r['ci_high_corrected']:+.0f}]: "
+                    if r["paper_ranks"]
+                    else f", 95% interval [{r['ci_low']:+.0f}, {r['ci_high']:+.0f}] (not "
+                    "ranked, so not corrected): "
+                )
                 if r["n_seeds"] > 1
                 else ": "
             )
@@ -2029,7 +2041,9 @@ _far_wider = bool((_half_widths > 2 * _undecided["mean_diff"].abs()).all())  # t
 
 
 def _names(baselines):
-    return ", ".join(f"`{b}`" for b in baselines)
+    """ "`a`", "`a` and `b`", "`a`, `b` and `c`"."""
+    names = [f"`{b}`" for b in baselines]
+    return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
 
 
 def _decided_sentence():
@@ -2072,9 +2086,10 @@ display(
 )
 
 # %% [markdown]
-# How far is that from the paper? For each ranked pair the paper's Table 1 gives both
-# returns of, its gap (RIA's return minus the other's, after 20 iterations) beside ours, and
-# whether our Holm interval contains it; then the order of the methods' mean returns here:
+# How far is that from the paper? For each ranked pair whose two returns the paper's Table 1
+# gives (it gives none for `no_intervention` and `tmcl_no_adapt`), the paper's gap (RIA's
+# return minus the other's, after 20 iterations) beside ours, and whether our Holm interval
+# contains it; then the order of the methods' mean returns here:
 
 # %% tags=["hide-input"]
 _paper_returns = paper.TEST_RETURNS["pendulum"]
@@ -2112,7 +2127,10 @@ say(
 
 
 def _gap_list(pairs):
-    return ", ".join(f"`{p}` ({paper_gaps.loc[p, 'paper gap']:+.0f})" for p in pairs) or "none"
+    items = [f"`{p}` ({paper_gaps.loc[p, 'paper gap']:+.0f})" for p in pairs]
+    if not items:
+        return "none"
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
 
 
 _excluded = list(paper_gaps.index[~paper_gaps["contains the paper gap"]])
@@ -2121,10 +2139,10 @@ _below = list(_ranked.loc[_ranked["mean_diff"] < 0, "baseline"])
 display(
     Markdown(
         f"Here `ria`'s mean return ranks {ria_rank} of {len(_order)}, and its mean difference "
-        f"is negative against {_names(_below) if _below else 'none'} of the ranked "
+        f"is negative against {_names(_below) + ' among' if _below else 'none of'} the ranked "
         "baselines. Of the paper's gaps, our corrected intervals **exclude** "
         + _gap_list(_excluded)
-        + " and contain "
+        + ", and contain "
         + _gap_list(_kept)
         + "."
         + (
@@ -2147,7 +2165,7 @@ for _p in _excluded:
 # setting) would fit a gap that opens with more data; this table, stopped at 5 iterations,
 # cannot test that. The pair that asks whether the intervention helps planning is RIA against
 # `no_intervention` (the same model and losses without eq. 6's weights and the dist loss); its
-# line above says how far its seeds go so far.
+# line above gives its interval.
 
 # %% [markdown]
 # What these verdicts can say: which method plans best on unseen dynamics after 5 iterations
@@ -2245,9 +2263,13 @@ g_returns = group_returns(RETURNS, "pendulum")
 g_errors = group_errors(RETURNS, "pendulum")
 ret_by_group = g_returns.groupby("method")[_groups].mean().rename(columns=group_names)
 err_by_group = g_errors.groupby("method")[_groups].mean().rename(columns=group_names)
-say("Test return per test group, mean over seeds (higher is better):")
+display(Markdown("Test return per test group, mean over seeds (higher is better):"))
 display(ret_by_group.T.round(0))
-say("Test prediction error (normalised) per test group, mean over seeds (lower is better):")
+display(
+    Markdown(
+        "Test prediction error (normalised) per test group, mean over seeds (lower is better):"
+    )
+)
 display(err_by_group.T.map("{:.3g}".format))
 group_cmp = group_return_comparisons(RETURNS, "pendulum")
 # No correction: the corrected interval drawn is the raw one.
@@ -2256,9 +2278,12 @@ _raw_only["ci_high_corrected"] = group_cmp["ci_high"]
 _forest = plot_forest(
     _raw_only, group_names, raw_label="raw 95% interval", corrected_label="(no correction)"
 )
-say(
-    "RIA minus each method, test return per test group (exploratory: the colour and word at "
-    "the right read each raw interval, and decide nothing):"
+display(
+    Markdown(
+        "RIA minus each method, test return per test group, over the seeds both ran "
+        "(exploratory: the colour and word at the right read each raw interval, and decide "
+        "nothing):"
+    )
 )
 display(_forest)
 _both = g_returns.merge(g_errors, on=["env", "method", "seed"], suffixes=("_return", "_error"))
@@ -2277,10 +2302,12 @@ group_rho = _group_rho(_both)
 # tmcl_no_adapt has the largest errors and the lowest returns in most groups: without it,
 # is there still a link?
 group_rho_without = _group_rho(_both[_both["method"] != "tmcl_no_adapt"])
-say(
-    f"rank correlation of test error and test return within each group, over the "
-    f"{len(_both)} runs (and over the {int((_both['method'] != 'tmcl_no_adapt').sum())} "
-    "without tmcl_no_adapt):"
+display(
+    Markdown(
+        f"Rank correlation of test error and test return within each group, over the "
+        f"{len(_both)} runs (and over the {int((_both['method'] != 'tmcl_no_adapt').sum())} "
+        "without `tmcl_no_adapt`):"
+    )
 )
 display(
     pd.concat({"all runs": group_rho, "without tmcl_no_adapt": group_rho_without}, axis=1).round(3)
@@ -2309,7 +2336,9 @@ _neg, _neg_without = int((group_rho["rho"] < 0).sum()), int((group_rho_without["
 _same_sign = _neg == _neg_without == len(_groups)
 display(
     Markdown(
-        "Per shared seed, RIA's mean difference of return is positive against every other "
+        "Per shared seed (the paired differences of the figure, not the table's means over "
+        "all of each method's seeds), RIA's mean difference of return is positive against "
+        "every other "
         f"method in {_group_list(ria_ahead)}, and negative against every other method in "
         f"{_group_list(ria_behind)}. Within a group, the "
         f"rank correlation of error and return is negative in {_neg} of the {len(_groups)} "
@@ -2486,7 +2515,7 @@ if check("clear_win", clear_win, expected_win, hint=hint_2):
 #   in most of the 16 test settings, the mean resting mostly on two of them; fragile).
 # - The earlier study (one K-means fit at the final step, runs from many commits) read four of
 #   these verdicts otherwise, and six of its ablation verdicts; the chapter says which and
-#   why. Its MuJoCo families stand until the re-run reaches them.
+#   why. Its MuJoCo families stand until the re-run completes them.
 # - The future segment gives `no_intervention` most of what the intervention gives `ria`:
 #   without the segment ($M = 1$) the intervention wins on all four clustering measures, with
 #   it only on the kNN accuracy. The symmetric head, the dist loss and the true-label oracle
@@ -2502,7 +2531,7 @@ display(
     Markdown(
         "\n".join(
             [
-                ("All of them: " if _complete else "Stored so far: ")
+                ("All the pendulum runs: " if _complete else "Pendulum runs stored so far: ")
                 + "; ".join(f"{m}: {len(seeds)} seeds" for m, seeds in _per_method.items())
                 + ".",
                 *(
@@ -2516,7 +2545,8 @@ display(
         + ("\n\nNot yet stored: " + ", ".join(missing_pairs) + "." if missing_pairs else "")
         + "\n\nOf the paper's own gaps, the corrected intervals exclude "
         + _gap_list(_excluded)
-        + f"; `ria`'s mean return ranks {ria_rank} of {len(_order)} here."
+        + f"; `ria`'s mean return ranks {ria_rank} of {len(_order)} here. HalfCheetah: "
+        + f"{len(_hc_stored)} of its 9 planned runs stored."
     )
 )
 
