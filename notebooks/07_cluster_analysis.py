@@ -66,6 +66,7 @@ from ria_core import (
     kmeans_solutions,
     knn_accuracy,
     load_estimates,
+    load_results,
     pair_auroc,
     paper,
     plot_embedding_grid,
@@ -565,6 +566,43 @@ for _m in ("knn", "ari"):
 # clusters as settings, K-means and the kNN classifier must tell apart contexts of test
 # settings that lie far outside the training range, and the pooled scores sit below both the
 # train-only and the test-only ones.
+#
+# The study measures the two MuJoCo families the same way (every training setting, since
+# they have few, and every test setting). Beside each kNN accuracy is what guessing gives,
+# one over the number of settings:
+
+# %%
+study_runs = load_results(Path("..") / "results" / "study")
+mujoco_knn = {}
+for env in ("halfcheetah", "cripple_halfcheetah"):
+    ria_env = study[(study["env"] == env) & (study["method"] == "ria")]
+    chance = study_runs[study_runs["env"] == env][["chance_train", "chance_test"]].mean()
+    print(
+        f"{env}, ria over {len(ria_env)} seeds: kNN accuracy on the training settings "
+        f"{ria_env['knn_train'].mean():.3f} (chance {chance['chance_train']:.3f}), on the "
+        f"test settings {ria_env['knn_test'].mean():.3f} (chance {chance['chance_test']:.3f})"
+    )
+    mujoco_knn[env] = (ria_env[["knn_train", "knn_test"]].mean(), chance)
+
+# %% tags=["remove-cell"]
+_hc_knn, _hc_chance = mujoco_knn["halfcheetah"]
+_cr_knn, _cr_chance = mujoco_knn["cripple_halfcheetah"]
+# HalfCheetah: above chance on both splits, far below the pendulum's training-settings kNN.
+assert _hc_knn["knn_train"] > 1.5 * _hc_chance["chance_train"], (_hc_knn, _hc_chance)
+assert _hc_knn["knn_test"] > 1.5 * _hc_chance["chance_test"], (_hc_knn, _hc_chance)
+assert _hc_knn["knn_train"] < _means["knn_train"] - 0.3, (_hc_knn, _means)
+# Cripple HalfCheetah: every training setting named, the two test settings no better than
+# guessing.
+assert _cr_knn["knn_train"] > 0.97, _cr_knn
+assert _cr_knn["knn_test"] <= _cr_chance["chance_test"] + 0.05, (_cr_knn, _cr_chance)
+
+# %% [markdown]
+# The two families part ways. On **Cripple HalfCheetah** `ria`'s contexts name each of the
+# four training settings (which joint is crippled) almost without error, and the two test
+# settings (joints never crippled in training) no better than guessing: the context tells
+# apart the dynamics it was trained on, not two new ones. On **HalfCheetah** they name a
+# setting above chance on both splits, but far less often than on the pendulum (printed
+# above). Chapter 8 compares the methods on both.
 
 # %% [markdown]
 # ## The same analysis on a saved run
