@@ -1273,7 +1273,7 @@ assert len(_rest) == 25, len(_rest)
 _all_runs = load_results(BALANCED)
 _all_estimates = load_estimates(BALANCED)
 mujoco_rerun = sorted(set(_all_runs["env"]) - {"pendulum"})
-mujoco_answers = {}
+mujoco_answers, mujoco_ablations = {}, {}
 for env in mujoco_rerun:
     _runs_env = _all_runs[_all_runs["env"] == env]
     _est_env = _all_estimates[_all_estimates["env"] == env]
@@ -1288,11 +1288,93 @@ for env in mujoco_rerun:
     # The same second looks as the pendulum's, but no two-thread repeat: that one is the
     # pendulum's, standing in for another CPU.
     display(Markdown(robustness_sentence(load_robustness(BALANCED, env))))
+    # The one ablation the plan stores on these families: the symmetric head.
+    _abl_env = tuple(p for p in ABLATION_PAIRS if {p.method, p.baseline} <= set(_est_env["method"]))
+    if _abl_env:
+        mujoco_ablations[env] = measured_comparisons(_est_env, _runs_env, env, pairs=_abl_env)
+        display(Markdown(f"**{env}**, the ablation stored (Holm within its own family):"))
+        display(corrected_view(mujoco_ablations[env], MEASURED_NAMES))
+        display(Markdown(ablation_sentences(mujoco_ablations[env], MEASURED_NAMES)))
 if not mujoco_rerun:
     say(
         "No MuJoCo run of the re-run is stored yet; until they are, the earlier study's "
         "section on the two families (below) is the chapter's account of them."
     )
+
+# %% [markdown]
+# What the two families show beyond the verdicts, over every method stored (the figures are
+# printed below):
+#
+# - On **Cripple HalfCheetah** every method's contexts name each of the four training
+#   settings (which joint is crippled) almost without error, and none names the two test
+#   settings (joints never crippled in training) better than guessing. Neither split leaves
+#   room to rank the methods by their contexts: on the one all are at the ceiling, on the
+#   other all at chance.
+# - On **HalfCheetah** every method names a setting above chance on both splits, and far less
+#   often than on the pendulum.
+# - HalfCheetah's mean test error rests on its lightest, least damped test settings (mass and
+#   damping 0.2 to 0.5, below the training range): there every method's normalised error,
+#   averaged over seeds, is over a hundred times its largest in the heavy group (1.5 to 1.8,
+#   above it), and seeds differ most there. The median one-step test error over the
+#   transitions, which `ria report` prints beside the mean, is below 0.15 for every method
+#   (normalised, where the means are in the tens) and differs between the methods by less
+#   than 0.03.
+
+# %% tags=["hide-input"]
+_mj_est = _all_estimates[_all_estimates["env"] != "pendulum"]
+_mj_chance = (
+    _all_runs[_all_runs["env"] != "pendulum"].groupby("env")[["chance_train", "chance_test"]].mean()
+)
+mujoco_knn = _mj_est.groupby(["env", "method"])[["knn_train", "knn_test"]].mean()
+display(mujoco_knn.map("{:.3f}".format))
+display(_mj_chance.map("{:.3f}".format))
+_hc_errors = load_setting_errors(BALANCED).query("env == 'halfcheetah' and split == 'test'")
+_hc_settings = get_family("halfcheetah").settings("test")
+_hc_light = _hc_errors["setting"].map(lambda i: _hc_settings[i]["mass"] < 1)
+# Per setting, the mean over seeds (the table `ria report` prints).
+_hc_means = _hc_errors.groupby(["method", "setting"])["normalised"].mean().reset_index()
+_hc_means_light = _hc_means["setting"].map(lambda i: _hc_settings[i]["mass"] < 1)
+hc_low = _hc_means[_hc_means_light].groupby("method")["normalised"].min()
+hc_high = _hc_means[~_hc_means_light].groupby("method")["normalised"].max()
+say(
+    "HalfCheetah, the smallest mean normalised test error (over seeds) of a light setting over "
+    "the largest of a heavy one, per method: "
+    + ", ".join(f"{m} {hc_low[m] / hc_high[m]:.0f}x" for m in hc_low.index)
+)
+
+# %% tags=["remove-cell"]
+if "cripple_halfcheetah" in mujoco_rerun:
+    _cr = mujoco_knn.loc["cripple_halfcheetah"]
+    assert (_cr["knn_train"] > 0.97).all(), _cr
+    assert (_cr["knn_test"] <= _mj_chance.loc["cripple_halfcheetah", "chance_test"]).all(), _cr
+if "halfcheetah" in mujoco_rerun:
+    _hc = mujoco_knn.loc["halfcheetah"]
+    _hcc = _mj_chance.loc["halfcheetah"]
+    assert (_hc["knn_train"] > 1.5 * _hcc["chance_train"]).all(), _hc
+    assert (_hc["knn_test"] > 1.5 * _hcc["chance_test"]).all(), _hc
+    _pend_knn = balanced.groupby("method")["knn_train"].mean()
+    assert _hc["knn_train"].max() < _pend_knn.min() - 0.2, (_hc, _pend_knn)
+    assert set(_hc_settings[i]["mass"] for i in _hc_errors["setting"]) <= {
+        0.2,
+        0.3,
+        0.4,
+        0.5,
+        1.5,
+        1.6,
+        1.7,
+        1.8,
+    }
+    assert (hc_low / hc_high > 100).all(), hc_low / hc_high
+    # "seeds differ most there": each light setting's spread over seeds exceeds every heavy one's.
+    _spread = _hc_errors.groupby(["method", "setting"])["normalised"].std()
+    _light_ids = set(_hc_errors.loc[_hc_light, "setting"])
+    _is_light = _spread.index.get_level_values("setting").isin(_light_ids)
+    assert _spread[_is_light].min() > _spread[~_is_light].max(), _spread
+    _hc_runs = _all_runs.query("env == 'halfcheetah'")
+    hc_median = _hc_runs.groupby("method")["pred_normalised_test_median"].mean()
+    hc_mean = _mj_est.query("env == 'halfcheetah'").groupby("method")["pred_error_norm_test"]
+    assert (hc_median < 0.15).all() and hc_median.max() - hc_median.min() < 0.03, hc_median
+    assert (hc_mean.mean() > 10).all(), hc_mean.mean()
 
 # %% [markdown]
 # ## The earlier study
@@ -1799,6 +1881,68 @@ assert abl_changes.loc[_oracle, "re-run"] == "undecided"
 # finer measurement decides. The earlier study's claims that the
 # dist loss costs test prediction error and that the symmetric head lowers the oracle's are
 # among the first kind: the re-run does not show them.
+
+# %% [markdown]
+# On the two MuJoCo families, the earlier study's verdicts as this book read them (raw 95%
+# intervals; ARIs of one K-means fit at the final step, the raw test error of two episodes in
+# the most extreme test settings) beside the re-run's Holm-corrected ones, on the measures
+# both have and the pairs both stored ("—": the earlier study has no such pair):
+
+# %% tags=["hide-input"]
+_mj_rows = []
+for env in mujoco_rerun:
+    _old_env = family_comparisons.get(env, pd.DataFrame(columns=["method", "baseline"]))
+    _old_env = _old_env[_old_env["method"] == "ria"].set_index(["baseline", "metric"])
+    _new_env = mujoco_answers[env].set_index(["baseline", "metric"])
+    for b in dict.fromkeys(mujoco_answers[env]["baseline"]):
+        for old, new in SAME_MEASURE.items():
+            _mj_rows.append(
+                {
+                    "family": env,
+                    "pair": f"ria − {b}",
+                    "measure": SHARED_NAMES[new],
+                    "earlier study (raw)": _old_env["verdict"].get((b, old), "—"),
+                    "re-run": _new_env.loc[(b, new), "verdict"],
+                }
+            )
+mujoco_changes = pd.DataFrame(_mj_rows).set_index(["family", "pair", "measure"])
+display(mujoco_changes)
+_mj_both = mujoco_changes[mujoco_changes["earlier study (raw)"] != "—"]
+mujoco_changed = _mj_both[_mj_both["earlier study (raw)"] != _mj_both["re-run"]]
+# The earlier study's one decided MuJoCo verdict on a paper-ranked pair, on a measure the
+# re-run's verdicts do not include (the pooled ARI), read the same way in the re-run.
+_pooled = {"ari_both": ("ari_both", True)}
+pooled_old = family_comparisons.get("halfcheetah")
+pooled_new = (
+    paired_comparisons(
+        _all_estimates, "halfcheetah", pairs=PAIRS[:1], metrics=_pooled, correction="none"
+    )
+    if "halfcheetah" in mujoco_rerun
+    else None
+)
+say(
+    f"{len(mujoco_changed)} of the {len(_mj_both)} verdicts both studies give differ; "
+    f"{len(mujoco_changes) - len(_mj_both)} are new in the re-run"
+)
+
+
+def raw_reading(row):
+    """A comparison row as "+0.012 [-0.030, +0.054] (5 seeds, raw), undecided"."""
+    return (
+        f"{row['mean_diff']:+.3f} [{row['ci_low']:+.3f}, {row['ci_high']:+.3f}] "
+        f"({int(row['n_seeds'])} seeds, raw), {row['verdict']}"
+    )
+
+
+if pooled_new is not None and len(pooled_new):
+    pooled_old_row = pooled_old.set_index(["baseline", "metric"]).loc[
+        ("no_intervention", "ari_both")
+    ]
+    pooled_new_row = pooled_new.iloc[0]
+    say(
+        "halfcheetah, ria − no_intervention on the pooled ARI: earlier study "
+        f"{raw_reading(pooled_old_row)}; re-run {raw_reading(pooled_new_row)}"
+    )
 
 
 # %% [markdown]
