@@ -1925,6 +1925,15 @@ say(
     f"{len(mujoco_changes) - len(_mj_both)} are new in the re-run"
 )
 
+# "its one decided verdict there" (the summary): the earlier study's only decided MuJoCo
+# verdict on a pair the paper ranks.
+_old_decided = [
+    (env, r["baseline"], r["metric"], r["verdict"])
+    for env, t in family_comparisons.items()
+    for _, r in t[(t["method"] == "ria") & (t["verdict"] != "undecided")].iterrows()
+]
+assert _old_decided == [("halfcheetah", "no_intervention", "ari_both", "contradicts")], _old_decided
+
 
 def raw_reading(row):
     """A comparison row as "+0.012 [-0.030, +0.054] (5 seeds, raw), undecided"."""
@@ -2540,13 +2549,14 @@ twice = pd.DataFrame(
 twice["difference"] = twice["pilot's episode"] - twice["this run's episode"]
 display(twice.round(0))
 episode_sd = float(twice["difference"].std(ddof=1) / np.sqrt(2))
+# ddof=0, as the returns table's std (`returns_table`).
 ria_seed_sd = float(returns_runs.loc[returns_runs["method"] == "ria", "test_return"].std(ddof=0))
 say(
     f"same model: {same_model}; one episode's return varies by about {episode_sd:.0f} "
     f"(std) within a setting; a run's mean over its 16 episodes then carries about "
     f"{episode_sd / 4:.0f} of episode noise, over the paper's 160 (10 per setting) about "
-    f"{episode_sd / np.sqrt(160):.0f}; the std of ria's run means over its seeds: "
-    f"{ria_seed_sd:.0f}"
+    f"{episode_sd / np.sqrt(160):.0f}; the std of ria's run means over its seeds (ddof = 0, "
+    f"as in the returns table): {ria_seed_sd:.0f}"
 )
 
 # %% tags=["remove-cell"]
@@ -2659,7 +2669,42 @@ if check("clear_win", clear_win, expected_win, hint=hint_2):
 #   in most of the 16 test settings, the mean resting mostly on two of them; fragile).
 # - The earlier study (one K-means fit at the final step, runs from many commits) read four of
 #   these verdicts otherwise, and six of its ablation verdicts; the chapter says which and
-#   why. Its MuJoCo families stand until the re-run completes them.
+#   why.
+
+
+# %% tags=["hide-input"]
+def _family_line(env):
+    """One summary line on a MuJoCo family of the re-run: its seeds and corrected verdicts."""
+    table = pd.concat([mujoco_answers[env], mujoco_ablations.get(env, pd.DataFrame())])
+    decided = table[~table["verdict"].isin(["undecided"])]
+    seeds = ", ".join(f"`{m}` {n}" for m, n in mujoco_seeds[env].items())
+    what = (
+        "none is decided"
+        if decided.empty
+        else f"{len(decided)} decided (" + pair_list(decided, table, MEASURED_NAMES) + ")"
+    )
+    return f"{env} (seeds: {seeds}): of its {len(table)} comparisons, {what}"
+
+
+display(
+    Markdown(
+        "- On the two MuJoCo families the re-run "
+        + ("holds every planned run" if mujoco_complete else "holds part of its runs")
+        + "; read as the pendulum's, after Holm's correction within each family: "
+        + "; ".join(_family_line(env) for env in mujoco_rerun)
+        + f". Of the earlier study's verdicts on the measures both read, {len(mujoco_changed)} "
+        "changed"
+        + (
+            "; its one decided verdict there, `ria` below `no_intervention` on HalfCheetah's "
+            f"pooled ARI, is {pooled_new_row['verdict']} in the re-run"
+            if pooled_new is not None and len(pooled_new)
+            else ""
+        )
+        + "."
+    )
+)
+
+# %% [markdown]
 # - The future segment gives `no_intervention` most of what the intervention gives `ria`:
 #   without the segment ($M = 1$) the intervention wins on all four clustering measures, with
 #   it only on the kNN accuracy. The symmetric head, the dist loss and the true-label oracle
