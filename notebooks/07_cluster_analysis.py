@@ -567,9 +567,9 @@ for _m in ("knn", "ari"):
 # settings that lie far outside the training range, and the pooled scores sit below both the
 # train-only and the test-only ones.
 #
-# The study measures the two MuJoCo families the same way (every training setting, since
-# they have few, and every test setting). Beside each kNN accuracy is what guessing gives,
-# one over the number of settings:
+# The study measures the two MuJoCo families the same way: a grid of nine of HalfCheetah's 25
+# training settings, all four of Cripple HalfCheetah's, and every test setting of both.
+# Beside each kNN accuracy is what guessing gives, one over the number of settings:
 
 # %%
 study_runs = load_results(Path("..") / "results" / "study")
@@ -591,18 +591,22 @@ _cr_knn, _cr_chance = mujoco_knn["cripple_halfcheetah"]
 assert _hc_knn["knn_train"] > 1.5 * _hc_chance["chance_train"], (_hc_knn, _hc_chance)
 assert _hc_knn["knn_test"] > 1.5 * _hc_chance["chance_test"], (_hc_knn, _hc_chance)
 assert _hc_knn["knn_train"] < _means["knn_train"] - 0.3, (_hc_knn, _means)
-# Cripple HalfCheetah: every training setting named, the two test settings no better than
-# guessing.
+# Cripple HalfCheetah: every training setting named, the two test settings at or below
+# chance.
 assert _cr_knn["knn_train"] > 0.97, _cr_knn
-assert _cr_knn["knn_test"] <= _cr_chance["chance_test"] + 0.05, (_cr_knn, _cr_chance)
+assert _cr_knn["knn_test"] <= _cr_chance["chance_test"], (_cr_knn, _cr_chance)
+# The settings analysed: nine of HalfCheetah's 25 training settings, all 4 of Cripple's.
+assert len(get_family("halfcheetah").settings("train")) == 25
+assert len(get_family("cripple_halfcheetah").settings("train")) == 4
+assert round(1 / _hc_chance["chance_train"]) == 9 and round(1 / _cr_chance["chance_train"]) == 4
 
 # %% [markdown]
 # The two families part ways. On **Cripple HalfCheetah** `ria`'s contexts name each of the
-# four training settings (which joint is crippled) almost without error, and the two test
-# settings (joints never crippled in training) no better than guessing: the context tells
-# apart the dynamics it was trained on, not two new ones. On **HalfCheetah** they name a
-# setting above chance on both splits, but far less often than on the pendulum (printed
-# above). Chapter 8 compares the methods on both.
+# four training settings (which joint is crippled) all but perfectly, and the two test
+# settings (joints never crippled in training) no better than guessing, at or below chance:
+# the context tells apart the dynamics it was trained on, not two new ones. On
+# **HalfCheetah** they name their setting more often than chance on both splits, but far
+# less often than on the pendulum (printed above). Chapter 8 compares the methods on both.
 
 # %% [markdown]
 # ## The same analysis on a saved run

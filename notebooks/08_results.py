@@ -254,12 +254,11 @@ def answer_sentences(table, metric_names):
             f"- Read from the raw 95% intervals, {len(changed)} of the {n} verdicts "
             + ("differs, " if len(changed) == 1 else "differ, ")
             + ("" if len(changed) == 1 else "each ")
-            + f"{after} after the correction: "
-            + "; ".join(
-                f"*{raw}* for {pair_list(sub, table, metric_names)}"
+            + f"{after} after the correction; read raw:\n"
+            + "\n".join(
+                f"  - *{raw}* for {pair_list(sub, table, metric_names)}."
                 for raw, sub in changed.groupby("verdict_raw", sort=False)
             )
-            + "."
         )
     return "\n".join(lines)
 
@@ -306,7 +305,11 @@ def robustness_sentence(table):
         else ""
     )
     if decided.empty:
-        return "No verdict is decided by the estimator." + tail
+        return (
+            "Read as fixed before the runs (the mean of each run's last three curve points), "
+            "no verdict is decided"
+            + ("." + tail if len(unsure) else ", and none would be under another reading.")
+        )
     holding, fragile = decided[~decided["fragile"]], decided[decided["fragile"]]
     text = f"Of the {len(decided)} decided verdicts, **{len(holding)} hold under every other "
     text += 'reading** (section "Does the verdict survive a second look?")'
@@ -397,15 +400,18 @@ mujoco_complete = all(mujoco_seeds[e] == MUJOCO_PLAN for e in mujoco_seeds)
 
 # %% tags=["hide-input"]
 _stored = "; ".join(
-    f"{env}: " + (", ".join(f"`{m}` {n}" for m, n in seeds.items()) if seeds else "none")
+    f"{env}: " + ", ".join(f"`{m}` {seeds.get(m, 0)}" for m in MUJOCO_PLAN)
     for env, seeds in mujoco_seeds.items()
 )
 _planned = ", ".join(f"`{m}` {n}" for m, n in MUJOCO_PLAN.items())
+mujoco_planned_runs = sum(MUJOCO_PLAN.values())
+mujoco_stored_runs = {env: sum(seeds.values()) for env, seeds in mujoco_seeds.items()}
 display(
     Markdown(
         "The re-run holds every pendulum method (the core four at 10 seeds, the ablations, the "
-        "oracle and PETS at 5, and beside them the M = 1 pair at 10). The two MuJoCo "
-        f"families, the last lines of `results/study.sh`, plan per family (seeds) {_planned}; "
+        "oracle and PETS at 5, and beside them the M = 1 pair at 10). For each of the two "
+        f"MuJoCo families the last lines of `results/study.sh` plan, in seeds, {_planned} "
+        f"({mujoco_planned_runs} runs); "
         + (
             f'all of them are stored ({_stored}), read in section "HalfCheetah and Cripple '
             'HalfCheetah in the re-run".'
@@ -413,7 +419,7 @@ display(
             else f'stored so far: {_stored}. Section "HalfCheetah and Cripple HalfCheetah in '
             'the re-run" reads what is stored; until the rest is, the **earlier study** '
             '(section "The earlier study") is the chapter\'s fuller account of those families, '
-            "and says so. That study's measurement was one K-means fit of five training "
+            "and says so. That study's measurement was one K-means fit of a few training "
             "settings at each run's final step, its runs came from many commits, and where its "
             "verdicts differ from the re-run's the book's answer is the re-run's (section "
             '"What changed from the earlier study" says which differ, and why).'
@@ -1302,79 +1308,99 @@ if not mujoco_rerun:
     )
 
 # %% [markdown]
-# What the two families show beyond the verdicts, over every method stored (the figures are
-# printed below):
-#
-# - On **Cripple HalfCheetah** every method's contexts name each of the four training
-#   settings (which joint is crippled) almost without error, and none names the two test
-#   settings (joints never crippled in training) better than guessing. Neither split leaves
-#   room to rank the methods by their contexts: on the one all are at the ceiling, on the
-#   other all at chance.
-# - On **HalfCheetah** every method names a setting above chance on both splits, and far less
-#   often than on the pendulum.
-# - HalfCheetah's mean test error rests on its lightest, least damped test settings (mass and
-#   damping 0.2 to 0.5, below the training range): there every method's normalised error,
-#   averaged over seeds, is over a hundred times its largest in the heavy group (1.5 to 1.8,
-#   above it), and seeds differ most there. The median one-step test error over the
-#   transitions, which `ria report` prints beside the mean, is below 0.15 for every method
-#   (normalised, where the means are in the tens) and differs between the methods by less
-#   than 0.03.
+# What the two families show beyond the verdicts, over every method stored: how often each
+# method's contexts name their setting, beside chance; and, for HalfCheetah, where its test
+# error comes from (per method, the mean and the median one-step error, normalised; the
+# smallest mean error, over seeds, of a light test setting, mass and damping 0.2 to 0.5,
+# below the training range, over the largest of a heavy one, 1.5 to 1.8, above it; and the
+# smallest spread over seeds, std, of a light setting's error beside the largest of a heavy
+# one's).
 
 # %% tags=["hide-input"]
+assert set(mujoco_rerun) == {"halfcheetah", "cripple_halfcheetah"}, mujoco_rerun
 _mj_est = _all_estimates[_all_estimates["env"] != "pendulum"]
 _mj_chance = (
     _all_runs[_all_runs["env"] != "pendulum"].groupby("env")[["chance_train", "chance_test"]].mean()
 )
 mujoco_knn = _mj_est.groupby(["env", "method"])[["knn_train", "knn_test"]].mean()
-display(mujoco_knn.map("{:.3f}".format))
-display(_mj_chance.map("{:.3f}".format))
+display(
+    mujoco_knn.join(_mj_chance.rename(columns=lambda c: c.replace("_", " ")), on="env").map(
+        "{:.3g}".format
+    )
+)
 _hc_errors = load_setting_errors(BALANCED).query("env == 'halfcheetah' and split == 'test'")
 _hc_settings = get_family("halfcheetah").settings("test")
-_hc_light = _hc_errors["setting"].map(lambda i: _hc_settings[i]["mass"] < 1)
-# Per setting, the mean over seeds (the table `ria report` prints).
-_hc_means = _hc_errors.groupby(["method", "setting"])["normalised"].mean().reset_index()
-_hc_means_light = _hc_means["setting"].map(lambda i: _hc_settings[i]["mass"] < 1)
-hc_low = _hc_means[_hc_means_light].groupby("method")["normalised"].min()
-hc_high = _hc_means[~_hc_means_light].groupby("method")["normalised"].max()
-say(
-    "HalfCheetah, the smallest mean normalised test error (over seeds) of a light setting over "
-    "the largest of a heavy one, per method: "
-    + ", ".join(f"{m} {hc_low[m] / hc_high[m]:.0f}x" for m in hc_low.index)
+_hc_errors = _hc_errors.assign(
+    light=_hc_errors["setting"].map(lambda i: _hc_settings[i]["mass"] < 1)
+)
+_hc_per_setting = _hc_errors.groupby(["method", "setting", "light"])["normalised"].agg(
+    ["mean", "std"]
+)
+_hc_per_setting = _hc_per_setting.reset_index()
+_light = _hc_per_setting[_hc_per_setting["light"]].groupby("method")
+_heavy = _hc_per_setting[~_hc_per_setting["light"]].groupby("method")
+hc_sources = pd.DataFrame(
+    {
+        "test error, mean": _mj_est.query("env == 'halfcheetah'")
+        .groupby("method")["pred_error_norm_test"]
+        .mean(),
+        "test error, median": _all_runs.query("env == 'halfcheetah'")
+        .groupby("method")["pred_normalised_test_median"]
+        .mean(),
+        "light min / heavy max": _light["mean"].min() / _heavy["mean"].max(),
+        "light min std": _light["std"].min(),
+        "heavy max std": _heavy["std"].max(),
+    }
+)
+display(hc_sources.map("{:.3g}".format))
+_cr = mujoco_knn.loc["cripple_halfcheetah"]
+_cr_chance = _mj_chance.loc["cripple_halfcheetah", "chance_test"]
+_hc = mujoco_knn.loc["halfcheetah"]
+_hcc = _mj_chance.loc["halfcheetah"]
+_pend_knn = balanced.groupby("method")["knn_train"].mean()
+_median = hc_sources["test error, median"]
+display(
+    Markdown(
+        f"- On **Cripple HalfCheetah** every method's contexts name the four training settings "
+        f"(which joint is crippled) all but perfectly (kNN accuracy {_cr['knn_train'].min():.3f} "
+        f"or more), and none names the two test settings (joints never crippled in training) "
+        f"better than guessing: {_cr['knn_test'].min():.2f} to {_cr['knn_test'].max():.2f}, "
+        f"against a chance of {_cr_chance:.2f}. Neither split leaves room to rank the methods "
+        "by their contexts: on the one all are at the ceiling, on the other at or below chance."
+        f"\n- On **HalfCheetah** every method names its setting more often than chance on both "
+        f"splits ({_hc['knn_train'].min():.3f} or more on the training settings, chance "
+        f"{_hcc['chance_train']:.3f}; {_hc['knn_test'].min():.3f} or more on the test settings, "
+        f"chance {_hcc['chance_test']:.3f}), but far less often than on the pendulum (where "
+        f"every method's training-settings accuracy is {_pend_knn.min():.3f} or more)."
+        "\n- HalfCheetah's mean test error rests on its light test settings: for every method, "
+        "the mean error (over seeds) of each light setting is over "
+        f"{int(hc_sources['light min / heavy max'].min() // 100 * 100)} times the largest of a "
+        "heavy setting's, and each light setting's spread over seeds exceeds every heavy "
+        f"one's. The median one-step error is {_median.min():.3f} to {_median.max():.3f} "
+        "across the methods, where the means run from "
+        f"{hc_sources['test error, mean'].min():.0f} to "
+        f"{hc_sources['test error, mean'].max():.0f}."
+    )
 )
 
 # %% tags=["remove-cell"]
-if "cripple_halfcheetah" in mujoco_rerun:
-    _cr = mujoco_knn.loc["cripple_halfcheetah"]
-    assert (_cr["knn_train"] > 0.97).all(), _cr
-    assert (_cr["knn_test"] <= _mj_chance.loc["cripple_halfcheetah", "chance_test"]).all(), _cr
-if "halfcheetah" in mujoco_rerun:
-    _hc = mujoco_knn.loc["halfcheetah"]
-    _hcc = _mj_chance.loc["halfcheetah"]
-    assert (_hc["knn_train"] > 1.5 * _hcc["chance_train"]).all(), _hc
-    assert (_hc["knn_test"] > 1.5 * _hcc["chance_test"]).all(), _hc
-    _pend_knn = balanced.groupby("method")["knn_train"].mean()
-    assert _hc["knn_train"].max() < _pend_knn.min() - 0.2, (_hc, _pend_knn)
-    assert set(_hc_settings[i]["mass"] for i in _hc_errors["setting"]) <= {
-        0.2,
-        0.3,
-        0.4,
-        0.5,
-        1.5,
-        1.6,
-        1.7,
-        1.8,
-    }
-    assert (hc_low / hc_high > 100).all(), hc_low / hc_high
-    # "seeds differ most there": each light setting's spread over seeds exceeds every heavy one's.
-    _spread = _hc_errors.groupby(["method", "setting"])["normalised"].std()
-    _light_ids = set(_hc_errors.loc[_hc_light, "setting"])
-    _is_light = _spread.index.get_level_values("setting").isin(_light_ids)
-    assert _spread[_is_light].min() > _spread[~_is_light].max(), _spread
-    _hc_runs = _all_runs.query("env == 'halfcheetah'")
-    hc_median = _hc_runs.groupby("method")["pred_normalised_test_median"].mean()
-    hc_mean = _mj_est.query("env == 'halfcheetah'").groupby("method")["pred_error_norm_test"]
-    assert (hc_median < 0.15).all() and hc_median.max() - hc_median.min() < 0.03, hc_median
-    assert (hc_mean.mean() > 10).all(), hc_mean.mean()
+assert (_cr["knn_train"] > 0.97).all(), _cr
+assert (_cr["knn_test"] <= _cr_chance).all(), _cr  # "at or below chance"
+assert (_hc["knn_train"] > _hcc["chance_train"]).all(), _hc
+assert (_hc["knn_test"] > _hcc["chance_test"]).all(), _hc
+assert _hc["knn_train"].max() < _pend_knn.min() - 0.2, (_hc, _pend_knn)  # "far less often"
+assert set(_hc_settings[i]["mass"] for i in _hc_errors["setting"]) == {
+    0.2,
+    0.3,
+    0.4,
+    0.5,
+    1.5,
+    1.6,
+    1.7,
+    1.8,
+}
+assert (hc_sources["light min / heavy max"] > 100).all(), hc_sources  # "over 100 times"
+assert (hc_sources["light min std"] > hc_sources["heavy max std"]).all(), hc_sources
 
 # %% [markdown]
 # ## The earlier study
@@ -1902,6 +1928,7 @@ for env in mujoco_rerun:
                     "pair": f"ria − {b}",
                     "measure": SHARED_NAMES[new],
                     "earlier study (raw)": _old_env["verdict"].get((b, old), "—"),
+                    "re-run (raw)": _new_env.loc[(b, new), "verdict_raw"],
                     "re-run": _new_env.loc[(b, new), "verdict"],
                 }
             )
@@ -1909,6 +1936,8 @@ mujoco_changes = pd.DataFrame(_mj_rows).set_index(["family", "pair", "measure"])
 display(mujoco_changes)
 _mj_both = mujoco_changes[mujoco_changes["earlier study (raw)"] != "—"]
 mujoco_changed = _mj_both[_mj_both["earlier study (raw)"] != _mj_both["re-run"]]
+mujoco_changed_raw = _mj_both[_mj_both["earlier study (raw)"] != _mj_both["re-run (raw)"]]
+mujoco_knn_rows = sum(int(t["metric"].str.startswith("knn").sum()) for t in mujoco_answers.values())
 # The earlier study's one decided MuJoCo verdict on a paper-ranked pair, on a measure the
 # re-run's verdicts do not include (the pooled ARI), read the same way in the re-run.
 _pooled = {"ari_both": ("ari_both", True)}
@@ -1921,8 +1950,10 @@ pooled_new = (
     else None
 )
 say(
-    f"{len(mujoco_changed)} of the {len(_mj_both)} verdicts both studies give differ; "
-    f"{len(mujoco_changes) - len(_mj_both)} are new in the re-run"
+    f"{len(mujoco_changed)} of the {len(_mj_both)} verdicts both studies give differ after the "
+    f"re-run's correction, {len(mujoco_changed_raw)} read raw against raw; "
+    f"{len(mujoco_changes) - len(_mj_both)} rows have no earlier pair, and the re-run's "
+    f"{mujoco_knn_rows} kNN comparisons on these families have no earlier measure"
 )
 
 # "its one decided verdict there" (the summary): the earlier study's only decided MuJoCo
@@ -1933,12 +1964,13 @@ _old_decided = [
     for _, r in t[(t["method"] == "ria") & (t["verdict"] != "undecided")].iterrows()
 ]
 assert _old_decided == [("halfcheetah", "no_intervention", "ari_both", "contradicts")], _old_decided
+assert "ari_both" not in MEASURED  # "a measure the re-run's verdicts leave out"
 
 
 def raw_reading(row):
     """A comparison row as "+0.012 [-0.030, +0.054] (5 seeds, raw), undecided"."""
     return (
-        f"{row['mean_diff']:+.3f} [{row['ci_low']:+.3f}, {row['ci_high']:+.3f}] "
+        f"{row['mean_diff']:+.3g} [{row['ci_low']:+.3g}, {row['ci_high']:+.3g}] "
         f"({int(row['n_seeds'])} seeds, raw), {row['verdict']}"
     )
 
@@ -1948,9 +1980,25 @@ if pooled_new is not None and len(pooled_new):
         ("no_intervention", "ari_both")
     ]
     pooled_new_row = pooled_new.iloc[0]
-    say(
-        "halfcheetah, ria − no_intervention on the pooled ARI: earlier study "
-        f"{raw_reading(pooled_old_row)}; re-run {raw_reading(pooled_new_row)}"
+    display(
+        Markdown(
+            "The verdicts that differ when both studies are read raw: "
+            + (
+                "; ".join(
+                    f"{env}, {pair} on *{measure}*: earlier *{r['earlier study (raw)']}*, "
+                    f"re-run *{r['re-run (raw)']}* raw and *{r['re-run']}* corrected"
+                    for (env, pair, measure), r in mujoco_changed_raw.iterrows()
+                )
+                if len(mujoco_changed_raw)
+                else "none"
+            )
+            + ". The earlier study's one decided verdict on these families' ranked pairs "
+            "(read raw, as the book read it then) was on a measure the re-run's verdicts leave "
+            "out, the ARI of the training and test settings pooled: `ria` below "
+            "`no_intervention` on HalfCheetah, "
+            f"{raw_reading(pooled_old_row).rsplit(', ', 1)[0]}. Read the same raw way, the "
+            f"re-run gives {raw_reading(pooled_new_row)}."
+        )
     )
 
 
@@ -2689,14 +2737,20 @@ def _family_line(env):
 display(
     Markdown(
         "- On the two MuJoCo families the re-run "
-        + ("holds every planned run" if mujoco_complete else "holds part of its runs")
+        + (
+            f"holds every planned run ({mujoco_planned_runs} per family)"
+            if mujoco_complete
+            else "holds "
+            + " and ".join(f"{n} (on {env})" for env, n in mujoco_stored_runs.items())
+            + f" of its {mujoco_planned_runs} planned runs per family"
+        )
         + "; read as the pendulum's, after Holm's correction within each family: "
         + "; ".join(_family_line(env) for env in mujoco_rerun)
         + f". Of the earlier study's verdicts on the measures both read, {len(mujoco_changed)} "
-        "changed"
+        f"changed after the re-run's correction ({len(mujoco_changed_raw)} read raw against raw)"
         + (
             "; its one decided verdict there, `ria` below `no_intervention` on HalfCheetah's "
-            f"pooled ARI, is {pooled_new_row['verdict']} in the re-run"
+            f"pooled ARI, is {pooled_new_row['verdict']} in the re-run, read the same raw way"
             if pooled_new is not None and len(pooled_new)
             else ""
         )
@@ -2734,8 +2788,8 @@ display(
         + ("\n\nNot yet stored: " + ", ".join(missing_pairs) + "." if missing_pairs else "")
         + "\n\nOf the paper's own gaps, the corrected intervals exclude "
         + _gap_list(_excluded)
-        + f"; `ria`'s mean return ranks {ria_rank} of {len(_order)} here. HalfCheetah: "
-        + f"{len(_hc_stored)} of its 9 planned runs stored."
+        + f"; `ria`'s mean return ranks {ria_rank} of {len(_order)} here. HalfCheetah "
+        + f"returns runs: {len(_hc_stored)} of the 9 planned stored."
     )
 )
 
