@@ -331,6 +331,14 @@ def test_format_report_on_the_study_results():
     for env in set(load_results(STUDY_RESULTS)["env"]):  # every stored family has its section
         assert f"=== {env}" in text
     assert "Paired comparisons" in text and "ria_symmetric" in text
+    # Each family of the balanced re-run prints the paper's five metrics beside its own.
+    families = sorted(set(load_results(STUDY_RESULTS)["env"]))
+    sections = text.split("=== ")[1:]
+    for env in families:
+        (section,) = [s for s in sections if s.startswith(f"{env}:")]
+        assert "The paper's five clustering metrics" in section, env
+        for title in ("homogeneity", "completeness", "v-measure", "ARI", "AMI"):
+            assert title in section, (env, title)
 
 
 def test_load_losses_reads_complete_runs_only_and_tags_them(tmp_path):

@@ -746,6 +746,23 @@ def _measured_report(
             .round(3)
             .to_string()
         )
+    paper_tables = {split: study_clustering_table(df, env, split) for split, _ in SPLITS.items()}
+    if any(not t.empty for t in paper_tables.values()):
+        parts.append(
+            _note(
+                "The paper's five clustering metrics of K-means (the best of its restarts) at "
+                "each run's final step, beside the measures above: mean ± std over seeds "
+                "(ddof=0), the paper's value in the 'paper' row below ours (it does not say "
+                "which settings it clustered; its homogeneity holds only 0 or 1 and is "
+                "unreliable)."
+            )
+            + "".join(
+                f"\n\nClustering, {SPLITS[split]}\n"
+                + as_text(table).rename(columns=CLUSTER_METRICS).to_string()
+                for split, table in paper_tables.items()
+                if not table.empty
+            )
+        )
     parts.append(
         _note(
             "Prediction errors on held-out random-action episodes of every setting (the same "
