@@ -1273,7 +1273,12 @@ assert len(_rest) == 25, len(_rest)
 # stored: the measures' table; the comparisons the paper ranks whose two methods are stored,
 # Holm-corrected within the family; and which verdicts change under the pendulum's other
 # readings (the final step alone, one curve point earlier, K-means refitted; `ria report
-# results/study --robustness`).
+# results/study --robustness`). The fourth, the repeat with other float rounding, was made
+# for pendulum runs only (`results/study_t2`), so on these families "every other reading"
+# means those three.
+
+# %% tags=["remove-cell"]
+assert set(load_results(Path("..") / "results" / "study_t2")["env"]) == {"pendulum"}
 
 # %% tags=["hide-input"]
 _all_runs = load_results(BALANCED)
