@@ -594,9 +594,10 @@ assert 0.2 < calibration.loc[3, "percentile bootstrap"] < 0.3, calibration  # on
 # - `results/study/`: **the re-run**, made by `bash results/study.sh` from a clean
 #   checkout of one commit and read by `ria report results/study`; beside it
 #   `results/study_m1/` (the same with one-step targets, $M = 1$) and
-#   `results/study_t2/` (six runs made again on two threads, for the float-rounding
-#   check). `ria verify results/study --sample N` reruns N stored configs at the
-#   current code and compares them figure by figure.
+#   `results/study_t2/` (`ria` and `no_intervention` at seeds 0-2 of each family made
+#   again on two threads, for the float-rounding check). `ria verify results/study
+#   --sample N` reruns N stored configs at the current code and compares them figure by
+#   figure.
 # - `results/earlier/study/` and `results/earlier/study_m1/`: **the earlier study**, made by
 #   the commands kept, commented out, in the last part of `results/study.sh`, measured the
 #   legacy way and from many code versions (printed below). Rerunning a stored config gives
@@ -622,7 +623,11 @@ for _folder in ("study_m1", "study_t2"):
     _runs = load_results(Path("..") / "results" / _folder)
     say(
         f"results/{_folder}: {len(_runs)} runs ("
-        + ", ".join(f"{m} x{n}" for m, n in _runs.groupby("method")["seed"].nunique().items())
+        + "; ".join(
+            f"{env}: "
+            + ", ".join(f"{m} x{n}" for m, n in sub.groupby("method")["seed"].nunique().items())
+            for env, sub in _runs.groupby("env")
+        )
         + f"); commits: {', '.join(c[:10] for c in sorted(_runs['commit'].unique()))}; clean "
         f"tree: {bool(_runs['clean'].all())}",
         indent="  ",
@@ -1273,18 +1278,18 @@ assert len(_rest) == 25, len(_rest)
 # stored: the measures' table; the comparisons the paper ranks whose two methods are stored,
 # Holm-corrected within the family; and which verdicts change under the pendulum's other
 # readings (the final step alone, one curve point earlier, K-means refitted; `ria report
-# results/study --robustness`). The fourth, the repeat with other float rounding, was made
-# for pendulum runs only (`results/study_t2`), so on these families "every other reading"
-# means those three.
-
-# %% tags=["remove-cell"]
-assert set(load_results(Path("..") / "results" / "study_t2")["env"]) == {"pendulum"}
+# results/study --robustness --rerun results/study_t2`), and the fourth, the repeat with
+# other float rounding: as for the pendulum, `ria` and `no_intervention` at seeds 0-2 made
+# again on two threads (`results/study_t2`), their six runs put in place of their originals.
+# After the robustness sentence, each family's line says how far those reruns moved, per
+# measure, against the spread between seeds (the median |drift| over the std of the
+# measure's five seeds, averaged over the two methods, as in the pendulum's table).
 
 # %% tags=["hide-input"]
 _all_runs = load_results(BALANCED)
 _all_estimates = load_estimates(BALANCED)
 mujoco_rerun = sorted(set(_all_runs["env"]) - {"pendulum"})
-mujoco_answers, mujoco_ablations = {}, {}
+mujoco_answers, mujoco_ablations, mujoco_drift = {}, {}, {}
 for env in mujoco_rerun:
     _runs_env = _all_runs[_all_runs["env"] == env]
     _est_env = _all_estimates[_all_estimates["env"] == env]
@@ -1299,6 +1304,20 @@ for env in mujoco_rerun:
     # The same second looks as the pendulum's, but no two-thread repeat: that one is the
     # pendulum's, standing in for another CPU.
     display(Markdown(robustness_sentence(load_robustness(BALANCED, env))))
+    _drift_env = rerun_drift(BALANCED, Path("..") / "results" / "study_t2")
+    _drift_env = _drift_env[_drift_env["env"] == env]
+    if not _drift_env.empty:
+        _central_env = _est_env[_est_env["method"].isin(set(_drift_env["method"]))]
+        mujoco_drift[env] = {
+            m: _drift_env.loc[_drift_env["metric"] == m, "drift"].abs().median()
+            / _central_env.groupby("method")[column].std(ddof=1).mean()
+            for m, (column, _) in MEASURED.items()
+        }
+        say(
+            f"{env}, {len(_drift_env) // len(MEASURED)} reruns on two threads: median |drift| "
+            "/ seed-to-seed std, "
+            + ", ".join(f"{MEASURED_NAMES[m]} {r:.2g}" for m, r in mujoco_drift[env].items())
+        )
     # The one ablation the plan stores on these families: the symmetric head.
     _abl_env = tuple(p for p in ABLATION_PAIRS if {p.method, p.baseline} <= set(_est_env["method"]))
     if _abl_env:
