@@ -1378,37 +1378,54 @@ hc_sources = pd.DataFrame(
 )
 display(hc_sources.map("{:.3g}".format))
 _cr = mujoco_knn.loc["cripple_halfcheetah"]
+# The runs whose contexts do not name the training settings (one TMCL seed merges them).
+_cr_runs = _mj_est[_mj_est["env"] == "cripple_halfcheetah"]
+cr_misses = _cr_runs[_cr_runs["knn_train"] < 0.97]
+_cr_rest = _cr_runs[_cr_runs["knn_train"] >= 0.97]
 _cr_chance = _mj_chance.loc["cripple_halfcheetah", "chance_test"]
 _hc = mujoco_knn.loc["halfcheetah"]
 _hcc = _mj_chance.loc["halfcheetah"]
 _pend_knn = balanced.groupby("method")["knn_train"].mean()
 _median = hc_sources["test error, median"]
+_mean_hc = hc_sources["test error, mean"]
+_ratio_hc = hc_sources["light min / heavy max"]
 display(
     Markdown(
-        f"- On **Cripple HalfCheetah** every method's contexts name the four training settings "
-        f"(which joint is crippled) all but perfectly (kNN accuracy {_cr['knn_train'].min():.3f} "
-        f"or more), and none names the two test settings (joints never crippled in training) "
+        "- On **Cripple HalfCheetah** the contexts of every run name the four training "
+        "settings (which joint is crippled) all but perfectly (kNN accuracy "
+        f"{_cr_rest['knn_train'].min():.3f} or more)"
+        + "".join(
+            f", but for `{r['method']}` seed {int(r['seed'])} ({r['knn_train']:.3f}, its "
+            f"training-settings ARI {r['ari_train']:.2f}: it merges settings)"
+            for _, r in cr_misses.iterrows()
+        )
+        + ", and no method names the two test settings (joints never crippled in training) "
         f"better than guessing: {_cr['knn_test'].min():.2f} to {_cr['knn_test'].max():.2f}, "
         f"against a chance of {_cr_chance:.2f}. Neither split leaves room to rank the methods "
-        "by their contexts: on the one all are at the ceiling, on the other at or below chance."
+        "by their contexts: on the one the runs are at the ceiling"
+        + (" (all but that one)" if len(cr_misses) else "")
+        + ", on the other at or below chance."
         f"\n- On **HalfCheetah** every method names its setting more often than chance on both "
         f"splits ({_hc['knn_train'].min():.3f} or more on the training settings, chance "
         f"{_hcc['chance_train']:.3f}; {_hc['knn_test'].min():.3f} or more on the test settings, "
         f"chance {_hcc['chance_test']:.3f}), but far less often than on the pendulum (where "
         f"every method's training-settings accuracy is {_pend_knn.min():.3f} or more)."
         "\n- HalfCheetah's mean test error rests on its light test settings: for every method, "
-        "the mean error (over seeds) of each light setting is over "
-        f"{int(hc_sources['light min / heavy max'].min() // 100 * 100)} times the largest of a "
-        "heavy setting's, and each light setting's spread over seeds exceeds every heavy "
-        f"one's. The median one-step error is {_median.min():.3f} to {_median.max():.3f} "
-        "across the methods, where the means run from "
-        f"{hc_sources['test error, mean'].min():.0f} to "
-        f"{hc_sources['test error, mean'].max():.0f}."
+        "the mean error (over seeds) of each light setting is at least "
+        f"{int(_ratio_hc.min())} times the largest of a heavy setting's (`{_ratio_hc.idxmin()}`; "
+        f"the others over {int(_ratio_hc.drop(_ratio_hc.idxmin()).min() // 100 * 100)} times), "
+        "and each light setting's spread over seeds exceeds every heavy one's. The median "
+        f"one-step error is {_median.min():.3f} to {_median.max():.3f} across the methods, "
+        f"where the means run from {_mean_hc.min():.3g} to {_mean_hc.max():.3g}: "
+        f"`{_mean_hc.idxmin()}`'s mean is the lowest by far ({_mean_hc.min():.3g}, against "
+        f"{_mean_hc.drop(_mean_hc.idxmin()).min():.3g} next), though its median is not the "
+        "lowest. Over three seeds, with the others' errors spread this wide, that gap decides "
+        "nothing (the table of comparisons above)."
     )
 )
 
 # %% tags=["remove-cell"]
-assert (_cr["knn_train"] > 0.97).all(), _cr
+assert len(cr_misses) <= 1 and (cr_misses["ari_train"] < 0.5).all(), cr_misses  # "merges"
 assert (_cr["knn_test"] <= _cr_chance).all(), _cr  # "at or below chance"
 assert (_hc["knn_train"] > _hcc["chance_train"]).all(), _hc
 assert (_hc["knn_test"] > _hcc["chance_test"]).all(), _hc
@@ -1423,7 +1440,16 @@ assert set(_hc_settings[i]["mass"] for i in _hc_errors["setting"]) == {
     1.7,
     1.8,
 }
-assert (hc_sources["light min / heavy max"] > 100).all(), hc_sources  # "over 100 times"
+assert (_ratio_hc > 10).all(), _ratio_hc
+assert (_ratio_hc.drop(_ratio_hc.idxmin()) > 100).all(), _ratio_hc  # "the others over 100"
+# "the lowest by far, though its median is not the lowest; the gap decides nothing"
+assert _mean_hc.min() < 0.1 * _mean_hc.drop(_mean_hc.idxmin()).min(), _mean_hc
+assert _median.idxmin() != _mean_hc.idxmin(), _median
+_vs_low = mujoco_answers["halfcheetah"].query(
+    "baseline == @_mean_hc.idxmin() and metric == 'pred_error_norm_test'"
+)
+assert _mean_hc.idxmin() != "ria" and len(_vs_low) == 1, _vs_low
+assert _vs_low["verdict"].iloc[0] == "undecided" and _vs_low["n_seeds"].iloc[0] == 3, _vs_low
 assert (hc_sources["light min std"] > hc_sources["heavy max std"]).all(), hc_sources
 
 # %% [markdown]
@@ -2755,7 +2781,11 @@ def _family_line(env):
         if decided.empty
         else f"{len(decided)} decided (" + pair_list(decided, table, MEASURED_NAMES) + ")"
     )
-    return f"{env} (seeds: {seeds}): of its {len(table)} comparisons, {what}"
+    ranked = int(table["paper_ranks"].sum())
+    return (
+        f"{env} (seeds: {seeds}): of its {len(table)} comparisons ({ranked} of pairs the paper "
+        f"ranks, {len(table) - ranked} of the ablation), {what}"
+    )
 
 
 display(
