@@ -594,8 +594,8 @@ assert 0.2 < calibration.loc[3, "percentile bootstrap"] < 0.3, calibration  # on
 # - `results/study/`: **the re-run**, made by `bash results/study.sh` from a clean
 #   checkout of one commit and read by `ria report results/study`; beside it
 #   `results/study_m1/` (the same with one-step targets, $M = 1$) and
-#   `results/study_t2/` (`ria` and `no_intervention` at seeds 0-2 of each family made
-#   again on two threads, for the float-rounding check). `ria verify results/study
+#   `results/study_t2/` (`ria` and `no_intervention` at seeds 0-2 of the pendulum and of
+#   HalfCheetah made again on two threads, for the float-rounding check). `ria verify results/study
 #   --sample N` reruns N stored configs at the current code and compares them figure by
 #   figure.
 # - `results/earlier/study/` and `results/earlier/study_m1/`: **the earlier study**, made by
@@ -1278,12 +1278,17 @@ assert len(_rest) == 25, len(_rest)
 # stored: the measures' table; the comparisons the paper ranks whose two methods are stored,
 # Holm-corrected within the family; and which verdicts change under the pendulum's other
 # readings (the final step alone, one curve point earlier, K-means refitted; `ria report
-# results/study --robustness --rerun results/study_t2`), and the fourth, the repeat with
-# other float rounding: as for the pendulum, `ria` and `no_intervention` at seeds 0-2 made
-# again on two threads (`results/study_t2`), their six runs put in place of their originals.
-# After the robustness sentence, each family's line says how far those reruns moved, per
-# measure, against the spread between seeds (the median |drift| over the std of the
-# measure's five seeds, averaged over the two methods, as in the pendulum's table).
+# results/study --robustness --rerun results/study_t2`), and, for HalfCheetah, the fourth,
+# the repeat with other float rounding: as for the pendulum, `ria` and `no_intervention` at
+# seeds 0-2 made again on two threads (`results/study_t2`), their six runs put in place of
+# their originals. After HalfCheetah's robustness sentence a line says how far those reruns
+# moved, per measure, against the spread between seeds (the median |drift| over the std of
+# the measure's five seeds, averaged over the two methods, as in the pendulum's table). On
+# Cripple HalfCheetah that repeat is not stored (the last line of `results/study.sh` names
+# it), so there "every other reading" means the first three.
+
+# %% tags=["remove-cell"]
+assert set(load_results(Path("..") / "results" / "study_t2")["env"]) == {"pendulum", "halfcheetah"}
 
 # %% tags=["hide-input"]
 _all_runs = load_results(BALANCED)
@@ -1316,7 +1321,7 @@ for env in mujoco_rerun:
         say(
             f"{env}, {len(_drift_env) // len(MEASURED)} reruns on two threads: median |drift| "
             "/ seed-to-seed std, "
-            + ", ".join(f"{MEASURED_NAMES[m]} {r:.2g}" for m, r in mujoco_drift[env].items())
+            + "; ".join(f"{MEASURED_NAMES[m]}: {r:.2g}" for m, r in mujoco_drift[env].items())
         )
     # The one ablation the plan stores on these families: the symmetric head.
     _abl_env = tuple(p for p in ABLATION_PAIRS if {p.method, p.baseline} <= set(_est_env["method"]))
