@@ -308,7 +308,11 @@ def robustness_sentence(table):
         return (
             "Read as fixed before the runs (the mean of each run's last three curve points), "
             "no verdict is decided"
-            + ("." + tail if len(unsure) else ", and none would be under another reading.")
+            + (
+                "." + tail
+                if len(unsure)
+                else ", and none would be under any of the other readings."
+            )
         )
     holding, fragile = decided[~decided["fragile"]], decided[decided["fragile"]]
     text = f"Of the {len(decided)} decided verdicts, **{len(holding)} hold under every other "
@@ -609,7 +613,7 @@ assert 0.2 < calibration.loc[3, "percentile bootstrap"] < 0.3, calibration  # on
 
 # %% tags=["hide-input"]
 print(
-    f"{BALANCED}: {len(b_runs)} runs: "
+    f"{BALANCED}, pendulum: {len(b_runs)} runs: "
     + ", ".join(f"{m} x{n}" for m, n in b_runs.groupby("method")["seed"].nunique().items())
 )
 say(
@@ -617,6 +621,13 @@ say(
     f"clean tree: {bool(b_runs['clean'].all())}; measurement: "
     f"{', '.join(sorted(b_runs['measurement'].unique()))}; training time "
     f"{b_runs['train_seconds'].sum() / 3600:.1f} hours",
+    indent="  ",
+)
+_mj_prov = load_results(BALANCED).query("env != 'pendulum'")
+say(
+    f"{BALANCED}, HalfCheetah and Cripple HalfCheetah: {len(_mj_prov)} runs; commits: "
+    f"{', '.join(c[:10] for c in sorted(_mj_prov['commit'].unique()))}; clean tree: "
+    f"{bool(_mj_prov['clean'].all())}",
     indent="  ",
 )
 for _folder in ("study_m1", "study_t2"):
@@ -647,6 +658,7 @@ for env, runs in study.groupby("env"):
 
 # %% tags=["remove-cell"]
 assert b_runs["commit"].nunique() == 1 and b_runs["clean"].all()
+assert set(_mj_prov["commit"]) == set(b_runs["commit"]) and _mj_prov["clean"].all()
 assert (b_runs["measurement"] == "balanced").all() and (b_runs["scale"] == "study").all()
 for _folder in ("study_m1", "study_t2"):  # the same commit, clean
     _runs = load_results(Path("..") / "results" / _folder)
@@ -691,7 +703,7 @@ display(switches)
 display(Markdown("\n".join(f"- `{m.name}`: {m.description}." for m in METHODS.values())))
 
 # %% [markdown]
-# ## The re-run so far: the pendulum at one commit
+# ## The re-run: the pendulum at one commit
 #
 # The re-run's runs so far: the pendulum's `ria`, `no_intervention`, CaDM and TMCL, 10 seeds
 # each, read by the rules fixed above. Each cell is the mean ± std over seeds of the run
@@ -1283,7 +1295,7 @@ assert len(_rest) == 25, len(_rest)
 # seeds 0-2 made again on two threads (`results/study_t2`), their six runs put in place of
 # their originals. After HalfCheetah's robustness sentence a line says how far those reruns
 # moved, per measure, against the spread between seeds (the median |drift| over the std of
-# the measure's five seeds, averaged over the two methods, as in the pendulum's table). On
+# the measure's five seeds, the two methods' stds averaged, as in the pendulum's table). On
 # Cripple HalfCheetah that repeat is not stored (the last line of `results/study.sh` names
 # it), so there "every other reading" means the first three.
 
@@ -1306,7 +1318,7 @@ for env in mujoco_rerun:
     mujoco_answers[env] = measured_comparisons(_est_env, _runs_env, env, pairs=_pairs_env)
     display(corrected_view(mujoco_answers[env], MEASURED_NAMES))
     display(Markdown(answer_sentences(mujoco_answers[env], MEASURED_NAMES)))
-    # The same second looks as the pendulum's, but no two-thread repeat: that one is the
+    # The same second looks as the pendulum's (the two-thread repeat where it is stored):
     # pendulum's, standing in for another CPU.
     display(Markdown(robustness_sentence(load_robustness(BALANCED, env))))
     _drift_env = rerun_drift(BALANCED, Path("..") / "results" / "study_t2")
@@ -1423,8 +1435,9 @@ display(
         f"one-step error is {_median.min():.3f} to {_median.max():.3f} across the methods, "
         f"where the means run from {_mean_hc.min():.3g} to {_mean_hc.max():.3g}: "
         f"`{_mean_hc.idxmin()}`'s mean is the lowest by far ({_mean_hc.min():.3g}, against "
-        f"{_mean_hc.drop(_mean_hc.idxmin()).min():.3g} next), though its median is not the "
-        "lowest. Over three seeds, with the others' errors spread this wide, that gap decides "
+        f"{_mean_hc.drop(_mean_hc.idxmin()).min():.3g} next), though its median is "
+        + ("the highest" if _median.idxmax() == _mean_hc.idxmin() else "not the lowest")
+        + ". Over three seeds, with the others' errors spread this wide, that gap decides "
         "nothing (the table of comparisons above)."
     )
 )
@@ -1460,8 +1473,8 @@ assert (hc_sources["light min std"] > hc_sources["heavy max std"]).all(), hc_sou
 # %% [markdown]
 # ## The earlier study
 #
-# Before the re-run, the same methods and variants (and the MuJoCo families, which the
-# re-run has not completed yet) were trained at the same preset and measured the legacy way: one
+# Before the re-run, the same methods and variants, and the two MuJoCo families, were
+# trained at the same preset and measured the legacy way: one
 # K-means fit (10 restarts) of the contexts of two episodes in each of five training settings
 # and one test setting per group, at each run's final step; prediction errors on the first
 # settings of a split; runs from many commits. Its answer to the same question, on its five
@@ -1639,7 +1652,7 @@ for method in ("ria", "cadm", "tmcl"):
 # at 1,800 steps, but CaDM's falls over the last third of the run and TMCL's still rises
 # (the lines above). So any verdict on CaDM's or TMCL's ARI depends on the step it is read
 # at: `ria`'s lead over CaDM at the final step, in the comparisons above, comes from that late
-# fall. The re-run (section "The re-run so far: the pendulum at one commit") reads every run
+# fall. The re-run (section "The re-run: the pendulum at one commit") reads every run
 # at the mean of its last three curve points instead, and counts which runs converged.
 
 # %% tags=["remove-cell"]
@@ -1982,6 +1995,7 @@ for env in mujoco_rerun:
                     "family": env,
                     "pair": f"ria − {b}",
                     "measure": SHARED_NAMES[new],
+                    "earlier seeds": int(_old_env["n_seeds"].get((b, old), 0)),
                     "earlier study (raw)": _old_env["verdict"].get((b, old), "—"),
                     "re-run (raw)": _new_env.loc[(b, new), "verdict_raw"],
                     "re-run": _new_env.loc[(b, new), "verdict"],
@@ -2004,9 +2018,12 @@ pooled_new = (
     if "halfcheetah" in mujoco_rerun
     else None
 )
+_one_seed = int((_mj_both["earlier seeds"] < 2).sum())
 say(
     f"{len(mujoco_changed)} of the {len(_mj_both)} verdicts both studies give differ after the "
-    f"re-run's correction, {len(mujoco_changed_raw)} read raw against raw; "
+    f"re-run's correction, {len(mujoco_changed_raw)} read raw against raw ({_one_seed} of the "
+    "earlier ones rest on a single shared seed, undecided by construction; every earlier one "
+    f"is {', '.join(sorted(set(_mj_both['earlier study (raw)'])))}); "
     f"{len(mujoco_changes) - len(_mj_both)} rows have no earlier pair, and the re-run's "
     f"{mujoco_knn_rows} kNN comparisons on these families have no earlier measure"
 )
@@ -2808,8 +2825,9 @@ display(
         + f". Of the earlier study's verdicts on the measures both read, {len(mujoco_changed)} "
         f"changed after the re-run's correction ({len(mujoco_changed_raw)} read raw against raw)"
         + (
-            "; its one decided verdict there, `ria` below `no_intervention` on HalfCheetah's "
-            f"pooled ARI, is {pooled_new_row['verdict']} in the re-run, read the same raw way"
+            "; its one decided verdict on these families, `ria` below `no_intervention` on "
+            "HalfCheetah's pooled ARI (a measure the re-run's verdicts leave out), is "
+            f"{pooled_new_row['verdict']} in the re-run, read the same raw way"
             if pooled_new is not None and len(pooled_new)
             else ""
         )

@@ -163,8 +163,8 @@ assert (estimates["knn_test"] > 4 * chance["chance_test"]).all()
 # matters is paired: runs of one seed share their data, so each seed gives one difference,
 # `ria` minus `no_intervention`. Its mean, the raw 95% Student-t interval, and the interval
 # widened by Holm's correction over the five measures of this cell. (Chapter 8 fixes a family
-# of fifteen, these five measures for each of three pairs: CaDM's runs are in, and chapter 8
-# reads them in "The re-run so far"; TMCL's are still being made.)
+# of fifteen, these five measures for each of three pairs, against `no_intervention`, CaDM
+# and TMCL, in "The re-run: the pendulum at one commit".)
 
 # %% tags=["hide-input"]
 cell = paired_comparisons(estimates, ENV, pairs=(PAIR,), metrics=MEASURED)
