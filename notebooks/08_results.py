@@ -598,8 +598,8 @@ assert 0.2 < calibration.loc[3, "percentile bootstrap"] < 0.3, calibration  # on
 # - `results/study/`: **the re-run**, made by `bash results/study.sh` from a clean
 #   checkout of one commit and read by `ria report results/study`; beside it
 #   `results/study_m1/` (the same with one-step targets, $M = 1$) and
-#   `results/study_t2/` (`ria` and `no_intervention` at seeds 0-2 of the pendulum and of
-#   HalfCheetah made again on two threads, for the float-rounding check). `ria verify results/study
+#   `results/study_t2/` (`ria` and `no_intervention` at seeds 0-2 of each family made
+#   again on two threads, for the float-rounding check). `ria verify results/study
 #   --sample N` reruns N stored configs at the current code and compares them figure by
 #   figure.
 # - `results/earlier/study/` and `results/earlier/study_m1/`: **the earlier study**, made by
@@ -1290,17 +1290,17 @@ assert len(_rest) == 25, len(_rest)
 # stored: the measures' table; the comparisons the paper ranks whose two methods are stored,
 # Holm-corrected within the family; and which verdicts change under the pendulum's other
 # readings (the final step alone, one curve point earlier, K-means refitted; `ria report
-# results/study --robustness --rerun results/study_t2`), and, for HalfCheetah, the fourth,
-# the repeat with other float rounding: as for the pendulum, `ria` and `no_intervention` at
-# seeds 0-2 made again on two threads (`results/study_t2`), their six runs put in place of
-# their originals. After HalfCheetah's robustness sentence a line says how far those reruns
-# moved, per measure, against the spread between seeds (the median |drift| over the std of
-# the measure's five seeds, the two methods' stds averaged, as in the pendulum's table). On
-# Cripple HalfCheetah that repeat is not stored (the last line of `results/study.sh` names
-# it), so there "every other reading" means the first three.
+# results/study --robustness --rerun results/study_t2`), and the fourth, the repeat with
+# other float rounding: as for the pendulum, `ria` and `no_intervention` at seeds 0-2 made
+# again on two threads (`results/study_t2`), their six runs put in place of their originals.
+# After each family's robustness sentence a line says how far those reruns moved, per
+# measure, against the spread between seeds (the median |drift| over the std of the
+# measure's five seeds, the two methods' stds averaged, as in the pendulum's table).
 
 # %% tags=["remove-cell"]
-assert set(load_results(Path("..") / "results" / "study_t2")["env"]) == {"pendulum", "halfcheetah"}
+_t2 = load_results(Path("..") / "results" / "study_t2")
+assert set(_t2["env"]) == {"pendulum", "halfcheetah", "cripple_halfcheetah"}, set(_t2["env"])
+assert (_t2.groupby("env").size() == 6).all(), _t2.groupby("env").size()
 
 # %% tags=["hide-input"]
 _all_runs = load_results(BALANCED)

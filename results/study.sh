@@ -42,9 +42,8 @@ for seed in 0 1 2; do
     study --envs halfcheetah,cripple_halfcheetah --methods ria_symmetric,tmcl --seeds $seed \
         --out $OUT
 done
-# The float-rounding rerun of HalfCheetah, as the pendulum's above. Cripple HalfCheetah's
-# (`--envs cripple_halfcheetah`, the same options) is not stored yet.
-$RIA sweep --scale study --jobs 1 --envs halfcheetah \
+# The float-rounding rerun of the MuJoCo families, as the pendulum's above.
+$RIA sweep --scale study --jobs 1 --envs halfcheetah,cripple_halfcheetah \
     --methods ria,no_intervention --seeds 0,1,2 --out ${OUT}_t2 --threads 2
 exit 0
 
