@@ -553,14 +553,11 @@ def _family_report(df: pd.DataFrame, env: str, interval: Literal["t", "bootstrap
             "or 1 and is unreliable."
         )
     )
-    for split, description in SPLITS.items():
-        table = study_clustering_table(df, env, split)
-        body = (
-            as_text(table).rename(columns=CLUSTER_METRICS).to_string()
-            if not table.empty
-            else "(no clustering scores: no run has an analysis.json with them)"
-        )
-        parts.append(f"Clustering, {description}\n{body}")
+    parts.extend(
+        f"Clustering, {SPLITS[split]}\n"
+        + (body or "(no clustering scores: no run has an analysis.json with them)")
+        for split, body in _clustering_texts(df, env).items()
+    )
 
     parts.append(
         _note(
@@ -596,6 +593,18 @@ def _family_report(df: pd.DataFrame, env: str, interval: Literal["t", "bootstrap
         )
     )
     return "\n\n".join(parts)
+
+
+def _clustering_texts(df: pd.DataFrame, env: str) -> dict[str, str]:
+    """Per split of :data:`SPLITS`, :func:`study_clustering_table` as text ("" where no run
+    has scores)."""
+    texts = {}
+    for split in SPLITS:
+        table = study_clustering_table(df, env, split)
+        texts[split] = (
+            "" if table.empty else as_text(table).rename(columns=CLUSTER_METRICS).to_string()
+        )
+    return texts
 
 
 def _measured_table(estimates: pd.DataFrame, env: str, columns: dict[str, str]) -> str:
@@ -746,8 +755,8 @@ def _measured_report(
             .round(3)
             .to_string()
         )
-    paper_tables = {split: study_clustering_table(df, env, split) for split, _ in SPLITS.items()}
-    if any(not t.empty for t in paper_tables.values()):
+    scored = {split: body for split, body in _clustering_texts(df, env).items() if body}
+    if scored:
         parts.append(
             _note(
                 "The paper's five clustering metrics of K-means (the best of its restarts) at "
@@ -756,12 +765,7 @@ def _measured_report(
                 "which settings it clustered; its homogeneity holds only 0 or 1 and is "
                 "unreliable)."
             )
-            + "".join(
-                f"\n\nClustering, {SPLITS[split]}\n"
-                + as_text(table).rename(columns=CLUSTER_METRICS).to_string()
-                for split, table in paper_tables.items()
-                if not table.empty
-            )
+            + "".join(f"\n\nClustering, {SPLITS[split]}\n{body}" for split, body in scored.items())
         )
     parts.append(
         _note(
