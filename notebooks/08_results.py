@@ -905,18 +905,28 @@ RERUN = Path("..") / "results" / "study_t2"
 drift = rerun_drift(BALANCED, RERUN)
 drift = drift[drift["env"] == "pendulum"]
 _rerun_runs = load_results(RERUN)
-_central = balanced[balanced["method"].isin(set(drift["method"]))]
-drift_table = pd.DataFrame(
-    {
-        MEASURED_NAMES[m]: {
-            "median |drift|": drift.loc[drift["metric"] == m, "drift"].abs().median(),
-            "largest |drift|": drift.loc[drift["metric"] == m, "drift"].abs().max(),
-            "seed-to-seed std": _central.groupby("method")[column].std(ddof=1).mean(),
+
+
+def drift_against_spread(drift, estimates):
+    """Per measure (rows, named), the median and largest |drift| of the reruns in ``drift``
+    (``rerun_drift``), the spread between seeds of the rerun methods in ``estimates`` (their
+    stds, ddof=1, averaged) and the median's ratio to it."""
+    central = estimates[estimates["method"].isin(set(drift["method"]))]
+    table = pd.DataFrame(
+        {
+            MEASURED_NAMES[m]: {
+                "median |drift|": drift.loc[drift["metric"] == m, "drift"].abs().median(),
+                "largest |drift|": drift.loc[drift["metric"] == m, "drift"].abs().max(),
+                "seed-to-seed std": central.groupby("method")[column].std(ddof=1).mean(),
+            }
+            for m, (column, _) in MEASURED.items()
         }
-        for m, (column, _) in MEASURED.items()
-    }
-).T
-drift_table["median / std"] = drift_table["median |drift|"] / drift_table["seed-to-seed std"]
+    ).T
+    table["median / std"] = table["median |drift|"] / table["seed-to-seed std"]
+    return table
+
+
+drift_table = drift_against_spread(drift, balanced)
 
 
 def _threads(folder, run):
@@ -1324,16 +1334,11 @@ for env in mujoco_rerun:
     _drift_env = rerun_drift(BALANCED, Path("..") / "results" / "study_t2")
     _drift_env = _drift_env[_drift_env["env"] == env]
     if not _drift_env.empty:
-        _central_env = _est_env[_est_env["method"].isin(set(_drift_env["method"]))]
-        mujoco_drift[env] = {
-            m: _drift_env.loc[_drift_env["metric"] == m, "drift"].abs().median()
-            / _central_env.groupby("method")[column].std(ddof=1).mean()
-            for m, (column, _) in MEASURED.items()
-        }
+        mujoco_drift[env] = drift_against_spread(_drift_env, _est_env)["median / std"]
         say(
             f"{env}, {len(_drift_env) // len(MEASURED)} reruns on two threads: median |drift| "
             "/ seed-to-seed std, "
-            + "; ".join(f"{MEASURED_NAMES[m]}: {r:.2g}" for m, r in mujoco_drift[env].items())
+            + "; ".join(f"{name}: {r:.2g}" for name, r in mujoco_drift[env].items())
         )
     # The one ablation the plan stores on these families: the symmetric head.
     _abl_env = tuple(p for p in ABLATION_PAIRS if {p.method, p.baseline} <= set(_est_env["method"]))
