@@ -1335,10 +1335,15 @@ for env in mujoco_rerun:
     _drift_env = _drift_env[_drift_env["env"] == env]
     if not _drift_env.empty:
         mujoco_drift[env] = drift_against_spread(_drift_env, _est_env)["median / std"]
-        say(
-            f"{env}, {len(_drift_env) // len(MEASURED)} reruns on two threads: median |drift| "
-            "/ seed-to-seed std, "
-            + "; ".join(f"{name}: {r:.2g}" for name, r in mujoco_drift[env].items())
+        # Markdown, not print: printed lines of one cell are merged into one block, which
+        # would put both families' lines after the first family's tables.
+        display(
+            Markdown(
+                f"{env}, {len(_drift_env) // len(MEASURED)} reruns on two threads: median "
+                "|drift| / seed-to-seed std, "
+                + "; ".join(f"{name}: {r:.2g}" for name, r in mujoco_drift[env].items())
+                + "."
+            )
         )
     # The one ablation the plan stores on these families: the symmetric head.
     _abl_env = tuple(p for p in ABLATION_PAIRS if {p.method, p.baseline} <= set(_est_env["method"]))
