@@ -2215,8 +2215,8 @@ say(
     "minutes of one core (bench/results/returns_cost-halfcheetah.json, projected from its "
     f"measured phases), so the last lines of results/returns.sh, ria, cadm and pets at 3 seeds "
     f"each, take about {9 * _hc_cost['protocol_minutes'] / 60:.0f} hours of one core; "
-    f"{len(_hc_stored)} of those 9 runs are stored"
-    + (", so this section reads the pendulum only." if _hc_stored.empty else ".")
+    f"{len(_hc_stored)} of those 9 runs are stored (section HalfCheetah, below, reads them), "
+    "so the tables up to there read the pendulum only."
 )
 
 # %% tags=["hide-input"]
@@ -2248,18 +2248,6 @@ def _interval(lows, highs):
     return [f"[{a:+.0f}, {b:+.0f}]" for a, b in zip(lows, highs, strict=True)]
 
 
-if not return_cmp.empty:
-    display(
-        return_cmp.assign(
-            pair=return_cmp["method"] + " − " + return_cmp["baseline"],
-            mean=return_cmp["mean_diff"].map("{:+.0f}".format),
-            raw=_interval(return_cmp["ci_low"], return_cmp["ci_high"]),
-            holm=_interval(return_cmp["ci_low_corrected"], return_cmp["ci_high_corrected"]),
-        )
-        .set_index("pair")[["n_seeds", "mean", "raw", "holm", "verdict"]]
-        .rename(columns={"raw": "95% interval", "holm": "Holm interval"})
-    )
-say("pairs with no runs stored yet: " + (", ".join(missing_pairs) if missing_pairs else "none"))
 RETURN_WORDS = {
     "agrees": "RIA earns more, as the paper says",
     "contradicts": "{baseline} earns more, against the paper",
@@ -2275,28 +2263,47 @@ def _word(row):
     return row["verdict"] if row["n_seeds"] > 1 else "one seed"
 
 
-display(
-    Markdown(
-        "\n".join(
-            f"- RIA − {r['baseline']}: {r['mean_diff']:+.0f} over {r['n_seeds']} "
-            + ("seed" if r["n_seeds"] == 1 else "seeds")
-            + (
-                (
-                    f", Holm interval [{r['ci_low_corrected']:+.0f}, "
-                    f"{r['ci_high_corrected']:+.0f}]: "
-                    if r["paper_ranks"]
-                    else f", 95% interval [{r['ci_low']:+.0f}, {r['ci_high']:+.0f}] (not "
-                    "ranked, so not corrected): "
+def show_return_comparisons(cmp):
+    """Display a family's paired comparisons of test return: a table (mean difference, raw and
+    Holm intervals, verdict), then one line per pair that says what its verdict reads."""
+    if cmp.empty:
+        return
+    display(
+        cmp.assign(
+            pair=cmp["method"] + " − " + cmp["baseline"],
+            mean=cmp["mean_diff"].map("{:+.0f}".format),
+            raw=_interval(cmp["ci_low"], cmp["ci_high"]),
+            holm=_interval(cmp["ci_low_corrected"], cmp["ci_high_corrected"]),
+        )
+        .set_index("pair")[["n_seeds", "mean", "raw", "holm", "verdict"]]
+        .rename(columns={"raw": "95% interval", "holm": "Holm interval"})
+    )
+    display(
+        Markdown(
+            "\n".join(
+                f"- RIA − {r['baseline']}: {r['mean_diff']:+.0f} over {r['n_seeds']} "
+                + ("seed" if r["n_seeds"] == 1 else "seeds")
+                + (
+                    (
+                        f", Holm interval [{r['ci_low_corrected']:+.0f}, "
+                        f"{r['ci_high_corrected']:+.0f}]: "
+                        if r["paper_ranks"]
+                        else f", 95% interval [{r['ci_low']:+.0f}, {r['ci_high']:+.0f}] (not "
+                        "ranked, so not corrected): "
+                    )
+                    if r["n_seeds"] > 1
+                    else ": "
                 )
-                if r["n_seeds"] > 1
-                else ": "
+                + RETURN_WORDS[_word(r)].format(baseline=r["baseline"], n=r["n_seeds"])
+                + "."
+                for _, r in cmp.iterrows()
             )
-            + RETURN_WORDS[_word(r)].format(baseline=r["baseline"], n=r["n_seeds"])
-            + "."
-            for _, r in return_cmp.iterrows()
         )
     )
-)
+
+
+show_return_comparisons(return_cmp)
+say("pairs with no runs stored yet: " + (", ".join(missing_pairs) if missing_pairs else "none"))
 
 # %% tags=["remove-cell"]
 _pets = return_cmp.set_index("baseline").loc["pets"]
@@ -2664,7 +2671,8 @@ PILOT = Path("..") / "results" / "returns_pilot"
 
 
 def _ria0(frame):
-    return frame[(frame["method"] == "ria") & (frame["seed"] == 0)]
+    """The rows of the pendulum's ria seed-0 run (RETURNS also holds HalfCheetah's)."""
+    return frame[(frame["env"] == "pendulum") & (frame["method"] == "ria") & (frame["seed"] == 0)]
 
 
 _pilot_log = _ria0(load_losses(PILOT))
@@ -2704,6 +2712,120 @@ assert (episode_sd / 4) ** 2 < 0.5 * ria_seed_sd**2  # "most of the spread is no
 # that spread in variance: most of what separates two seeds is the model, not the episodes.
 # The paper's 10 episodes per setting would cut the episode part to about 19 and leave the
 # rest; more seeds, not more episodes, are what narrows an interval here.
+
+# %% [markdown]
+# ### HalfCheetah
+#
+# The last lines of `results/returns.sh` run the same preset on HalfCheetah for `ria`, `cadm`
+# and `pets`, at seeds 0-2 (about 54 minutes of one core a run, so 9 runs are about 8 hours of
+# one core). How they are read was fixed, and committed, before the first of them landed: as the
+# pendulum's table, the difference RIA minus the other method per shared seed, with Holm's
+# correction over the ranked pairs present (`ria − cadm` and `ria − pets`, a family of its own)
+# and the verdict from the corrected interval; a pair at one shared seed has no interval. Few
+# seeds make a wide interval: at two shared seeds the t interval has one degree of freedom, so
+# a pair is decided only when its mean difference exceeds 12.7 standard errors (raw 95%) or
+# 25.5 (the first Holm step of two); at three seeds, 4.3 and 6.2. The paper's returns, after
+# 20 iterations of 10 episodes, are printed beside ours for their order only (RIA above CaDM
+# above PETS): 5 iterations of 5 episodes end far below them. Where the order differs, the
+# table of each method's test prediction error beside its return says whether the better model
+# planned better.
+
+# %% tags=["hide-input"]
+hc_runs = load_results(RETURNS).query("env == 'halfcheetah'")
+HC_PLANNED = {"ria": 3, "cadm": 3, "pets": 3}  # the last lines of results/returns.sh
+hc_seeds = hc_runs.groupby("method")["seed"].apply(lambda s: sorted(s.astype(int)))
+say(
+    f"HalfCheetah: {len(hc_runs)} of the {sum(HC_PLANNED.values())} planned runs stored"
+    + (
+        "; commits: "
+        + ", ".join(c[:10] for c in sorted(hc_runs["commit"].unique()))
+        + f"; clean tree: {bool(hc_runs['clean'].all())}; seeds per method: "
+        + "; ".join(f"{m} {seeds}" for m, seeds in hc_seeds.items())
+        if len(hc_runs)
+        else ""
+    )
+)
+hc_cmp = return_comparisons(hc_runs, "halfcheetah") if len(hc_runs) else pd.DataFrame()
+if len(hc_runs):
+    display(returns_table(hc_runs, "halfcheetah"))
+    display(plot_return_curves(RETURNS, "halfcheetah"))
+    plt.close("all")
+    say("Test return per test setting (mass, damping), mean over seeds:")
+    display(setting_returns_table(RETURNS, "halfcheetah").round(0))
+    show_return_comparisons(hc_cmp)
+
+# %% tags=["remove-cell"]
+if len(hc_runs):
+    assert hc_runs["commit"].nunique() == 1 and hc_runs["clean"].all()
+    assert (hc_runs["scale"] == "returns").all() and hc_runs["test_return"].notna().all()
+    assert set(hc_runs["method"]) <= set(HC_PLANNED), set(hc_runs["method"])
+    # every run evaluated on all 16 test settings, one episode each
+    _hc_settings_per_run = (
+        load_setting_returns(RETURNS).query("env == 'halfcheetah'").groupby(["method", "seed"])
+    )["setting"].nunique()
+    assert (_hc_settings_per_run == 16).all(), _hc_settings_per_run
+
+# %% tags=["hide-input"]
+_hc_paper = {m: paper.TEST_RETURNS["halfcheetah"][paper.METHOD_NAMES[m]] for m in HC_PLANNED}
+hc_paper_order = sorted(_hc_paper, key=_hc_paper.get, reverse=True)
+hc_order = list(hc_runs.groupby("method")["test_return"].mean().sort_values(ascending=False).index)
+hc_complete = hc_runs.groupby("method")["seed"].nunique().to_dict() == HC_PLANNED
+_hc_ranked = hc_cmp[(hc_cmp["paper_ranks"]) & (hc_cmp["n_seeds"] > 1)] if len(hc_cmp) else hc_cmp
+_hc_decided = _hc_ranked[_hc_ranked["verdict"] != "undecided"] if len(hc_cmp) else hc_cmp
+if len(hc_runs):
+    hc_models = (
+        hc_runs.groupby("method")[
+            ["test_return", "pred_normalised_test_mean", "pred_normalised_test_median"]
+        ]
+        .mean()
+        .rename(
+            columns={
+                "test_return": "test return, mean",
+                "pred_normalised_test_mean": "test error (normalised), mean",
+                "pred_normalised_test_median": "test error (normalised), median",
+            }
+        )
+        .loc[hc_order]
+    )
+    display(hc_models.round(3))
+    _best_mean = str(hc_models["test error (normalised), mean"].idxmin())
+    _best_median = str(hc_models["test error (normalised), median"].idxmin())
+    display(
+        Markdown(
+            "Mean test return here, highest first: "
+            + " > ".join(f"`{m}`" for m in hc_order)
+            + "; the paper's: "
+            + " > ".join(f"`{m}`" for m in hc_paper_order)
+            + (" (the same order" if hc_order == hc_paper_order else " (a different order")
+            + (", of the methods stored so far). " if set(hc_order) != set(HC_PLANNED) else "). ")
+            + (
+                f"Of the {len(_hc_ranked)} ranked pairs with an interval, "
+                + (
+                    f"{len(_hc_decided)} decided ("
+                    + ", ".join(
+                        f"ria − {r['baseline']}: {r['verdict']}" for _, r in _hc_decided.iterrows()
+                    )
+                    + ")"
+                    if len(_hc_decided)
+                    else "none is decided"
+                )
+                + ("" if hc_complete else " yet")
+                + ". "
+                if len(_hc_ranked)
+                else "No ranked pair has two shared seeds yet, so none has an interval. "
+            )
+            + f"The lowest mean test error is `{_best_mean}`'s, the lowest median "
+            + ("too" if _best_median == _best_mean else f"`{_best_median}`'s")
+            + f", and the highest mean return `{hc_order[0]}`'s (the table's figures are "
+            "means over each method's seeds; HalfCheetah's mean error rests on its light test "
+            "settings, as in the study above, so the median is the steadier of the two)."
+        )
+    )
+
+# %% tags=["remove-cell"]
+if len(hc_runs):
+    assert hc_paper_order == ["ria", "cadm", "pets"], hc_paper_order  # "RIA above CaDM above PETS"
+    assert set(_hc_decided["verdict"]) <= {"agrees", "contradicts"}, _hc_decided
 
 # %% [markdown]
 # ## The current scale, live
@@ -2875,8 +2997,24 @@ display(
         + ("\n\nNot yet stored: " + ", ".join(missing_pairs) + "." if missing_pairs else "")
         + "\n\nOf the paper's own gaps, the corrected intervals exclude "
         + _gap_list(_excluded)
-        + f"; `ria`'s mean return ranks {ria_rank} of {len(_order)} here. HalfCheetah "
-        + f"returns runs: {len(_hc_stored)} of the 9 planned stored."
+        + f"; `ria`'s mean return ranks {ria_rank} of {len(_order)} here."
+        + f"\n\nHalfCheetah returns runs: {len(hc_runs)} of the {sum(HC_PLANNED.values())} "
+        + "planned stored"
+        + (
+            "; mean return, highest first: "
+            + " > ".join(f"`{m}`" for m in hc_order)
+            + " (the paper: "
+            + " > ".join(f"`{m}`" for m in hc_paper_order)
+            + ")"
+            if len(hc_runs)
+            else ""
+        )
+        + "".join(
+            f"; RIA − {r['baseline']}: "
+            + RETURN_WORDS[_word(r)].format(baseline=r["baseline"], n=r["n_seeds"])
+            for _, r in hc_cmp.iterrows()
+        )
+        + "."
     )
 )
 
