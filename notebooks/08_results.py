@@ -2245,7 +2245,10 @@ missing_pairs = [f"ria − {p.baseline}" for p in RETURN_PAIRS if p.baseline not
 
 
 def _interval(lows, highs):
-    return [f"[{a:+.0f}, {b:+.0f}]" for a, b in zip(lows, highs, strict=True)]
+    """ "[-12, +34]" per row; "n/a" where one shared seed leaves no interval."""
+    return [
+        "n/a" if pd.isna(a) else f"[{a:+.0f}, {b:+.0f}]" for a, b in zip(lows, highs, strict=True)
+    ]
 
 
 RETURN_WORDS = {
@@ -2769,6 +2772,8 @@ if len(hc_runs):
 _hc_paper = {m: paper.TEST_RETURNS["halfcheetah"][paper.METHOD_NAMES[m]] for m in HC_PLANNED}
 hc_paper_order = sorted(_hc_paper, key=_hc_paper.get, reverse=True)
 hc_order = list(hc_runs.groupby("method")["test_return"].mean().sort_values(ascending=False).index)
+# The paper's order of the methods stored so far, to compare ours with.
+_hc_paper_stored = [m for m in hc_paper_order if m in hc_order]
 hc_complete = hc_runs.groupby("method")["seed"].nunique().to_dict() == HC_PLANNED
 _hc_ranked = hc_cmp[(hc_cmp["paper_ranks"]) & (hc_cmp["n_seeds"] > 1)] if len(hc_cmp) else hc_cmp
 _hc_decided = _hc_ranked[_hc_ranked["verdict"] != "undecided"] if len(hc_cmp) else hc_cmp
@@ -2796,7 +2801,7 @@ if len(hc_runs):
             + " > ".join(f"`{m}`" for m in hc_order)
             + "; the paper's: "
             + " > ".join(f"`{m}`" for m in hc_paper_order)
-            + (" (the same order" if hc_order == hc_paper_order else " (a different order")
+            + (" (the same order" if hc_order == _hc_paper_stored else " (a different order")
             + (", of the methods stored so far). " if set(hc_order) != set(HC_PLANNED) else "). ")
             + (
                 f"Of the {len(_hc_ranked)} ranked pairs with an interval, "
