@@ -65,6 +65,7 @@ from ria_core import (
     group_errors,
     group_return_comparisons,
     group_returns,
+    holm_levels,
     load_contexts,
     load_curves,
     load_estimates,
@@ -2758,7 +2759,19 @@ if len(hc_runs):
     show_return_comparisons(hc_cmp)
 
 # %% tags=["remove-cell"]
+# The critical values the reading quotes, from the intervals the verdicts use: a sample whose
+# mean has standard error 1 (at 2 and 3 seeds), its t interval at the raw 95% level and at the
+# level Holm's first step gives the smaller p of two (the second step's is the raw level).
+_first, _second = holm_levels([0.01, 0.02], 0.05)
+assert np.isclose(_second, 0.95), _second
+for _sample, (_raw, _holm) in {(-1.0, 1.0): (12.7, 25.5), (-1.0, 0.0, 1.0): (4.3, 6.2)}.items():
+    _sample = np.array(_sample) * np.sqrt(len(_sample)) / np.std(_sample, ddof=1)  # se 1
+    assert round(t_interval(_sample, 0.95)[1], 1) == _raw, _sample
+    assert round(t_interval(_sample, float(_first))[1], 1) == _holm, _sample
 if len(hc_runs):
+    # "5 iterations of 5 episodes end far below them": every run below the paper's lowest.
+    _lowest = min(paper.TEST_RETURNS["halfcheetah"][paper.METHOD_NAMES[m]] for m in HC_PLANNED)
+    assert (hc_runs["test_return"] < _lowest).all(), (hc_runs["test_return"], _lowest)
     assert hc_runs["commit"].nunique() == 1 and hc_runs["clean"].all()
     assert (hc_runs["scale"] == "returns").all() and hc_runs["test_return"].notna().all()
     assert set(hc_runs["method"]) <= set(HC_PLANNED), set(hc_runs["method"])

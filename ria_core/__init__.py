@@ -141,6 +141,7 @@ PUBLIC: dict[str, tuple[str, str]] = {
     "mean_std_table": ("ria_core.experiment.results", "mean_std_table"),
     "null_exclusion_rate": ("ria_core.experiment.results", "null_exclusion_rate"),
     "paired_difference": ("ria_core.experiment.results", "paired_difference"),
+    "holm_levels": ("ria_core.experiment.results", "holm_levels"),
     "t_interval": ("ria_core.experiment.results", "t_interval"),
     "with_paper": ("ria_core.experiment.results", "with_paper"),
     "verdict_robustness": ("ria_core.experiment.robustness", "verdict_robustness"),
