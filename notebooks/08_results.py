@@ -2216,7 +2216,7 @@ say(
     "minutes of one core (bench/results/returns_cost-halfcheetah.json, projected from its "
     f"measured phases), so the last lines of results/returns.sh, ria, cadm and pets at 3 seeds "
     f"each, take about {9 * _hc_cost['protocol_minutes'] / 60:.0f} hours of one core; "
-    f"{len(_hc_stored)} of those 9 runs are stored (section HalfCheetah, below, reads them), "
+    f"{len(_hc_stored)} of those 9 runs are stored (the HalfCheetah section below reads them), "
     "so the tables up to there read the pendulum only."
 )
 
@@ -2256,7 +2256,7 @@ RETURN_WORDS = {
     "agrees": "RIA earns more, as the paper says",
     "contradicts": "{baseline} earns more, against the paper",
     "undecided": "not shown at {n} seeds (the interval contains 0)",
-    "one seed": "no interval yet: one shared seed",
+    "one seed": "no interval yet (one shared seed)",
     "first better": "RIA earns more (the paper does not rank this pair)",
     "second better": "{baseline} earns more (the paper does not rank this pair)",
 }
@@ -2722,17 +2722,19 @@ assert (episode_sd / 4) ** 2 < 0.5 * ria_seed_sd**2  # "most of the spread is no
 #
 # The last lines of `results/returns.sh` run the same preset on HalfCheetah for `ria`, `cadm`
 # and `pets`, at seeds 0-2 (about 54 minutes of one core a run, so 9 runs are about 8 hours of
-# one core). How they are read was fixed, and committed, before the first of them landed: as the
-# pendulum's table, the difference RIA minus the other method per shared seed, with Holm's
-# correction over the ranked pairs present (`ria − cadm` and `ria − pets`, a family of its own)
-# and the verdict from the corrected interval; a pair at one shared seed has no interval. Few
-# seeds make a wide interval: at two shared seeds the t interval has one degree of freedom, so
-# a pair is decided only when its mean difference exceeds 12.7 standard errors (raw 95%) or
-# 25.5 (the first Holm step of two); at three seeds, 4.3 and 6.2. The paper's returns, after
-# 20 iterations of 10 episodes, are printed beside ours for their order only (RIA above CaDM
-# above PETS): 5 iterations of 5 episodes end far below them. Where the order differs, the
-# table of each method's test prediction error beside its return says whether the better model
-# planned better.
+# one core). How they are read was fixed, and committed, before the first of them landed: as
+# for the pendulum's table, the difference RIA minus the other method per shared seed, with
+# Holm's correction over the ranked pairs whose runs are stored (`ria − cadm` and `ria − pets`
+# once all three methods have runs: a family of its own) and the verdict from the corrected
+# interval; a pair at one shared seed has no interval. Few seeds make a wide interval. At two
+# shared seeds the t interval has one degree of freedom: with both pairs stored, the pair with
+# the smaller p is decided only when its mean difference exceeds 25.5 standard errors (Holm's
+# first step), and the other, once that one is decided, beyond 12.7 (the raw 95% level). At
+# three seeds the two steps need 6.2 and 4.3. The paper's returns (RIA 10,859, CaDM 5,877,
+# PETS 1,721, after 20 iterations of 10 episodes) are printed beside ours for their order
+# only: 5 iterations of 5 episodes end far below them. Where the order differs, the table of
+# each method's test prediction error beside its return shows whether the method with the
+# better model planned better, at the seeds stored.
 
 # %% tags=["hide-input"]
 hc_runs = load_results(RETURNS).query("env == 'halfcheetah'")
@@ -2757,6 +2759,10 @@ if len(hc_runs):
     say("Test return per test setting (mass, damping), mean over seeds:")
     display(setting_returns_table(RETURNS, "halfcheetah").round(0))
     show_return_comparisons(hc_cmp)
+    _hc_missing = [
+        f"ria − {b}" for b in ("cadm", "pets") if b not in set(hc_runs["method"])
+    ]  # the ranked pairs of HC_PLANNED
+    say("pairs with no runs stored yet: " + (", ".join(_hc_missing) if _hc_missing else "none"))
 
 # %% tags=["remove-cell"]
 # The critical values the reading quotes, from the intervals the verdicts use: a sample whose
@@ -2808,14 +2814,26 @@ if len(hc_runs):
     display(hc_models.round(3))
     _best_mean = str(hc_models["test error (normalised), mean"].idxmin())
     _best_median = str(hc_models["test error (normalised), median"].idxmin())
+    _n_seeds = hc_runs.groupby("method")["seed"].nunique()
+    _not_run = [m for m in HC_PLANNED if m not in hc_order]
+    _better_planned = _best_mean == _best_median == hc_order[0]
     display(
         Markdown(
-            "Mean test return here, highest first: "
+            "Mean test return here, highest first ("
+            + ", ".join(
+                f"`{m}` {_n_seeds[m]} seed" + ("s" if _n_seeds[m] > 1 else "") for m in hc_order
+            )
+            + ("; not run yet: " + ", ".join(f"`{m}`" for m in _not_run) if _not_run else "")
+            + "): "
             + " > ".join(f"`{m}`" for m in hc_order)
             + "; the paper's: "
             + " > ".join(f"`{m}`" for m in hc_paper_order)
-            + (" (the same order" if hc_order == _hc_paper_stored else " (a different order")
-            + (", of the methods stored so far). " if set(hc_order) != set(HC_PLANNED) else "). ")
+            + (". Over the methods stored, " if _not_run else ". ")
+            + (
+                "the two orders agree. "
+                if hc_order == _hc_paper_stored
+                else "the two orders differ. "
+            )
             + (
                 f"Of the {len(_hc_ranked)} ranked pairs with an interval, "
                 + (
@@ -2834,13 +2852,26 @@ if len(hc_runs):
             )
             + f"The lowest mean test error is `{_best_mean}`'s, the lowest median "
             + ("too" if _best_median == _best_mean else f"`{_best_median}`'s")
-            + f", and the highest mean return `{hc_order[0]}`'s (the table's figures are "
-            "means over each method's seeds; HalfCheetah's mean error rests on its light test "
-            "settings, as in the study above, so the median is the steadier of the two)."
+            + f", and the highest mean return `{hc_order[0]}`'s: "
+            + (
+                "the method with the better model planned best"
+                if _better_planned
+                else "the method with the better model did not plan best"
+            )
+            + (
+                ", at one seed per method an anecdote, not a finding. "
+                if _n_seeds.min() == 1
+                else f", at {_n_seeds.min()} or more seeds per method. "
+            )
+            + "(The table's figures are means over each method's seeds. HalfCheetah's mean error "
+            "rests on its light test settings, as the re-run's HalfCheetah section above "
+            "measured, so the median is the steadier of the two.)"
         )
     )
 
 # %% tags=["remove-cell"]
+# The paper's returns as the reading quotes them.
+assert [round(_hc_paper[m]) for m in ("ria", "cadm", "pets")] == [10859, 5877, 1721], _hc_paper
 if len(hc_runs):
     assert hc_paper_order == ["ria", "cadm", "pets"], hc_paper_order  # "RIA above CaDM above PETS"
     assert set(_hc_decided["verdict"]) <= {"agrees", "contradicts"}, _hc_decided
@@ -3016,10 +3047,12 @@ display(
         + "\n\nOf the paper's own gaps, the corrected intervals exclude "
         + _gap_list(_excluded)
         + f"; `ria`'s mean return ranks {ria_rank} of {len(_order)} here."
-        + f"\n\nHalfCheetah returns runs: {len(hc_runs)} of the {sum(HC_PLANNED.values())} "
-        + "planned stored"
+        + "\n\nHalfCheetah returns runs (the returns table, apart from the study): "
+        + f"{len(hc_runs)} of the {sum(HC_PLANNED.values())} planned runs are stored"
         + (
-            "; mean return, highest first: "
+            " ("
+            + ", ".join(f"`{m}` {len(seeds)}" for m, seeds in hc_seeds.items())
+            + " seeds); mean return, highest first: "
             + " > ".join(f"`{m}`" for m in hc_order)
             + " (the paper: "
             + " > ".join(f"`{m}`" for m in hc_paper_order)

@@ -65,6 +65,15 @@ def test_table_one_has_our_mean_and_std_beside_the_papers(folder):
     assert (table["seeds"] == 3).all()
 
 
+def test_table_one_shows_no_std_for_a_method_with_one_seed(tmp_path):
+    _write(tmp_path, "ria", 0, -600.0)
+    _write(tmp_path, "ria", 1, -640.0)
+    _write(tmp_path, "pets", 0, -900.0)
+    table = returns_table(load_results(tmp_path), "pendulum")
+    assert table.loc["ria", "std"] == pytest.approx(20.0)  # ddof=0 over two seeds
+    assert np.isnan(table.loc["pets", "std"]) and table.loc["pets", "seeds"] == 1
+
+
 def test_returns_per_setting_are_means_over_seeds(folder):
     table = setting_returns_table(folder, "pendulum")
     assert len(table) == 2  # the two settings evaluated

@@ -813,10 +813,12 @@ def _measured_report(
 def returns_table(df: pd.DataFrame, env: str) -> pd.DataFrame:
     """The paper's Table 1 for ``env``: per method, the mean and std over seeds (ddof=0) of
     each run's mean zero-shot test return, the seed count, and the paper's figure where it
-    gives one (``paper.TEST_RETURNS``), methods in the study's order."""
+    gives one (``paper.TEST_RETURNS``), methods in the study's order. A method with one seed
+    has no spread to show: its std is NaN, not 0."""
     table = mean_std_table(df, "test_return", env, digits=1)
     if table.empty:
         return table
+    table.loc[table["seeds"] < 2, "std"] = np.nan
     table = with_paper(table, paper.TEST_RETURNS.get(env, {}))
     return table.loc[_method_order(list(table.index))]
 
