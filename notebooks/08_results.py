@@ -2828,12 +2828,8 @@ if len(hc_runs):
             + " > ".join(f"`{m}`" for m in hc_order)
             + "; the paper's: "
             + " > ".join(f"`{m}`" for m in hc_paper_order)
-            + (". Over the methods stored, " if _not_run else ". ")
-            + (
-                "the two orders agree. "
-                if hc_order == _hc_paper_stored
-                else "the two orders differ. "
-            )
+            + (". Over the methods stored, the" if _not_run else ". The")
+            + (" two orders agree. " if hc_order == _hc_paper_stored else " two orders differ. ")
             + (
                 f"Of the {len(_hc_ranked)} ranked pairs with an interval, "
                 + (
@@ -2859,7 +2855,9 @@ if len(hc_runs):
                 else "the method with the better model did not plan best"
             )
             + (
-                ", at one seed per method an anecdote, not a finding. "
+                ", with one seed for "
+                + _names([m for m in hc_order if _n_seeds[m] == 1])
+                + ": an anecdote, not a finding. "
                 if _n_seeds.min() == 1
                 else f", at {_n_seeds.min()} or more seeds per method. "
             )
