@@ -2193,8 +2193,9 @@ for m in ("no_intervention", "no_intervention_symmetric"):
 
 # %% tags=["hide-input"]
 RETURNS = Path("..") / "results" / "returns"
-returns_runs = load_results(RETURNS)
-returns_runs = returns_runs[returns_runs["env"] == "pendulum"]
+_returns_all = load_results(RETURNS)  # both families; each section reads its own
+returns_runs = _returns_all[_returns_all["env"] == "pendulum"]
+hc_runs = _returns_all[_returns_all["env"] == "halfcheetah"]
 _per_method = returns_runs.groupby("method")["seed"].apply(lambda s: sorted(s.astype(int)))
 say(
     f"{len(returns_runs)} runs stored; commits: "
@@ -2210,13 +2211,12 @@ plt.close("all")
 _hc_cost = json.loads(
     (Path("..") / "bench" / "results" / "returns_cost-halfcheetah.json").read_text()
 )
-_hc_stored = load_results(RETURNS).query("env == 'halfcheetah'")
 say(
     f"HalfCheetah: one run of the same preset costs about {_hc_cost['protocol_minutes']:.0f} "
     "minutes of one core (bench/results/returns_cost-halfcheetah.json, projected from its "
     f"measured phases), so the last lines of results/returns.sh, ria, cadm and pets at 3 seeds "
     f"each, take about {9 * _hc_cost['protocol_minutes'] / 60:.0f} hours of one core; "
-    f"{len(_hc_stored)} of those 9 runs are stored (the HalfCheetah section below reads them), "
+    f"{len(hc_runs)} of those 9 runs are stored (the HalfCheetah section below reads them), "
     "so the tables up to there read the pendulum only."
 )
 
@@ -2737,7 +2737,6 @@ assert (episode_sd / 4) ** 2 < 0.5 * ria_seed_sd**2  # "most of the spread is no
 # better model planned better, at the seeds stored.
 
 # %% tags=["hide-input"]
-hc_runs = load_results(RETURNS).query("env == 'halfcheetah'")
 HC_PLANNED = {"ria": 3, "cadm": 3, "pets": 3}  # the last lines of results/returns.sh
 hc_seeds = hc_runs.groupby("method")["seed"].apply(lambda s: sorted(s.astype(int)))
 say(
@@ -2756,13 +2755,20 @@ if len(hc_runs):
     display(returns_table(hc_runs, "halfcheetah"))
     display(plot_return_curves(RETURNS, "halfcheetah"))
     plt.close("all")
-    say("Test return per test setting (mass, damping), mean over seeds:")
+    # Markdown, not say(): printed lines of one cell merge into one block above its tables.
+    display(Markdown("Test return per test setting (mass, damping), mean over seeds:"))
     display(setting_returns_table(RETURNS, "halfcheetah").round(0))
     show_return_comparisons(hc_cmp)
     _hc_missing = [
-        f"ria − {b}" for b in ("cadm", "pets") if b not in set(hc_runs["method"])
-    ]  # the ranked pairs of HC_PLANNED
-    say("pairs with no runs stored yet: " + (", ".join(_hc_missing) if _hc_missing else "none"))
+        f"ria − {p.baseline}"
+        for p in RETURN_PAIRS
+        if p.baseline in HC_PLANNED and p.baseline not in set(hc_runs["method"])
+    ]
+    display(
+        Markdown(
+            "Pairs with no runs stored yet: " + (", ".join(_hc_missing) if _hc_missing else "none.")
+        )
+    )
 
 # %% tags=["remove-cell"]
 # The critical values the reading quotes, from the intervals the verdicts use: a sample whose
