@@ -2750,6 +2750,20 @@ say(
         else ""
     )
 )
+# The planned runs not stored, by name: rerunning results/returns.sh makes only these.
+_hc_owed = [
+    f"{m} seed {s}" for m, n in HC_PLANNED.items() for s in range(n) if s not in hc_seeds.get(m, [])
+]
+say(
+    "Planned and not stored: "
+    + (
+        ", ".join(_hc_owed) + f" (about {_hc_cost['protocol_minutes']:.0f} minutes of one core "
+        "a run, projected; bash results/returns.sh makes only these)"
+        if _hc_owed
+        else "none"
+    )
+    + "."
+)
 hc_cmp = return_comparisons(hc_runs, "halfcheetah") if len(hc_runs) else pd.DataFrame()
 if len(hc_runs):
     display(returns_table(hc_runs, "halfcheetah"))
@@ -2876,6 +2890,9 @@ if len(hc_runs):
 # %% tags=["remove-cell"]
 # The paper's returns as the reading quotes them.
 assert [round(_hc_paper[m]) for m in ("ria", "cadm", "pets")] == [10859, 5877, 1721], _hc_paper
+# "Planned and not stored" names exactly the runs missing from the plan.
+assert (not _hc_owed) == hc_complete, (_hc_owed, hc_complete)
+assert len(_hc_owed) == sum(HC_PLANNED.values()) - len(hc_runs), _hc_owed
 if len(hc_runs):
     assert hc_paper_order == ["ria", "cadm", "pets"], hc_paper_order  # "RIA above CaDM above PETS"
     assert set(_hc_decided["verdict"]) <= {"agrees", "contradicts"}, _hc_decided
