@@ -2837,6 +2837,14 @@ if len(hc_runs):
     _n_seeds = hc_runs.groupby("method")["seed"].nunique()
     _not_run = [m for m in HC_PLANNED if m not in hc_order]
     _better_planned = _best_mean == _best_median == hc_order[0]
+    # The decided pairs at 2 shared seeds, with RIA's difference at each: such a verdict rests
+    # on the spread of two values, so the text shows them.
+    _hc_by_seed = hc_runs.pivot_table(index="seed", columns="method", values="test_return")
+    _hc_thin = {
+        r["baseline"]: (_hc_by_seed["ria"] - _hc_by_seed[r["baseline"]]).dropna().tolist()
+        for _, r in _hc_decided.iterrows()
+        if r["n_seeds"] == 2
+    }
     display(
         Markdown(
             "Mean test return here, highest first ("
@@ -2853,16 +2861,28 @@ if len(hc_runs):
             + (
                 f"Of the {len(_hc_ranked)} ranked pairs with an interval, "
                 + (
-                    f"{len(_hc_decided)} decided ("
+                    f"{len(_hc_decided)} "
+                    + ("is" if len(_hc_decided) == 1 else "are")
+                    + " decided"
+                    + ("" if hc_complete else " so far")
+                    + " ("
                     + ", ".join(
                         f"ria − {r['baseline']}: {r['verdict']}" for _, r in _hc_decided.iterrows()
                     )
                     + ")"
                     if len(_hc_decided)
-                    else "none is decided"
+                    else "none is decided" + ("" if hc_complete else " so far")
                 )
-                + ("" if hc_complete else " yet")
                 + ". "
+                + "".join(
+                    f"ria − {b} is decided at 2 seeds, from differences of "
+                    + " and ".join(f"{d:+.0f}" for d in _hc_thin[b])
+                    + ": the interval is narrow, even at the 12.7 or 25.5 standard errors of 2 "
+                    "seeds, because the two differences happen to lie close together, and its "
+                    "95% rests wholly on the differences being normal, which two values cannot "
+                    "check; a third seed is the test of it. "
+                    for b in _hc_thin
+                )
                 if len(_hc_ranked)
                 else "No ranked pair has two shared seeds yet, so none has an interval. "
             )
@@ -2896,6 +2916,12 @@ assert len(_hc_owed) == sum(HC_PLANNED.values()) - len(hc_runs), _hc_owed
 if len(hc_runs):
     assert hc_paper_order == ["ria", "cadm", "pets"], hc_paper_order  # "RIA above CaDM above PETS"
     assert set(_hc_decided["verdict"]) <= {"agrees", "contradicts"}, _hc_decided
+    # "decided at 2 seeds, from differences of ...": two differences, whose mean is the table's,
+    # and which lie close together (within a tenth of their mean's size).
+    for _b, _d in _hc_thin.items():
+        _row = _hc_decided[_hc_decided["baseline"] == _b].iloc[0]
+        assert len(_d) == 2 and np.isclose(np.mean(_d), _row["mean_diff"]), (_b, _d, _row)
+        assert abs(_d[0] - _d[1]) < 0.1 * abs(np.mean(_d)), (_b, _d)
 
 # %% [markdown]
 # ## The current scale, live
