@@ -30,9 +30,9 @@ returns --methods ria --seeds 5,6,7,8,9
 # HalfCheetah (the returns issue: ria, cadm and pets, if a run fits in about an hour): one run
 # of the preset is projected at 54 minutes of one core (bench/results/returns_cost-halfcheetah.json),
 # so the 9 runs below take about 8 hours of one core, 4 on both. Stored so far (77c862b, clean,
-# 2026-12-24): ria, cadm and pets at seeds 0 and 1, 60.0-75.8 minutes each (metrics.json's
-# wall_time; two at once, beside other work; the two slowest, cadm and pets seed 1, ran beside a
-# notebook execution). Owed: seed 2 of all three.
+# 2026-12-24): ria and cadm at seeds 0-2, pets at seeds 0 and 1, 60.0-80.3 minutes each
+# (metrics.json's wall_time; two at once, beside other work: the slowest ran beside notebook
+# executions and the test suite). Owed: pets seed 2.
 returns_hc() { $RIA sweep --scale returns --envs halfcheetah --jobs 2 --out "$OUT" "$@"; }
 returns_hc --methods ria,cadm,pets --seeds 0,1
 returns_hc --methods ria,cadm,pets --seeds 2
