@@ -1,40 +1,67 @@
-"""Checks for the book's exercises: they test the learner's answer, never the solution's.
+"""Checks for the book's exercises: they test the learner's answer, never reveal the solution.
 
-Every exercise of a chapter has three cells: the learner's (``answer_1 = None  # your code
-here``), a hidden solution cell, and a check cell. The solution cell runs only when
-:func:`solutions_enabled`, that is when the ``RIA_SOLUTIONS`` environment variable is set
-(``make notebooks``, ``make book-smoke`` and ``make book`` set it, so CI and the built book show
-and check the solutions)::
+A code exercise ``N`` of a chapter is five cells, in this order::
 
+    # %% [markdown]
+    # **Exercise N.** <the task; what to store in answer_N, its kind and shape>
+
+    # %%
+    answer_N = None  # your code here
+
+    # %% tags=["solution", "hide-input"]
     if solutions_enabled():
-        answer_1 = ...
+        answer_N = ...
 
-The check cell calls :func:`check`::
+    # %%
+    check_form("answer_N", answer_N, kind=float)
 
-    if check("answer_1", answer_1, expected_1, tol=1e-9, hint="which terms contain Z?"):
-        print(f"CDE = {answer_1:.3f}")
+    # %% tags=["grader", "remove-cell"]
+    expected_N = ...
+    check("answer_N", answer_N, expected_N, tol=..., hint="...")
 
-In a learner's Run All (``RIA_SOLUTIONS`` unset) an answer still at its placeholder (``None``,
-``"?"`` or ``...``) prints "answer_1 is empty: ..." and the chapter runs on; a wrong answer
-raises :class:`ExerciseError` with what was expected in kind and the hint; a right one prints
-"answer_1: correct". With ``RIA_SOLUTIONS`` set, an empty answer is an error too: the solution
-cell should have filled it.
+The *solution* cell runs only when :func:`solutions_enabled`, that is when ``RIA_SOLUTIONS`` is
+set (``make notebooks``, ``make book-smoke`` and ``make book`` set it, so CI checks every
+solution and the built book shows it, collapsed by its ``hide-input`` tag). The visible cell calls
+:func:`check_form`: it checks the answer's form only (kind, shape, finiteness, range) and never
+computes or prints the expected value. The *grader* cell holds the exact :func:`check`; its
+``remove-cell`` tag keeps it off the built page, and the student edition
+(:mod:`ria_core.teaching.student_edition`) drops it and the solution cell, so a student's
+notebook holds no solution. Grading (:mod:`ria_core.teaching.grading`) puts the grader cells
+back after each ``check_form`` cell and runs the notebook.
+
+Outside grading, an answer still at its placeholder (``None``, ``"?"`` or ``...``) prints
+"answer_N is empty: ..." and the chapter runs on; a wrong answer raises :class:`ExerciseError`
+with what was expected in kind and the hint; a right one prints "answer_N: correct" (or, for
+:func:`check_form`, "answer_N: has the right form (it is graded later)"). With ``RIA_SOLUTIONS``
+set, an empty answer is an error too: the solution cell should have filled it.
+
+In *grading mode* (``RIA_GRADING`` names a file, read only by :func:`grading_record`) both
+checks append their verdict (passed, wrong or empty) to that file as one JSON line each and
+return False instead of raising, so that one wrong answer does not stop the notebook.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import numbers
 import os
 import sys
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 SOLUTIONS_VARIABLE = "RIA_SOLUTIONS"
 """The environment variable that turns the solution cells on (``1``, ``true``, ``yes``, ``on``)."""
+
+GRADING_VARIABLE = "RIA_GRADING"
+"""The environment variable of grading mode: the file the checks append their verdicts to."""
+
+PASSED, WRONG, EMPTY = "passed", "wrong", "empty"
+"""The verdicts a check records in grading mode (the grader adds ``error``)."""
 
 _TRUE = ("1", "true", "yes", "on")
 _FALSE = ("", "0", "false", "no", "off")
@@ -62,6 +89,24 @@ def solutions_enabled() -> bool:
         f"{SOLUTIONS_VARIABLE}={text!r} is not understood; allowed: 1/true/yes/on (show the "
         "solutions) or 0/false/no/off/unset (leave the exercises to you)"
     )
+
+
+def grading_record() -> Path | None:
+    """The file verdicts go to in grading mode, or None outside it: the one place that reads
+    ``RIA_GRADING`` (set by :mod:`ria_core.teaching.grading` for the notebook it runs)."""
+    text = os.environ.get(GRADING_VARIABLE, "").strip()
+    return Path(text) if text else None
+
+
+def _record(name: str, stage: str, verdict: str, message: str) -> None:
+    """Append one verdict to the grading file (one JSON object a line, so that a notebook
+    killed midway leaves every verdict recorded so far readable)."""
+    path = grading_record()
+    if path is None:
+        return
+    line = {"name": name, "stage": stage, "verdict": verdict, "message": message}
+    with path.open("a", encoding="utf-8") as f:
+        f.write(json.dumps(line) + "\n")
 
 
 def is_empty(answer: Any, *, allow_none: bool = False) -> bool:
@@ -101,25 +146,19 @@ def check(
 
     Returns:
         True for a right answer (after printing "NAME: correct"); False for an empty one
-        (after printing "NAME is empty: ..."), so that the rest of the chapter still runs.
+        (after printing "NAME is empty: ..."), so that the rest of the chapter still runs. In
+        grading mode (:func:`grading_record`) the verdict is recorded, and a wrong answer
+        prints its message and returns False.
 
     Raises:
-        ExerciseError: The answer is wrong, or empty although ``RIA_SOLUTIONS`` is set.
+        ExerciseError: The answer is wrong (outside grading mode), or empty although
+            ``RIA_SOLUTIONS`` is set.
     """
     __tracebackhide__ = True  # pytest and IPython show the message, not this frame
     if expected is _NOTHING and predicate is None:
         raise TypeError("check() needs expected, predicate or both")
     if is_empty(answer, allow_none=allow_none):
-        if solutions_enabled():
-            raise ExerciseError(
-                f"{name} is empty although {SOLUTIONS_VARIABLE} is set: the solution cell "
-                "above did not fill it"
-            )
-        print(
-            f"{name} is empty: replace {answer!r} with your code in the cell above, then run "
-            "this check again"
-        )
-        return False
+        return _empty(name, answer, "check")
     problem = None
     if expected is not _NOTHING:
         problem = _compare(name, answer, expected, tol)
@@ -132,9 +171,190 @@ def check(
             if not passed:
                 problem = f"{name} = {_describe(answer)} does not pass the check"
     if problem is not None:
-        raise ExerciseError(problem + (f". Hint: {hint}" if hint else ""))
+        return _wrong(name, "check", problem + (f". Hint: {hint}" if hint else ""))
+    _record(name, "check", PASSED, "correct")
     print(f"{name}: correct")
     return True
+
+
+def check_form(
+    name: str,
+    answer: Any,
+    *,
+    kind: Any = None,
+    shape: tuple[int | None, ...] | None = None,
+    finite: bool = True,
+    low: float | None = None,
+    high: float | None = None,
+    hint: str = "",
+) -> bool:
+    """Check the *form* of the learner's ``answer``, never its value: the visible check.
+
+    Args:
+        name: The variable the learner fills, e.g. ``"answer_1"``; every message names it.
+        answer: Its value.
+        kind: What it must be: ``float`` (any real number, 0-d arrays and tensors included),
+            ``int`` (an integral number), ``bool``, ``np.ndarray``, ``torch.Tensor``,
+            ``"array"`` (an array, a tensor or a list of numbers), any other type (checked with
+            ``isinstance``), or a tuple of these (any one will do). None: any kind.
+        shape: The shape of an array answer; ``None`` in an entry accepts any length there.
+        finite: Every number in the answer must be finite (no nan, no inf).
+        low: Smallest value allowed (inclusive), for every number in the answer.
+        high: Largest value allowed (inclusive).
+        hint: Added to the message of a wrong form.
+
+    Returns:
+        True for an answer of the right form (after printing "NAME: has the right form (it is
+        graded later)"); False for an empty one (after printing "NAME is empty: ..."). In
+        grading mode a wrong form is recorded, printed and returns False.
+
+    Raises:
+        ExerciseError: The form is wrong (outside grading mode), or the answer is empty
+            although ``RIA_SOLUTIONS`` is set.
+    """
+    __tracebackhide__ = True
+    if is_empty(answer, allow_none=kind is type(None)):
+        return _empty(name, answer, "form")
+    problem = _form_problem(name, answer, kind, shape, finite, low, high)
+    if problem is not None:
+        return _wrong(name, "form", problem + (f". Hint: {hint}" if hint else ""))
+    _record(name, "form", PASSED, "right form")
+    print(f"{name}: has the right form (it is graded later)")
+    return True
+
+
+def _empty(name: str, answer: Any, stage: str) -> bool:
+    __tracebackhide__ = True
+    if solutions_enabled():
+        raise ExerciseError(
+            f"{name} is empty although {SOLUTIONS_VARIABLE} is set: the solution cell "
+            "above did not fill it"
+        )
+    message = (
+        f"{name} is empty: replace {answer!r} with your code in the cell above, then run "
+        "this check again"
+    )
+    _record(name, stage, EMPTY, message)
+    print(message)
+    return False
+
+
+def _wrong(name: str, stage: str, message: str) -> bool:
+    __tracebackhide__ = True
+    if grading_record() is None:
+        raise ExerciseError(message)
+    _record(name, stage, WRONG, message)
+    print(message)
+    return False
+
+
+# ---------------------------------------------------------------------- forms
+def _form_problem(
+    name: str,
+    answer: Any,
+    kind: Any,
+    shape: tuple[int | None, ...] | None,
+    finite: bool,
+    low: float | None,
+    high: float | None,
+) -> str | None:
+    """None when ``answer`` has the form asked for, else what is wrong with it."""
+    if kind is not None:
+        kinds = kind if isinstance(kind, tuple) else (kind,)
+        if not any(_is_kind(answer, k) for k in kinds):
+            wanted = " or ".join(_kind_name(k) for k in kinds)
+            size = _size(answer)
+            extra = (
+                "; take it out with float(...) or .item()"
+                if size == 1 and any(k in (float, int) for k in kinds)
+                else ""
+            )
+            return f"{name} should be {wanted}, got {_describe(answer)}{extra}"
+    if shape is not None:
+        got = _shape(answer)
+        if got is None:
+            return f"{name} should have shape {tuple(shape)}, got {_describe(answer)}"
+        same = len(got) == len(shape) and all(
+            w is None or w == g for w, g in zip(shape, got, strict=True)
+        )
+        if not same:
+            wanted = tuple("any" if w is None else w for w in shape)
+            return f"{name} has shape {got}, expected shape {wanted}"
+    if not (finite or low is not None or high is not None):
+        return None
+    values = _numbers(answer)
+    if values is None:  # not numbers: finiteness and range do not apply
+        return None
+    if finite and not np.isfinite(values).all():
+        bad = int((~np.isfinite(values)).sum())
+        return f"{name} holds {bad} value(s) that are nan or infinite"
+    if low is not None and values.size and values.min() < low:
+        return f"{name} holds a value below {low:g} (smallest {values.min():.6g})"
+    if high is not None and values.size and values.max() > high:
+        return f"{name} holds a value above {high:g} (largest {values.max():.6g})"
+    return None
+
+
+def _is_kind(x: Any, kind: Any) -> bool:
+    if kind is float:
+        return _is_scalar(x) and not _is_bool(x) and not isinstance(_item(x), complex)
+    if kind is int:
+        if not _is_scalar(x) or _is_bool(x):
+            return False
+        value = _item(x)
+        return isinstance(value, numbers.Integral) or (
+            isinstance(value, float) and value.is_integer()
+        )
+    if kind is bool:
+        return _is_bool(x) or (_is_array(x) and tuple(x.shape) == () and _is_bool(_item(x)))
+    if kind == "array":
+        return _is_array(x) or (isinstance(x, list | tuple) and _numbers(x) is not None)
+    torch = _torch()
+    if torch is not None and kind is torch.Tensor:
+        return _is_tensor(x)
+    if isinstance(kind, type):
+        return isinstance(x, kind) and not (_is_bool(x) and kind is not bool and kind is not object)
+    raise TypeError(f"check_form() does not know the kind {kind!r}")
+
+
+def _kind_name(kind: Any) -> str:
+    names = {float: "a number", int: "a whole number", bool: "True or False"}
+    if kind in names:
+        return names[kind]
+    if kind == "array":
+        return "an array, a tensor or a list of numbers"
+    if kind is np.ndarray:
+        return "a numpy array"
+    torch = _torch()
+    if torch is not None and kind is torch.Tensor:
+        return "a torch tensor"
+    return f"a {getattr(kind, '__name__', kind)}"
+
+
+def _shape(x: Any) -> tuple[int, ...] | None:
+    if _is_array(x):
+        return tuple(int(n) for n in x.shape)
+    if isinstance(x, list | tuple):
+        try:
+            return tuple(np.shape(np.asarray(x, dtype=float)))
+        except (TypeError, ValueError):
+            return (len(x),)
+    if _is_scalar(x):
+        return ()
+    return None
+
+
+def _numbers(x: Any) -> np.ndarray | None:
+    """The numbers an answer holds, as a float array, or None when it does not hold numbers."""
+    if _is_bool(x):
+        return None
+    try:
+        values = _to_numpy(x) if _is_array(x) else np.asarray(x)
+    except Exception:
+        return None
+    if values.dtype == object or values.dtype.kind not in "iuf":
+        return None
+    return values.astype(float)
 
 
 # ---------------------------------------------------------------------- comparisons
