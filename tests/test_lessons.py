@@ -19,9 +19,11 @@ def test_rollout_is_the_seeded_reset_then_the_steps():
     env = make("pendulum")
     actions = np.zeros((5, 1), np.float32)
     params = {"mass": 1.0, "length": 1.0}
-    first = lessons.rollout(env, actions, seed=1, params=params)
+    first = lessons.replay_actions(env, actions, seed=1, params=params)
     assert first.shape == (6, 3)
-    np.testing.assert_array_equal(first, lessons.rollout(env, actions, seed=1, params=params))
+    np.testing.assert_array_equal(
+        first, lessons.replay_actions(env, actions, seed=1, params=params)
+    )
 
 
 def test_the_measured_torque_gain_is_three_over_m_l_squared():
@@ -36,7 +38,7 @@ def test_a_longer_pendulum_swings_more_slowly_and_at_the_theory_s_period():
     free = np.zeros((120, 1), np.float32)
     changes = {}
     for length in (0.5, 1.8):
-        obs = lessons.rollout(env, free, seed=1, params={"mass": 1.0, "length": length})
+        obs = lessons.replay_actions(env, free, seed=1, params={"mass": 1.0, "length": length})
         changes[length] = lessons.sign_changes(lessons.angle_from_bottom(obs))
     assert len(changes[0.5]) > len(changes[1.8])
     period = 2 * np.mean(np.diff(changes[1.8])) * lessons.PENDULUM_DT

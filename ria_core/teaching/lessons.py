@@ -4,7 +4,7 @@ For readers of the book: each function here is one step a chapter runs and expla
 
 Chapter 1 (dynamics families), on gymnasium environments of :mod:`ria_core.envs`:
 
-* :func:`rollout` replays actions from a seeded reset in a pinned setting;
+* :func:`replay_actions` replays actions from a seeded reset in a pinned setting;
 * :func:`angle_from_bottom`, :func:`sign_changes`: the pendulum's swing, read from its
   observations;
 * :func:`torque_gain` (measured from one step) and :func:`free_swing_frequency` (from the
@@ -46,7 +46,9 @@ PENDULUM_DT = 0.05
 # --- chapter 1 -----------------------------------------------------------------------------
 
 
-def rollout(env: gym.Env, actions: np.ndarray, seed: int, params: dict[str, float]) -> np.ndarray:
+def replay_actions(
+    env: gym.Env, actions: np.ndarray, seed: int, params: dict[str, float]
+) -> np.ndarray:
     """Observations ``[T + 1, ds]`` of ``actions [T, da]`` from a seeded reset in ``params``.
 
     The same seed gives the same start state, so two rollouts with the same actions differ only
@@ -80,8 +82,8 @@ def torque_gain(
     One step with ``u = 1`` minus one step with ``u = 0``, from the same state, changes
     ``theta_dot`` by ``b * dt``; for gymnasium's rod ``b = 3 / (m l^2)``.
     """
-    one = rollout(env, np.ones((1, 1), np.float32), seed, params)
-    zero = rollout(env, np.zeros((1, 1), np.float32), seed, params)
+    one = replay_actions(env, np.ones((1, 1), np.float32), seed, params)
+    zero = replay_actions(env, np.zeros((1, 1), np.float32), seed, params)
     return float((one[1, 2] - zero[1, 2]) / dt)
 
 
@@ -98,7 +100,7 @@ def observe_after(
     act = np.zeros(env.action_space.shape, np.float32)
     if joint is not None:
         act[joint] = 1.0
-    return rollout(env, act[None], seed, params)[1]
+    return replay_actions(env, act[None], seed, params)[1]
 
 
 # --- chapter 2 -----------------------------------------------------------------------------
