@@ -101,6 +101,7 @@ PUBLIC: dict[str, tuple[str, str]] = {
     "LOGIT_COLUMNS": ("ria_core.teaching.lessons", "LOGIT_COLUMNS"),
     "check": ("ria_core.teaching.exercises", "check"),
     "check_form": ("ria_core.teaching.exercises", "check_form"),
+    "chapter_card": ("ria_core.teaching.chapter_times", "chapter_card"),
     "solutions_enabled": ("ria_core.teaching.exercises", "solutions_enabled"),
     "LinearToy": ("ria_core.teaching.demos", "LinearToy"),
     "acde_per_pair_loop": ("ria_core.teaching.demos", "acde_per_pair_loop"),
