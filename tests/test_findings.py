@@ -14,16 +14,16 @@ from ria_core.experiment.findings import (
     MINUS,
     ROWS,
     VERDICTS,
-    Evidence,
     Finding,
+    FindingsEvidence,
     combined_verdict,
     findings_markdown,
     findings_table,
+    findings_verdict_counts,
     interval_text,
     robustness_note,
     signed,
     sweep_minutes,
-    verdict_counts,
 )
 from ria_core.experiment.results import load_results, t_interval
 
@@ -61,7 +61,7 @@ def test_verdicts_of_the_stored_runs(table):
         "returns_pendulum": "not shown",
         "returns_halfcheetah": CANNOT_COMPARE,
     }
-    assert verdict_counts(table) == {
+    assert findings_verdict_counts(table) == {
         "supported": 2,
         "contradicted": 1,
         "mixed": 0,
@@ -92,7 +92,7 @@ def test_decided_counts_and_seeds(table):
 
 
 def test_shown_numbers_are_the_reports(table):
-    ev = Evidence(STUDY, RETURNS)
+    ev = FindingsEvidence(STUDY, RETURNS)
     row = ev.comparison("no_intervention", "knn_test")
     got = table.loc["clustering_no_intervention"]
     assert got["mean_diff"] == pytest.approx(row["mean_diff"])
@@ -124,7 +124,7 @@ def test_halfcheetah_cannot_compare_from_the_runs(table):
 
 def test_pendulum_returns_exclude_the_papers_gaps(table):
     row = table.loc["returns_pendulum"]
-    ev = Evidence(STUDY, RETURNS)
+    ev = FindingsEvidence(STUDY, RETURNS)
     cmp = ev.return_comparisons("pendulum").set_index("baseline")
     p = paper.TEST_RETURNS["pendulum"]
     for baseline, other in (("cadm", "CaDM"), ("pets", "PETS")):
@@ -142,7 +142,7 @@ def test_pendulum_returns_exclude_the_papers_gaps(table):
 
 
 def test_robustness_notes_of_the_study():
-    ev = Evidence(STUDY, RETURNS)
+    ev = FindingsEvidence(STUDY, RETURNS)
     rob = ev.robustness
     assert robustness_note("no_intervention", "knn_test", rob) == "on every reading"
     assert robustness_note("no_intervention", "knn_train", rob) == (
@@ -197,7 +197,7 @@ def test_sweep_minutes(tmp_path):
 
 def test_one_more_row_builder():
     # The table grows by one builder (the issue-39 control row will be one).
-    def control(ev: Evidence) -> Finding:
+    def control(ev: FindingsEvidence) -> Finding:
         n = int(ev.returns("pendulum")["seed"].nunique())
         return Finding("control", "a control", "-", f"{n} seeds", "not shown", "a test row.")
 
@@ -205,7 +205,7 @@ def test_one_more_row_builder():
     assert list(table.index)[-1] == "control" and len(table) == len(ROWS) + 1
     assert table.loc["control", "ours"] == "10 seeds"
 
-    def bad(ev: Evidence) -> Finding:
+    def bad(ev: FindingsEvidence) -> Finding:
         return Finding("bad", "c", "p", "o", "maybe", "w")
 
     with pytest.raises(ValueError, match="unknown verdicts"):

@@ -9,7 +9,7 @@ and the robustness readings of :func:`ria_core.experiment.robustness.load_robust
 Nothing is re-estimated here; this module only chooses which comparisons a claim reads and
 says what they show.
 
-Each row comes from a *row builder*, a function of an :class:`Evidence` (the loaded results)
+Each row comes from a *row builder*, a function of an :class:`FindingsEvidence` (the loaded results)
 that returns a :class:`Finding`. :data:`ROWS` lists the builders of the book's table; a new
 claim is one more builder passed in ``rows=`` (or appended to :data:`ROWS`).
 
@@ -132,7 +132,7 @@ class Finding:
 
 
 @dataclass
-class Evidence:
+class FindingsEvidence:
     """The stored results a row builder reads, loaded once: the study's comparisons and
     robustness readings on :data:`STUDY_ENV`, and the returns runs of every family."""
 
@@ -185,7 +185,7 @@ class Evidence:
         return rows.iloc[0]
 
 
-RowBuilder = Callable[[Evidence], Finding]
+RowBuilder = Callable[[FindingsEvidence], Finding]
 """A function that builds one row of the findings table from the loaded results."""
 
 
@@ -270,7 +270,7 @@ def clustering_row(baseline: str) -> RowBuilder:
     (the paper's clustering table, pendulum): the verdict reads the study's four clustering
     measures (:data:`CLUSTERING_MEASURES`), the row prints :data:`SHOWN_MEASURE`."""
 
-    def build(ev: Evidence) -> Finding:
+    def build(ev: FindingsEvidence) -> Finding:
         ours = {m: ev.comparison(baseline, m) for m in CLUSTERING_MEASURES}
         shown = ours[SHOWN_MEASURE]
         table = paper.CLUSTERING[STUDY_ENV]
@@ -321,7 +321,7 @@ def clustering_row(baseline: str) -> RowBuilder:
     return build
 
 
-def prediction_row(ev: Evidence) -> Finding:
+def prediction_row(ev: FindingsEvidence) -> Finding:
     """The claim "RIA predicts the unseen test settings better than CaDM and TMCL" (the
     paper's prediction-error table, pendulum): the study's normalised test error, RIA minus
     each baseline the paper's table gives."""
@@ -385,7 +385,7 @@ def returns_row(env: str) -> RowBuilder:
     among those run. ``"cannot compare"`` where every method's mean return lies below the
     lowest of the paper's returns of the methods run."""
 
-    def build(ev: Evidence) -> Finding:
+    def build(ev: FindingsEvidence) -> Finding:
         runs = ev.returns(env)
         cmp = ev.return_comparisons(env)
         ranked = cmp[cmp["paper_ranks"]] if not cmp.empty else cmp
@@ -484,7 +484,7 @@ ROWS: list[RowBuilder] = [
     returns_row("pendulum"),
     returns_row("halfcheetah"),
 ]
-"""The book's rows, in order. Append a builder (a function of an :class:`Evidence` that
+"""The book's rows, in order. Append a builder (a function of an :class:`FindingsEvidence` that
 returns a :class:`Finding`) for a new claim, or pass ``rows=`` to :func:`findings_table`."""
 
 COLUMNS: dict[str, str] = {
@@ -502,7 +502,7 @@ def findings_table(
 ) -> pd.DataFrame:
     """The findings table: one row per builder of ``rows`` (default :data:`ROWS`), indexed by
     its ``key``, with the columns of :class:`Finding` (:data:`COLUMNS` first)."""
-    ev = Evidence(Path(study_dir), Path(returns_dir))
+    ev = FindingsEvidence(Path(study_dir), Path(returns_dir))
     findings = [build(ev) for build in (ROWS if rows is None else rows)]
     table = pd.DataFrame([asdict(f) for f in findings]).set_index("key")
     bad = set(table["verdict"]) - set(VERDICTS)
@@ -523,7 +523,7 @@ def findings_markdown(table: pd.DataFrame) -> str:
     return "\n".join(lines)
 
 
-def verdict_counts(table: pd.DataFrame) -> dict[str, int]:
+def findings_verdict_counts(table: pd.DataFrame) -> dict[str, int]:
     """How many rows of ``table`` have each verdict of :data:`VERDICTS` (zeros included)."""
     return {v: int((table["verdict"] == v).sum()) for v in VERDICTS}
 
