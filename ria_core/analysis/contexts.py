@@ -196,7 +196,7 @@ def encode_contexts(model, env: str, episodes: dict[str, list], steps_per_episod
             T = len(traj)
             steps = np.unique(np.linspace(k, T - 1, steps_per_episode).round().astype(int))
             b = data.batch(f["offset"][i] + steps, device=model.in_norm.mean.device)
-            Z.append(model.encode(b.history).cpu().numpy())
+            Z.append(model.encode(b.history, b.params).cpu().numpy())
             label = offset[s] + traj.env_id
             labels.append(np.full(len(steps), label))
             params.append(np.tile([traj.params[p] for p in spec.param_names], (len(steps), 1)))

@@ -62,7 +62,7 @@ def relation_targets(
     if not method.relation_weighted:
         return batch.same(method.relation_positives).float()
     with torch.no_grad():
-        z = model.encode(batch.history)
+        z = model.encode(batch.history, batch.params)
         rows = future_rows(model, batch, z)
         grid = acde_grid(
             model,

@@ -144,6 +144,29 @@ class FamilySpec:
         finally:
             env.close()
 
+    def param_box(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(low [P], high [P])``: each parameter's smallest and largest training value, in
+        ``param_names`` order (what the known-parameters control scales its z by). A
+        parameter with one training value gets a box of width 1 around it."""
+        values = np.array(
+            [[float(s[k]) for k in self.param_names] for s in self.train_settings], dtype=np.float32
+        )
+        low, high = values.min(axis=0), values.max(axis=0)
+        flat = high <= low
+        low, high = np.where(flat, low - 0.5, low), np.where(flat, high + 0.5, high)
+        return low, high
+
+    def param_vector(self, params: Mapping[str, float]) -> np.ndarray:
+        """One setting as ``[P]`` float32 values in ``param_names`` order (KeyError naming a
+        missing parameter)."""
+        try:
+            return np.array([float(params[k]) for k in self.param_names], dtype=np.float32)
+        except KeyError as err:
+            raise KeyError(
+                f"setting {dict(params)!r} of family {self.name!r} lacks parameter {err}; its "
+                f"parameters: {', '.join(self.param_names)}"
+            ) from None
+
     def index_of(self, params: Mapping[str, float], split: str) -> int:
         """Index of ``params`` in ``settings(split)``, or ``-1`` when it is not one of them."""
         for i, setting in enumerate(self.settings(split)):

@@ -266,7 +266,7 @@ def prediction_error(
     device = next(model.parameters()).device
     for start in range(0, n, batch):
         b = data.batch(np.arange(start, min(n, start + batch)), device=device)
-        z = map_context(model.planning_context(b.history), model.per_member)
+        z = map_context(model.planning_context(b.history, b.params), model.per_member)
         pred = model.predict_next_obs(model.per_member(b.obs), model.per_member(b.act), z).mean(
             dim=0
         )
@@ -294,7 +294,7 @@ def transition_errors(
     std = model.out_norm.std.to(device)
     for start in range(0, n, batch):
         b = data.batch(np.arange(start, min(n, start + batch)), device=device)
-        z = map_context(model.planning_context(b.history), model.per_member)
+        z = map_context(model.planning_context(b.history, b.params), model.per_member)
         pred = model.predict_next_obs(model.per_member(b.obs), model.per_member(b.act), z).mean(
             dim=0
         )
@@ -350,7 +350,7 @@ def open_loop_errors(
         )
         idx = f["offset"][i] + t0s
         b = data.batch(idx, device=device)
-        z = map_context(model.planning_context(b.history), model.per_member)
+        z = map_context(model.planning_context(b.history, b.params), model.per_member)
         obs = model.per_member(b.obs)
         for j in range(horizon):
             act = torch.as_tensor(traj.act[t0s + j], device=device)

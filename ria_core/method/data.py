@@ -69,6 +69,9 @@ class Batch:
         env_id: ``[B]`` true environment id (evaluation and the oracle only).
         future_obs, future_act, future_next_obs: ``[B, M, .]``, the transitions t ... t+M-1 of
             the same trajectory (``future_obs[:, 0] == obs``); None when not gathered.
+        params: ``[B, P]`` the true parameters of each sample's setting, in the dataset's
+            :attr:`TransitionDataset.param_names` order (the known-parameters control's z,
+            before scaling; no other method reads it).
     """
 
     obs: Tensor
@@ -80,6 +83,7 @@ class Batch:
     future_obs: Tensor | None = None
     future_act: Tensor | None = None
     future_next_obs: Tensor | None = None
+    params: Tensor | None = None
 
     @property
     def future_length(self) -> int:
@@ -138,9 +142,24 @@ class TransitionDataset:
         return len(self.trajectories)
 
     @property
+    def param_names(self) -> tuple[str, ...]:
+        """The parameter names of the settings, in the order of the first trajectory's
+        ``params`` (ValueError if the trajectories disagree on them)."""
+        if not self.trajectories:
+            raise ValueError("the dataset is empty: add trajectories first")
+        names = tuple(self.trajectories[0].params)
+        for t in self.trajectories:
+            if tuple(t.params) != names:
+                raise ValueError(
+                    f"trajectories disagree on their parameters: {names} against {tuple(t.params)}"
+                )
+        return names
+
+    @property
     def flat(self) -> dict[str, np.ndarray]:
         """Concatenated arrays: obs, act, next_obs ``[N, .]``, rows ``[N, 2ds + da]`` (the three
-        side by side, what a history window holds), traj, env_id, t ``[N]``."""
+        side by side, what a history window holds), traj, env_id, t ``[N]``, params ``[N, P]``
+        (outside :meth:`digest`, which stored runs keep)."""
         if self._flat is None:
             if not self.trajectories:
                 raise ValueError("the dataset is empty: add trajectories first")
@@ -153,6 +172,15 @@ class TransitionDataset:
                 "env_id": np.concatenate([np.full(len(t), t.env_id) for t in trajs]),
                 "t": np.concatenate([np.arange(len(t)) for t in trajs]),
                 "offset": np.cumsum([0] + [len(t) for t in trajs])[:-1],
+                "params": np.concatenate(
+                    [
+                        np.tile(
+                            np.array([t.params[k] for k in self.param_names], np.float32),
+                            (len(t), 1),
+                        )
+                        for t in trajs
+                    ]
+                ),
             }
             f = self._flat
             f["rows"] = np.concatenate([f["obs"], f["act"], f["next_obs"]], axis=1)
@@ -208,6 +236,7 @@ class TransitionDataset:
             history=as_t(self.history(index).astype(np.float32)),
             traj=as_t(f["traj"][index]),
             env_id=as_t(f["env_id"][index]),
+            params=as_t(f["params"][index]),
         )
         if future_length is not None:
             if future_length < 1:

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import pickle
 import re
+from collections.abc import Sequence
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
@@ -86,9 +87,10 @@ class DynamicsModel(PairwiseMeanModel, PlanningModel, Protocol):
         """The backward model: ``[N, .]`` -> mean, log_var ``[E, N, ds]`` of ``s - s'``."""
         ...
 
-    def planning_context(self, history: Tensor) -> Context:
+    def planning_context(self, history: Tensor, params: Tensor | None = None) -> Context:
         """What the planner holds fixed over the horizon, from the real history ``[n, k, .]``
-        (:class:`ria_core.planning.PlanningModel`)."""
+        (and, for the known-parameters control only, the settings' ``params [n, P]``;
+        :class:`ria_core.planning.PlanningModel`)."""
         ...
 
     def per_member(self, t: Tensor) -> Tensor:
@@ -109,7 +111,14 @@ class ContextualDynamics(nn.Module):
         method: which parts exist (context encoder, relational head, backward model).
     """
 
-    def __init__(self, obs_dim: int, act_dim: int, cfg: ModelConfig, method: MethodSpec) -> None:
+    def __init__(
+        self,
+        obs_dim: int,
+        act_dim: int,
+        cfg: ModelConfig,
+        method: MethodSpec,
+        param_box: tuple[Sequence[float], Sequence[float]] | None = None,
+    ) -> None:
         super().__init__()
         self.obs_dim, self.act_dim = obs_dim, act_dim
         self.cfg, self.method = cfg, method
@@ -118,13 +127,33 @@ class ContextualDynamics(nn.Module):
         z_injection = method.z_injection or cfg.z_injection
         z_dim = cfg.z_dim if method.uses_context else 0
         feat = history_feature_dim(obs_dim, act_dim, cfg.history_features)
+        self.param_box: tuple[list[float], list[float]] | None = None
+        if method.knows_parameters:
+            # The known-parameters control: z is the setting's parameters, so z_dim is their
+            # number and there is nothing to encode.
+            if param_box is None:
+                raise ValueError(
+                    f"method {method.name!r} plans with the known parameters and needs "
+                    "param_box=(low, high), the family's training box (FamilySpec.param_box)"
+                )
+            low, high = (list(map(float, b)) for b in param_box)
+            if (
+                len(low) != len(high)
+                or not low
+                or any(h <= lo for lo, h in zip(low, high, strict=False))
+            ):
+                raise ValueError(f"param_box must be (low, high) with high > low, got {param_box}")
+            self.param_box = (low, high)
+            z_dim = len(low)
+            self.register_buffer("param_low", torch.tensor(low))
+            self.register_buffer("param_high", torch.tensor(high))
 
         self.in_norm = Normalizer(obs_dim + act_dim)
         self.out_norm = Normalizer(obs_dim)
         self.hist_norm = Normalizer(feat)
         self.encoder = (
             ContextEncoder(feat, cfg.history_len, cfg.encoder_hidden, cfg.z_dim)
-            if method.uses_context
+            if method.uses_context and not method.knows_parameters
             else None
         )
         sizes = dict(
@@ -189,17 +218,32 @@ class ContextualDynamics(nn.Module):
         return self.out_norm(next_obs - obs)
 
     # ------------------------------------------------------------------ context
-    def encode(self, history: Tensor) -> Tensor | None:
+    def encode(self, history: Tensor, params: Tensor | None = None) -> Tensor | None:
         """``history [n, k, 2ds + da]`` raw rows (zero before the episode start) -> ``z [n, dz]``.
 
         Rows that are all zero (before the episode start) stay zero after normalisation, so the
-        encoder sees "no data" rather than a normalised fake transition.
+        encoder sees "no data" rather than a normalised fake transition. The known-parameters
+        control ignores the history and returns its settings' ``params [n, P]`` scaled so that
+        the training box spans [-1, 1] (:meth:`known_context`).
         """
+        if self.method.knows_parameters:
+            return self.known_context(params)
         if self.encoder is None:
             return None
         valid = (history.abs().sum(dim=-1, keepdim=True) > 0).to(history.dtype)
         feats = self.hist_norm(self._raw_features(history)) * valid
         return self.encoder(feats)
+
+    def known_context(self, params: Tensor | None) -> Tensor:
+        """``params [n, P]`` true parameters -> ``z [n, P]`` in [-1, 1] over the training box
+        (outside it beyond; test settings lie there)."""
+        if params is None:
+            raise ValueError(
+                f"method {self.method.name!r} takes z from the known parameters, and none were "
+                "given: pass params= (a Batch's params, or the planner's set_settings)"
+            )
+        params = params.to(self.param_low)
+        return 2 * (params - self.param_low) / (self.param_high - self.param_low) - 1
 
     # ------------------------------------------------------------------ dynamics
     def per_member(self, t: Tensor) -> Tensor:
@@ -227,9 +271,9 @@ class ContextualDynamics(nn.Module):
         """PETS' regulariser of f, a scalar (``ProbabilisticEnsemble.regularization``)."""
         return self.dynamics.regularization()
 
-    def planning_context(self, history: Tensor) -> Context:
+    def planning_context(self, history: Tensor, params: Tensor | None = None) -> Context:
         """What the planner holds fixed over the horizon: z (:meth:`encode`)."""
-        return self.encode(history)
+        return self.encode(history, params)
 
     def pairwise_mean(
         self, obs: Tensor, act: Tensor, z: Tensor, members: Tensor | None = None
@@ -284,6 +328,7 @@ class ContextualDynamics(nn.Module):
             "act_dim": self.act_dim,
             "cfg": asdict(self.cfg),
             "method": self.method.name,
+            **({"param_box": self.param_box} if self.param_box is not None else {}),
         }
 
     def save(self, path: str | Path) -> None:
@@ -306,7 +351,11 @@ class ContextualDynamics(nn.Module):
             args = blob["args"]
             cfg = dict(args["cfg"], encoder_hidden=tuple(args["cfg"]["encoder_hidden"]))
             model = cls(
-                args["obs_dim"], args["act_dim"], ModelConfig(**cfg), get_method(args["method"])
+                args["obs_dim"],
+                args["act_dim"],
+                ModelConfig(**cfg),
+                get_method(args["method"]),
+                param_box=args.get("param_box"),
             )
             model.load_state_dict(blob["state"])
         except (KeyError, TypeError, ValueError, RuntimeError) as err:

@@ -28,17 +28,27 @@ def model_class(method: MethodSpec) -> type[ContextualDynamics]:
 
 
 def build_dynamics(
-    obs_dim: int, act_dim: int, cfg: ModelConfig, method: MethodSpec
+    obs_dim: int,
+    act_dim: int,
+    cfg: ModelConfig,
+    method: MethodSpec,
+    param_box: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> ContextualDynamics:
     """The untrained model of ``method`` for observations of ``obs_dim`` and actions of
-    ``act_dim`` numbers, with the network sizes ``cfg``."""
-    return model_class(method)(obs_dim, act_dim, cfg, method)
+    ``act_dim`` numbers, with the network sizes ``cfg`` (and, for the known-parameters
+    control only, the family's training box ``param_box``)."""
+    cls = model_class(method)
+    if method.knows_parameters:
+        return cls(obs_dim, act_dim, cfg, method, param_box=param_box)
+    return cls(obs_dim, act_dim, cfg, method)
 
 
 def build_model(config: Config) -> ContextualDynamics:
     """The untrained model of ``config.method`` for ``config.env``."""
     spec = get_family(config.env)
-    return build_dynamics(spec.obs_dim, spec.act_dim, config.model, get_method(config.method))
+    method = get_method(config.method)
+    box = spec.param_box() if method.knows_parameters else None
+    return build_dynamics(spec.obs_dim, spec.act_dim, config.model, method, param_box=box)
 
 
 def resolve_device(name: str) -> torch.device:

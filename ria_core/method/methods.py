@@ -16,7 +16,15 @@ method                  context    z injection     relation loss                
 ``tmcl_no_adapt``       yes        3 heads         as tmcl; mean over heads     off
 ``ria_backward``        yes        late            eq. 6, w from fwd + bwd      trajectory
 ``ria_no_dist``         yes        late            eq. 6, trajectory + ACDE w   off
+``known_params``        KNOWN      late            off                          off
 ======================  =========  ==============  ===========================  ===========
+
+``known_params`` is the control the context methods are read against: its z is not learned but
+the setting's true physical parameters, scaled so that the training box spans [-1, 1]
+(:meth:`ria_core.envs.FamilySpec.param_box`). No encoder, no relational head, no relation or
+dist loss: it is the best a context can give f, so its returns are the ceiling of the context
+methods and its test prediction error their floor (for a family with a categorical parameter,
+Cripple HalfCheetah's joint index, the scaled index is a weak code, not a ceiling).
 
 Every method with a relation loss uses the paper's relational head (one linear layer on
 ``[z_i; z_j]``) unless its name ends in ``_symmetric``: ``ria_symmetric``,
@@ -88,17 +96,32 @@ class MethodSpec:
     adapt_heads: bool = False
     """TMCL at test time: the head with the lowest error on the episode's last <= 9 real
     transitions (True), or the mean over heads (False: ``tmcl_no_adapt``)."""
+    context_source: Literal["encoder", "known"] = "encoder"
+    """Where z comes from: the context encoder g on the history (``encoder``), or the setting's
+    true parameters scaled to the training box (``known``: the known-parameters control)."""
 
     def __post_init__(self) -> None:
         try:
             check_fields(self)
         except ValueError as err:
             raise ValueError(f"method {self.name!r}: {err}") from None
+        if self.context_source == "known" and (
+            not self.uses_context or self.relation != "none" or self.dist != "none"
+        ):
+            raise ValueError(
+                f"method {self.name!r}: context_source='known' needs uses_context=True and no "
+                f"relation or dist loss, got relation={self.relation!r}, dist={self.dist!r}"
+            )
         if self.backward_in_weights and (not self.relation_weighted or not self.backward):
             raise ValueError(
                 f"method {self.name!r}: backward_in_weights needs relation='intervention' and "
                 f"backward=True, got relation={self.relation!r}, backward={self.backward}"
             )
+
+    @property
+    def knows_parameters(self) -> bool:
+        """Whether z is the setting's known parameters rather than the encoder's output."""
+        return self.context_source == "known"
 
     @property
     def relation_positives(self) -> PairKind | None:
@@ -197,6 +220,15 @@ METHODS: dict[str, MethodSpec] = {
             z_injection=None,
             relation="intervention",
             dist="none",
+        ),
+        MethodSpec(
+            "known_params",
+            "Known parameters: z is the setting's true parameters, scaled to the train box",
+            uses_context=True,
+            z_injection=None,
+            relation="none",
+            dist="none",
+            context_source="known",
         ),
     ]
 }

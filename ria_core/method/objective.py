@@ -202,7 +202,7 @@ def compute_losses(
     segment in its first ``config.tmcl_warmup_iterations`` iterations, the winners only after.
     """
     warmup = iteration is not None and iteration < config.tmcl_warmup_iterations
-    z = model.encode(batch.history)  # [B, dz] or None
+    z = model.encode(batch.history, batch.params)  # [B, dz] or None
     rows = future_rows(model, batch, z)
     terms: dict[str, Tensor] = {
         "nll": prediction_term(model, rows, method, warmup),

@@ -220,6 +220,11 @@ def _collect_batch(
         hist = np.zeros((n, history_len, 2 * ds + da), dtype=np.float32)
         cur = np.stack(first_obs).astype(np.float32)
         policy.reset(n)
+        # A planner that plans with the known parameters (the control) is told them; others
+        # have no set_settings and learn the setting from the history alone.
+        if hasattr(policy, "set_settings"):
+            spec = get_family(family)
+            policy.set_settings(np.stack([spec.param_vector(info["params"]) for info in infos]))
         for t in range(n_steps):
             a = np.asarray(policy.act(cur, hist), dtype=np.float32).reshape(n, da)
             a = np.clip(a, low, high)

@@ -413,10 +413,10 @@ class TMCLDynamics(ContextualDynamics):
         mean_all, _ = self.forward_all(obs, act, z)
         return mean_all, self.target(obs, next_obs)
 
-    def planning_context(self, history: Tensor) -> HeadContext:
+    def planning_context(self, history: Tensor, params: Tensor | None = None) -> HeadContext:
         """z and the head of each episode (:func:`select_heads`: the adapted head, or the mean
         over heads without adaptation)."""
-        z = self.encode(history)
+        z = self.encode(history, params)
         heads = select_heads(
             self.head_predictor,
             history,

@@ -166,6 +166,13 @@ class MPCAgent:
         """Start ``n_envs`` new episodes: forget the warm start."""
         self._plan = self.optimizer.middle.expand(n_envs, -1, -1).clone()
 
+    def set_settings(self, params: np.ndarray | None) -> None:
+        """Pass the episodes' true parameters ``[n, P]`` to a scorer that reads them (the
+        known-parameters control's); other scorers ignore them."""
+        setter = getattr(self.score, "set_settings", None)
+        if setter is not None:
+            setter(params)
+
     @torch.inference_mode()
     def act(self, obs: np.ndarray, history: np.ndarray) -> np.ndarray:
         """Plan and return the first action for every environment.

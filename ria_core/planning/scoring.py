@@ -56,7 +56,7 @@ class PlanningModel(Protocol):
     ensemble_size: int
     """Number of ensemble members E."""
 
-    def planning_context(self, history: Tensor) -> Context:
+    def planning_context(self, history: Tensor, params: Tensor | None = None) -> Context:
         """What the model holds fixed over the horizon, from the last k real transitions: the
         context z of a contextual model, None for a context-free one, or a :class:`HeldContext`
         for a model that holds more (TMCL: its chosen head).
@@ -64,6 +64,8 @@ class PlanningModel(Protocol):
         Args:
             history: ``[n, k, 2*ds + da]`` rows ``[obs, act, next_obs]``, oldest first, zero rows
                 for steps before the episode start.
+            params: ``[n, P]`` the settings' true parameters; only the known-parameters control
+                reads them (the scorer passes what :meth:`ModelScorer.set_settings` was given).
 
         Returns:
             ``z [n, dz]``, a :class:`HeldContext` of ``n`` rows, or None.
@@ -135,11 +137,29 @@ class ModelScorer:
         if cfg.max_rows == "auto":
             cpu32 = self.device.type == "cpu" and self.precision == "float32"
             self.max_rows = 1024 if cpu32 else None
+        self.settings: Tensor | None = None
+        """``[n, P]`` the true parameters of the episodes being planned (None: not told)."""
+        # Only the known-parameters control reads them; other planning models (the true-physics
+        # oracle, the book's stand-ins) keep the one-argument planning_context.
+        method = getattr(model, "method", None)
+        self.reads_settings = bool(getattr(method, "knows_parameters", False))
+
+    def set_settings(self, params: np.ndarray | None) -> None:
+        """Tell the scorer the true parameters ``[n, P]`` of the ``n`` episodes it plans
+        (``collect`` does, at each reset); only a known-parameters model reads them."""
+        self.settings = (
+            None
+            if params is None
+            else torch.as_tensor(params, dtype=torch.float32, device=self.device)
+        )
 
     def __call__(self, obs: Tensor, history: Tensor) -> ScoreFn:
         """The score function of one real step: what the model holds fixed is computed once
         here, from the real history, and held over every candidate and CEM iteration."""
-        context = self.model.planning_context(history)
+        if self.reads_settings:
+            context = self.model.planning_context(history, self.settings)
+        else:
+            context = self.model.planning_context(history)
         return lambda cand: self.returns(obs, context, cand)
 
     def returns(self, obs: Tensor, z: Context, cand: Tensor) -> Tensor:
