@@ -1,0 +1,379 @@
+"""Grade a folder of filled-in student notebooks: the exact checks put back, each notebook run.
+
+Run as ``python -m ria_core.teaching.grading SUBMISSIONS --source notebooks --out grades.csv``
+(or the console script ``ria-grade``). Each student notebook (``*.ipynb`` anywhere under
+SUBMISSIONS, e.g. one folder per student) is matched by file name to the instructor notebook of
+``--source``. Every instructor cell tagged ``grader`` goes back right after the student's cell
+that calls ``check_form("answer_N", ...)``, and the notebook runs in a fresh kernel (nbclient,
+``RIA_SCALE`` from the environment, ``RIA_SOLUTIONS`` unset, a timeout per cell, a cell that
+raises does not stop the rest). The kernel runs in grading mode (``RIA_GRADING``, see
+:mod:`ria_core.teaching.exercises`): each check records its verdict instead of raising.
+
+Each exercise gets a verdict: ``passed``, ``wrong`` (the exact check, or the form, failed),
+``empty`` (still a placeholder) or ``error`` (the answer could not be checked: a cell raised, or
+the submission lost its check_form cell). Interpretation questions are listed as ``to grade by
+hand`` with the student's text (``empty`` when unanswered). The CSV has one row per exercise
+and question (student file, chapter, exercise, verdict, message); a summary per notebook is
+printed. A submission that calls the exact ``check(`` or names an ``expected_`` value itself is
+flagged in its messages: a student's code runs in the grading kernel, so grades rest on trust
+there, and the flag points the instructor at the cells to read.
+
+Why these tools and not nbgrader or otter-grader (measured in throwaway venvs, Python 3.11, this
+book's machine, Dec 2026): nbgrader 0.9.6 installs in 43 s, 99 packages, 315 MB (JupyterLab,
+server, SQLAlchemy, alembic), keeps a course database and its own cell metadata (``nbgrader``
+``grade_id``), and reads ``.ipynb`` only, so each chapter would need a second set of metadata
+beside the tags the book already renders with. otter-grader: see the report of issue 38 (its
+figures below). sphinx-exercise defines exercise/solution *directives* for markdown, not code
+cells that run, so it cannot hold a jupytext code exercise whose solution the build executes.
+nbclient and nbformat are already installed (Jupyter Book needs them): this module adds nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import json
+import os
+import re
+import sys
+import tempfile
+from pathlib import Path
+
+import nbformat
+
+from ria_core.teaching.exercises import (
+    EMPTY,
+    GRADING_VARIABLE,
+    PASSED,
+    SOLUTIONS_VARIABLE,
+    WRONG,
+)
+from ria_core.teaching.student_edition import (
+    CHECK_CALL,
+    CHECK_FORM_CALL,
+    EXPECTED_NAME,
+    QUESTION_HEADING,
+    REMOVED_TAGS,
+    find_exercises,
+    tags,
+)
+
+ERROR = "error"
+BY_HAND = "to grade by hand"
+VERDICTS = (PASSED, WRONG, EMPTY, ERROR)
+COLUMNS = ("student_file", "chapter", "exercise", "verdict", "message")
+UNANSWERED = "*your answer here.*"
+"""The placeholder text of an interpretation question's answer cell (compared in lower case)."""
+
+DEFAULT_TIMEOUT = 900
+"""Seconds one cell may run before the notebook is stopped (the book's nbmake timeout)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Grade:
+    """One row of the grades: the verdict on one exercise or question of one submission."""
+
+    student_file: str
+    chapter: str
+    exercise: str
+    verdict: str
+    message: str
+
+
+def graded_notebook(
+    student: nbformat.NotebookNode, instructor: nbformat.NotebookNode
+) -> tuple[nbformat.NotebookNode, dict[str, int], list[str]]:
+    """The student notebook with each instructor grader cell inserted after its check_form cell.
+
+    Returns:
+        The notebook to run; the index of each inserted grader cell by answer name (the first,
+        when an answer has several); and the answer names that found no place (the submission
+        has no cell calling ``check_form`` or assigning the answer).
+    """
+    found = find_exercises(instructor)
+    graders = {name: [instructor.cells[i] for i in at] for name, at in found.graders.items()}
+    # Cells a student added with the instructor's tags have no say in the grade.
+    cells = [c for c in student.cells if not any(t in REMOVED_TAGS for t in tags(c))]
+    after: dict[str, int] = {}
+    for index, cell in enumerate(cells):
+        if cell.cell_type != "code":
+            continue
+        for name in CHECK_FORM_CALL.findall(cell.source):
+            after.setdefault(name, index)
+    for name in graders:  # no check_form cell left: after the last cell assigning the answer
+        if name not in after:
+            assigning = re.compile(rf"^\s*{re.escape(name)}\s*=", re.MULTILINE)
+            hits = [i for i, c in enumerate(cells) if c.cell_type == "code"]
+            hits = [i for i in hits if assigning.search(cells[i].source)]
+            if hits:
+                after[name] = hits[-1]
+    out = nbformat.v4.new_notebook(metadata=student.metadata)
+    inserted: dict[str, int] = {}
+    for index, cell in enumerate(cells):
+        out.cells.append(cell)
+        for name in sorted((n for n, i in after.items() if i == index and n in graders)):
+            for grader in graders[name]:
+                inserted.setdefault(name, len(out.cells))
+                copy = nbformat.from_dict(dict(grader))
+                copy.outputs, copy.execution_count = [], None
+                out.cells.append(copy)
+    missing = [name for name in graders if name not in inserted]
+    return out, inserted, missing
+
+
+def run_notebook(
+    nb: nbformat.NotebookNode, *, cwd: Path, record: Path, timeout: int, kernel: str
+) -> None:
+    """Execute ``nb`` in place in a fresh kernel in grading mode (verdicts go to ``record``)."""
+    from nbclient import NotebookClient
+
+    env = dict(os.environ)
+    env.pop(SOLUTIONS_VARIABLE, None)  # the student's answers, not the solutions
+    env[GRADING_VARIABLE] = str(record)
+    env.setdefault("MPLBACKEND", "Agg")
+    client = NotebookClient(
+        nb,
+        timeout=timeout,
+        kernel_name=kernel,
+        allow_errors=True,  # a cell that raises must not stop the grading of the others
+        resources={"metadata": {"path": str(cwd)}},
+    )
+    client.execute(env=env)
+
+
+def _recorded(record: Path) -> list[dict]:
+    if not record.exists():
+        return []
+    lines = record.read_text(encoding="utf-8").splitlines()
+    return [json.loads(line) for line in lines if line.strip()]
+
+
+def _cell_error(cell: nbformat.NotebookNode) -> str | None:
+    for output in cell.get("outputs", []):
+        if output.get("output_type") == "error":
+            return f"{output.get('ename')}: {output.get('evalue')}"
+    return None
+
+
+def _first_error(nb: nbformat.NotebookNode, before: int) -> str | None:
+    """The first error of the cells before index ``before``, with the cell index."""
+    for index, cell in enumerate(nb.cells[:before]):
+        error = _cell_error(cell)
+        if error:
+            return f"cell {index} raised {error}"
+    return None
+
+
+def verdicts(
+    nb: nbformat.NotebookNode, inserted: dict[str, int], missing: list[str], records: list[dict]
+) -> dict[str, tuple[str, str]]:
+    """The verdict and message of each exercise of an executed graded notebook.
+
+    The exact check's last record decides; without one, a wrong or empty form does; without
+    that, the exercise is an ``error`` with the error of its grader cell, or of the first cell
+    that raised before it.
+    """
+    by_name: dict[str, dict[str, dict]] = {}
+    for line in records:
+        by_name.setdefault(line["name"], {})[line["stage"]] = line
+    out = {}
+    for name in sorted([*inserted, *missing], key=_number):
+        got = by_name.get(name, {})
+        if "check" in got:
+            out[name] = (got["check"]["verdict"], got["check"]["message"])
+        elif got.get("form", {}).get("verdict") in (WRONG, EMPTY):
+            out[name] = (got["form"]["verdict"], got["form"]["message"])
+        elif name in missing:
+            out[name] = (
+                ERROR,
+                f"the submission has no cell calling check_form({name!r}, ...) or assigning "
+                f"{name}: it cannot be checked",
+            )
+        else:
+            at = inserted[name]
+            error = _cell_error(nb.cells[at]) if at < len(nb.cells) else None
+            earlier = _first_error(nb, at)
+            why = f"the check raised {error}" if error else "the check did not run"
+            out[name] = (ERROR, why + (f" (first error: {earlier})" if earlier else ""))
+    return out
+
+
+def questions(student: nbformat.NotebookNode) -> dict[str, tuple[str, str]]:
+    """Each interpretation question of a submission: ``to grade by hand`` with the student's
+    text (the markdown cells after the question, up to the next code cell or heading), or
+    ``empty``."""
+    out = {}
+    cells = student.cells
+    for index, cell in enumerate(cells):
+        if cell.cell_type != "markdown":
+            continue
+        for number in QUESTION_HEADING.findall(cell.source):
+            text = []
+            for later in cells[index + 1 :]:
+                if later.cell_type != "markdown" or later.source.lstrip().startswith("#"):
+                    break
+                if QUESTION_HEADING.search(later.source) or "**Exercise" in later.source:
+                    break
+                text.append(later.source.strip())
+            answer = "\n\n".join(t for t in text if t)
+            if not answer or answer.lower() == UNANSWERED:
+                out[f"question_{number}"] = (EMPTY, "no answer written")
+            else:
+                out[f"question_{number}"] = (BY_HAND, answer)
+    return out
+
+
+def suspicious_cells(student: nbformat.NotebookNode) -> list[str]:
+    """Cells of a submission that call the exact check or name an expected value themselves."""
+    flags = []
+    for index, cell in enumerate(student.cells):
+        if cell.cell_type == "code" and (
+            CHECK_CALL.search(cell.source) or EXPECTED_NAME.search(cell.source)
+        ):
+            flags.append(f"cell {index}")
+    return flags
+
+
+def grade_notebook(
+    student_path: Path,
+    source: Path,
+    *,
+    label: str | None = None,
+    timeout: int = DEFAULT_TIMEOUT,
+    kernel: str = "python3",
+) -> list[Grade]:
+    """Grade one student notebook against the instructor notebook of the same name in
+    ``source``; one :class:`Grade` per exercise and interpretation question."""
+    label = label or student_path.name
+    chapter = student_path.stem
+    instructor_path = Path(source) / student_path.name
+    if not instructor_path.exists():
+        return [Grade(label, chapter, "-", ERROR, f"no instructor notebook {student_path.name}")]
+    instructor = nbformat.read(instructor_path, as_version=4)
+    try:
+        student = nbformat.read(student_path, as_version=4)
+    except Exception as err:  # a truncated or hand-edited file: say so, grade the others
+        return [Grade(label, chapter, "-", ERROR, f"cannot read the notebook ({err})")]
+    nb, inserted, missing = graded_notebook(student, instructor)
+    with tempfile.TemporaryDirectory(prefix="ria-grade-") as tmp:
+        record = Path(tmp) / "verdicts.jsonl"
+        try:
+            run_notebook(
+                nb,
+                cwd=instructor_path.parent.resolve(),
+                record=record,
+                timeout=timeout,
+                kernel=kernel,
+            )
+            failure = None
+        except Exception as err:  # a timeout or a dead kernel: keep the verdicts recorded
+            failure = f"{type(err).__name__}: {str(err).strip().splitlines()[-1][:200]}"
+        records = _recorded(record)
+    found = verdicts(nb, inserted, missing, records)
+    flags = suspicious_cells(student)
+    note = (
+        f" [flag: the submission calls check( or names expected_ itself in {', '.join(flags)}]"
+        if flags
+        else ""
+    )
+    grades = []
+    for name, (verdict, message) in found.items():
+        if verdict == ERROR and failure:
+            message = f"{message}; the run stopped: {failure}"
+        grades.append(Grade(label, chapter, name, verdict, message + note))
+    for name, (verdict, message) in questions(student).items():
+        grades.append(Grade(label, chapter, name, verdict, message))
+    return grades
+
+
+def grade_folder(
+    submissions: Path,
+    source: Path,
+    *,
+    timeout: int = DEFAULT_TIMEOUT,
+    kernel: str = "python3",
+    echo: bool = True,
+) -> list[Grade]:
+    """Grade every ``*.ipynb`` under ``submissions``; print a summary line per notebook."""
+    submissions = Path(submissions)
+    paths = sorted(p for p in submissions.rglob("*.ipynb") if ".ipynb_checkpoints" not in p.parts)
+    if not paths:
+        raise FileNotFoundError(f"no .ipynb notebooks under {submissions}")
+    grades = []
+    for path in paths:
+        label = path.relative_to(submissions).as_posix()
+        mine = grade_notebook(path, source, label=label, timeout=timeout, kernel=kernel)
+        grades.extend(mine)
+        if echo:
+            print(summary(label, mine))
+    return grades
+
+
+def summary(label: str, grades: list[Grade]) -> str:
+    """One line: how many exercises of a notebook got each verdict, and the questions left."""
+    counts = {
+        v: sum(g.verdict == v for g in grades if g.exercise.startswith("answer")) for v in VERDICTS
+    }
+    by_hand = sum(g.verdict == BY_HAND for g in grades)
+    unanswered = sum(g.verdict == EMPTY for g in grades if g.exercise.startswith("question"))
+    text = ", ".join(f"{n} {v}" for v, n in counts.items())
+    return f"{label}: {text}; {by_hand} question(s) to grade by hand, {unanswered} unanswered"
+
+
+def write_csv(grades: list[Grade], path: Path) -> None:
+    """Write the grades as CSV, one row per exercise or question, columns :data:`COLUMNS`."""
+    with Path(path).open("w", newline="", encoding="utf-8") as f:
+        writer = csv.writer(f)
+        writer.writerow(COLUMNS)
+        for g in grades:
+            writer.writerow([getattr(g, column) for column in COLUMNS])
+
+
+def _number(name: str) -> int:
+    digits = re.findall(r"\d+", name)
+    return int(digits[-1]) if digits else 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="ria-grade",
+        description="Grade a folder of filled-in student notebooks against the instructor "
+        "notebooks: the exact checks put back, each notebook executed.",
+    )
+    parser.add_argument(
+        "submissions",
+        type=Path,
+        help="folder of student .ipynb (searched recursively, e.g. one subfolder per student)",
+    )
+    parser.add_argument(
+        "--source",
+        type=Path,
+        default=Path("notebooks"),
+        help="folder of the instructor notebooks (default: notebooks)",
+    )
+    parser.add_argument("--out", type=Path, default=Path("grades.csv"), help="CSV to write")
+    parser.add_argument(
+        "--timeout",
+        type=int,
+        default=DEFAULT_TIMEOUT,
+        help="seconds one cell may run (default %(default)s)",
+    )
+    parser.add_argument("--kernel", default="python3", help="Jupyter kernel to run them in")
+    args = parser.parse_args(argv)
+    if not args.source.is_dir():
+        parser.error(f"--source {args.source} is not a folder")
+    try:
+        grades = grade_folder(
+            args.submissions, args.source, timeout=args.timeout, kernel=args.kernel
+        )
+    except FileNotFoundError as err:
+        print(f"ria-grade: {err}", file=sys.stderr)
+        return 1
+    write_csv(grades, args.out)
+    print(f"wrote {len(grades)} rows to {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
