@@ -50,14 +50,23 @@ _SKIPPED_TAGS = frozenset({"remove-cell", "solution", "grader"})
 _REPO = Path(__file__).resolve().parents[2]
 
 
+def _checkout() -> Path:
+    """The checkout the chapters run in: the one above the working folder when a chapter runs
+    in ``notebooks/`` (or ``book/notebooks``), else the one this package was installed from."""
+    for folder in (Path.cwd(), *Path.cwd().parents):
+        if (folder / "book" / "_toc.yml").is_file() and (folder / "notebooks").is_dir():
+            return folder
+    return _REPO
+
+
 def default_times_file() -> Path:
     """``book/chapter_times.json`` of this checkout."""
-    return _REPO / "book" / "chapter_times.json"
+    return _checkout() / "book" / "chapter_times.json"
 
 
 def default_notebooks() -> Path:
     """``notebooks/`` of this checkout (where the chapters' ``.py`` sources live)."""
-    return _REPO / "notebooks"
+    return _checkout() / "notebooks"
 
 
 # --- counting prose -------------------------------------------------------------------------
