@@ -17,7 +17,7 @@ parts:
   - caption: Analysis and results
     chapters:
       - file: notebooks/07_cluster_analysis
-      - file: notebooks/08_results
+      - file: notebooks/08_findings
       - file: notebooks/09_your_own_family
       - file: notebooks/10_reproduce
   - caption: Reference
