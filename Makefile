@@ -31,7 +31,7 @@ SMOKE_CACHE := book/_build/smoke/_build/.jupyter_cache
 # notebooks, book-smoke and book targets set it, so CI and the built book check and show them;
 # a reader's Run All leaves the exercises to the reader.
 
-.PHONY: install test lint unit pairs notebooks book book-smoke book-offline sync clean
+.PHONY: install test lint unit pairs notebooks book book-smoke book-offline sync student clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -90,6 +90,14 @@ book: $(STAMP)
 ## The side changed since the last commit wins; FROM=py or FROM=ipynb decides when both changed.
 sync: $(STAMP)
 	$(BIN)/python -m ria_core.teaching.notebook_pairs notebooks --sync $(if $(FROM),--from $(FROM))
+
+## make student: the student edition of the notebooks in student/ (no solution or grader cells,
+## no outputs; ria_core.teaching.student_edition). It refuses a notebook whose visible cells leak
+## an expected value or whose exercise has no grader cell. Grade filled-in copies with
+## `$(BIN)/ria-grade SUBMISSIONS --source notebooks --out grades.csv`.
+student: $(STAMP)
+	rm -rf student
+	$(BIN)/python -m ria_core.teaching.student_edition notebooks --out student
 
 clean:
 	rm -rf book/_build .ria_cache .pytest_cache

@@ -18,14 +18,17 @@ printed. A submission that calls the exact ``check(`` or names an ``expected_`` 
 flagged in its messages: a student's code runs in the grading kernel, so grades rest on trust
 there, and the flag points the instructor at the cells to read.
 
-Why these tools and not nbgrader or otter-grader (measured in throwaway venvs, Python 3.11, this
-book's machine, Dec 2026): nbgrader 0.9.6 installs in 43 s, 99 packages, 315 MB (JupyterLab,
-server, SQLAlchemy, alembic), keeps a course database and its own cell metadata (``nbgrader``
-``grade_id``), and reads ``.ipynb`` only, so each chapter would need a second set of metadata
-beside the tags the book already renders with. otter-grader: see the report of issue 38 (its
-figures below). sphinx-exercise defines exercise/solution *directives* for markdown, not code
-cells that run, so it cannot hold a jupytext code exercise whose solution the build executes.
-nbclient and nbformat are already installed (Jupyter Book needs them): this module adds nothing.
+Why this module and not the ecosystem's tools (measured Dec 2026 in throwaway venvs, Python
+3.11, as root, no Jupyter server): nbgrader 0.9.6 takes 43 s, 99 packages and 315 MB
+(JupyterLab, notebook, SQLAlchemy, alembic, which it calls from PATH), runs without a server but
+needs a course folder and a gradebook database, reads ``.ipynb`` only (it copied a jupytext
+``.py`` into the release unchanged, solutions and all) and ignores our tags (its own cell
+metadata marks solutions). otter-grader 7.0.0 takes 40 s, 86 packages and 531 MB, its ``otter
+grade`` runs in Docker containers (no Docker daemon here; ``otter run`` grades one file) and its
+``otter assign`` needs its own raw-cell markup. sphinx-exercise 1.2.1 (one package in our venv)
+fits code cells only through extra ``solution-start``/``solution-end`` cells: myst-nb's
+``hide-input`` tag already collapses a solution. This module adds no dependency (nbclient and
+nbformat come with Jupyter Book) and reads the tags the book renders with.
 """
 
 from __future__ import annotations
