@@ -45,3 +45,6 @@ parts:
           - file: api/results
           - file: api/runs
           - file: api/cli
+  - caption: Research record
+    chapters:
+      - file: notebooks/r9_planning_protocol
