@@ -18,23 +18,11 @@
 # %% [markdown]
 # # The causal graph: direct effects of a hidden environment
 #
-# **You will learn**
-#
-# - how the paper {cite:p}`guo2022relational` frames unsupervised dynamics generalization as a
-#   causal question;
-# - the causal graph of one transition, and the difference between the *direct* path
-#   $Z \to S_{t+1}$ and the *indirect* paths through $S_t$ and $A_t$;
-# - what the controlled direct effect ({term}`CDE`, eqs. 3-4) is, and why the paper may compute it
-#   from conditional expectations, i.e. from a learned dynamics model;
-# - what goes wrong when a hidden confounder links $S_t$ and $S_{t+1}$;
-# - when the model's estimate $\hat z$ may replace the graph's $Z$ in eqs. 3-4, and what
-#   happens when it does not determine $Z$;
-# - how one CDE becomes the batch-averaged {term}`ACDE` of eq. 5.
-#
-# **You need** the setting of the previous chapter (a family of MDPs, a hidden factor $Z$),
-# conditional expectations, and ideally a first look at causal graphs and Pearl's
-# $do(\cdot)$ operator {cite:p}`pearl2000causality`. Everything here is simulated with a small
-# structural causal model from `ria_core.teaching.causal`, so every claim is checked numerically.
+# RIA decides which contexts describe the same dynamics by a causal test. It swaps two contexts
+# in the model and asks how much the predicted next state changes. This chapter explains that
+# test: the causal graph of one transition, the *controlled direct effect* ({term}`CDE`), why a
+# learned model may compute it, when it may not, and how it becomes the distance {term}`ACDE`.
+# A small simulated system checks every claim numerically.
 
 # %% tags=["hide-input"]
 # %matplotlib inline
@@ -50,9 +38,13 @@ from ria_core import (
     cde_by_conditioning,
     cde_by_intervention,
     cde_closed_form,
+    cde_estimates,
+    chapter_card,
     check,
+    check_form,
     current_scale,
     draw_causal_graph,
+    format_cde_estimates,
     solutions_enabled,
     total_effect_closed_form,
 )
@@ -65,42 +57,47 @@ N_GRID = 5 if SCALE == "smoke" else 9  # states at which the CDE curve is checke
 rng = np.random.default_rng(0)
 print("scale:", SCALE)
 
+# %% tags=["remove-input"]
+chapter_card("02_causal_graph")
+
+# %% [markdown]
+# **Core:** the causal graph, direct and indirect paths, intervening versus conditioning, and the
+# ACDE (eq. 5). On a first reading you can skip the collapsed derivations and skim the hidden
+# confounder and the section on when $\hat z$ may stand in for $Z$.
+#
+# **You need** the previous chapter (a family of MDPs, a hidden factor $Z$) and conditional
+# expectations. A first look at causal graphs and Pearl's $do(\cdot)$ operator helps
+# {cite:p}`pearl2000causality`.
+
 # %% [markdown]
 # ## The problem: many MDPs, one hidden factor
 #
-# We are given $K$ training MDPs that share the state space $\mathcal{S}$ and the action space
-# $\mathcal{A}$ but not their dynamics $p(s_{t+1} \mid s_t, a_t)$. The paper says the MDPs fall
-# into a finite number of *environments*, all MDPs of one environment sharing one dynamics
-# function; in this book each {term}`setting` (one mass and one length of the pendulum) is one
-# MDP with its own dynamics, so an environment is a setting, and "same environment" pairs are
-# same-setting pairs. We model the difference between environments by a factor $Z$, constant
-# within an environment, and
-# extend the dynamics model from $f: \mathcal{S} \times \mathcal{A} \to \mathcal{S}$ to
-# $f: \mathcal{S} \times \mathcal{A} \times \mathcal{Z} \to \mathcal{S}$.
+# We have $K$ training MDPs with the same states and actions but different dynamics
+# $p(s_{t+1} \mid s_t, a_t)$. In this book each {term}`setting` (one mass and one length) is one
+# *environment* with its own dynamics. A factor $Z$, constant within an environment, describes
+# the difference. The dynamics model becomes $f: \mathcal{S} \times \mathcal{A} \times
+# \mathcal{Z} \to \mathcal{S}$.
 #
-# Two things are *not* available: the value of $Z$ and the environment label of a trajectory.
-# So $Z$ is replaced by an estimate $\hat z = g(\tau_{t-k:t-1})$ computed by the relational
-# encoder from the $k$ transitions before $t$. What the method needs to know, without labels, is
-# which estimates $\hat z^i, \hat z^j$ describe *the same dynamics*. The paper's answer is
-# causal: two estimates belong to the same environment when they have the same **direct causal
-# effect** on the next state.
-
-# %% [markdown]
+# Neither $Z$ nor the environment label of a trajectory is available. So $Z$ is replaced by an
+# estimate $\hat z = g(\tau_{t-k:t-1})$, computed by the encoder from the $k$ transitions before
+# $t$. The method must find, without labels, which estimates describe *the same dynamics*. The
+# paper's answer is causal: two estimates belong together when they have the same **direct
+# causal effect** on the next state.
+#
 # ## The causal graph of one transition
 #
-# The paper's Figure 3a draws one transition as a causal graph. Arrows are causal mechanisms:
+# The paper's Figure 3a draws one transition as a causal graph
+# ({numref}`fig-causal-graph`). Arrows are causal mechanisms:
 #
-# - $Z \to \tau_{t-k:t-1}$ and $Z \to S_t$: the past transitions, and hence where the agent is
-#   now, were produced under the environment's dynamics;
-# - $Z \to A_t$ and $S_t \to A_t$: the agent acts on its state and, through the history it
-#   conditions on, on information about $Z$;
+# - $Z \to \tau_{t-k:t-1}$ and $Z \to S_t$: the past, and hence the current state, were produced
+#   under the environment's dynamics;
+# - $Z \to A_t$ and $S_t \to A_t$: the agent acts on its state and on what its history says
+#   about $Z$;
 # - $(S_t, A_t, Z) \to S_{t+1}$: the dynamics $f$ themselves;
-# - $\tau \to \hat z$: the estimate is *computed* from the history. It is what the model gets in
-#   place of $Z$ (dotted: a computation, not a physical mechanism).
-#
-# Shaded nodes are unobserved. The red arrow is the direct effect the method measures.
+# - $\tau \to \hat z$: the estimate is *computed* from the history (dotted: a computation, not a
+#   physical mechanism).
 
-# %%
+# %% tags=["hide-input"] mystnb={"figure": {"caption": "The causal graph of one transition (the paper's Figure 3a). Shaded nodes are unobserved; the red arrow is the direct effect the method measures; the dotted arrow is the encoder's computation of the estimate from the history.", "name": "fig-causal-graph"}, "image": {"alt": "Causal graph with nodes Z, the history tau, the estimate z-hat, S_t, A_t and S_t+1. Z points to tau, S_t, A_t and S_t+1; S_t points to A_t and S_t+1; A_t points to S_t+1; tau points to z-hat with a dotted arrow. The arrow from Z to S_t+1 is red."}}
 fig = draw_causal_graph()
 plt.show()
 
@@ -108,16 +105,13 @@ plt.show()
 # ## Direct and indirect paths
 #
 # $Z$ reaches $S_{t+1}$ along several paths. The **direct** one is $Z \to S_{t+1}$ (red). The
-# **indirect** ones pass through *mediators*: $Z \to S_t \to S_{t+1}$,
-# $Z \to A_t \to S_{t+1}$, $Z \to S_t \to A_t \to S_{t+1}$, and those through the history.
+# **indirect** ones pass through *mediators*, for example $Z \to S_t \to S_{t+1}$ and
+# $Z \to A_t \to S_{t+1}$. Their strength depends on where the trajectory happens to be and what
+# the policy does. Both vary within one environment, so they blur the comparison.
 #
-# The indirect paths are a nuisance for telling environments apart. Their strength depends on
-# where the trajectory happens to be and what the policy does, both of which vary within one
-# environment; a mediator can amplify or cancel the effect of $Z$. The paper therefore blocks
-# them by fixing the mediators and measures only the direct path, with Pearl's **controlled
-# direct effect** {cite:p}`pearl2001direct` of switching the environment factor from $\hat z^i$ to
-# $\hat z^j$ at a state $s_t$ and action $a_t$ (the paper writes the pair as $\hat z^j, \hat z^k$;
-# the book keeps $k$ for the history length, see the notation page):
+# The paper therefore fixes the mediators and measures only the direct path. That is Pearl's
+# **controlled direct effect** {cite:p}`pearl2001direct` of switching the factor from
+# $\hat z^i$ to $\hat z^j$ at a state $s_t$ and action $a_t$:
 #
 # \begin{align*}
 # \mathrm{CDE}_{\hat z^i, \hat z^j}(s_t, a_t)
@@ -131,33 +125,28 @@ plt.show()
 #   &\quad - \mathbb{E}[S_{t+1} \mid S_t = s_t, A_t = a_t, Z = \hat z^j]. \tag{4}
 # \end{align*}
 #
-# Eq. 3 is the definition: reach into the system, set $S_t$, $A_t$ and $Z$, and compare the
-# next states. Eq. 4 only *observes*: among logged transitions with these values, compare
-# the average next states. Eq. 4 is what a dynamics model $\hat f(s, a, \hat z)$ fitted to
-# logged data by maximum likelihood reports; eq. 3 is what we want it to mean.
-
-# %% [markdown]
+# (The paper writes the pair as $\hat z^j, \hat z^k$; the book keeps $k$ for the history length.)
+# Eq. 3 is the definition: reach into the system, set $S_t$, $A_t$ and $Z$, compare the next
+# states. Eq. 4 only *observes*: among logged transitions with these values, compare the average
+# next states. A dynamics model fitted to logged data reports eq. 4; eq. 3 is what we want it to
+# mean.
+#
 # ## Why the do-operators can be dropped
 #
-# The step from eq. 3 to eq. 4 rests on two facts about the graph.
+# Eq. 3 equals eq. 4 under two facts about the graph:
 #
-# 1. **Nothing points into $Z$ (or into $\hat z$ as the model sees it).** $Z$ is drawn once per
-#    environment, before anything else happens, so observing $Z = z$ and setting $Z = z$ select
-#    the same worlds. In the learned model $\hat f(s, a, \hat z)$, $\hat z$ is simply an input
-#    that the code sets to any value it likes: feeding $\hat z^i$ *is* an
-#    {term}`intervention`. (Whether the model's $\hat z$ may stand in for the graph's $Z$ at
-#    all is a question of its own, answered further down.)
-# 2. **No confounder between the mediators $(S_t, A_t)$ and $S_{t+1}$.** $S_t$ and $S_{t+1}$ do
-#    share a cause, $Z$ (the back-door path $S_t \leftarrow Z \to S_{t+1}$), but $Z$ is in the
-#    conditioning set, which blocks it. If no *other* common cause exists, then conditioning on
-#    all parents of $S_{t+1}$ is the same as setting them (Pearl's rule 2 of the do-calculus,
-#    {cite:p}`pearl2000causality`), and eq. 3 equals eq. 4.
+# 1. **Nothing points into $Z$.** $Z$ is drawn once per environment, before anything else, so
+#    observing $Z = z$ and setting it select the same worlds. In the model, $\hat z$ is an input
+#    the code sets freely: feeding $\hat z^i$ *is* an {term}`intervention`.
+# 2. **No confounder between $(S_t, A_t)$ and $S_{t+1}$.** Their common cause $Z$ is in the
+#    conditioning set, which blocks the back-door path $S_t \leftarrow Z \to S_{t+1}$. With no
+#    *other* common cause, conditioning on all parents of $S_{t+1}$ equals setting them (rule 2
+#    of the do-calculus {cite:p}`pearl2000causality`).
 #
-# The second fact is an *assumption*. It holds when the observation is the full Markov state; it
-# can fail under partial observability (an unobserved velocity, a gust of wind that lasts two
-# steps). We now simulate both situations.
-
-# %% [markdown]
+# The second fact is an *assumption*. It holds when the observation is the full Markov state. It
+# can fail under partial observability, for example an unobserved gust of wind that lasts two
+# steps. We now simulate both cases.
+#
 # ## A structural causal model of one transition
 #
 # `TransitionSCM` implements the graph with scalar variables and Gaussian noises
@@ -167,19 +156,17 @@ plt.show()
 # \begin{aligned}
 # S_t &= c_{sz} Z + c_{su} U + \sigma_s e_S, \\
 # A_t &= \pi_s S_t + \pi_z Z + \sigma_a e_A, \\
-# S_{t+1} &= b_s S_t + b_a A_t + b_z Z + b_{sz} S_t Z + b_u U + \sigma e_{t+1},
+# S_{t+1} &= b_s S_t + b_a A_t + b_z Z + b_{sz} S_t Z + b_u U + \sigma e_{t+1}.
 # \end{aligned}
 # $$
 #
-# with the hidden confounder $U \sim \mathcal{N}(0, 1)$ active only when `confounded=True`. The
-# product $b_{sz} S_t Z$ makes the direct effect of $Z$ depend on the state:
+# The hidden confounder $U \sim \mathcal{N}(0, 1)$ is active only when `confounded=True`. The
+# product $b_{sz} S_t Z$ makes the direct effect depend on the state:
 # $\mathrm{CDE}(s) = (b_z + b_{sz} s)(z^i - z^j)$. $Z$ takes one of four values, one per
-# environment, as in the paper's finite set of dynamics functions.
-#
-# Observationally, the environments visit different states ($Z \to S_t$) and act differently
-# ($Z \to A_t$), so a naive comparison of next states across environments mixes all paths.
+# environment. The environments visit different states and move on differently
+# ({numref}`fig-scm-environments`), so a naive comparison across environments mixes all paths.
 
-# %%
+# %% tags=["hide-input"] mystnb={"figure": {"caption": "Observational samples of the SCM, one colour per environment (value of Z). Left: the distribution of the state each environment visits. Right: next state against state.", "name": "fig-scm-environments"}, "image": {"alt": "Left: four overlapping density curves of the state, shifted from left to right as Z grows from -1 to +1. Right: a scatter of next state against state in four colours, each environment forming its own band with its own slope."}}
 LEVELS = (-1.0, -0.5, 0.5, 1.0)
 scm = TransitionSCM(z_levels=LEVELS)
 obs = scm.sample(4000, rng)
@@ -203,41 +190,22 @@ assert min(np.abs(np.diff(state_means))) > 0.2, state_means
 # %% [markdown]
 # ## Intervening versus conditioning
 #
-# Take the environments $z^i = 1$ and $z^j = -1$ and the point $(s_t, a_t) = (0.5, -0.3)$.
-# Three numbers should agree when there is no confounder:
+# Take the environments $z^i = 1$ and $z^j = -1$ at the point $(s_t, a_t) = (0.5, -0.3)$.
+# `cde_estimates` computes the direct effect four ways:
 #
-# - `cde_by_intervention`: eq. 3 literally, by sampling the two worlds
-#   $do(S_t = s_t, A_t = a_t, Z = z)$ and subtracting the means;
-# - `cde_by_conditioning`: eq. 4 from *observational* samples. With `method="regression"` it
-#   fits $S_{t+1}$ on $(1, S_t, A_t, Z, S_t Z)$ by least squares. This model class contains the
-#   true conditional mean of this SCM, so the fit adds no modelling bias (for a general
-#   non-linear system you would need a flexible model, which is exactly what the dynamics
-#   network is). `method="knn"` averages the nearest observational neighbours instead: no model,
-#   but more noise and a little smoothing bias;
-# - `cde_closed_form`: the exact value.
+# - the exact value of eq. 3 (`cde_closed_form`);
+# - eq. 3 literally, by sampling the two worlds $do(S_t = s_t, A_t = a_t, Z = z)$
+#   (`cde_by_intervention`);
+# - eq. 4 from *observational* samples (`cde_by_conditioning`), by least squares on
+#   $(1, S_t, A_t, Z, S_t Z)$ ("OLS"), and by averaging the nearest neighbours ("kNN").
+#
+# Without a confounder, all four should agree.
 
 # %%
 s0, a0, zi, zj = 0.5, -0.3, 1.0, -1.0
-
-
-def report(model: TransitionSCM) -> dict[str, tuple[float, float]]:
-    """Print eq. 3 and eq. 4 for ``model`` at (s0, a0), with standard errors; return them as
-    ``{estimator: (value, standard error)}``."""
-    do_est, do_se = cde_by_intervention(model, s0, a0, zi, zj, N_DO, rng, return_se=True)
-    data = model.sample(N_OBS, rng)
-    reg, reg_se = cde_by_conditioning(model, s0, a0, zi, zj, data=data, return_se=True)
-    knn, knn_se = cde_by_conditioning(
-        model, s0, a0, zi, zj, data=data, method="knn", return_se=True
-    )
-    print(f"  closed form, eq. 3    {cde_closed_form(model, s0, a0, zi, zj):+.3f}")
-    print(f"  by intervention       {do_est:+.3f} +- {do_se:.3f}")
-    print(f"  by conditioning (OLS) {reg:+.3f} +- {reg_se:.3f}")
-    print(f"  by conditioning (kNN) {knn:+.3f} +- {knn_se:.3f}")
-    return {"do": (do_est, do_se), "ols": (reg, reg_se), "knn": (knn, knn_se)}
-
-
+plain = cde_estimates(scm, s0, a0, zi, zj, N_DO, N_OBS, rng)
 print("no confounder:")
-plain = report(scm)
+print(format_cde_estimates(plain))
 
 # %% tags=["remove-cell"]
 exact = cde_closed_form(scm, s0, a0, zi, zj)
@@ -249,19 +217,24 @@ assert plain["knn"][1] > max(plain["do"][1], plain["ols"][1]), plain
 assert abs(plain["knn"][0] - exact) < 0.1 * abs(exact), plain
 
 # %% [markdown]
-# The estimates agree within a few standard errors (the "$\pm$" values; the kNN one is the
-# noisiest, and its $\pm$ ignores its small smoothing bias). The same holds at
-# every state: below, eq. 3 by intervention (points with two-standard-error bars) and eq. 4 by
-# conditioning (crosses) trace the same line $(b_z + b_{sz} s)(z^i - z^j)$. The right panel
-# adds the confounder $U$, which we turn to next.
+# The estimates agree within a few standard errors (the "$\pm$" values). kNN is the noisiest, and
+# its $\pm$ ignores its small smoothing bias. The regression has no modelling bias here: its
+# terms are exactly those of the SCM's conditional mean. A general system would need a flexible
+# model, which is what the dynamics network is.
 #
-# Eq. 4 also needs data near each query point (*positivity*): at $s_t = 1.5$ there are few
-# transitions from the environment $z = -1$, which mostly lives around $s_t = -0.8$. The
-# regression reaches there safely only because its model class is right; a learned dynamics
-# model queried far from its data has no such guarantee. This is one reason the paper takes the
-# states of eq. 5 from the data instead of sampling them uniformly.
+# The agreement holds at every state. In the left panel of {numref}`fig-cde-curves`, eq. 3 by
+# intervention (points) and eq. 4 by conditioning (crosses) trace the same line
+# $(b_z + b_{sz} s)(z^i - z^j)$. The right panel adds the confounder $U$, which we turn to next.
+#
+# :::{admonition} Positivity: eq. 4 needs data near each query point
+# :class: dropdown
+# At $s_t = 1.5$ there are few transitions from the environment $z = -1$, which mostly lives
+# around $s_t = -0.8$. The regression reaches there safely only because its model class is
+# right. A learned dynamics model queried far from its data has no such guarantee. This is one
+# reason the paper takes the states of eq. 5 from the data instead of sampling them uniformly.
+# :::
 
-# %%
+# %% tags=["hide-input"] mystnb={"figure": {"caption": "The direct effect of switching Z from -1 to 1, against the state. Black: eq. 3 (line exact, points by intervention with two-standard-error bars). Orange: eq. 4 (dashed line exact, crosses by conditioning). Left without a confounder, right with the hidden confounder U.", "name": "fig-cde-curves"}, "image": {"alt": "Two panels sharing the vertical axis. Left: the black line, the black points, the orange dashed line and the orange crosses all lie on one straight rising line. Right: the black points follow the black line, but the orange crosses follow the orange dashed line, which lies clearly below it."}}
 scm_u = dataclasses.replace(scm, confounded=True)
 grid = np.linspace(-1.5, 1.5, N_GRID)
 
@@ -317,28 +290,28 @@ assert np.mean(np.abs(states_minus - 1.5) < 0.1) < 0.01
 # %% [markdown]
 # ## When a hidden confounder breaks the equality
 #
-# Now let a hidden $U$ push both $S_t$ and $S_{t+1}$ (dashed below). Intervening still measures
-# the direct effect: $do(S_t = s_t)$ cuts $U \to S_t$, and $U$ merely adds noise to $S_{t+1}$.
-# Conditioning does not. The graph has the path $Z \to S_t \leftarrow U \to S_{t+1}$, and $S_t$
-# is a **collider** on it: conditioning on a collider opens the path. Among transitions that
-# reached the same $s_t$, those from an environment with larger $Z$ needed a smaller push from
-# $U$ to get there ("explaining away"), and a smaller $U$ also lowers $S_{t+1}$. So eq. 4
-# attributes part of $U$'s effect to $Z$.
+# Now let a hidden $U$ push both $S_t$ and $S_{t+1}$ (dashed in {numref}`fig-causal-graph-u`).
+# Intervening still measures the direct effect: $do(S_t = s_t)$ cuts $U \to S_t$. Conditioning
+# does not. On the path $Z \to S_t \leftarrow U \to S_{t+1}$, $S_t$ is a **collider**, and
+# conditioning on a collider opens the path. Among transitions that reached the same $s_t$, those
+# with a larger $Z$ needed a smaller push from $U$ ("explaining away"). A smaller $U$ also lowers
+# $S_{t+1}$, so eq. 4 attributes part of $U$'s effect to $Z$.
 #
-# For this SCM the bias is exact:
-# $\mathbb{E}[U \mid s, a, z] = \kappa (s - c_{sz} z)$ with
-# $\kappa = c_{su} / (c_{su}^2 + \sigma_s^2)$, so eq. 4 falls short of eq. 3 by
-# $b_u \kappa\, c_{sz} (z^i - z^j)$: zero when there is no confounder ($b_u = 0$ or $c_{su} = 0$)
-# and also when $Z$ does not act on $S_t$ ($c_{sz} = 0$), as Exercise 3 checks.
+# :::{admonition} The exact bias in this SCM
+# :class: dropdown
+# Here $\mathbb{E}[U \mid s, a, z] = \kappa (s - c_{sz} z)$ with
+# $\kappa = c_{su} / (c_{su}^2 + \sigma_s^2)$. So eq. 4 falls short of eq. 3 by
+# $b_u \kappa\, c_{sz} (z^i - z^j)$. The bias is zero without a confounder ($b_u = 0$ or
+# $c_{su} = 0$), and also when $Z$ does not act on $S_t$ ($c_{sz} = 0$), as Exercise 3 checks.
+# :::
 
-# %%
+# %% tags=["hide-input"] mystnb={"figure": {"caption": "The causal graph with a hidden confounder U (dashed) of the state and the next state.", "name": "fig-causal-graph-u"}, "image": {"alt": "The causal graph of the earlier figure with one more unobserved node U, with dashed arrows into S_t and S_t+1."}}
 fig = draw_causal_graph(confounded=True)
 plt.show()
+confounded = cde_estimates(scm_u, s0, a0, zi, zj, N_DO, N_OBS, rng)
+bias = cde_closed_form(scm_u, s0, a0, zi, zj, kind="observational") - confounded["exact"][0]
 print("with the hidden confounder U:")
-confounded = report(scm_u)
-bias = cde_closed_form(scm_u, s0, a0, zi, zj, kind="observational") - cde_closed_form(
-    scm_u, s0, a0, zi, zj
-)
+print(format_cde_estimates(confounded))
 print(f"  exact bias of eq. 4   {bias:+.3f}")
 
 # %% tags=["remove-cell"]
@@ -349,66 +322,61 @@ assert abs(confounded["ols"][0] - (exact_u + bias)) < 4 * confounded["ols"][1] +
 assert abs(bias) > 100 * confounded["ols"][1], (bias, confounded)
 
 # %% [markdown]
-# :::{note}
-# The bias is not a finite-sample effect: more data only makes the wrong number more precise.
-# It is also invisible in the data alone; only the graph (or an experiment) reveals it. This is
-# what the paper's assumption "no confounder between $(S_t, A_t)$ and $S_{t+1}$" buys: the right
-# to read a dynamics model fitted to logged transitions as a causal model.
-# :::
-
-# %% [markdown]
+# The bias is not a finite-sample effect: more data only makes the wrong number more precise. It
+# is also invisible in the data alone; only the graph (or an experiment) reveals it. The paper's
+# assumption "no confounder between $(S_t, A_t)$ and $S_{t+1}$" buys the right to read a model
+# fitted to logged transitions as a causal model.
+#
 # ## When the model's $\hat z$ may stand in for $Z$
 #
-# Eqs. 3 and 4 put the estimate where the graph has the environment factor: $Z = \hat z^i$.
-# But $\hat z = g(\tau_{t-k:t-1})$ is not $Z$. It is a function of the history, which $Z$
-# caused ($Z \to \tau \to \hat z$), and in the real system nothing listens to it: setting
-# $\hat z$ moves no pendulum. What the method computes is the controlled direct effect in the
-# *model*, where $\hat f$ is the mechanism of the next state and $\hat z$ one of its inputs:
+# Eqs. 3 and 4 put the estimate where the graph has $Z$. But $\hat z$ is not $Z$: it is computed
+# from the history, and setting it moves no pendulum. What the method computes is the direct
+# effect *in the model*, where $\hat f$ is the mechanism of the next state:
 #
 # $$
 # \mathrm{CDE}^{\hat f}_{\hat z^i, \hat z^j}(s_t, a_t)
 #   = \hat f(s_t, a_t, \hat z^i) - \hat f(s_t, a_t, \hat z^j).
 # $$
 #
-# In the model this is eq. 3 with no assumption at all: the code sets $s_t$, $a_t$ and feeds
-# $\hat z^i$, which is $do(S_t = s_t, A_t = a_t)$ and $do(\hat z = \hat z^i)$ on the direct
-# path. The question is when it equals the world's direct effect between the environments the
-# two contexts came from, $\mathrm{CDE}_{z^i, z^j}(s_t, a_t)$ of eq. 3 with the true $Z$. It
-# does when:
+# In the model this is eq. 3 with no assumption: the code sets $s_t$, $a_t$ and $\hat z$. It
+# equals the world's direct effect between the two environments when three conditions hold:
 #
-# 1. **$\hat f$ is the causal mechanism, up to a relabelling of $Z$.** There is a map
-#    $z \mapsto \hat z(z)$, one context per environment, with
-#    $\hat f(s, a, \hat z(z)) = \mathbb{E}[S_{t+1} \mid do(S_t = s, A_t = a), do(Z = z)]$ at
-#    the states and actions the ACDE averages over. A model fitted by maximum likelihood
-#    estimates $\mathbb{E}[S_{t+1} \mid s, a, \hat z]$, eq. 4 with $\hat z$ in place of $Z$, and
-#    that is the mechanism when
-#    - (a) **$\hat z$ determines $Z$**: every history of one environment gives the same
-#      $\hat z$ (what the {term}`dist loss` asks for), and different environments different
-#      ones. Then conditioning on $\hat z$ is conditioning on $Z$, which blocks the back-door path
-#      $S_t \leftarrow Z \to S_{t+1}$, and eq. 4 with $\hat z$ is eq. 4 with $Z$;
-#    - (b) **no confounder between $(S_t, A_t)$ and $S_{t+1}$** (the section above), so that
-#      eq. 4 is eq. 3;
-#    - (c) **positivity**: the data hold that environment's transitions near $(s, a)$, or
-#      $\hat f$ extrapolates correctly to it.
-# 2. **$\hat z$ enters only through $\hat f$'s direct input.** The mediators are held at the
-#    data's $s_t$ and $a_t$, so in the model no path leads from $\hat z$ to $S_{t+1}$ through
-#    $S_t$ or $A_t$. (In the agent one does: the planner chooses actions from $\hat z$. The ACDE
-#    never runs the planner.)
+# - (a) **$\hat z$ determines $Z$**: every history of one environment gives a context with the
+#   same effect on $\hat f$, and different environments different ones. Then conditioning on
+#   $\hat z$ is conditioning on $Z$, which blocks the back-door path $S_t \leftarrow Z \to S_{t+1}$.
+#   No single loss asks for all of (a). The {term}`dist loss` asks for part of it: it
+#   minimises the ACDE between contexts of the *same trajectory*, so that swapping one for the
+#   other barely changes $\hat f$'s prediction. Contexts of *different* trajectories of one
+#   environment are pulled together only by the relation loss, through the intervention's soft
+#   targets (chapter 4).
+# - (b) **no confounder between $(S_t, A_t)$ and $S_{t+1}$** (the section above);
+# - (c) **positivity**: the data hold that environment's transitions near $(s, a)$, or $\hat f$
+#   extrapolates correctly.
 #
-# If (a) fails, because $\hat z$ varies within an environment or carries something of the
-# window itself, then $\mathbb{E}[S_{t+1} \mid s, a, \hat z]$ averages the mechanism over the
-# environments that $\hat z$ leaves possible, weighted by how likely each is *given* $s$: with
-# $Z$ not pinned down, $S_t$ says something about it, and the back-door path is open again. The
-# model's CDE is then not the environments' direct effect. The method depends on this: the
-# ACDE measures what it should to the extent that the encoder already represents $Z$, which the
-# prediction loss and the dist loss push it towards.
+# :::{admonition} Why the conditions are needed, in more detail
+# :class: dropdown
+# A model fitted by maximum likelihood estimates $\mathbb{E}[S_{t+1} \mid s, a, \hat z]$, eq. 4
+# with $\hat z$ in place of $Z$. That is the mechanism when (a)-(c) hold: there is then a map
+# $z \mapsto \hat z(z)$ with $\hat f(s, a, \hat z(z)) = \mathbb{E}[S_{t+1} \mid do(S_t = s, A_t
+# = a), do(Z = z)]$ at the states and actions the ACDE averages over. One more condition is
+# built in: $\hat z$ enters only through $\hat f$'s direct input. The mediators are held at the
+# data's $s_t$ and $a_t$, so in the model no path leads from $\hat z$ to $S_{t+1}$ through $S_t$
+# or $A_t$. (In the agent one does: the planner chooses actions from $\hat z$. The ACDE never
+# runs the planner.)
 #
-# The SCM shows both cases. We fit eq. 4 by regression as before, on the same observational
-# data, but with a column $\hat z$ in place of $Z$: $Z$ itself; an ideal encoder that relabels
-# the environments, $\hat z = 2Z + 1$ (one value per environment); and a noisy encoder,
-# $\hat z = Z + \varepsilon$ with $\varepsilon \sim \mathcal{N}(0, 0.5^2)$ drawn afresh for every
-# transition. Each is queried at the contexts that stand for $z^i = 1$ and $z^j = -1$ ($3$ and
-# $-1$ for the relabelling).
+# If (a) fails, because $\hat z$ varies within an environment, then
+# $\mathbb{E}[S_{t+1} \mid s, a, \hat z]$ averages the mechanism over the environments that
+# $\hat z$ leaves possible. They are weighted by how likely each is *given* $s$: with $Z$ not
+# pinned down, $S_t$ says something about it, and the back-door path is open again.
+# :::
+#
+# The SCM shows both cases. We fit eq. 4 by regression on the same observational data, with a
+# column $\hat z$ in place of $Z$:
+#
+# - $Z$ itself;
+# - an ideal encoder that relabels the environments, $\hat z = 2Z + 1$ (queried at $3$ and $-1$);
+# - a noisy encoder, $\hat z = Z + \varepsilon$ with $\varepsilon \sim \mathcal{N}(0, 0.5^2)$
+#   drawn afresh for every transition.
 
 # %%
 # Its own generator, so that the cells after this one draw what they drew before it existed.
@@ -438,22 +406,18 @@ _value, _se = hat_cde["noisy encoder, Z + noise"]
 assert exact_hat - _value > 0.2 * abs(exact_hat) and exact_hat - _value > 50 * _se, hat_cde
 
 # %% [markdown]
-# A context that relabels the environments serves as well as $Z$: condition (a) holds, and the
-# regression recovers eq. 3. The noisy context does not: the same regression, on the same
-# transitions, reports a direct effect well short of eq. 3, although nothing about the system
-# changed. By the argument above: given the noisy $\hat z$, $Z$ is not pinned down, so the
-# regression's conditional mean mixes environments, and $S_t$, which carries information about
-# $Z$, re-opens the back-door path. So the ACDE of a learned model is a distance between
-# environments only as far as its contexts already separate them.
-
-# %% [markdown]
+# A context that relabels the environments serves as well as $Z$, and the regression recovers
+# eq. 3. The noisy context does not. On the same transitions, the same regression reports a
+# direct effect well short of eq. 3, although nothing about the system changed. So the ACDE of a
+# learned model is a distance between environments only as far as its contexts already separate
+# them.
+#
 # ## From one CDE to the ACDE (eq. 5)
 #
-# The direct effect depends on the state (the slope of the lines above), so the paper averages
-# its magnitude over states. To stay close to the training distribution it does not sample
-# states uniformly but takes $n_{\mathrm{acde}}$ states and actions of the current mini-batch
-# (the paper takes all $N$ of them; the notation page says why the book writes
-# $n_{\mathrm{acde}}$, and $n$ for the state index):
+# The direct effect depends on the state, so the paper averages its magnitude over states. To
+# stay close to the training distribution, it takes $n_{\mathrm{acde}}$ states and actions of the
+# current mini-batch (the notation page says why the book writes $n_{\mathrm{acde}}$ where the
+# paper takes all $N$):
 #
 # $$
 # \mathrm{ACDE}_{\hat z^i, \hat z^j}
@@ -462,13 +426,13 @@ assert exact_hat - _value > 0.2 * abs(exact_hat) and exact_hat - _value > 50 * _
 # \tag{5}
 # $$
 #
-# With eq. 4, each CDE is a difference of two model predictions, so the ACDE between every
-# pair of contexts needs only forward passes of $\hat f$. `ria_core.method.intervention.acde`
-# computes that matrix for any `mean_fn(obs, act, z)`. Here we hand it the *true* mechanism of the
-# SCM (`scm.as_mean_fn()`) and a batch of observed states, and get the distances between the four
-# environments; the next chapter feeds it the learned model and the estimated $\hat z$.
+# With eq. 4, each CDE is a difference of two model predictions. So the ACDE between every pair
+# of contexts needs only forward passes of $\hat f$. `acde` computes that matrix for any
+# `mean_fn(obs, act, z)`. Here we hand it the *true* mechanism of the SCM (`scm.as_mean_fn()`)
+# and a batch of observed states ({numref}`fig-acde-matrix`). The next chapter feeds it the
+# learned model and the estimated $\hat z$.
 
-# %%
+# %% tags=["hide-input"] mystnb={"figure": {"caption": "The ACDE (eq. 5) between the SCM's four environments, from its true mechanism over a batch of 256 observed states. Each cell is the mean absolute direct effect of switching Z between its row's and its column's value.", "name": "fig-acde-matrix"}, "image": {"alt": "A four by four heat map labelled -1.0, -0.5, +0.5, +1.0 on both axes, with the value written in each cell. The diagonal is zero; values grow towards the corners, where Z differs most."}}
 batch = scm.sample(256, rng)
 obs_t = torch.tensor(batch["S"][:, None])
 act_t = torch.tensor(batch["A"][:, None])
@@ -500,105 +464,152 @@ for row, gap in zip(d_np, gaps, strict=True):
                 assert row[a] < row[b], (row, gap)
 
 # %% [markdown]
-# The ACDE is zero on the diagonal (same environment), symmetric, and grows with $|z^i - z^j|$:
-# a distance between environments that looks only at the direct path. In the method, the
-# contexts are estimates $\hat z$ from single trajectories; two trajectories of one environment
-# should then be at ACDE close to 0, however different their states and actions were.
-
-# %% [markdown]
+# The ACDE is zero on the diagonal, symmetric, and grows with $|z^i - z^j|$. It is a distance
+# between environments that looks only at the direct path. In the method, the contexts are
+# estimates from single trajectories. Two trajectories of one environment should then be at an
+# ACDE close to 0, however different their states and actions were.
+#
 # ## Exercises
 #
-# ### Exercise 1: the CDE by hand
-#
-# From the structural equation of $S_{t+1}$, compute the direct effect of switching from
-# $z^j = 0.5$ to $z^i = 1.0$ at $s_t = -1$, $a_t = 0$, for the unconfounded `scm`. Use the
-# fields `scm.next_z` ($b_z$) and `scm.next_sz` ($b_{sz}$). Store it in `answer_1`.
+# **Exercise 1.** From the structural equation of $S_{t+1}$, compute by hand the direct effect of
+# switching from $z^j = 0.5$ to $z^i = 1.0$ at $s_t = -1$, $a_t = 0$, for the unconfounded `scm`.
+# Use the fields `scm.next_z` ($b_z$) and `scm.next_sz` ($b_{sz}$). Store it in `answer_1` (a
+# float).
 
 # %%
 answer_1 = None  # your code here
 
-# %% tags=["hide-cell"]
-# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
+# %% tags=["solution", "hide-input"]
+# Solution (removed from the student edition; collapsed in the book)
 if solutions_enabled():
     # Only the Z terms of S_{t+1} change when S_t and A_t are held fixed.
     answer_1 = (scm.next_z + scm.next_sz * -1.0) * (1.0 - 0.5)
 
 # %%
+check_form("answer_1", answer_1, kind=float)
+
+# %% tags=["grader", "remove-cell"]
+# Grader's check (removed from the student edition and from the built page)
 expected_1 = cde_closed_form(scm, -1.0, 0.0, 1.0, 0.5)
-if check("answer_1", answer_1, expected_1, hint="which terms of S_{t+1} contain Z?"):
-    print(f"CDE = {answer_1:.3f}")
+check("answer_1", answer_1, expected_1, hint="which terms of S_{t+1} contain Z?")
 
 # %% [markdown]
-# ### Exercise 2: the total effect
-#
-# The *total* effect lets the mediators move: $\mathbb{E}[S_{t+1} \mid do(Z = 1)] -
-# \mathbb{E}[S_{t+1} \mid do(Z = -1)]$. Estimate it for `scm` by sampling
-# (`scm.sample(n, rng, do={"Z": ...})`, use $n = 100\,000$) and store it in `answer_2`. Is it
-# larger or smaller than the direct effect at $s_t = 0$, $(b_z)(1 - (-1)) = 1.4$? Which path
-# makes the difference?
+# **Exercise 2.** The *total* effect lets the mediators move:
+# $\mathbb{E}[S_{t+1} \mid do(Z = 1)] - \mathbb{E}[S_{t+1} \mid do(Z = -1)]$. Estimate it for
+# `scm` by sampling, with `scm.sample(100_000, rng, do={"Z": ...})`. Store it in `answer_2` (a
+# float). Compare it with the direct effect at $s_t = 0$, which is $2 b_z$ (`2 * scm.next_z`).
 
 # %%
 answer_2 = None  # your code here
 
-# %% tags=["hide-cell"]
-# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
+# %% tags=["solution", "hide-input"]
+# Solution (removed from the student edition; collapsed in the book)
 if solutions_enabled():
-    world_j = scm.sample(100_000, rng, do={"Z": 1.0})["S_next"]
-    world_k = scm.sample(100_000, rng, do={"Z": -1.0})["S_next"]
-    answer_2 = world_j.mean() - world_k.mean()
-    # Larger: Z -> S_t -> S_{t+1} adds next_s * state_z per unit of Z; the policy's two routes into
-    # A_t cancel in this SCM (policy_s * state_z + policy_z = 0).
+    world_i = scm.sample(100_000, rng, do={"Z": 1.0})["S_next"]
+    world_j = scm.sample(100_000, rng, do={"Z": -1.0})["S_next"]
+    answer_2 = world_i.mean() - world_j.mean()
 
 # %%
+check_form("answer_2", answer_2, kind=float)
+
+# %% tags=["grader", "remove-cell"]
+# Grader's check (removed from the student edition and from the built page)
 expected_2 = total_effect_closed_form(scm, 1.0, -1.0)
 hint_2 = 'the mean of S_next under do={"Z": 1.0} minus its mean under do={"Z": -1.0}'
-if check("answer_2", answer_2, expected_2, tol=0.05, hint=hint_2):
-    print(f"total effect {answer_2:.3f} vs direct effect 1.4 at s = 0")
+check("answer_2", answer_2, expected_2, tol=0.05, hint=hint_2)
 
 # %% [markdown]
-# ### Exercise 3: close the collider path
+# **Question 1 (interpretation).** Is the total effect of Exercise 2 larger or smaller than the
+# direct effect at $s_t = 0$? Which path of {numref}`fig-causal-graph` makes the difference, and
+# why would that path blur a comparison of environments? Answer in two or three sentences in the
+# cell below.
+
+# %% [markdown]
+# *Your answer here.*
+
+# %% [markdown] tags=["solution"]
+# :::{admonition} Model answer (for instructors)
+# :class: dropdown
+# The total effect is larger than the direct effect $2 b_z$. The extra comes from the mediated
+# path $Z \to S_t \to S_{t+1}$, which adds $b_s c_{sz}$ per unit of $Z$. The two routes into
+# $A_t$ cancel in this SCM ($\pi_s c_{sz} + \pi_z = 0$). A mediated path depends on which states
+# a trajectory visits and what the policy does, which vary within one environment. So the
+# total effect would call two trajectories of one environment different.
 #
-# The confounded bias needs the path $Z \to S_t \leftarrow U \to S_{t+1}$. Build a confounded
-# SCM in which $Z$ does not act on $S_t$ (`dataclasses.replace(scm_u, state_z=0.0)`), estimate
-# eq. 4 at $(s_0, a_0, z^i, z^j)$ with `cde_by_conditioning` (use `N_OBS` samples) and store it
-# in `answer_3`. It should now match the interventional value, although $U$ is still there.
+# *Grading guide:* full credit says "larger", names $Z \to S_t \to S_{t+1}$ (through the state),
+# and says that mediated effects vary with the state and policy, not only with the environment.
+# :::
+
+# %% tags=["remove-cell"]
+# The model answer: larger than 2 b_z; the state path adds b_s c_sz per unit of Z; the action
+# routes cancel.
+_total = total_effect_closed_form(scm, 1.0, -1.0)
+assert _total > 2 * scm.next_z + 0.1, _total
+assert abs(scm.policy_s * scm.state_z + scm.policy_z) < 1e-12
+assert abs(_total - 2 * (scm.next_z + scm.next_s * scm.state_z)) < 1e-9, _total
+
+# %% [markdown]
+# **Exercise 3.** The confounded bias needs the path $Z \to S_t \leftarrow U \to S_{t+1}$. Build a
+# confounded SCM in which $Z$ does not act on $S_t$ (`dataclasses.replace(scm_u, state_z=0.0)`).
+# Estimate eq. 4 at $(s_0, a_0, z^i, z^j)$ with `cde_by_conditioning` and `N_OBS` samples.
+# Store it in `answer_3` (a float). It should match the interventional value, although $U$ is
+# still there.
 
 # %%
 answer_3 = None  # your code here
 
-# %% tags=["hide-cell"]
-# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
+# %% tags=["solution", "hide-input"]
+# Solution (removed from the student edition; collapsed in the book)
 if solutions_enabled():
     no_collider = dataclasses.replace(scm_u, state_z=0.0)
     answer_3 = cde_by_conditioning(no_collider, s0, a0, zi, zj, N_OBS, rng)
 
 # %%
+check_form("answer_3", answer_3, kind=float)
+
+# %% tags=["grader", "remove-cell"]
+# Grader's check (removed from the student edition and from the built page)
 expected_3 = cde_closed_form(dataclasses.replace(scm_u, state_z=0.0), s0, a0, zi, zj)
 hint_3 = "cde_by_conditioning on the SCM with state_z=0.0, at (s0, a0, zi, zj), N_OBS samples"
-if check("answer_3", answer_3, expected_3, tol=0.05, hint=hint_3):
-    print(f"eq. 4 = {answer_3:.3f} = eq. 3 once Z no longer acts on S_t")
+check("answer_3", answer_3, expected_3, tol=0.05, hint=hint_3)
 
 # %% [markdown]
+# **Question 2 (interpretation).** Early in training, the encoder's contexts of one environment
+# are still spread out, like the noisy encoder above. What does that mean for the ACDE the
+# method computes between two contexts at that time? Answer in two or three sentences in the
+# cell below.
+
+# %% [markdown]
+# *Your answer here.*
+
+# %% [markdown] tags=["solution"]
+# :::{admonition} Model answer (for instructors)
+# :class: dropdown
+# With spread-out contexts, condition (a) fails: a context does not pin down the environment. The
+# model's direct effect is then not the environments' direct effect; for the noisy encoder, the
+# regression's CDE fell well short of eq. 3. So early ACDEs understate the difference between
+# environments, and the similarity weights built on them are unreliable until the contexts
+# separate.
+#
+# *Grading guide:* full credit links spread contexts to condition (a) (or the open back-door
+# path through $S_t$) and says the ACDE is then not a faithful distance between environments.
+# :::
+#
 # ## Summary
 #
-# - The paper models one transition as a causal graph in which the hidden environment factor
-#   $Z$ reaches $S_{t+1}$ directly and through the mediators $S_t$ and $A_t$.
+# - One transition is a causal graph. The hidden factor $Z$ reaches $S_{t+1}$ directly and
+#   through the mediators $S_t$ and $A_t$.
 # - Environments are compared by the **controlled direct effect** (eq. 3): fix $S_t$ and $A_t$,
 #   switch $Z$, compare the next states. Indirect paths, which vary within an environment, are
 #   blocked.
-# - Because nothing points into $Z$ and no confounder links $(S_t, A_t)$ and $S_{t+1}$, eq. 3
-#   equals the conditional-expectation form eq. 4, which a learned model $\hat f(s, a, \hat z)$
-#   computes. The simulation confirms the equality up to Monte-Carlo error.
-# - With a hidden confounder, conditioning on the collider $S_t$ biases eq. 4, with no warning
-#   from the data.
-# - The model's $\hat z$ may replace $Z$ when the learned $\hat f$ is the causal mechanism up to
-#   a relabelling of $Z$ (in particular, $\hat z$ determines the environment), the mediators are
-#   held at the data's values, and the data cover the queried states. A context that mixes
-#   environments re-opens the back-door path through $S_t$, and the model's CDE is no longer
-#   the environments' direct effect.
-# - Averaging $|\mathrm{CDE}|$ over the states of a batch gives the ACDE (eq. 5), a distance
-#   between contexts; `ria_core.method.intervention.acde` computes it, and the next chapter turns it
-#   into similarity weights.
+# - Nothing points into $Z$, and no confounder links $(S_t, A_t)$ and $S_{t+1}$. So eq. 3 equals
+#   eq. 4, which a learned model $\hat f(s, a, \hat z)$ computes. A hidden confounder biases eq. 4,
+#   with no warning from the data.
+# - The model's $\hat z$ may replace $Z$ when it determines the environment, the mediators are
+#   held at the data's values, and the data cover the queried states. Contexts that mix
+#   environments make the model's CDE no longer the environments' direct effect.
+# - Averaging $|\mathrm{CDE}|$ over a batch's states gives the ACDE (eq. 5), a distance between
+#   contexts. The next chapter turns it into similarity weights.
 #
 # ## References
 #
