@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from IPython.display import Markdown, display
+from IPython.display import HTML, Markdown, display
 
 from ria_core import (
     ESTIMATE_POINTS,
@@ -40,7 +40,7 @@ from ria_core import (
     chapter_card,
     check,
     check_form,
-    findings_markdown,
+    findings_html,
     findings_table,
     findings_verdict_counts,
     get_family,
@@ -83,7 +83,7 @@ chapter_card("08_findings")
 # (findings-table)=
 
 # %% tags=["remove-input"]
-display(Markdown(findings_markdown(findings)))
+display(HTML(findings_html(findings)))
 
 # %% tags=["remove-cell"]
 # Each verdict the table prints, and the counts the text below quotes.
@@ -192,7 +192,8 @@ assert findings.loc["returns_pendulum", "extra"]["iterations"] == 5
 # {numref}`fig-findings-forest` draws the study's fifteen comparisons behind the first four
 # rows. A dot is a mean difference, a thick bar its raw 95% interval, a thin line with caps
 # its Holm interval. Green means the corrected interval excludes 0 on the side the paper
-# predicts, red the other side, and grey that it contains 0.
+# predicts, red the other side, and grey that it contains 0. The labels on the right are
+# `ria report`'s words: *agrees* is the table's "supported", *undecided* its "not shown".
 
 # %% tags=["hide-input"] mystnb={"figure": {"caption": "The study's paired differences on the pendulum, RIA minus each method the paper ranks below it, 10 seeds each: one panel per measure, each with its own scale. Higher is better for the kNN accuracy and the ARI, lower for the error.", "name": "fig-findings-forest"}, "image": {"alt": "Forest plot in five panels (kNN accuracy and ARI on the training and test settings, normalised test error). Each panel has three rows, RIA minus no-intervention, CaDM and TMCL, with a dot, a thick raw interval and a thin Holm interval. Six rows are green, one is red (the test error against CaDM) and eight are grey."}}
 display(

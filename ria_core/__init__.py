@@ -177,6 +177,7 @@ PUBLIC: dict[str, tuple[str, str]] = {
     "FindingsEvidence": ("ria_core.experiment.findings", "FindingsEvidence"),
     "findings_table": ("ria_core.experiment.findings", "findings_table"),
     "findings_markdown": ("ria_core.experiment.findings", "findings_markdown"),
+    "findings_html": ("ria_core.experiment.findings", "findings_html"),
     "findings_verdict_counts": ("ria_core.experiment.findings", "findings_verdict_counts"),
     "sweep_minutes": ("ria_core.experiment.findings", "sweep_minutes"),
     "collect": ("ria_core.method.rollout", "collect"),

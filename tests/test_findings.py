@@ -17,6 +17,7 @@ from ria_core.experiment.findings import (
     Finding,
     FindingsEvidence,
     combined_verdict,
+    findings_html,
     findings_markdown,
     findings_table,
     findings_verdict_counts,
@@ -160,6 +161,14 @@ def test_markdown_has_a_row_per_claim(table):
     assert len(lines) == 2 + len(table)
     assert lines[0].count("|") == len(COLUMNS) + 1
     assert all(f"**{v}**" in text for v in table["verdict"])
+
+
+def test_html_has_a_row_per_claim_escaped(table):
+    text = findings_html(table, caption="Table <1>")
+    assert text.count("<tr>") == 1 + len(table) and text.count("<th>") == len(COLUMNS)
+    assert "<caption>Table &lt;1&gt;</caption>" in text
+    assert all(f"<strong>{v}</strong>" in text for v in table["verdict"])
+    assert "RIA&#x27;s contexts" in text  # quotes escaped, not raw
 
 
 # ------------------------------------------------------------------- by hand

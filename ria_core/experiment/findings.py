@@ -32,6 +32,7 @@ import json
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass, field
 from functools import cached_property
+from html import escape
 from pathlib import Path
 
 import pandas as pd
@@ -521,6 +522,23 @@ def findings_markdown(table: pd.DataFrame) -> str:
         cells[list(COLUMNS).index("verdict")] = f"**{row['verdict']}**"
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def findings_html(table: pd.DataFrame, caption: str = "") -> str:
+    """The reader's columns of :func:`findings_table` as an HTML table (what a notebook
+    displays: the book renders a displayed Markdown table as plain text), verdicts in bold,
+    every cell escaped, with an optional ``caption``."""
+    head = "".join(f"<th>{escape(title)}</th>" for title in COLUMNS.values())
+    body = []
+    for _, row in table.iterrows():
+        cells = [escape(str(row[c])) for c in COLUMNS]
+        cells[list(COLUMNS).index("verdict")] = f"<strong>{cells[3]}</strong>"
+        body.append("<tr>" + "".join(f"<td>{c}</td>" for c in cells) + "</tr>")
+    top = f"<caption>{escape(caption)}</caption>" if caption else ""
+    return (
+        f'<table class="findings-table">{top}<thead><tr>{head}</tr></thead>'
+        f"<tbody>{''.join(body)}</tbody></table>"
+    )
 
 
 def findings_verdict_counts(table: pd.DataFrame) -> dict[str, int]:
