@@ -30,6 +30,7 @@ from matplotlib.ticker import MaxNLocator
 from ria_core import paper
 from ria_core.analysis.clustering import METRIC_TITLES
 from ria_core.analysis.plots import method_colors
+from ria_core.experiment.control import control_text, read_control
 from ria_core.experiment.results import (
     ESTIMATE_POINTS,
     bootstrap_ci,
@@ -1020,13 +1021,21 @@ def _returns_report(folder: str | Path, df: pd.DataFrame, env: str) -> str:
             "Test return per test setting (mean over seeds):\n"
             + settings.to_string(float_format=lambda x: f"{x:.0f}")
         )
+    control = read_control(df, env)
+    parts.append(control_text(df, env))
     comparisons = return_comparisons(df, env)
+    unread = (
+        " The known-parameters control does not hold here, so these verdicts are printed, "
+        "not read (results/control_rule.md)."
+        if control.stored and not control.holds
+        else ""
+    )
     parts.append(
         _note(
             "Paired comparisons of test return (method - baseline per shared seed, higher is "
             "better): the 95% Student-t interval and the Holm-corrected one over the pairs "
             "the paper ranks, from which the verdict is read. The paper calls RIA and the "
-            "true-label oracle comparable and does not rank them."
+            "true-label oracle comparable and does not rank them." + unread
         )
         + "\n"
         + (_corrected_text(comparisons) if not comparisons.empty else "(no compared pair)")
