@@ -4,16 +4,19 @@ verdicts (``passed``, ``wrong``, ``empty``, ``error``) in the CSV."""
 
 from __future__ import annotations
 
+import ast
 import csv
+import os
 import re
 import subprocess
 import sys
+from pathlib import Path
 
 import nbformat
 import pytest
 
-from ria_core.teaching.grading import Grade, graded_notebook, questions, summary
-from ria_core.teaching.student_edition import find_exercises
+from ria_core.teaching.grading import Grade, graded_notebook, questions, summary, wrong_like
+from ria_core.teaching.student_edition import find_exercises, student_notebook, tags
 from ria_core.teaching.student_edition import main as student_edition_main
 
 IMPORTS = (
@@ -328,3 +331,129 @@ def test_find_exercises_of_the_fixture():
     found = find_exercises(instructor_notebook())
     assert found.names == ["answer_1", "answer_2", "answer_3"]
     assert found.questions == {"question_1": 17}
+
+
+@pytest.mark.parametrize(
+    ("value", "bounds", "wrong"),
+    [
+        (True, {}, False),
+        (3, {}, 4),
+        (5, {"low": 0, "high": 5}, 4),
+        (0.25, {"low": 0, "high": 1}, 1.0),
+        (0.75, {"low": 0, "high": 1}, 0.0),
+        (2.0, {}, 5.0),
+        (0.5, {"high": 1.0}, -1.0),
+        ("ria", {}, "ria_wrong"),
+        ([0.2, 0.9], {"low": 0, "high": 1}, [1.0, 0.0]),
+    ],
+)
+def test_wrong_like_keeps_the_form_and_changes_the_value(value, bounds, wrong):
+    got = wrong_like(value, **bounds)
+    assert got == wrong and type(got) is type(value)
+
+
+def test_wrong_like_keeps_arrays_and_tensors():
+    import numpy as np
+    import torch
+
+    array = wrong_like(np.array([-1.0, 0.5]), low=-2.0, high=2.0)
+    assert array.dtype == np.float64 and array.tolist() == [2.0, -2.0]
+    tensor = wrong_like(torch.zeros(2, 3, dtype=torch.float32))
+    assert tensor.dtype == torch.float32 and tensor.shape == (2, 3) and bool((tensor == 1).all())
+    with pytest.raises(TypeError, match="no wrong answer for a dict"):
+        wrong_like({"a": 1})
+
+
+# ---------------------------------------------------------------------- one real chapter
+ROOT = Path(__file__).resolve().parents[1]
+REAL_CHAPTER = "01_dynamics_families"
+"""The chapter graded end to end: the fastest converted one at smoke scale (its instructor run
+took 32 s against 35 s for chapter 2, on this book's 2-core machine under load)."""
+
+
+def _bounds(source: str, name: str) -> dict:
+    """The literal low/high of the check_form call of ``name`` in a cell."""
+    for node in ast.walk(ast.parse(source)):
+        if (
+            isinstance(node, ast.Call)
+            and getattr(node.func, "id", None) == "check_form"
+            and node.args
+            and getattr(node.args[0], "value", None) == name
+        ):
+            out = {}
+            for keyword in node.keywords:
+                if keyword.arg in ("low", "high"):
+                    try:
+                        out[keyword.arg] = ast.literal_eval(keyword.value)
+                    except ValueError:
+                        pass
+            return out
+    return {}
+
+
+def _answers(instructor):
+    """Each exercise's right answer (its solution cell, run unconditionally) and a wrong one of
+    the same form (the solution, then wrong_like within the check_form's range)."""
+    found = find_exercises(instructor)
+    right, wrong = {}, {}
+    for name in found.names:
+        assigns = re.compile(rf"^\s*{name}\s*=", re.MULTILINE)
+        solution = next(
+            c.source
+            for c in instructor.cells
+            if "solution" in tags(c) and c.cell_type == "code" and assigns.search(c.source)
+        )
+        code = solution.replace("solutions_enabled()", "True")
+        bounds = _bounds(instructor.cells[found.form_checks[name]].source, name)
+        right[name] = code
+        wrong[name] = (
+            f"{code}\nfrom ria_core.teaching.grading import wrong_like\n"
+            f"{name} = wrong_like({name}, **{bounds!r})"
+        )
+    return found, right, wrong
+
+
+def _filled(student, answers, question_text):
+    nb = nbformat.from_dict(student)
+    for cell in nb.cells:
+        for name, code in answers.items():  # the placeholder line, wherever it is in its cell
+            placeholder = re.compile(rf"^{name}\s*=\s*None\b.*$", re.MULTILINE)
+            if cell.cell_type == "code" and placeholder.search(cell.source):
+                cell.source = placeholder.sub(lambda _, code=code: code, cell.source)
+        if cell.source.strip() == "*Your answer here.*":
+            cell.source = question_text
+    return nb
+
+
+@pytest.fixture(scope="module")
+def real_grades(tmp_path_factory):
+    """The real chapter's student edition, filled with the solutions and with wrong answers of
+    the right form, graded at smoke scale by the real command."""
+    path = ROOT / "notebooks" / f"{REAL_CHAPTER}.ipynb"
+    instructor = nbformat.read(path, as_version=4)
+    student = student_notebook(instructor, path.name)  # a chapter in the old form fails here
+    found, right, wrong = _answers(instructor)
+    subs = tmp_path_factory.mktemp("real")
+    _write(_filled(student, right, "Because it is."), subs / "right" / path.name)
+    _write(_filled(student, wrong, "*Your answer here.*"), subs / "wrong" / path.name)
+    env = {**os.environ, "RIA_SCALE": "smoke", "MPLBACKEND": "Agg"}
+    env.pop("RIA_SOLUTIONS", None)
+    out = subs / "grades.csv"
+    command = [sys.executable, "-m", "ria_core.teaching.grading", str(subs)]
+    command += ["--source", str(path.parent), "--out", str(out), "--timeout", "600"]
+    done = subprocess.run(command, capture_output=True, text=True, env=env, timeout=900)
+    assert done.returncode == 0, done.stderr
+    with out.open() as f:
+        rows = list(csv.DictReader(f))
+    return found, {(r["student_file"].split("/")[0], r["exercise"]): r for r in rows}
+
+
+def test_a_real_chapter_grades_its_solutions_passed_and_wrong_answers_wrong(real_grades):
+    found, rows = real_grades
+    assert found.names, f"{REAL_CHAPTER} has no exercise in the graded form"
+    for name in found.names:
+        assert rows[("right", name)]["verdict"] == "passed", rows[("right", name)]["message"]
+        assert rows[("wrong", name)]["verdict"] == "wrong", rows[("wrong", name)]["message"]
+    for name in found.questions:
+        assert rows[("right", name)]["verdict"] == "to grade by hand"
+        assert rows[("wrong", name)]["verdict"] == "empty"

@@ -37,11 +37,13 @@ import argparse
 import csv
 import dataclasses
 import json
+import numbers
 import os
 import re
 import sys
 import tempfile
 from pathlib import Path
+from typing import Any
 
 import nbformat
 
@@ -331,6 +333,59 @@ def write_csv(grades: list[Grade], path: Path) -> None:
         writer.writerow(COLUMNS)
         for g in grades:
             writer.writerow([getattr(g, column) for column in COLUMNS])
+
+
+def wrong_like(value: Any, *, low: float | None = None, high: float | None = None) -> Any:
+    """A wrong answer of the same form as ``value``: to test that a grader cell can fail.
+
+    A lecturer checks a new exercise by grading its solution (it must pass) and this (it must
+    be ``wrong``). The result keeps the kind, the shape and the range ``[low, high]`` of
+    ``value``: ``not value`` for a bool; ``value + 1`` (or ``- 1`` at ``high``) for a whole
+    number; for a number or an array, a value far from it inside the range (each entry moved
+    to the far end of a bounded range, or by ``1 + |value|``); a string gets a suffix.
+
+    Raises:
+        TypeError: No wrong answer of that kind is known (a dict, a Config, ...).
+    """
+    import numpy as np
+
+    from ria_core.teaching.exercises import _is_array, _is_bool, _is_tensor
+
+    if _is_bool(value):
+        return not bool(value)
+    if isinstance(value, str):
+        return value + "_wrong"
+    if isinstance(value, numbers.Integral):
+        return value - 1 if high is not None and value + 1 > high else value + 1
+    if isinstance(value, numbers.Real):
+        x = float(value)
+        bounded = low is not None and high is not None
+        for candidate in (
+            *((low if x - low > high - x else high,) if bounded else ()),
+            x + 1 + abs(x),
+            x - 1 - abs(x),
+        ):
+            inside = (low is None or candidate >= low) and (high is None or candidate <= high)
+            if inside and candidate != x:
+                return type(value)(candidate) if isinstance(value, float) else candidate
+        raise TypeError(f"no wrong number inside [{low}, {high}] differs from {x}")
+    if _is_array(value) or isinstance(value, list | tuple):
+        array = value.detach().cpu().numpy() if _is_tensor(value) else np.asarray(value)
+        x = array.astype(float)
+        if low is not None and high is not None:
+            moved = np.where(x - low > high - x, low, high)
+        elif high is not None:
+            moved = x - 1 - np.abs(x)
+        else:
+            moved = x + 1 + np.abs(x)
+        if _is_tensor(value):
+            import torch
+
+            return torch.as_tensor(moved, dtype=value.dtype)
+        if isinstance(value, np.ndarray):
+            return moved.astype(value.dtype) if value.dtype.kind == "f" else moved
+        return type(value)(moved.tolist())
+    raise TypeError(f"wrong_like() knows no wrong answer for a {type(value).__name__}")
 
 
 def _number(name: str) -> int:
