@@ -80,6 +80,8 @@ chapter_card("08_findings")
 #   seeds", never "equal";
 # - **cannot compare**: our runs never reach the regime the paper's number describes.
 #
+# (A "mixed" verdict, with intervals on both sides, would be possible; no row has one.)
+#
 # (findings-table)=
 
 # %% tags=["remove-input"]
@@ -104,7 +106,8 @@ assert findings.loc["returns_pendulum", "n_seeds"] == 5
 
 # %% [markdown]
 # Two claims are supported, one is contradicted, two are not shown and one cannot be
-# compared. The clustering claims are read on the pendulum, where every method has 10 seeds.
+# compared. The clustering claims are read on the pendulum, where the four methods compared
+# have 10 seeds each.
 # The research record part of the book reads the MuJoCo families of the study as well.
 #
 # ## The words the table uses
@@ -113,8 +116,8 @@ assert findings.loc["returns_pendulum", "n_seeds"] == 5
 # data, with no planner, so it measures contexts and prediction errors but no returns. A run
 # is read once: the mean of its measure over its last three learning-curve points.
 #
-# **kNN accuracy** is the study's primary measure. It asks how often the five nearest
-# contexts $\hat z$ (from other trajectories) name the right setting. Chance is one over the
+# **kNN accuracy** is the study's primary measure. It asks how often a vote of the five
+# nearest contexts $\hat z$ (from other trajectories) names the right setting. Chance is one over the
 # number of settings: 11% on the 9 training settings analysed, 6% on the 16 test settings.
 # "kNN test" is this accuracy on the test settings, and a difference of 0.045 is **4.5
 # points**. **ARI** (adjusted Rand index) scores a K-means clustering of $\hat z$ against the
@@ -134,9 +137,9 @@ assert findings.loc["returns_pendulum", "n_seeds"] == 5
 # **The normalised test error.** A model predicts each next state of held-out random-action
 # episodes in every test setting. Each state dimension's squared error is divided by the
 # variance of that dimension's one-step change in the training data, then averaged. It has
-# no unit: 1.0 is an error as large as the typical one-step change itself. Its mean is
-# dominated by a few test settings far outside the training range: RIA's runs average about
-# 2.1, their median about 0.016. The paper does not define its own error metric, so only the
+# no unit: 1.0 is an error as large as the spread of the one-step changes seen in training.
+# Its mean is dominated by a few test settings far outside the training range: at the final
+# step RIA's runs average about 2.1, their median about 0.016. The paper does not define its own error metric, so only the
 # order of methods compares.
 #
 # **Balanced and legacy measurement.** *Balanced* is how the study measures, fixed in the
