@@ -19,6 +19,10 @@ from ria_core.teaching.grading import Grade, graded_notebook, questions, summary
 from ria_core.teaching.student_edition import find_exercises, student_notebook, tags
 from ria_core.teaching.student_edition import main as student_edition_main
 
+# One worker runs this module (make unit's --dist loadgroup): its module fixtures run notebooks
+# in kernels, and a second worker would run them again.
+pytestmark = pytest.mark.xdist_group("test_grading")
+
 IMPORTS = (
     "import numpy as np\n"
     "from ria_core.teaching.exercises import check, check_form, solutions_enabled\n"
