@@ -166,3 +166,26 @@ def test_every_chapter_has_a_reading_time():
     for path in sorted(ct.default_notebooks().glob("[0-9][0-9]_*.py")):
         counts = ct.reading_counts(path.stem)
         assert counts["words"] > 100 and counts["code_cells"] > 0, path.stem
+
+
+def test_book_chapters_follow_the_toc_and_leave_out_other_pages(tmp_path):
+    toc = tmp_path / "_toc.yml"
+    toc.write_text(
+        "root: intro\nparts:\n  - caption: A\n    chapters:\n      - file: notebooks/02_b\n"
+        "      - file: baselines\n      - file: notebooks/01_a\n"
+        "  - caption: Research record\n    chapters:\n      - file: notebooks/r1_x\n"
+    )
+    assert ct.book_chapters(toc) == ["02_b", "01_a"]
+    # The book's own table of contents names chapters that exist.
+    for stem in ct.book_chapters():
+        assert (ct.default_notebooks() / f"{stem}.py").is_file(), stem
+
+
+def test_times_table_reads_titles_reading_times_and_records(chapters, tmp_path):
+    path = tmp_path / "times.json"
+    ct.record({"00_demo": 185.0}, "empty", commit="abc", cpu="X", path=path)
+    table = ct.times_table(["00_demo"], chapters, ct.load_times(path))
+    row = table.loc["00_demo"]
+    assert row["chapter"] == "A title" and row["reading (min)"] == 3
+    assert row["first run"] == "3 min 05 s (book scale)"
+    assert row["cached run"] == "not measured yet"

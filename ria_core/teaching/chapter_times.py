@@ -245,6 +245,63 @@ def chapter_card(stem: str, notebooks: Path | None = None, times: dict | None = 
     return text
 
 
+def book_chapters(toc: Path | None = None) -> list[str]:
+    """The numbered chapters (``notebooks/NN_name``) of ``book/_toc.yml``, in the book's
+    order: the main path and the extenders' chapters, not the research record."""
+    import yaml
+
+    toc = Path(toc or _checkout() / "book" / "_toc.yml")
+    found: list[str] = []
+
+    def walk(node) -> None:
+        if isinstance(node, dict):
+            file = str(node.get("file", ""))
+            stem = Path(file).name
+            if file.startswith("notebooks/") and re.match(r"^\d\d_", stem):
+                found.append(stem)
+            for value in node.values():
+                walk(value)
+        elif isinstance(node, list):
+            for item in node:
+                walk(item)
+
+    walk(yaml.safe_load(toc.read_text()))
+    return found
+
+
+def chapter_title(stem: str, notebooks: Path | None = None) -> str:
+    """The chapter's title: the first ``# `` heading of its source."""
+    for line in chapter_source(stem, notebooks).read_text().splitlines():
+        if line.startswith("# # "):
+            return line[4:].strip()
+    return stem
+
+
+def times_table(stems: Iterable[str] | None = None, notebooks: Path | None = None, times=None):
+    """One row per chapter (default: :func:`book_chapters`): its title, reading time, and its
+    recorded execution times on a first and on a cached run ("not measured yet" where no
+    build recorded one). A pandas DataFrame indexed by chapter stem."""
+    import pandas as pd
+
+    times = load_times() if times is None else times
+    rows = {}
+    for stem in book_chapters() if stems is None else stems:
+        entry = times.get("chapters", {}).get(stem, {})
+        row = {
+            "chapter": chapter_title(stem, notebooks),
+            "reading (min)": reading_minutes(reading_counts(stem, notebooks)),
+        }
+        for run_cache, label in (("empty", "first run"), ("filled", "cached run")):
+            rec = entry.get(run_cache)
+            row[label] = (
+                "not measured yet"
+                if rec is None
+                else f"{format_seconds(rec['seconds'])} ({rec['scale']} scale)"
+            )
+        rows[stem] = row
+    return pd.DataFrame.from_dict(rows, orient="index")
+
+
 # --- recording a build's times --------------------------------------------------------------
 
 
