@@ -78,6 +78,8 @@ sphinx:
       - [py:class, go.Figure]
       - [py:class, gymnasium.core.Env]
       - [py:class, pathlib.Path]
+      - [py:class, nbformat.NotebookNode]
+      - [py:class, nbformat.notebooknode.NotebookNode]
       - [py:class, collections.abc.Callable]
       - [py:class, collections.abc.Iterator]
       - [py:class, collections.abc.Mapping]

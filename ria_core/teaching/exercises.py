@@ -58,7 +58,7 @@ SOLUTIONS_VARIABLE = "RIA_SOLUTIONS"
 """The environment variable that turns the solution cells on (``1``, ``true``, ``yes``, ``on``)."""
 
 GRADING_VARIABLE = "RIA_GRADING"
-"""The environment variable of grading mode: the file the checks append their verdicts to."""
+"""The environment variable of grading mode, naming the file the checks append verdicts to."""
 
 PASSED, WRONG, EMPTY = "passed", "wrong", "empty"
 """The verdicts a check records in grading mode (the grader adds ``error``)."""
@@ -145,8 +145,8 @@ def check(
         allow_none: ``None`` is a possible answer; only ``"?"`` or ``...`` mean empty.
 
     Returns:
-        True for a right answer (after printing "NAME: correct"); False for an empty one
-        (after printing "NAME is empty: ..."), so that the rest of the chapter still runs. In
+        bool: True for a right answer, after printing ``NAME: correct``; False for an empty one,
+        after printing ``NAME is empty: ...``, so that the rest of the chapter still runs. In
         grading mode (:func:`grading_record`) the verdict is recorded, and a wrong answer
         prints its message and returns False.
 
@@ -204,8 +204,8 @@ def check_form(
         hint: Added to the message of a wrong form.
 
     Returns:
-        True for an answer of the right form (after printing "NAME: has the right form (it is
-        graded later)"); False for an empty one (after printing "NAME is empty: ..."). In
+        bool: True for an answer of the right form, after printing ``NAME: has the right form
+        (it is graded later)``; False for an empty one, after printing ``NAME is empty: ...``. In
         grading mode a wrong form is recorded, printed and returns False.
 
     Raises:

@@ -65,9 +65,13 @@ from ria_core.teaching.student_edition import (
 )
 
 ERROR = "error"
+"""The verdict of an exercise that could not be checked (a cell raised, or no check ran)."""
 BY_HAND = "to grade by hand"
+"""The verdict of an answered interpretation question."""
 VERDICTS = (PASSED, WRONG, EMPTY, ERROR)
+"""The verdicts of a code exercise, in the order of the summary."""
 COLUMNS = ("student_file", "chapter", "exercise", "verdict", "message")
+"""The columns of the grades CSV, one row per exercise or question of a submission."""
 UNANSWERED = "*your answer here.*"
 """The placeholder text of an interpretation question's answer cell (compared in lower case)."""
 

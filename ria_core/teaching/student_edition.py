@@ -41,7 +41,7 @@ DISPLAY_TAGS = (
     "remove-output",
     "remove-cell",
 )
-"""The book's display tags (myst-nb), meaningless in Jupyter: dropped from the student edition."""
+"""The book's display tags (of myst-nb), dropped from the student edition (Jupyter ignores them)."""
 
 EXERCISE_HEADING = re.compile(r"\*\*Exercise\s+(\d+)\.\*\*")
 QUESTION_HEADING = re.compile(r"\*\*Question\s+(\d+)\s*\(interpretation\)\.\*\*")
