@@ -107,8 +107,8 @@ assert findings.loc["returns_pendulum", "n_seeds"] == 5
 # %% [markdown]
 # Two claims are supported, one is contradicted, two are not shown and one cannot be
 # compared. The clustering claims are read on the pendulum, where the four methods compared
-# have 10 seeds each.
-# The research record part of the book reads the MuJoCo families of the study as well.
+# have 10 seeds each. The research record part of the book reads the study's MuJoCo families
+# as well.
 #
 # ## The words the table uses
 #
@@ -117,8 +117,9 @@ assert findings.loc["returns_pendulum", "n_seeds"] == 5
 # is read once: the mean of its measure over its last three learning-curve points.
 #
 # **kNN accuracy** is the study's primary measure. It asks how often a vote of the five
-# nearest contexts $\hat z$ (from other trajectories) names the right setting. Chance is one over the
-# number of settings: 11% on the 9 training settings analysed, 6% on the 16 test settings.
+# nearest contexts $\hat z$ (from other trajectories) names the right setting. Chance is one
+# over the number of settings: 11% on the 9 training settings analysed, 6% on the 16 test
+# settings.
 # "kNN test" is this accuracy on the test settings, and a difference of 0.045 is **4.5
 # points**. **ARI** (adjusted Rand index) scores a K-means clustering of $\hat z$ against the
 # true settings: 1 for an exact match, 0 for chance. It is the paper's measure.
@@ -139,8 +140,8 @@ assert findings.loc["returns_pendulum", "n_seeds"] == 5
 # variance of that dimension's one-step change in the training data, then averaged. It has
 # no unit: 1.0 is an error as large as the spread of the one-step changes seen in training.
 # Its mean is dominated by a few test settings far outside the training range: at the final
-# step RIA's runs average about 2.1, their median about 0.016. The paper does not define its own error metric, so only the
-# order of methods compares.
+# step RIA's runs average about 2.1, their median about 0.016. The paper does not define its
+# own error metric, so only the order of methods compares.
 #
 # **Balanced and legacy measurement.** *Balanced* is how the study measures, fixed in the
 # library before its runs. It encodes 5 held-out episodes in each of a grid of 9 training
