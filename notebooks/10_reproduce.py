@@ -14,29 +14,22 @@
 #     language: python
 #     name: python3
 # ---
-
 # %% [markdown]
 # # Reproduce a result
 #
-# **You will learn**
-#
-# - the commands that remake one cell of the study on your machine: the pendulum, `ria`
-#   against its no-intervention ablation, 10 seeds each, measured as chapter 8 fixes before
-#   the study's re-run ("how it will be read");
-# - how long that takes on a 2-core machine without a GPU;
-# - the numbers you should get, with intervals, and what to expect on another kind of CPU.
-#
-# **You need** a clone of this repository and `make install` (or `pip install -e .`); chapter
-# 8 for what the measures mean.
-#
-# Nothing here is trained while the book builds: the page reads the stored runs of
-# `results/study/`, made by the commands below.
+# This chapter remakes one cell of the study on your own machine: the pendulum, `ria` against
+# its no-intervention ablation, 10 seeds each. It gives the two commands, how long they take on
+# a 2-core machine without a GPU, and the numbers you should get, with intervals. Nothing is
+# trained while the book builds: the page reads the stored runs of `results/study/`, made by
+# the same commands.
 
 # %% tags=["hide-input"]
 import json
 from pathlib import Path
 
+import numpy as np
 from IPython.display import Markdown, display
+from scipy import stats
 
 from ria_core import (
     ESTIMATE_POINTS,
@@ -44,11 +37,15 @@ from ria_core import (
     MEASURED_NAMES,
     Config,
     Pair,
+    chapter_card,
+    check,
+    check_form,
     load_estimates,
     load_results,
     load_robustness,
     measured_table,
     paired_comparisons,
+    solutions_enabled,
 )
 
 STUDY = Path("..") / "results" / "study"
@@ -61,12 +58,22 @@ estimates = load_estimates(STUDY)
 estimates = estimates[(estimates["env"] == ENV) & estimates["method"].isin(CELL)]
 seeds = sorted(set(estimates["seed"]))
 
+# %% tags=["remove-input"]
+chapter_card("10_reproduce")
+
 # %% [markdown]
+# **Core:** this chapter is for researchers and extenders, and optional on the main path. If
+# you read it, "The commands" and "The numbers you should get" are its core; the timing and
+# "On another machine" can wait.
+#
+# **You need** a clone of this repository with `make install` (see Getting started), and
+# chapter 8 for what the measures mean.
+#
 # ## The commands
 #
-# One command trains and measures the twenty runs (two methods, ten seeds), two at a time.
-# It is resumable: stop it whenever you like and run it again, and it does only what is
-# missing. A second command reads them back:
+# One command trains and measures the twenty runs (two methods, ten seeds), two at a time. It
+# is resumable: stop it when you like and run it again, and it does only what is missing. A
+# second command reads the runs back:
 #
 # ```bash
 # .venv/bin/ria sweep --scale study --envs pendulum --methods ria,no_intervention \
@@ -75,9 +82,9 @@ seeds = sorted(set(estimates["seed"]))
 # ```
 #
 # `--scale study` is the study's preset: the paper's networks, losses, $\beta$, batch and
-# future segment, random-action data, no planner, and the measurement that chapter 8 fixes
-# before its runs (held-out episodes, kNN accuracy, K-means with 50 restarts, balanced
-# prediction errors). The preset, from the library:
+# future segment, random-action data, and no planner. It also fixes the measurement that
+# chapter 8 set before its runs: held-out episodes, kNN accuracy, K-means with 50 restarts,
+# balanced prediction errors. The preset, from the library:
 
 # %% tags=["hide-input"]
 cfg = Config.for_scale("study", env=ENV)
@@ -92,23 +99,29 @@ assert not cfg.eval_returns  # "no planner"
 assert cfg.kmeans_restarts == 50 and cfg.collect == "random"
 
 # %% [markdown]
-# To check stored runs rather than remake the cell, rerun a sample of them at the current code
-# and compare every figure of their `metrics.json` and `analysis.json`, one by one (each rerun
-# takes as long as one run; `--record FILE` also stores what it found):
+# :::{admonition} Checking stored runs instead
+# :class: dropdown
+# To check stored runs rather than remake the cell, rerun a sample of them at the current code.
+# The command compares every figure of their `metrics.json` and `analysis.json`, one by one.
+# Each rerun takes as long as one run; `--record FILE` also stores what it found:
 #
 # ```bash
 # .venv/bin/ria verify results/study --sample 3
 # ```
+# :::
 #
 # ## How long it takes
 #
 # The stored runs' own training times say little: they shared the cores with other work. One
 # run of each method was timed on an otherwise idle 2-core machine, both at once, as `--jobs 2`
-# runs them (one thread each):
+# runs them (one thread each).
 #
+# :::{admonition} The timing command
+# :class: dropdown
 # ```bash
 # python bench/study_run.py --method ria & python bench/study_run.py --method no_intervention; wait
 # ```
+# :::
 
 # %% tags=["hide-input"]
 BENCH = Path("..") / "bench" / "results"
@@ -132,10 +145,10 @@ assert all(_stored_train[m] > 1.5 * _bench_train[m] for m in CELL), (_stored_tra
 assert all(b["gradient_steps"] == cfg.gradient_steps(200) for b in bench.values())
 
 # %% [markdown]
-# On a machine of this kind, then, the cell takes about the time printed above; a laptop with
-# more cores can run more at once (`--jobs`) without changing a number, since each run keeps
-# its one thread. Each run's value is read as the study reads it: the mean of a measure over
-# the last three points of the run's learning curve.
+# On a machine of this kind, the cell takes about the time printed above. A laptop with more
+# cores can run more at once (`--jobs`) without changing a number, since each run keeps its
+# one thread. Each run's value is read as the study reads it: the mean of a measure over the
+# last three points of the run's learning curve.
 #
 # ## The numbers you should get
 #
@@ -160,11 +173,16 @@ assert (estimates["knn_test"] > 4 * chance["chance_test"]).all()
 
 # %% [markdown]
 # Both methods name the setting from its context far above chance. The difference that
-# matters is paired: runs of one seed share their data, so each seed gives one difference,
-# `ria` minus `no_intervention`. Its mean, the raw 95% Student-t interval, and the interval
-# widened by Holm's correction over the five measures of this cell. (Chapter 8 fixes a family
-# of fifteen, these five measures for each of three pairs, against `no_intervention`, CaDM
-# and TMCL, in "The re-run: the pendulum at one commit".)
+# matters is paired. Runs of one seed share their data, so each seed gives one difference,
+# `ria` minus `no_intervention`. The table gives its mean and the raw 95% Student-t interval.
+# It also gives the interval widened by Holm's correction over the five measures of this cell.
+#
+# :::{admonition} Chapter 8's family of comparisons
+# :class: dropdown
+# Chapter 8 fixes a family of fifteen comparisons: these five measures for each of three
+# pairs, against `no_intervention`, CaDM and TMCL. Its Holm intervals are therefore wider than
+# this cell's.
+# :::
 
 # %% tags=["hide-input"]
 cell = paired_comparisons(estimates, ENV, pairs=(PAIR,), metrics=MEASURED)
@@ -193,10 +211,10 @@ display(
 )
 
 # %% [markdown]
-# A verdict is only as good as its reading. Chapter 8 reads each one again: at the final step
-# instead of the estimator, at a neighbouring step, with the K-means refitted, and after a
-# rerun with other float rounding (`ria report results/study --robustness`). A
-# verdict that changes under one of them is called **fragile** there; of this cell's:
+# A verdict is only as good as its reading. Chapter 8 reads each one again: at the final step,
+# at a neighbouring step, with the K-means refitted, and after a rerun with other float
+# rounding (`ria report results/study --robustness`). A verdict that changes under one of them
+# is called **fragile**. Of this cell's verdicts:
 
 # %% tags=["hide-input"]
 robust = load_robustness(STUDY, ENV)
@@ -210,9 +228,9 @@ _test = robust[robust["metric"] == "knn_test"].iloc[0]
 assert not _test["fragile"] and _test["estimate"] == "agrees", _test
 
 # %% [markdown]
-# So the lead on the training settings' kNN accuracy holds on the study's estimator but not
-# under every other reading (chapter 8 shows which); the one on the test settings holds under
-# all of them. A reproduction may well find the first "undecided".
+# So the lead on the training settings' kNN accuracy holds on the study's estimator, but not
+# under every other reading. The lead on the test settings holds under all of them. A
+# reproduction may well find the first "undecided".
 
 # %% tags=["remove-cell"]
 assert len(cell) == 5 and (cell["n_seeds"] == 10).all(), cell
@@ -223,9 +241,96 @@ assert cell["unpaired_seeds"].map(len).eq(0).all()  # every seed trained both on
 # %% [markdown]
 # ## On another machine
 #
-# Float sums are not associative, so another kind of CPU (with other vector instructions), or
-# another thread count, rounds differently, and a model trained there follows another path
-# from the same seed: expect each of your runs to differ from the stored one in its later
-# digits and often more, since training amplifies small differences. Compare the verdicts,
-# not the digits. `ria verify --threads 2` measures that drift on your own machine, by
-# rerunning stored configs with another thread count.
+# Float sums are not associative. Another kind of CPU, or another thread count, rounds
+# differently, and a model trained there follows another path from the same seed. Expect each
+# of your runs to differ from the stored one in its later digits, and often more: training
+# amplifies small differences. Compare the verdicts, not the digits. `ria verify --threads 2`
+# measures that drift on your own machine, by rerunning stored configs with another thread
+# count.
+#
+# ## Exercises
+#
+# **Exercise 1.** Compute the paired difference by hand. `estimates` has one row per method and
+# seed. For the test settings' kNN accuracy (column `knn_test`), take `ria` minus
+# `no_intervention` seed by seed, and store the ten differences, in seed order, in `answer_1`
+# (an array of shape (10,)).
+
+# %%
+answer_1 = None  # your code here
+
+# %% tags=["solution", "hide-input"]
+# Solution (removed from the student edition; collapsed in the book)
+if solutions_enabled():
+    _by_seed = estimates.pivot(index="seed", columns="method", values="knn_test").sort_index()
+    answer_1 = (_by_seed["ria"] - _by_seed["no_intervention"]).to_numpy()
+
+# %%
+check_form("answer_1", answer_1, kind="array", shape=(10,), low=-1, high=1)
+
+# %% tags=["grader", "remove-cell"]
+# Grader's check (removed from the student edition and from the built page; run by make test and
+# by `ria-grade`)
+_row = cell[cell["metric"] == "knn_test"].iloc[0]
+expected_1 = (
+    estimates[estimates["method"] == "ria"].sort_values("seed")["knn_test"].to_numpy()
+    - estimates[estimates["method"] == "no_intervention"].sort_values("seed")["knn_test"].to_numpy()
+)
+assert abs(expected_1.mean() - _row["mean_diff"]) < 1e-9  # the table's mean is this mean
+check("answer_1", answer_1, expected_1, tol=1e-9, hint="one difference per seed, sorted by seed")
+
+# %% [markdown]
+# **Exercise 2.** From your ten differences, compute the raw 95% Student-t interval of their
+# mean: $\bar d \pm t_{0.975,\,n-1}\, s / \sqrt{n}$, with $s$ the sample standard deviation
+# (`ddof=1`) and $t$ from `scipy.stats.t.ppf`. Store `(low, high)` in `answer_2`, an array of
+# shape (2,). Does it agree with the table's "95% interval" of that row?
+
+# %%
+answer_2 = None  # your code here
+
+# %% tags=["solution", "hide-input"]
+# Solution (removed from the student edition; collapsed in the book)
+if solutions_enabled():
+    _d = np.asarray(answer_1, dtype=float)
+    _half = stats.t.ppf(0.975, _d.size - 1) * _d.std(ddof=1) / np.sqrt(_d.size)
+    answer_2 = np.array([_d.mean() - _half, _d.mean() + _half])
+
+# %%
+check_form("answer_2", answer_2, kind="array", shape=(2,))
+
+# %% tags=["grader", "remove-cell"]
+# Grader's check (removed from the student edition and from the built page; run by make test and
+# by `ria-grade`)
+expected_2 = np.array([_row["ci_low"], _row["ci_high"]])
+check("answer_2", answer_2, expected_2, tol=1e-9, hint="t with n - 1 = 9 degrees of freedom")
+
+# %% [markdown]
+# **Question 3 (interpretation).** Your reproduction on a laptop finds the training settings'
+# kNN lead "undecided", while the stored study says `ria` is better. Does your run contradict
+# the study? What would you report, and what would make you doubt the stored result? Answer in
+# two or three sentences in the cell below.
+
+# %% [markdown]
+# *Your answer here.*
+
+# %% [markdown] tags=["solution"]
+# :::{admonition} Model answer (for instructors)
+# :class: dropdown
+# No. The study's own robustness readings already call that verdict fragile: it holds on the
+# study's estimator but changes under another reading. The lead on the test settings is not
+# fragile. A laptop rounds floats differently, so its runs follow other paths; an "undecided"
+# there is within what the study itself shows. I would report my paired intervals beside the
+# stored ones, and I would doubt the stored result only if a robust verdict (the test settings'
+# lead) flipped, or my interval excluded the stored mean difference.
+#
+# *Grading:* full credit says the training lead is fragile in the study itself (so "undecided"
+# is no contradiction), and that verdicts, not digits, are compared; half credit for only one.
+# :::
+
+# %% [markdown]
+# ## Summary
+#
+# - `ria sweep --scale study ...` and `ria report` remake one cell of the study; the sweep is
+#   resumable and keeps one thread per run.
+# - Each seed gives one paired difference; the cell's verdict reads its Holm-corrected
+#   interval.
+# - Another machine rounds differently: compare verdicts, and their robustness, not digits.
