@@ -390,7 +390,7 @@ axes[0].set(xlabel="dimension $D$", ylabel="MI (nats)", title=r"$\rho = 0.9$, gr
 axes[0].legend()
 axes[1].semilogy(DIMS, dim_ratio, "o:")
 axes[1].axhline(1.0, color="k", lw=0.8)
-axes[1].set(xlabel="dimension $D$", ylabel="ratio_mean", title="calibration check (1 is ideal)")
+axes[1].set(xlabel="dimension $D$", ylabel="ratio_mean", title="calibration (1 is ideal)")
 fig.tight_layout()
 plt.show()
 dim_table = pd.DataFrame(
