@@ -88,8 +88,10 @@ book: $(STAMP)
 
 ## make sync: after editing a notebook's .py (or .ipynb), update its twin and strip outputs.
 ## The side changed since the last commit wins; FROM=py or FROM=ipynb decides when both changed.
+## Then the introduction's table of the main path is rewritten from the chapters' cards.
 sync: $(STAMP)
 	$(BIN)/python -m ria_core.teaching.notebook_pairs notebooks --sync $(if $(FROM),--from $(FROM))
+	$(BIN)/python -m ria_core.teaching.book_path book/intro.md
 
 ## make student: the student edition of the notebooks in student/ (no solution or grader cells,
 ## no outputs; ria_core.teaching.student_edition). It refuses a notebook whose visible cells leak
