@@ -18,20 +18,10 @@
 # %% [markdown]
 # # Your own dynamics family
 #
-# **You will learn**
-#
-# - what `ria_core` needs to know about a dynamics family: a gymnasium environment whose
-#   physical parameters can change, a batched reward function for the planner, train and test
-#   settings, wrapped in a `FamilySpec`;
-# - how to write such an environment (a mass-spring-damper whose mass and stiffness vary),
-#   check it with gymnasium's `check_env` and register it with `register_family`;
-# - how to train RIA on it with the same `train(Config...)` call as the built-in families, and
-#   analyse the contexts it learns (clustering scores, probes, a PCA picture) and its zero-shot
-#   returns in test settings it never saw.
-#
-# **You need** the gymnasium {cite:p}`towers2024gymnasium` `Env` interface (`reset`, `step`,
-# spaces), a little mechanics (Newton's second law for a spring) and the previous chapters: the
-# model, the training loop (Algorithm 1) and the cluster analysis of chapter 7.
+# This chapter adds a new dynamics family to `ria_core` and runs RIA on it, unchanged. The
+# example is a mass on a spring whose mass and stiffness vary. You write it as an ordinary
+# gymnasium environment, describe it in a `FamilySpec`, register it, then train, analyse the
+# contexts and plan in test settings the model never saw.
 
 # %% tags=["hide-input"]
 # %matplotlib inline
@@ -49,7 +39,9 @@ from ria_core import (
     Config,
     FamilySpec,
     RandomPolicy,
+    chapter_card,
     check,
+    check_form,
     cluster_scores,
     collect,
     collect_contexts,
@@ -71,6 +63,22 @@ from ria_core import (
 SCALE = current_scale()
 print("scale:", SCALE)
 
+# %% tags=["remove-input"]
+chapter_card("09_your_own_family")
+
+# %% [markdown]
+# **Core:** this chapter is for extenders, and optional on the main path. If you read it, the
+# environment, `FamilySpec` and the training call are its core; the contexts and zero-shot
+# returns can wait.
+#
+# **You will learn** what `ria_core` needs to know about a dynamics family (a gymnasium
+# environment whose physics can change, a batched reward for the planner, train and test
+# settings), how to check and register one, and how to train and analyse RIA on it.
+#
+# **You need** the gymnasium {cite:p}`towers2024gymnasium` `Env` interface (`reset`, `step`,
+# spaces), Newton's second law for a spring, and chapters 5 and 7 (training and the cluster
+# analysis).
+
 # %% [markdown]
 # ## A mass on a spring
 #
@@ -86,16 +94,17 @@ print("scale:", SCALE)
 # $$
 #
 # Holding the block at $x^*$ takes the constant force $K_0 \kappa x^*$, that is the action
-# $a = K_0 \kappa x^* / F_{\max}$: **the right action depends on the hidden stiffness**, and how
-# fast the block answers a push depends on the hidden mass. The free oscillation has the
+# $a = K_0 \kappa x^* / F_{\max}$. So **the right action depends on the hidden stiffness**. How
+# fast the block answers a push depends on the hidden mass: the free oscillation has the
 # angular frequency $\omega = \sqrt{K_0 \kappa / m}$. A model that does not infer $(m, \kappa)$
-# from the recent
-# transitions must hedge between them. That is the situation RIA is for.
+# from the recent transitions must hedge between them. That is the situation RIA is for.
 #
-# The environment below is ordinary gymnasium code, the part you write for your own system.
-# It integrates the equation with semi-implicit Euler steps of $\Delta t = 0.05$ s, starts near
-# rest around the origin, and never terminates (the episode length is set by the family). The
-# reward is computed from the state *before* the step, as in gymnasium's Pendulum.
+# The environment below is ordinary gymnasium code: the part you write for your own system.
+# It is the one place in the book where a chapter defines its own class, because writing it is
+# the lesson. It integrates the equation with semi-implicit Euler steps of $\Delta t = 0.05$ s,
+# starts near rest around the origin, and never terminates (the family sets the episode
+# length). The reward is computed from the state *before* the step, as in gymnasium's
+# Pendulum.
 
 # %%
 DT = 0.05  # s per step
@@ -144,11 +153,11 @@ print("SpringEnv passes gymnasium's check_env")
 # %% [markdown]
 # ## The reward for the planner
 #
-# The MPC planner scores thousands of imagined action sequences at once, so it needs the
+# The MPC planner scores thousands of imagined action sequences at once. So it needs the
 # reward as a batched torch function
 # `reward_fn(obs [..., D_s], act [..., D_a], next_obs [..., D_s]) -> [...]`, with $D_s$ and
-# $D_a$ the state and action dimensions. It must be exactly the environment's reward (the
-# planner optimises this function, not the real one). Exercise 1 checks it on a real rollout.
+# $D_a$ the state and action dimensions. It must be exactly the environment's reward: the
+# planner optimises this function, not the real one. Exercise 1 checks it on a real rollout.
 
 
 # %%
@@ -163,11 +172,10 @@ def spring_reward(obs: torch.Tensor, act: torch.Tensor, next_obs: torch.Tensor) 
 # %% [markdown]
 # ## Train and test settings
 #
-# {term}`Training settings <training setting>`: a 3 x 3 grid of mass and stiffness scales around 1.
-# Test settings pair extremes, as the paper's pendulum test groups do: light with stiff (a fast
-# spring) and heavy with soft (a slow one). Both lie outside the training range in $\omega$ as well
-# as in each parameter. The grid is small to keep this chapter cheap; the built-in families use
-# larger ones.
+# The {term}`training settings <training setting>` are a 3 x 3 grid of mass and stiffness
+# scales around 1. Test settings pair extremes, as the paper's pendulum test groups do: light
+# with stiff (a fast spring) and heavy with soft (a slow one). Both lie outside the training
+# range in $\omega$ and in each parameter. The grid is small to keep this chapter cheap.
 
 # %%
 FAMILY = "spring"
@@ -178,11 +186,8 @@ test_groups = [
 ]
 test_settings = [s for group in test_groups for s in group]
 
-
-def omega(setting):
-    """Free angular frequency sqrt(K0 kappa / m) of a setting (rad/s)."""
-    return np.sqrt(K0 * setting["stiffness"] / setting["mass"])
-
+# The free angular frequency sqrt(K0 kappa / m) of a setting (rad/s).
+omega = lambda setting: np.sqrt(K0 * setting["stiffness"] / setting["mass"])  # noqa: E731
 
 train_omega = [omega(s) for s in train_settings]
 print(f"train omega in [{min(train_omega):.2f}, {max(train_omega):.2f}] rad/s")
@@ -201,11 +206,11 @@ for _s in test_settings:
 # ## The family: `FamilySpec` and `register_family`
 #
 # A `FamilySpec` ties it together: the parameter names, both splits, the episode length, the
-# sizes, the reward, a factory that builds an environment for one setting, and (optionally) a
-# fast `set_params` that changes the physics in place, so `make` need not rebuild the
-# environment at every reset. `validate_params` rejects impossible settings with a clear message
-# (`positive` is the library's check for strictly positive parameters). `register_family` adds
-# it to the registry; `overwrite=True` lets this cell run again after you edit it.
+# sizes, the reward, and a factory that builds an environment for one setting. An optional
+# `set_params` changes the physics in place, so `make` need not rebuild the environment at
+# every reset. `validate_params` rejects impossible settings (`positive` checks for strictly
+# positive parameters). `register_family` adds the family to the registry; `overwrite=True`
+# lets this cell run again after you edit it.
 
 # %%
 spec = FamilySpec(
@@ -234,20 +239,24 @@ for _ in range(3):
     print(f"env_id {info['env_id']}  params {info['params']}  obs {np.round(obs, 3)}")
 
 # %% [markdown]
-# A family registered in a notebook lives in that notebook's Python process. To use it from the
-# `ria` command line or in other notebooks, put the environment, the reward and the
-# `register_family` call in a module and import it first (the built-in families register
-# themselves when `ria_core.envs` is imported).
+# A family registered in a notebook lives in that notebook's Python process only.
+#
+# :::{admonition} Using the family from the command line
+# :class: dropdown
+# To use it from the `ria` command line or in other notebooks, put the environment, the reward
+# and the `register_family` call in a module and import it first. The built-in families
+# register themselves when `ria_core.envs` is imported.
+# :::
 #
 # ## The same push under different physics
 #
-# As in chapter 1, one action sequence (a constant push at half force) replayed from the same
-# start in several settings shows what the context encoder has to pick up: the stiffness sets
-# the level the block swings about, $x = F / (K_0 \kappa)$ (dotted lines; it has not settled
-# there after 5 s), and both the stiffness and the mass set how fast it swings: the first peak
-# comes later for a softer spring and for a heavier block.
+# As in chapter 1, we replay one action sequence (a constant push at half force) from the same
+# start in several settings ({numref}`fig-ch9-push`). It shows what the context encoder has to
+# pick up. The stiffness sets the level the block swings about, $x = F / (K_0 \kappa)$ (dotted
+# lines; it has not settled there after 5 s). Both the stiffness and the mass set how fast it
+# swings: the first peak comes later for a softer spring and for a heavier block.
 
-# %%
+# %% mystnb={"figure": {"caption": "One constant push at half force, replayed from the same start. Left: three stiffness scales; right: three masses. Dotted lines: the level the block swings about, F / (K0 κ).", "name": "fig-ch9-push"}, "image": {"alt": "Two panels of position against time over 5 seconds: damped oscillations whose level falls with stiffness (left) and whose first peak comes later for a heavier block (right)."}}
 push = np.full((100, 1), 0.5, np.float32)
 seconds = np.arange(101) * DT
 fig, axes = plt.subplots(1, 2, figsize=(11, 3.6), layout="constrained")
@@ -269,13 +278,10 @@ for ax, key, values in (
     ax.legend()
 plt.show()
 
-
-def first_peak(xs):
-    """Time (s) of the first local maximum of a position curve."""
-    return float(np.argmax(np.diff(np.sign(np.diff(xs))) < 0) + 1) * DT
-
-
 # %% tags=["remove-cell"]
+# The time (s) of the first local maximum of a position curve.
+first_peak = lambda xs: float(np.argmax(np.diff(np.sign(np.diff(xs))) < 0) + 1) * DT  # noqa: E731
+
 _soft_to_stiff = [positions["stiffness", v] for v in (0.5, 1.0, 1.6)]
 _light_to_heavy = [positions["mass", v] for v in (0.5, 1.0, 1.6)]
 _level = [xs[-20:].mean() for xs in _soft_to_stiff]  # the last second
@@ -300,12 +306,11 @@ assert _peaks[0] < _peaks[1] < _peaks[2], _peaks
 # $$
 #
 # together with the intervention relation loss (eq. 6) and the dist loss, as for the pendulum.
-# To keep this chapter within its time budget we derive a cheaper configuration from the
-# preset: at most three iterations, and random-action collection (the model is what we study
-# here; the book preset collects randomly too).
+# To keep this chapter cheap, we derive a smaller configuration from the preset: at most three
+# iterations, and random-action collection.
 #
-# We call `train` directly rather than `cached_run`: the cache is keyed by the configuration and
-# the *library's* code, not by this notebook's environment, so after you edit `SpringEnv` a
+# We call `train` directly rather than `cached_run`. The cache is keyed by the configuration
+# and the *library's* code, not by this notebook's environment. After you edit `SpringEnv`, a
 # cached run would silently belong to the old physics.
 
 # %%
@@ -321,6 +326,7 @@ took = time.perf_counter() - start
 steps = sum(int(row["steps"]) for row in result.losses)
 print(f"trained in {took:.0f} s: {len(result.dataset)} transitions, {steps} gradient steps")
 
+# %% mystnb={"figure": {"caption": "RIA's training losses on the spring family, per epoch over all iterations: the prediction loss (nll), the intervention relation loss and the dist loss.", "name": "fig-ch9-losses"}, "image": {"alt": "Line plot of three mean losses (nll, relation, dist) against the epoch."}}
 losses = pd.DataFrame(result.losses)
 fig, ax = plt.subplots(figsize=(6.5, 3.4), layout="constrained")
 for term in ("nll", "relation", "dist"):
@@ -332,12 +338,12 @@ plt.show()
 # %% [markdown]
 # ## What the contexts learned
 #
-# Exactly as in chapter 7: `collect_contexts` rolls out random-action episodes in the settings
-# `analysis_settings` picks (five of the nine training settings, the first test setting of each
-# group), and encodes their history windows; `cluster_scores` runs K-means against the true
-# settings; `probe_r2` reads the true (log) mass and stiffness linearly from $\hat z$ on held-out
-# episodes; `variance_decomposition` measures how much of $\hat z$'s variance the setting
-# explains.
+# Exactly as in chapter 7. `collect_contexts` rolls out random-action episodes in the settings
+# `analysis_settings` picks (five training settings, the first test setting of each group), and
+# encodes their history windows. `cluster_scores` runs K-means against the true settings.
+# `probe_r2` reads the true (log) mass and stiffness linearly from $\hat z$ on held-out
+# episodes. `variance_decomposition` measures how much of $\hat z$'s variance the setting
+# explains. {numref}`fig-ch9-pca` shows the contexts.
 
 # %%
 contexts = collect_contexts(result, "both", episodes_per_setting=2, seed=0)
@@ -358,6 +364,7 @@ display(
     .T  # one row per score, so the table fits the page
 )
 
+# %% mystnb={"figure": {"caption": "PCA of the contexts ẑ that RIA learned on the spring family, coloured by setting; crosses are the test settings.", "name": "fig-ch9-pca"}, "image": {"alt": "Scatter plot of the contexts on two principal axes, one colour per setting, test settings as crosses."}}
 fig = plot_embedding(
     Z, labels, method="pca", is_test=contexts.is_test, label_names=contexts.names, seed=0
 )
@@ -369,21 +376,26 @@ assert steps <= 500, steps  # "a few hundred at most"
 assert steps == cfg.gradient_steps(spec.episode_length), steps
 
 # %% [markdown]
-# These scores come from this chapter's short training (its number of gradient steps is
-# printed above, a few hundred at most), not from a model trained to convergence. Raise
-# `iterations` and `epochs_per_iteration` in the configuration (or run at `RIA_SCALE=paper`) to
-# see how far the clusters form with more training.
+# These scores come from this chapter's short training (a few hundred gradient steps at most,
+# printed above), not from a model trained to convergence. Raise `iterations` and
+# `epochs_per_iteration` in the configuration (or run at `RIA_SCALE=paper`) to see how far the
+# clusters form with more training.
 #
 # ## Zero-shot returns
 #
-# Finally the agent: `evaluate_returns` plans with CEM/MPC through the trained model and the
-# family's `reward_fn`, in test settings the model never saw, with no adaptation (the context
-# comes from the episode's own history). Planning is the expensive part, so we cap the
-# preset's planner (a horizon of at most 10, at most 32 candidates, 8 elites and 2 CEM
-# iterations, printed below; a preset already within a cap keeps its value; the particles stay
-# a multiple of the ensemble size, as the TS-inf propagation of PETS,
-# {cite:p}`chua2018deep`, requires), one episode in one test setting per group. A reference point
-# costs nothing: the return of doing nothing ($a = 0$) in the same settings.
+# Finally the agent. `evaluate_returns` plans with CEM/MPC through the trained model and the
+# family's `reward_fn`, in test settings the model never saw. There is no adaptation: the
+# context comes from the episode's own history. We plan one episode in one test setting per
+# group. A reference point costs nothing: the return of doing nothing ($a = 0$) in the same
+# settings.
+#
+# :::{admonition} The planner's caps
+# :class: dropdown
+# Planning is the expensive part, so we cap the preset's planner: a horizon of at most 10, at
+# most 32 candidates, 8 elites and 2 CEM iterations (printed below). A preset already within a
+# cap keeps its value. The particles stay a multiple of the ensemble size, as the TS-inf
+# propagation of PETS {cite:p}`chua2018deep` requires.
+# :::
 
 # %%
 light = {
@@ -412,22 +424,12 @@ print(
 summary, trajectories = evaluate_returns(result.model, eval_cfg, seed=10_000)
 print(f"planned {summary['episodes']} test episodes in {time.perf_counter() - start:.0f} s")
 
-
-class ZeroPolicy:
-    """The do-nothing reference: action 0 everywhere."""
-
-    def reset(self, n_envs):
-        pass
-
-    def act(self, obs, history):
-        return np.zeros((len(obs), 1), np.float32)
-
-
+# The do-nothing reference: uniform actions in [0, 0], that is a = 0 everywhere.
 zero = collect(
     FAMILY,
     "test",
     len(trajectories),
-    ZeroPolicy(),
+    RandomPolicy(np.zeros(1), np.zeros(1), seed=0),
     seed=10_000,
     env_ids=[t.env_id for t in trajectories],
 )
@@ -446,21 +448,19 @@ display(table.round(1))
 # %% [markdown]
 # ## Exercises
 #
-# ### Exercise 1: the planner's reward is the environment's
-#
-# A wrong `reward_fn` is the easiest bug to make in a new family, and a silent one: the planner
-# happily optimises the wrong objective. Roll out one random-action episode with
-# `collect(FAMILY, "train", 1, RandomPolicy(low, high, seed=0), seed=0)` (a list of
-# trajectories with `.obs`, `.act`, `.next_obs` and the environment's rewards `.rew`), evaluate
-# `get_family(FAMILY).reward_fn` on it and store the largest absolute difference from the
-# environment's rewards in `answer_1`.
+# **Exercise 1.** A wrong `reward_fn` is the easiest bug to make in a new family, and a silent
+# one: the planner happily optimises the wrong objective. Roll out one random-action episode
+# with `collect(FAMILY, "train", 1, RandomPolicy(low, high, seed=0), seed=0)`. It returns a
+# list of trajectories with `.obs`, `.act`, `.next_obs` and the environment's rewards `.rew`.
+# Evaluate `get_family(FAMILY).reward_fn` on it, and store the largest absolute difference from
+# the environment's rewards in `answer_1`, a float.
 
 # %%
 low, high = env.action_space.low, env.action_space.high
 answer_1 = None  # your code here
 
-# %% tags=["hide-cell"]
-# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
+# %% tags=["solution", "hide-input"]
+# Solution (removed from the student edition; collapsed in the book)
 if solutions_enabled():
     traj = collect(FAMILY, "train", 1, RandomPolicy(low, high, seed=0), seed=0)[0]
     predicted = get_family(FAMILY).reward_fn(
@@ -469,46 +469,79 @@ if solutions_enabled():
     answer_1 = float(np.abs(predicted.numpy() - traj.rew).max())
 
 # %%
-if check(
-    "answer_1",
-    answer_1,
-    predicate=lambda gap: 0 <= gap < 1e-4,
-    hint="the largest |reward_fn(obs, act, next_obs) - traj.rew| should be below 1e-4",
-):
-    print(f"largest difference {answer_1:.1e}")
+check_form("answer_1", answer_1, kind=float, low=0)
+
+# %% tags=["grader", "remove-cell"]
+# Grader's check (removed from the student edition and from the built page; run by make test and
+# by `ria-grade`)
+_traj = collect(FAMILY, "train", 1, RandomPolicy(low, high, seed=0), seed=0)[0]
+_predicted = spring_reward(
+    torch.as_tensor(_traj.obs), torch.as_tensor(_traj.act), torch.as_tensor(_traj.next_obs)
+)
+expected_1 = float(np.abs(_predicted.numpy() - _traj.rew).max())
+assert expected_1 < 1e-4, expected_1  # the family's reward_fn is the environment's reward
+hint_1 = "the largest |reward_fn(obs, act, next_obs) - traj.rew| over the episode"
+check("answer_1", answer_1, expected_1, tol=1e-6, hint=hint_1)
 
 # %% [markdown]
-# ### Exercise 2: the action that holds the target
-#
-# In the heavy, soft test setting `{"mass": 1.6, "stiffness": 0.6}`, which **constant** action
-# $a$ makes the block settle at $x = x^* = 1$? Find it by experiment: run `env` (the family's
-# test env from above) with `env.reset(seed=0, options={"params": ...})` and a constant action
-# for a long time (say 1000 steps, 50 s), and adjust $a$ until the final position is 1 (e.g. by
-# bisection, or by using that the final position is proportional to $a$). Store it in
-# `answer_2`. Then compare with the formula in the first section.
+# **Exercise 2.** In the heavy, soft test setting `{"mass": 1.6, "stiffness": 0.6}`, which
+# **constant** action $a$ makes the block settle at $x = x^* = 1$? Find it by experiment. Run
+# `env` (the family's test env from above) with `env.reset(seed=0, options={"params": ...})`
+# and a constant action for a long time (say 1000 steps, 50 s). Adjust $a$ until the final
+# position is 1, e.g. by using that the final position is proportional to $a$. Store it in
+# `answer_2`, a float in $[-1, 1]$. Then compare it with the formula of the first section.
 
 # %%
 answer_2 = None  # your code here
 
-
-# %% tags=["hide-cell"]
-# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
+# %% tags=["solution", "hide-input"]
+# Solution (removed from the student edition; collapsed in the book)
 if solutions_enabled():
-
-    def settle(a, steps=1000):
-        """Position after ``steps`` steps of the constant action ``a`` (heavy, soft setting)."""
-        env.reset(seed=0, options={"params": {"mass": 1.6, "stiffness": 0.6}})
-        for _ in range(steps):
-            obs = env.step(np.array([a], np.float32))[0]
-        return float(obs[0])
-
-    answer_2 = 0.5 * TARGET / settle(0.5)  # the settled position is proportional to the force
+    env.reset(seed=0, options={"params": {"mass": 1.6, "stiffness": 0.6}})
+    for _ in range(1000):
+        obs = env.step(np.array([0.5], np.float32))[0]
+    answer_2 = 0.5 * TARGET / float(obs[0])  # the settled position is proportional to the force
 
 # %%
-expected = K0 * 0.6 * TARGET / MAX_FORCE
-hint_2 = "with this action the block does not settle at 1; its final position is proportional to a"
-if check("answer_2", answer_2, expected, tol=0.01, hint=hint_2):
-    print(f"a = {answer_2:.3f} (formula K0 kappa x* / F_max = {expected:.3f})")
+check_form("answer_2", answer_2, kind=float, low=-1, high=1)
+
+# %% tags=["grader", "remove-cell"]
+# Grader's check (removed from the student edition and from the built page; run by make test and
+# by `ria-grade`)
+expected_2 = K0 * 0.6 * TARGET / MAX_FORCE
+hint_2 = "the settled position is proportional to a; scale a so that it is 1"
+check("answer_2", answer_2, expected_2, tol=0.01, hint=hint_2)
+
+# %% [markdown]
+# **Question 3 (interpretation).** Suppose a dynamics model ignored $\hat z$ and learned one
+# average spring over the training grid. What constant action would it pick to hold the block
+# at $x^* = 1$, and what would happen in the heavy, soft test setting? Why does RIA's context
+# help here, and what would it still need to get right in a setting outside the training
+# range? Answer in two or three sentences in the cell below.
+
+# %% [markdown]
+# *Your answer here.*
+
+# %% [markdown] tags=["solution"]
+# :::{admonition} Model answer (for instructors)
+# :class: dropdown
+# An average spring ($\kappa = 1$) calls for $a = K_0 x^* / F_{\max} = 0.5$. The heavy, soft
+# setting ($\kappa = 0.6$) needs $a = 0.3$ (Exercise 2), so the block would settle near
+# $0.5 / 0.3 \approx 1.67$, far past the target. A context that encodes the stiffness lets the
+# model predict that the block drifts further under the same push, so the planner pushes less.
+# Outside the training range ($\kappa$ from 0.75 to 1.25) the context must also extrapolate, which
+# clustering scores on the training settings do not show.
+#
+# *Grading:* full credit gives both actions (0.5 and 0.3) or the overshoot, and says the
+# context must carry the stiffness (and extrapolate beyond the training grid); half credit for
+# the qualitative argument only.
+# :::
+
+# %% tags=["remove-cell"]
+# The numbers of Question 3's model answer.
+assert K0 * 1.0 * TARGET / MAX_FORCE == 0.5 and round(K0 * 0.6 * TARGET / MAX_FORCE, 10) == 0.3
+assert round(0.5 / 0.3, 2) == 1.67
+assert {s["stiffness"] for s in train_settings} == {0.75, 1.0, 1.25}
 
 # %% [markdown]
 # ## Summary
