@@ -1,6 +1,10 @@
 format: jb-book
 root: intro
 parts:
+  - caption: Start here
+    chapters:
+      - file: getting_started
+      - file: instructors
   - caption: The problem
     chapters:
       - file: notebooks/01_dynamics_families
