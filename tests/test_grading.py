@@ -431,8 +431,8 @@ def _filled(student, answers, question_text):
 
 @pytest.fixture(scope="module")
 def real_grades(tmp_path_factory):
-    """The real chapter's student edition, filled with the solutions and with wrong answers of
-    the right form, graded at smoke scale by the real command."""
+    """The real chapter's student edition, filled with the solutions, with wrong answers of the
+    right form, and left empty, graded at smoke scale by the real command."""
     path = ROOT / "notebooks" / f"{REAL_CHAPTER}.ipynb"
     instructor = nbformat.read(path, as_version=4)
     student = student_notebook(instructor, path.name)  # a chapter in the old form fails here
@@ -440,6 +440,7 @@ def real_grades(tmp_path_factory):
     subs = tmp_path_factory.mktemp("real")
     _write(_filled(student, right, "Because it is."), subs / "right" / path.name)
     _write(_filled(student, wrong, "*Your answer here.*"), subs / "wrong" / path.name)
+    _write(student, subs / "empty" / path.name)  # a learner's Run All before any answer
     env = {**os.environ, "RIA_SCALE": "smoke", "MPLBACKEND": "Agg"}
     env.pop("RIA_SOLUTIONS", None)
     out = subs / "grades.csv"
@@ -461,3 +462,12 @@ def test_a_real_chapter_grades_its_solutions_passed_and_wrong_answers_wrong(real
     for name in found.questions:
         assert rows[("right", name)]["verdict"] == "to grade by hand"
         assert rows[("wrong", name)]["verdict"] == "empty"
+
+
+def test_a_real_chapter_runs_to_the_end_with_every_answer_empty(real_grades):
+    """The student edition's Run All, before any answer: every check is reached and says
+    empty (a later cell that needs an answer would stop it with an error)."""
+    found, rows = real_grades
+    assert {name: rows[("empty", name)]["verdict"] for name in found.names} == {
+        name: "empty" for name in found.names
+    }
