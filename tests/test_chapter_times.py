@@ -35,6 +35,9 @@ x = 1
 # %% tags=["remove-cell"]
 assert x == 1
 
+# %% tags=["hide-cell"]
+y = 2  # collapsed whole: skipped on a first reading
+
 # %% [markdown] tags=["solution"]
 # A model answer that the reading time leaves out.
 

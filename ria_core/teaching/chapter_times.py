@@ -4,7 +4,8 @@ Every main-path chapter opens with ``chapter_card("NN_name")``, which displays o
 
 - **Reading time**, estimated from the chapter's own source (``notebooks/NN_name.py``): its
   prose at :data:`WORDS_PER_MINUTE` words a minute, plus :data:`MINUTES_PER_CODE_CELL` minute for
-  each code cell the book shows (to read it, run it and look at its output). Prose is the
+  each code cell the book shows open (to read it, run it and look at its output; a cell
+  collapsed whole, ``hide-cell``, is skipped on a first reading and not counted). Prose is the
   markdown cells' words as :func:`prose_words` counts them (the same count that
   ``bench/page_metrics.py`` makes of a built page), leaving out what a first reading skips:
   collapsed boxes (``:class: dropdown``), cells removed from the page (``remove-cell``), the
@@ -154,7 +155,7 @@ def chapter_source(stem: str, notebooks: Path | None = None) -> Path:
 
 def reading_counts(stem: str, notebooks: Path | None = None) -> dict[str, int]:
     """Words of prose (collapsed boxes left out), words in collapsed boxes, and the code cells
-    the book shows, of chapter ``stem``."""
+    the book shows open (not ``hide-cell``), of chapter ``stem``."""
     import jupytext
 
     nb = jupytext.read(chapter_source(stem, notebooks))
@@ -167,7 +168,7 @@ def reading_counts(stem: str, notebooks: Path | None = None) -> dict[str, int]:
             main = prose_words(markdown_prose(cell.source))
             words += main
             collapsed += prose_words(markdown_prose(cell.source, collapsed=True)) - main
-        elif cell.cell_type == "code":
+        elif cell.cell_type == "code" and "hide-cell" not in tags:
             code += 1
     return {"words": words, "collapsed_words": collapsed, "code_cells": code}
 
