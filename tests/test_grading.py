@@ -228,6 +228,7 @@ def grades(chapter, tmp_path_factory):
         subs / "carol" / "01_fixture.ipynb",
     )
     _write(fill(student, {}), subs / "dave" / "02_unknown.ipynb")
+    _write(fill(student, {1: RIGHT[1]}), subs / "erin_01_fixture.ipynb")  # renamed by a student
     out = subs / "grades.csv"
     done = _run("grading", subs, "--source", source, "--out", out, "--timeout", "120")
     assert done.returncode == 0, done.stderr
@@ -286,6 +287,8 @@ def test_a_submission_with_no_instructor_notebook_is_an_error_and_a_summary_is_p
         "by hand, 0 unanswered"
     ) in stdout
     assert "bob/01_fixture.ipynb: 0 passed, 2 wrong, 1 empty, 0 error" in stdout
+    assert rows[("erin_01_fixture.ipynb", "answer_1")]["verdict"] == "passed"
+    assert rows[("erin_01_fixture.ipynb", "answer_1")]["chapter"] == "01_fixture"
 
 
 # ---------------------------------------------------------------------- the pieces

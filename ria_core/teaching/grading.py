@@ -1,13 +1,13 @@
 """Grade a folder of filled-in student notebooks: the exact checks put back, each notebook run.
 
-Run as ``python -m ria_core.teaching.grading SUBMISSIONS --source notebooks --out grades.csv``
-(or the console script ``ria-grade``). Each student notebook (``*.ipynb`` anywhere under
-SUBMISSIONS, e.g. one folder per student) is matched by file name to the instructor notebook of
-``--source``. Every instructor cell tagged ``grader`` goes back right after the student's cell
-that calls ``check_form("answer_N", ...)``, and the notebook runs in a fresh kernel (nbclient,
-``RIA_SCALE`` from the environment, ``RIA_SOLUTIONS`` unset, a timeout per cell, a cell that
-raises does not stop the rest). The kernel runs in grading mode (``RIA_GRADING``, see
-:mod:`ria_core.teaching.exercises`): each check records its verdict instead of raising.
+Run as ``python -m ria_core.teaching.grading SUBMISSIONS --source notebooks --out grades.csv`` (or
+the console script ``ria-grade``). Each student notebook (``*.ipynb`` anywhere under SUBMISSIONS,
+e.g. one folder per student) is matched by file name to the instructor notebook of ``--source``
+(failing that, to the one whose name it contains). Every instructor cell tagged ``grader`` goes back
+right after the student's cell that calls ``check_form("answer_N", ...)``, and the notebook runs in
+a fresh kernel (nbclient, ``RIA_SCALE`` from the environment, ``RIA_SOLUTIONS`` unset, a timeout per
+cell, a cell that raises does not stop the rest). The kernel runs in grading mode (``RIA_GRADING``,
+see :mod:`ria_core.teaching.exercises`): each check records its verdict instead of raising.
 
 Each exercise gets a verdict: ``passed``, ``wrong`` (the exact check, or the form, failed),
 ``empty`` (still a placeholder) or ``error`` (the answer could not be checked: a cell raised, or
@@ -244,6 +244,18 @@ def suspicious_cells(student: nbformat.NotebookNode) -> list[str]:
     return flags
 
 
+def instructor_for(student_path: Path, source: Path) -> Path | None:
+    """The instructor notebook of a submission: the one of the same file name, else the one
+    whose name the submission's contains (``alice_01_dynamics_families.ipynb``), if only one
+    does; None when none matches."""
+    exact = Path(source) / student_path.name
+    if exact.exists():
+        return exact
+    stem = student_path.stem.lower()
+    within = [p for p in sorted(Path(source).glob("*.ipynb")) if p.stem.lower() in stem]
+    return within[0] if len(within) == 1 else None
+
+
 def grade_notebook(
     student_path: Path,
     source: Path,
@@ -255,10 +267,18 @@ def grade_notebook(
     """Grade one student notebook against the instructor notebook of the same name in
     ``source``; one :class:`Grade` per exercise and interpretation question."""
     label = label or student_path.name
-    chapter = student_path.stem
-    instructor_path = Path(source) / student_path.name
-    if not instructor_path.exists():
-        return [Grade(label, chapter, "-", ERROR, f"no instructor notebook {student_path.name}")]
+    instructor_path = instructor_for(student_path, source)
+    if instructor_path is None:
+        return [
+            Grade(
+                label,
+                student_path.stem,
+                "-",
+                ERROR,
+                f"no instructor notebook matches {student_path.name} in {Path(source).name}/",
+            )
+        ]
+    chapter = instructor_path.stem
     instructor = nbformat.read(instructor_path, as_version=4)
     try:
         student = nbformat.read(student_path, as_version=4)
