@@ -64,23 +64,17 @@ chapter_card("01_dynamics_families")
 # %% [markdown]
 # ## What "dynamics generalization" means
 #
-# A model-based agent learns a model $f(s_t, a_t) \approx s_{t+1}$ and plans with it. Real
-# dynamics are rarely fixed: a robot carries different loads, its joints wear, a motor breaks.
 # We write the transition as $p(s_{t+1} \mid s_t, a_t; Z)$. Here $Z$ (`params` in the code) are
 # physical factors, such as a mass and a length. They stay fixed within an episode and change
-# between episodes.
+# between episodes, and the agent **never observes them**. It trains on some values of $Z$
+# (the *train settings*) and must act well on unseen ones (the *test settings*, see
+# {term}`setting`). RIA infers a {term}`context` vector $\hat z$ from the last few transitions
+# of the episode, and learns without labels which episodes share the same dynamics.
 #
-# The agent **never observes $Z$**. It trains on some values of $Z$ (the *train settings*) and
-# must act well on values it has never seen (the *test settings*, see {term}`setting`). A model
-# that ignores $Z$ can only predict the average behaviour. RIA instead infers a {term}`context`
-# vector $\hat z$ from the last few transitions of the episode. It learns, without labels, which
-# episodes share the same dynamics.
-#
-# The paper {cite:p}`guo2022relational` uses six *families*. Each is a standard environment whose
+# The paper {cite:p}`guo2022relational` uses six *families*: standard environments whose
 # physical parameters change at every reset. `make(name, split, seed)` builds one as a gymnasium
-# environment {cite:p}`towers2024gymnasium`. Each `reset` draws a setting from the split's list.
-# The setting and its index (`env_id`) come back in `info`, for evaluation only: RIA never
-# reads them.
+# environment {cite:p}`towers2024gymnasium`. The setting of each reset comes back in `info`, for
+# evaluation only: RIA never reads it.
 
 # %%
 for name, spec in families().items():
@@ -95,20 +89,16 @@ for _ in range(3):
     print(f"pendulum reset: env_id {info['env_id']:3d}  params {info['params']}")
 
 # %% [markdown]
-# The pendulum is gymnasium's `Pendulum-v1` with its mass $m$ and length $l$ changed. It starts
-# hanging down and is rewarded for swinging up and balancing. It observes
-# $[\cos\theta, \sin\theta, \dot\theta]$, with $\theta = 0$ upright. Its equation of motion (a
-# uniform rod) is
+# The pendulum is gymnasium's `Pendulum-v1` with its mass $m$ and length $l$ changed. It
+# observes $[\cos\theta, \sin\theta, \dot\theta]$ ($\theta = 0$ is upright) and is rewarded for
+# swinging up and balancing. As a uniform rod it obeys
 #
 # $$\ddot\theta = \frac{3g}{2l}\sin\theta + \frac{3}{m l^2}\,u .$$
 #
-# The length sets how fast it swings by itself; $m l^2$ sets how strongly a torque $u$ moves it.
-#
 # ## The same actions under different physics
 #
-# We replay one action sequence under several settings with `replay_actions`. It resets with a
-# fixed seed and a pinned setting, so every curve starts in the same state. Any difference
-# between the curves comes from the physics alone ({numref}`fig-pendulum-physics`).
+# `replay_actions` replays one action sequence from the same start state in a pinned setting.
+# Any difference between the curves of {numref}`fig-pendulum-physics` comes from the physics.
 
 # %% tags=["hide-input"] mystnb={"figure": {"caption": "The same actions under different physics. Left: the pendulum swings freely from the same start with three lengths. Right: the same short push moves pendulums of three masses.", "name": "fig-pendulum-physics"}, "image": {"alt": "Two line plots of the pendulum's angle from the bottom against time over six seconds. Left, no torque: the pendulum of length 0.5 oscillates fastest and the one of length 1.5 slowest. Right, the same push: the pendulum of mass 0.5 swings furthest and the one of mass 1.5 least."}}
 pendulum = make("pendulum")
@@ -174,21 +164,18 @@ ends = sorted(d[-1] for d in distance.values())
 assert min(np.diff(ends)) > 0.05, ends
 
 # %% [markdown]
-# A single model trained on all these curves at once, without knowing which setting produced
-# which, would blur them together. That is the problem RIA addresses.
+# A single model trained on all these curves, without knowing which setting produced which,
+# would blur them together. That is the problem RIA addresses.
 #
 # ## Train and test settings, and why the test is out of distribution
 #
-# Each family has a train list and a test list. The pendulum trains on the grid
-# $m, l \in \{0.75, 0.80, \dots, 1.25\}$ (121 settings). Its test settings come in four groups
-# that pair extremes: light with long, heavy with short. Every test value of $m$ and $l$ lies
-# outside the train range, so a model must *extrapolate* (left of {numref}`fig-pendulum-settings`).
+# The pendulum trains on the grid $m, l \in \{0.75, 0.80, \dots, 1.25\}$ (121 settings). Its
+# test settings come in four groups that pair extremes: light with long, heavy with short. Every
+# test value lies outside the train range (left of {numref}`fig-pendulum-settings`).
 #
-# But the dynamics do not feel $m$ and $l$ separately. They feel the two coefficients of the
-# equation of motion: the free-swing frequency $\omega = \sqrt{3g/(2l)}$ and the torque gain
-# $b = 3/(m l^2)$. `torque_gain` measures $b$ from the environment itself: one step with $u = 1$
-# against one with $u = 0$, from the same state. The right panel places each setting by
-# these two coefficients.
+# But the dynamics feel only two coefficients: the free-swing frequency
+# $\omega = \sqrt{3g/(2l)}$ and the torque gain $b = 3/(m l^2)$. `torque_gain` measures $b$ from
+# the environment itself, and the right panel places each setting by the two.
 
 # %% tags=["hide-input"] mystnb={"figure": {"caption": "The pendulum's train settings (black dots) and its four test groups (crosses). Left: by mass and length, as the settings are listed. Right: by free-swing frequency and torque gain, as the dynamics see them (log scales).", "name": "fig-pendulum-settings"}, "image": {"alt": "Two scatter plots. Left, mass against length from 0 to 2: the train settings form a dense square grid in the middle, and the test crosses lie in two corners outside it, light with long and heavy with short. Right, log-log, frequency against torque gain: test groups 0 and 1 lie left of the train cloud within its range of gain; groups 2 and 3 lie right of it, and group 3 also above it."}}
 spec = get_family("pendulum")
@@ -261,17 +248,14 @@ assert abs(max(test_gain[3]) - 46.9) < 0.05, test_gain[3]
 # %% [markdown]
 # Out of distribution does not mean "new in every respect":
 #
-# - **Groups 0 and 1** (light and long): the small mass and the long arm cancel. Their torque
-#   gain lies *inside* the train range, but they swing more slowly than any train pendulum.
-# - **Groups 2 and 3** (heavy and short) swing faster than any train pendulum. Group 2's torque
-#   gain is partly inside the train range.
-# - **Group 3** reacts to torque more strongly than any train setting, up to 6.6 times (the
-#   printout). Its very short arm outweighs its large mass, so $m l^2$ is smaller than in any
-#   train setting. Its largest gain, 46.9, belongs to $m = 1.6$, $l = 0.2$.
+# - **Groups 0 and 1** (light and long): mass and length cancel in $b$, which lies *inside* the
+#   train range; but they swing more slowly than any train pendulum.
+# - **Groups 2 and 3** (heavy and short) swing faster than any train pendulum.
+# - **Group 3** also reacts to torque more strongly than any train setting, up to 6.6 times:
+#   its short arm outweighs its mass in $m l^2$. The largest gain, 46.9, is $m = 1.6$, $l = 0.2$'s.
 #
 # So every test setting leaves the train range in at least one coefficient. A model that has
-# memorised the train settings is wrong on all of them. One that has learned how a context
-# $\hat z$ shapes the dynamics has a chance.
+# memorised the train settings is wrong on all of them.
 #
 # :::{admonition} The paper's test lists and the authors' code
 # :class: dropdown
@@ -285,12 +269,11 @@ assert abs(max(test_gain[3]) - 46.9) < 0.05, test_gain[3]
 #
 # ## Exercises
 #
-# **Exercise 1.** Without torque and for small angles, the pendulum swings with angular frequency
-# $\omega = \sqrt{3g / (2l)}$, $g = 10$. Measure the free-swing period $T$ (in seconds) of the
-# pendulum with $m = 1$, $l = 1.8$ (a test length). Use `replay_actions(pendulum, free, seed=1,
-# params=...)` and `angle_from_bottom`, as in {numref}`fig-pendulum-physics`. The angle changes
-# sign twice per period; `sign_changes` gives the steps where it does, and a step lasts
-# `PENDULUM_DT` seconds. Store $T$ in `answer_1` (a float, in seconds).
+# **Exercise 1.** Measure the free-swing period $T$ of the pendulum with $m = 1$, $l = 1.8$ (a
+# test length). Use `replay_actions(pendulum, free, seed=1, params=...)` and `angle_from_bottom`,
+# as in {numref}`fig-pendulum-physics`. The angle changes sign twice per period; `sign_changes`
+# gives the steps where it does, and a step lasts `PENDULUM_DT` seconds. Store $T$ in
+# `answer_1` (a float, in seconds), and compare it with $2\pi / \omega$.
 
 # %%
 answer_1 = None  # your code here
@@ -396,14 +379,15 @@ check(
 # $\sqrt{3g/2l}$) as the coefficient outside the train range, and says that the model must
 # extrapolate in it, although $b$ is in range.
 # :::
-#
+
+# %% [markdown]
 # ## Summary
 #
 # - Dynamics generalization: the transition depends on hidden factors $Z$ that change between
-#   episodes. Train on some values of $Z$; act well on other, unseen values.
-# - `make(name, split, seed)` builds one of six families. Every reset draws a setting from the
-#   split; `info["params"]` and `info["env_id"]` say which, for evaluation only.
-# - The test settings lie outside the train range and pair extremes. The pendulum's dynamics feel
-#   two coefficients, and every test setting leaves the train range in at least one of them.
-# - The hidden $Z$ can be inferred from how the system responds to actions. The context encoder
-#   of the next chapters learns to do this without labels.
+#   episodes. Train on some values of $Z$; act well on unseen ones.
+# - `make(name, split, seed)` builds one of six families; `info["params"]` says which setting a
+#   reset drew, for evaluation only.
+# - The pendulum's dynamics feel two coefficients, and every test setting leaves the train range
+#   in at least one of them.
+# - The hidden $Z$ shows in how the system responds to actions. The context encoder of the next
+#   chapters learns to read it without labels.

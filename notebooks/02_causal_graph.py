@@ -72,17 +72,12 @@ chapter_card("02_causal_graph")
 # %% [markdown]
 # ## The problem: many MDPs, one hidden factor
 #
-# We have $K$ training MDPs with the same states and actions but different dynamics
-# $p(s_{t+1} \mid s_t, a_t)$. In this book each {term}`setting` (one mass and one length) is one
-# *environment* with its own dynamics. A factor $Z$, constant within an environment, describes
-# the difference. The dynamics model becomes $f: \mathcal{S} \times \mathcal{A} \times
-# \mathcal{Z} \to \mathcal{S}$.
-#
-# Neither $Z$ nor the environment label of a trajectory is available. So $Z$ is replaced by an
-# estimate $\hat z = g(\tau_{t-k:t-1})$, computed by the encoder from the $k$ transitions before
-# $t$. The method must find, without labels, which estimates describe *the same dynamics*. The
-# paper's answer is causal: two estimates belong together when they have the same **direct
-# causal effect** on the next state.
+# The training MDPs share states and actions but not dynamics. In this book each
+# {term}`setting` (one mass and one length) is one *environment*. A factor $Z$, constant within
+# an environment, describes the difference, so the model becomes $f(s, a, z)$. Neither $Z$ nor
+# the environment label is available. $Z$ is replaced by an estimate
+# $\hat z = g(\tau_{t-k:t-1})$ from the $k$ transitions before $t$. Two estimates belong together,
+# the paper answers, when they have the same **direct causal effect** on the next state.
 #
 # ## The causal graph of one transition
 #
@@ -149,8 +144,15 @@ plt.show()
 #
 # ## A structural causal model of one transition
 #
-# `TransitionSCM` implements the graph with scalar variables and Gaussian noises
-# $e_\bullet \sim \mathcal{N}(0, 1)$ (the coefficients are fields of the dataclass):
+# `TransitionSCM` implements the graph with scalar variables. Its state-dependent direct effect
+# is $\mathrm{CDE}(s) = (b_z + b_{sz} s)(z^i - z^j)$, and $Z$ takes one of four values, one per
+# environment. The environments visit different states and move on differently
+# ({numref}`fig-scm-environments`), so a naive comparison across environments mixes all paths.
+#
+# :::{admonition} The SCM's equations
+# :class: dropdown
+# With Gaussian noises $e_\bullet \sim \mathcal{N}(0, 1)$ (the coefficients are fields of the
+# dataclass):
 #
 # $$
 # \begin{aligned}
@@ -161,10 +163,8 @@ plt.show()
 # $$
 #
 # The hidden confounder $U \sim \mathcal{N}(0, 1)$ is active only when `confounded=True`. The
-# product $b_{sz} S_t Z$ makes the direct effect depend on the state:
-# $\mathrm{CDE}(s) = (b_z + b_{sz} s)(z^i - z^j)$. $Z$ takes one of four values, one per
-# environment. The environments visit different states and move on differently
-# ({numref}`fig-scm-environments`), so a naive comparison across environments mixes all paths.
+# product $b_{sz} S_t Z$ makes the direct effect depend on the state.
+# :::
 
 # %% tags=["hide-input"] mystnb={"figure": {"caption": "Observational samples of the SCM, one colour per environment (value of Z). Left: the distribution of the state each environment visits. Right: next state against state.", "name": "fig-scm-environments"}, "image": {"alt": "Left: four overlapping density curves of the state, shifted from left to right as Z grows from -1 to +1. Right: a scatter of next state against state in four colours, each environment forming its own band with its own slope."}}
 LEVELS = (-1.0, -0.5, 0.5, 1.0)
@@ -471,10 +471,10 @@ for row, gap in zip(d_np, gaps, strict=True):
 #
 # ## Exercises
 #
-# **Exercise 1.** From the structural equation of $S_{t+1}$, compute by hand the direct effect of
-# switching from $z^j = 0.5$ to $z^i = 1.0$ at $s_t = -1$, $a_t = 0$, for the unconfounded `scm`.
-# Use the fields `scm.next_z` ($b_z$) and `scm.next_sz` ($b_{sz}$). Store it in `answer_1` (a
-# float).
+# **Exercise 1.** From the structural equation of $S_{t+1}$ (in the box "The SCM's
+# equations"), compute by hand the direct effect of switching from $z^j = 0.5$ to $z^i = 1.0$ at
+# $s_t = -1$, $a_t = 0$, for the unconfounded `scm`. Use the fields `scm.next_z` ($b_z$) and
+# `scm.next_sz` ($b_{sz}$). Store it in `answer_1` (a float).
 
 # %%
 answer_1 = None  # your code here
@@ -594,20 +594,16 @@ check("answer_3", answer_3, expected_3, tol=0.05, hint=hint_3)
 # *Grading guide:* full credit links spread contexts to condition (a) (or the open back-door
 # path through $S_t$) and says the ACDE is then not a faithful distance between environments.
 # :::
-#
+
+# %% [markdown]
 # ## Summary
 #
-# - One transition is a causal graph. The hidden factor $Z$ reaches $S_{t+1}$ directly and
-#   through the mediators $S_t$ and $A_t$.
-# - Environments are compared by the **controlled direct effect** (eq. 3): fix $S_t$ and $A_t$,
-#   switch $Z$, compare the next states. Indirect paths, which vary within an environment, are
-#   blocked.
-# - Nothing points into $Z$, and no confounder links $(S_t, A_t)$ and $S_{t+1}$. So eq. 3 equals
-#   eq. 4, which a learned model $\hat f(s, a, \hat z)$ computes. A hidden confounder biases eq. 4,
-#   with no warning from the data.
-# - The model's $\hat z$ may replace $Z$ when it determines the environment, the mediators are
-#   held at the data's values, and the data cover the queried states. Contexts that mix
-#   environments make the model's CDE no longer the environments' direct effect.
+# - The hidden factor $Z$ reaches $S_{t+1}$ directly and through the mediators $S_t$ and $A_t$.
+#   The **controlled direct effect** (eq. 3) fixes the mediators, switches $Z$ and compares the
+#   next states.
+# - With no confounder of $(S_t, A_t)$ and $S_{t+1}$, eq. 3 equals eq. 4, which a learned model
+#   computes. A hidden confounder biases eq. 4, with no warning from the data.
+# - The model's $\hat z$ may stand in for $Z$ only as far as it determines the environment.
 # - Averaging $|\mathrm{CDE}|$ over a batch's states gives the ACDE (eq. 5), a distance between
 #   contexts. The next chapter turns it into similarity weights.
 #

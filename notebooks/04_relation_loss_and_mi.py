@@ -708,7 +708,8 @@ check(
 # the balanced pairs) as the reason, and proposes a measure of the contexts themselves or a
 # per-pair one.
 # :::
-#
+
+# %% [markdown]
 # ## Summary
 #
 # - The relation loss (eq. 2) is a binary cross-entropy over all ordered pairs of contexts in a
