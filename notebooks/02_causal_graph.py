@@ -347,8 +347,8 @@ assert abs(bias) > 100 * confounded["ols"][1], (bias, confounded)
 #   No single loss asks for all of (a). The {term}`dist loss` asks for part of it: it
 #   minimises the ACDE between contexts of the *same trajectory*, so that swapping one for the
 #   other barely changes $\hat f$'s prediction. Contexts of *different* trajectories of one
-#   environment are pulled together only by the relation loss, through the intervention's soft
-#   targets (chapter 4).
+#   environment are pulled together explicitly only by the relation loss, through the
+#   intervention's soft targets (chapter 4).
 # - (b) **no confounder between $(S_t, A_t)$ and $S_{t+1}$** (the section above);
 # - (c) **positivity**: the data hold that environment's transitions near $(s, a)$, or $\hat f$
 #   extrapolates correctly.
