@@ -14,37 +14,25 @@
 #     language: python
 #     name: python3
 # ---
-
 # %% [markdown]
 # # Cluster analysis: do the contexts find the environments?
 #
-# **You will learn**
-#
-# - how the paper judges a context encoder: k-means on $\hat z$ scored against the true
-#   environment (its appendix tables), PCA and t-SNE pictures, and box plots of the similarity
-#   $w$ to an anchor, and how to explore the contexts in an interactive map;
-# - what the five clustering scores (homogeneity, completeness, v-measure, ARI, AMI) measure,
-#   and why the paper's homogeneity column cannot be right;
-# - how to probe $\hat z$ against the ground truth the paper had but did not use: a linear
-#   read-out of the true mass and length, the rank correlation of the ACDE with the distance
-#   between true parameters, and the share of $\hat z$'s variance that the environment explains
-#   (the rest is the "redundant information" RIA is meant to remove);
-# - how far our book-scale models are from the paper's numbers, and why.
-#
-# **You need** the model and losses of the previous chapters (the encoder $g$, the ACDE of
-# eq. 5, the relation losses of eqs. 2 and 6) and the idea of k-means clustering. The symbols
-# are those of the notation page.
+# A good context $\hat z$ is the same for every history of one environment, and differs
+# between environments. This chapter tests that on trained models, the way the paper does:
+# k-means scores against the true environment, PCA and t-SNE pictures, and the similarity $w$
+# to an anchor. Then it goes further, with probes against the true mass and length, which the
+# paper had but did not use.
 
 # %% tags=["hide-input"]
 # %matplotlib inline
 import time
+from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 import torch
 from IPython.display import HTML, display
-from sklearn.metrics import roc_auc_score
 
 from ria_core import (
     METHODS,
@@ -52,7 +40,9 @@ from ria_core import (
     analysis_settings,
     anchor_label,
     cached_run,
+    chapter_card,
     check,
+    check_form,
     cluster_scores,
     clustering_table,
     collect_contexts,
@@ -90,35 +80,57 @@ STEPS_PER_EPISODE = 8 if SCALE == "smoke" else 20
 SEED = 0
 print("scale:", SCALE, "| methods analysed:", ", ".join(ANALYSED))
 
+# %% tags=["remove-input"]
+chapter_card("07_cluster_analysis")
+
+# %% [markdown]
+# **Core:** "The question", the two pictures, "k-means scores" and "Similarity to an anchor".
+# On a first reading, skip "A measure that does not flip", the probes and the collapsed boxes.
+#
+# **You will learn**
+#
+# - how the paper judges a context encoder: k-means scores, PCA and t-SNE pictures, and box
+#   plots of the similarity $w$ to an anchor;
+# - what the five clustering scores measure, and why the paper's homogeneity column cannot be
+#   right;
+# - how to probe $\hat z$ against the ground truth: a linear read-out of the true parameters,
+#   and the share of $\hat z$'s variance that the environment explains;
+# - how far our book-scale models are from the paper's numbers, and why.
+#
+# **You need** the encoder $g$, the ACDE of eq. 5 and the relation losses of eqs. 2 and 6
+# (chapters 3 and 4), and the idea of k-means. The symbols are those of the notation page.
+
 # %% [markdown]
 # ## The question: one cluster per environment
 #
 # The encoder $g$ turns the last $k$ transitions $\tau_{t-k:t-1}$ of an episode into a context
-# $\hat z = g(\tau_{t-k:t-1}; \phi)$, and the dynamics model predicts with it (eq. 1). The true
-# factor $Z$ is fixed within an environment, so a good $\hat z$ should be too: contexts from
-# one environment close together, contexts from different environments apart. Trained only on
-# prediction (CaDM, {cite:p}`lee2020context`) or with trajectory labels (eq. 2, "no intervention"),
-# $\hat z$ also encodes the particular states and actions of the history window, which the paper
-# calls *redundant information*. RIA pulls together contexts $\hat z^i, \hat z^j$ with a small
-# average controlled direct effect, averaged over $n_{\mathrm{acde}}$ states $(s^n, a^n)$,
+# $\hat z = g(\tau_{t-k:t-1}; \phi)$. The dynamics model predicts with it (eq. 1). The true
+# factor $Z$ is fixed within an environment, so a good $\hat z$ should be too. Contexts from
+# one environment should lie close together, and contexts from different environments apart.
+#
+# A model trained only on prediction (CaDM, {cite:p}`lee2020context`) or with trajectory
+# labels (eq. 2, "no intervention") lets $\hat z$ also encode the states and actions of the
+# history window. The paper calls this *redundant information*. RIA pulls together contexts
+# $\hat z^i, \hat z^j$ with a small average controlled direct effect over $n_{\mathrm{acde}}$
+# states $(s^n, a^n)$:
 #
 # $$
 # \mathrm{ACDE}_{\hat z^i, \hat z^j} = \frac{1}{n_{\mathrm{acde}}} \sum_{n=1}^{n_{\mathrm{acde}}}
-#   \big| \mathrm{CDE}_{\hat z^i, \hat z^j}(s^n, a^n) \big|,
+#   \big| \mathrm{CDE}_{\hat z^i, \hat z^j}(s^n, a^n) \big|.
 # \tag{5}
 # $$
 #
-# turned into the distance $d^{i,j}$ and the similarity $w^{i,j} = \exp(-d^{i,j} / \beta)$ that
-# weights the intervention relation loss (eq. 6). This chapter measures, on trained models,
-# whether that worked.
+# The ACDE becomes the distance $d^{i,j}$ and the similarity $w^{i,j} = \exp(-d^{i,j} / \beta)$
+# that weights the intervention relation loss (eq. 6). This chapter measures whether that
+# worked.
 #
 # ## The trained models
 #
-# Every chapter shares the same trained models through `cached_run`: the plain preset of the
-# current scale, seed 0. The first chapter of a build that asks for a model trains it; the
-# others reload it.
+# Every chapter shares the same trained models through `cached_run`: the preset of the current
+# scale, seed 0. The first chapter of a build that asks for a model trains it; the others
+# reload it.
 
-# %%
+# %% tags=["hide-cell"]
 results = {}
 for method in ANALYSED:
     start = time.perf_counter()
@@ -129,11 +141,10 @@ cfg = results["ria"].config
 # %% [markdown]
 # ## Which settings are analysed
 #
-# The paper clusters $\hat z$ "from different environments" but never says which, how many, or
-# how many contexts per episode; its figure captions only mention that mass 0.5 and mass 1.3
-# are test environments. We make the choice explicit with `analysis_settings`: five training
-# settings spread evenly over the training list, and the first setting of each of the four
-# test groups (which happen to include the two masses of the captions).
+# The paper clusters $\hat z$ "from different environments" but never says which ones, or how
+# many contexts per episode. We make the choice explicit with `analysis_settings`: five
+# training settings spread over the training list, and the first setting of each of the four
+# test groups. These include the two test masses the paper's captions mention (0.5 and 1.3).
 
 # %%
 spec = get_family(cfg.env)
@@ -143,10 +154,10 @@ for split in ("train", "test"):
         print(f"{split:5s} setting {i:3d}: {spec.settings(split)[i]}")
 
 # %% [markdown]
-# `collect_contexts` rolls out two episodes per setting with uniformly random actions (so every
-# method is probed on the *same* data: same seed, same settings, same actions) and encodes the
-# history window at evenly spaced steps of each episode. Labels of test settings are offset by
-# the number of training settings, so the two splits never share a label.
+# `collect_contexts` rolls out two episodes per setting with uniformly random actions. Every
+# method is probed on the *same* data: same seed, same settings, same actions. It encodes the
+# history window at evenly spaced steps of each episode. Test labels are offset by the number
+# of training settings, so the two splits never share a label.
 
 # %%
 contexts = {
@@ -164,19 +175,22 @@ assert all(np.array_equal(c.labels, first.labels) for c in contexts.values())
 # ## Pictures: PCA and t-SNE of $\hat z$
 #
 # The paper's Figure 1 and its appendix show 2-D projections of $\hat z$ coloured by
-# environment. Below, one panel per method and one legend for all: dots are training settings,
-# crosses test settings, and the two kinds of setting never share a hue.
+# environment. {numref}`fig-ch7-pca` does the same, one panel per method: dots are training
+# settings, crosses test settings.
 #
-# One test setting lies far outside the training range (m = 1.6, l = 0.2: heavy, but on so
-# short an arm that its torque gain, 46.9, is 6.6 times the largest in training; chapter 1),
-# and its contexts can lie so far from the rest that a PCA of all contexts
-# spends its first axis on them and squeezes everything else into a blob. So each PCA is fitted
-# on the **training settings' contexts only** (the axis labels give the share of *their*
-# variance it keeps), the frame is drawn around them with a margin, and the test contexts are
-# projected onto the same axes; those that fall beyond the frame are drawn hollow on its edge,
-# and a note in the panel counts them and names their settings. The interactive map further
-# down opens on the same frame, and double-clicking it zooms out to every context, far ones
-# included.
+# Each PCA is fitted on the **training settings' contexts only**. The reason is one test
+# setting far outside the training range (m = 1.6, l = 0.2). Its torque gain, 46.9, is 6.6
+# times the largest in training (chapter 1). A PCA of all contexts would spend its first axis
+# on that setting and squeeze everything else into a blob.
+#
+# :::{admonition} How the frame is drawn
+# :class: dropdown
+# The axis labels give the share of the *training* contexts' variance each axis keeps. The
+# frame is drawn around the training contexts with a margin, and the test contexts are
+# projected onto the same axes. Those beyond the frame are drawn hollow on its edge, and a
+# note in the panel counts them and names their settings. The interactive map further down
+# opens on the same frame; double-click it to zoom out to every context.
+# :::
 
 # %% tags=["remove-cell"]
 if cfg.env == "pendulum":  # the torque gain b = 3 / (m l^2) of chapter 1
@@ -186,18 +200,18 @@ if cfg.env == "pendulum":  # the torque gain b = 3 / (m l^2) of chapter 1
     assert round(_gain[_far], 1) == 46.9 and round(_gain[_far] / _train_max, 1) == 6.6
     assert _gain[_far] == max(_gain.values())
 
-# %%
+# %% mystnb={"figure": {"caption": "PCA of the contexts ẑ of each method, fitted on the training settings' contexts. Dots: training settings; crosses: test settings; hollow markers on the frame: test contexts beyond it.", "name": "fig-ch7-pca"}, "image": {"alt": "A grid of scatter plots, one per method, of the contexts projected on two principal axes, coloured by setting; training settings as dots, test settings as crosses."}}
 short = {k: v.replace("mass=", "m=").replace("length=", "l=") for k, v in first.names.items()}
 fig = plot_embedding_grid(contexts, "pca", label_names=short, seed=SEED, ncols=2)
 fig.suptitle("PCA of z_hat, fitted on the training settings")
 plt.show()
 
 # %% [markdown]
-# t-SNE {cite:p}`vandermaaten2008visualizing` keeps neighbourhoods, not distances, so a far setting
-# does not squeeze the others (it is fitted on all contexts); the size of a t-SNE cluster and the
-# gaps between clusters mean little.
+# t-SNE {cite:p}`vandermaaten2008visualizing` keeps neighbourhoods, not distances
+# ({numref}`fig-ch7-tsne`). So a far setting does not squeeze the others, and it is fitted on
+# all contexts. The size of a t-SNE cluster, and the gaps between clusters, mean little.
 
-# %%
+# %% mystnb={"figure": {"caption": "t-SNE of the contexts ẑ of each method, fitted on all contexts. Dots: training settings; crosses: test settings. Only the neighbourhoods are meaningful, not the sizes of or gaps between clusters.", "name": "fig-ch7-tsne"}, "image": {"alt": "A grid of t-SNE scatter plots, one per method, of the contexts coloured by setting; training settings as dots, test settings as crosses."}}
 fig = plot_embedding_grid(contexts, "tsne", label_names=short, seed=SEED, train_view=False, ncols=2)
 fig.suptitle("t-SNE of z_hat")
 plt.show()
@@ -205,11 +219,10 @@ plt.show()
 # %% [markdown]
 # ### Explore the contexts yourself
 #
-# The same PCA as an interactive figure: pick the method in the menu, hover over a point to see
-# its setting, the setting's true mass and length, and the episode (trajectory id) the context
-# came from; zoom with the mouse, click a setting in the legend to hide it. It opens on the
-# frame of the panels above (every method's own); double-click it to see every context, the
-# far test setting's included. Everything it needs is inside this page, so it works offline.
+# The same PCA as an interactive figure. Pick the method in the menu. Hover over a point to see
+# its setting, the true mass and length, and the episode it came from. Zoom with the mouse;
+# click a setting in the legend to hide it. It opens on the frame of the panels above;
+# double-click it to see every context. It works offline.
 
 # %%
 explorer = context_explorer(contexts, "pca", seed=SEED)
@@ -235,9 +248,9 @@ for _k, _view in enumerate(_views):
 # %% [markdown]
 # ## k-means scores: the paper's table
 #
-# The paper's appendix runs {term}`k-means` on $\hat z$, predicts each context's environment from
-# its cluster and scores the prediction with scikit-learn's metrics (following scikit-learn's "demo
-# of K-means"). `cluster_scores` asks k-means for as many clusters as settings and reports:
+# The paper's appendix runs {term}`k-means` on $\hat z$ and predicts each context's environment
+# from its cluster. It scores the prediction with scikit-learn's metrics. `cluster_scores` asks
+# k-means for as many clusters as settings and reports:
 #
 # - **homogeneity**: each cluster holds contexts of a single environment (1 = pure clusters);
 # - **completeness**: all contexts of one environment fall in a single cluster;
@@ -246,9 +259,9 @@ for _k, _view in enumerate(_views):
 #   information, {cite:p}`vinh2010information`): agreement between clusters and environments,
 #   corrected for chance (about 0 for a random clustering, 1 for a perfect one).
 #
-# Our method names map to the paper's through `ria_core.paper.METHOD_NAMES`; `true_label` (the
-# oracle with the true environment ids) is not in the paper's table, and methods the paper
-# has but we did not analyse get a row with only the paper's numbers.
+# `ria_core.paper.METHOD_NAMES` maps our method names to the paper's. `true_label` (the oracle
+# with the true environment ids) is not in the paper's table. Methods the paper has but we did
+# not analyse get a row with only the paper's numbers.
 
 # %%
 scores = {m: cluster_scores(contexts[m].Z, contexts[m].labels, seed=SEED) for m in ANALYSED}
@@ -260,9 +273,9 @@ display(table)
 
 # %% [markdown]
 # The paper's homogeneity column holds only 0 or 1, which cannot be right. The v-measure is the
-# harmonic mean of homogeneity and completeness, so homogeneity 0 forces a v-measure of 0, and
+# harmonic mean of homogeneity and completeness. So homogeneity 0 forces a v-measure of 0, and
 # homogeneity 1 with completeness $c$ forces $v = 2c / (1 + c)$. Solving $v = 2hc / (h + c)$
-# for $h$ gives the homogeneity the paper's other two columns imply:
+# for $h$ gives the homogeneity that the paper's other two columns imply:
 
 # %% tags=["remove-cell"]
 assert {row["homogeneity"] for row in paper.CLUSTERING[cfg.env].values()} <= {0.0, 1.0}
@@ -283,17 +296,17 @@ implied = pd.DataFrame(
 display(implied.round(3))
 
 # %% [markdown]
-# So read the paper's homogeneity as a typo (it may have been rounded to an integer) and
-# compare the other four columns. The same five scores as bars:
+# So read the paper's homogeneity as a typo (perhaps rounded to an integer), and compare the
+# other four columns. {numref}`fig-ch7-scores` shows the same five scores as bars.
 
-# %%
+# %% mystnb={"figure": {"caption": "The five k-means scores of each method's contexts, training and test settings pooled, at this build's scale.", "name": "fig-ch7-scores"}, "image": {"alt": "Grouped bar chart: for each of homogeneity, completeness, v-measure, ARI and AMI, one bar per method, between 0 and 1."}}
 fig = plot_scores_bar(scores, title=f"k-means on z_hat, {cfg.env}, {SCALE} scale")
 plt.show()
 
 # %% [markdown]
 # The table pools training and test settings, as the paper's figures do. Split apart, the
-# scores say whether the encoder separates the settings it was trained on, and whether it
-# still separates settings it never saw:
+# scores say two things. Does the encoder separate the settings it was trained on? Does it
+# still separate settings it never saw?
 
 # %%
 by_split = {}
@@ -308,18 +321,24 @@ display(pd.DataFrame(by_split).T.round(3))
 # %% [markdown]
 # ## A measure that does not flip
 #
-# K-means starts from random centres and keeps the best of its restarts, but several
-# solutions can be almost equally good and still group the settings differently. So the ARI
-# of one fit is partly a property of the fit, not of the contexts. `kmeans_solutions` runs 50
-# single-start fits and reports, beside the best one's ARI, its range over every solution
-# within 2% of the best inertia (the within-cluster sum of squared distances to the
-# centres, which K-means minimises). The **leave-one-trajectory-out k-nearest-neighbour accuracy**
-# (`knn_accuracy`) has no such choice: each context is classified by the settings of its 5
-# nearest contexts *from other episodes*, so it moves by one context at a time as the contexts
-# move, and chance is one over the number of settings. Chapter 8's re-run of the study uses it
-# as its primary measure, with the paper's K-means scores beside it. (The table above fitted
-# K-means with 10 restarts, `cluster_scores`' default; the best of 50 below may find another
-# solution, so its training-settings ARI can differ a little from the one above.)
+# K-means starts from random centres and keeps the best of its restarts. Several solutions can
+# be almost equally good and still group the settings differently. So the ARI of one fit is
+# partly a property of the fit, not of the contexts.
+#
+# `kmeans_solutions` runs 50 single-start fits. Beside the best one's ARI, it reports the ARI's
+# range over every solution within 2% of the best inertia (the sum of squared distances to the
+# centres, which K-means minimises).
+#
+# The **leave-one-trajectory-out k-nearest-neighbour accuracy** (`knn_accuracy`) has no such
+# choice. Each context is classified by the settings of its 5 nearest contexts *from other
+# episodes*. Chance is one over the number of settings. Chapter 8's re-run of the study uses it
+# as its primary measure, with the paper's K-means scores beside it.
+#
+# :::{admonition} Why the training ARI below can differ from the table above
+# :class: dropdown
+# The table above fitted K-means with 10 restarts, `cluster_scores`' default. The best of 50
+# below may find another solution, so its training-settings ARI can differ a little.
+# :::
 
 # %%
 measure_rows = {}
@@ -355,19 +374,17 @@ assert measures["kNN accuracy"].between(0, 1).all()
 # ## Similarity to an anchor
 #
 # The paper's appendix ("Similarities Visualization") takes one $\hat z^i$ from the nominal
-# environment (mass 1) as an anchor, computes the similarity $w^{i,j}$ between it and contexts
-# $\hat z^j$ from every environment, and draws one box per environment: the box spans the
-# middle half of the similarities, the whiskers the minimum and maximum. It reports that the
-# anchor's own environment stands out: its contexts are more similar to the anchor than those
-# of any other environment.
+# environment (mass 1) as an anchor. It computes the similarity $w^{i,j}$ between the anchor
+# and contexts $\hat z^j$ from every environment, and draws one box per environment. The paper
+# reports that the anchor's own environment stands out: its contexts are the most similar to
+# the anchor.
 #
-# We use the training setting closest to mass 1, length 1 (`anchor_label`), its first context
-# as the anchor, and every other context (the paper samples 200). The ACDE is averaged over
-# $n_{\mathrm{acde}} = 64$ training states and all ensemble members (`context_distances`), and
-# `similarity_weights` divides it by its standard deviation over all pairs before
-# $w = \exp(-d / \beta)$, as in training. Every method has a dynamics model, so $w$ is defined
-# for all of them, including the ones that never trained with it. In each panel the anchor's
-# setting is the red box, the solid line in a box the median and the dashed line the mean.
+# Our anchor is the first context of the training setting closest to mass 1, length 1
+# (`anchor_label`). We compare it with every other context (the paper samples 200). The ACDE
+# is averaged over $n_{\mathrm{acde}} = 64$ training states and all ensemble members
+# (`context_distances`). `similarity_weights` divides it by its standard deviation over all
+# pairs before $w = \exp(-d / \beta)$, as in training. Every method has a dynamics model, so
+# $w$ is defined for all of them, even those that never trained with it.
 
 # %%
 anchor = anchor_label(first)
@@ -375,6 +392,16 @@ i_anchor = int(np.flatnonzero(first.labels == anchor)[0])  # the anchor: its fir
 others = np.arange(len(first)) != i_anchor
 print("anchor setting:", first.names[anchor])
 distances, weights = {}, {}
+for m in ANALYSED:
+    distances[m] = context_distances(results[m], contexts[m].Z, seed=SEED)
+    weights[m] = similarity_weights(torch.as_tensor(distances[m]), cfg.beta).numpy()
+
+# %% [markdown]
+# In each panel of {numref}`fig-ch7-similarity`, the anchor's setting is the red box. A box
+# spans the middle half of the similarities, the whiskers the minimum and maximum. The solid
+# line in a box is the median, the dashed line the mean.
+
+# %% mystnb={"figure": {"caption": "Similarity w of every context to the anchor context, one box per setting and one panel per method. Red: the anchor's own setting. Solid line: median; dashed line: mean; whiskers: minimum and maximum.", "name": "fig-ch7-similarity"}, "image": {"alt": "Box plots of the similarity w to the anchor, one box per setting, in one panel per method; the anchor's setting is drawn in red."}}
 ncols = min(2, len(ANALYSED))
 nrows = -(-len(ANALYSED) // ncols)
 fig, axes = plt.subplots(
@@ -382,8 +409,6 @@ fig, axes = plt.subplots(
 )
 for ax, m in zip(axes.flat, ANALYSED, strict=False):
     c = contexts[m]
-    distances[m] = context_distances(results[m], c.Z, seed=SEED)
-    weights[m] = similarity_weights(torch.as_tensor(distances[m]), cfg.beta).numpy()
     plot_similarity_boxes(
         weights[m][i_anchor, others], c.labels[others], anchor, label_names=short, ax=ax, title=m
     )
@@ -391,6 +416,7 @@ for ax in list(axes.flat)[len(ANALYSED) :]:
     ax.set_visible(False)
 plt.show()
 
+# %%
 # Which setting's contexts are, by median, the most similar to the anchor?
 closest = {}
 for m in ANALYSED:
@@ -404,28 +430,27 @@ for m in ANALYSED:
         print(f"  {m}: the highest median w is that of {short[closest[m]]}")
 
 # %% [markdown]
-# Whether the red box stands out, as in the paper's figure, depends on how well the models
-# have learned to use $\hat z$: the lines above the figure say, at this build's scale, for which
-# methods the anchor's own setting has the highest median similarity, and which setting wins
-# for the others. A setting that wins instead is one whose contexts the model treats like the
-# anchor's: $w$ measures what $f$ does with $\hat z$ (eq. 5), not the distance between the
-# true parameters, which the probes below compare it with.
-
-# %% [markdown]
+# Whether the red box stands out depends on how well the models have learned to use
+# $\hat z$. The lines above say, at this build's scale, for which methods the anchor's own
+# setting has the highest median similarity, and which setting wins for the others. A setting
+# that wins instead is one whose contexts the model treats like the anchor's. $w$ measures
+# what $f$ does with $\hat z$ (eq. 5), not the distance between the true parameters.
+#
 # ## The relational head on pairs
 #
-# The {term}`relational head` $h([\hat z^i, \hat z^j])$ is the classifier of eqs. 2 and 6: it scores
-# whether two contexts belong together. Trained on trajectory labels or on $w$, it has never
-# seen an environment label (except the `true_label` oracle), so whether it separates
-# same-environment pairs from different-environment pairs is a real test. The title of each
-# panel gives the AUROC: the probability that a random same-environment pair scores higher than
-# a random different-environment pair (0.5 = chance). Methods without a relational head get no
-# panel (the cell prints which).
+# The {term}`relational head` $h([\hat z^i, \hat z^j])$ is the classifier of eqs. 2 and 6: it
+# scores whether two contexts belong together. It has never seen an environment label (except
+# in the `true_label` oracle). So whether it separates same-environment pairs from
+# different-environment pairs is a real test. The title of each panel of
+# {numref}`fig-ch7-pairs` gives the AUROC: the probability that a random same-environment pair
+# scores higher than a random different-environment pair (0.5 = chance).
 
 # %%
 same_env = first.labels[:, None] == first.labels[None, :]
 with_head = [m for m in ANALYSED if results[m].model.head is not None]
 print("no relational head:", ", ".join(m for m in ANALYSED if m not in with_head) or "none")
+
+# %% mystnb={"figure": {"caption": "The relational head's scores of same-environment pairs against different-environment pairs, one panel per method with a head; each title gives the AUROC.", "name": "fig-ch7-pairs"}, "image": {"alt": "Overlaid histograms of the head's score for same-environment and different-environment pairs of contexts, one panel per method."}}
 fig, axes = plt.subplots(
     1, len(with_head), figsize=(4.6 * len(with_head), 3.8), layout="constrained", squeeze=False
 )
@@ -438,26 +463,29 @@ plt.show()
 # %% [markdown]
 # ## Probes against the ground truth
 #
-# Clustering scores ask whether contexts group by environment, not whether $\hat z$ knows the
-# *physics*: two environments can be separated yet placed in an arbitrary order. Because we
-# know the true mass and length of every context, three more direct measurements are possible
-# (they go beyond the paper):
+# Clustering scores ask whether contexts group by environment. They do not ask whether $\hat z$
+# knows the *physics*: two environments can be separated yet placed in an arbitrary order. We
+# know the true mass and length of every context, so three more direct measurements are
+# possible (beyond the paper):
 #
 # - **probe R²**: a linear ridge read-out of $\log m$ and $\log l$ from $\hat z$, scored on
-#   held-out *episodes* (`probe_r2` with `groups=traj_ids`, so no episode is on both sides of
-#   a split). 1 is a perfect read-out, 0 no better than the mean;
-# - **ACDE vs parameters**: Spearman's rank correlation between the ACDE of eq. 5 and the
-#   distance between the true (log) parameters (`distance_rank_correlation`): does the
-#   intervention's distance grow with the physical difference?
-# - **variance shares**: `variance_decomposition` splits $\hat z$'s total variance into the part
-#   explained by the environment, by the episode within an environment, and the residual
-#   variation within one episode. The last two are the redundant information, measured.
+#   held-out *episodes* (`probe_r2` with `groups=traj_ids`). 1 is a perfect read-out, 0 no
+#   better than the mean;
+# - **ACDE vs parameters**: Spearman's rank correlation between the ACDE and the distance
+#   between the true (log) parameters (`distance_rank_correlation`);
+# - **variance shares**: `variance_decomposition` splits $\hat z$'s variance into the part the
+#   environment explains, the part the episode explains within an environment, and the rest
+#   within one episode. The last two are the redundant information, measured.
 #
-# We add the AUROC of $w$ and of the head for same- vs different-environment pairs, on this
-# chapter's contexts (this build's models, fresh episodes of the analysed settings). The book
-# reports three AUROCs of $w$, on three questions, so they differ: chapter 3 scores
-# same-*trajectory* pairs in one training batch; this table scores same-*setting* pairs here;
-# chapter 8 scores same-setting pairs of the stored study's models.
+# We add the AUROC of $w$ and of the head for same- against different-environment pairs.
+#
+# :::{admonition} Three AUROCs of $w$ in this book
+# :class: dropdown
+# The book reports three AUROCs of $w$, on three questions, so they differ. Chapter 3 scores
+# same-*trajectory* pairs in one training batch. This table scores same-*setting* pairs of this
+# chapter's contexts (this build's models, fresh episodes). Chapter 8 scores same-setting pairs
+# of the stored study's models.
+# :::
 
 # %%
 rows = {}
@@ -485,15 +513,13 @@ assert np.allclose(_shares, 1.0, atol=1e-6), _shares
 
 # %% [markdown]
 # The three variance shares add up to 1. A perfect context would have an environment share of
-# 1: no variation between the episodes of one environment, none within an episode.
+# 1: no variation between the episodes of one environment, and none within an episode.
 #
 # ## How far we are from the paper
 #
 # The paper trains every model for 20 iterations of 50 epochs each, each epoch a full pass over
-# all data collected so far. The book preset trains far less, so that the whole book builds in
-# minutes; the smoke preset only checks that the code runs. Here is the training budget as
-# gradient steps (the paper's is computed from its protocol by `Config.gradient_steps`; ours
-# is counted from the run):
+# all data collected so far. The book preset trains far less, so that the book builds in
+# minutes. Here is the training budget in gradient steps, ours against the paper's protocol:
 
 # %%
 ours_steps = sum(int(row["steps"]) for row in results["ria"].losses)
@@ -519,25 +545,22 @@ assert ours_steps / protocol_steps < 0.05, ours_steps / protocol_steps
 assert table.loc[ria_name, ("ari", "ours")] < table.loc[ria_name, ("ari", "paper")] - 0.2
 
 # %% [markdown]
-# The lines above say plainly how our numbers compare at this build's scale, from models
-# trained on a small fraction of the paper's gradient steps, on random-action data only
-# (`collect="random"`), with one seed: differences of a few hundredths are not meaningful
-# here. The settings analysed also differ from the paper's (which it does not state), and so
-# may the number of contexts, the policy that generated the histories, and the
-# standardisation of $\hat z$ before k-means (`cluster_scores(..., standardize=True)` tries
-# the alternative).
+# Our models train on a small fraction of the paper's gradient steps, on random-action data,
+# with one seed. Differences of a few hundredths mean nothing here.
+#
+# :::{admonition} What else differs from the paper
+# :class: dropdown
+# The settings analysed differ from the paper's (which it does not state). So may the number
+# of contexts, the policy that generated the histories, and the standardisation of $\hat z$
+# before k-means (`cluster_scores(..., standardize=True)` tries the alternative).
+# :::
 #
 # Chapter 8 answers the question with the stored **study**: the same analysis on models
-# trained for 3,000 gradient steps, 10 seeds for each core pendulum method (5 for the
-# variants), at one commit, with a measurement fixed before its runs (the kNN accuracy as its
-# primary measure, K-means with 50 restarts, nine training settings and every test setting,
-# each run read at the mean of its last three curve points) and intervals. Its scores for
-# `ria`, read from the stored runs, beside the paper's ARI (which does not say which settings
-# it clustered):
+# trained for 3,000 gradient steps, 10 seeds for each core pendulum method. Its measurement was
+# fixed before its runs (kNN accuracy first, K-means with 50 restarts, nine training settings
+# and every test setting). Its scores for `ria`, beside the paper's ARI:
 
 # %%
-from pathlib import Path
-
 study = load_estimates(Path("..") / "results" / "study")
 study_ria = study[(study["env"] == "pendulum") & (study["method"] == "ria")]
 paper_ari = paper.CLUSTERING["pendulum"]["RIA"]["ari"]
@@ -554,22 +577,21 @@ assert len(study_ria) == 10, len(study_ria)
 _means = study_ria.mean(numeric_only=True)
 # "far below the paper's": the training-settings ARI, the best of the three, below 0.7.
 assert _means[["ari_train", "ari_test", "ari_both"]].max() == _means["ari_train"] < 0.7, _means
+assert round(paper_ari, 3) == 0.937, paper_ari
 # "pooling costs": the pooled kNN accuracy and ARI sit below both the train-only and the
 # test-only ones.
 for _m in ("knn", "ari"):
     assert _means[f"{_m}_both"] < min(_means[f"{_m}_train"], _means[f"{_m}_test"]), _m
 
 # %% [markdown]
-# Even trained this long, `ria`'s ARI on the training settings, the best of the three, sits
-# far below the paper's 0.937 (chapter 8 measures why: which settings, how many steps).
-# Pooling the training settings with the far-out test settings costs more: with as many
-# clusters as settings, K-means and the kNN classifier must tell apart contexts of test
-# settings that lie far outside the training range, and the pooled scores sit below both the
-# train-only and the test-only ones.
+# Even trained this long, `ria`'s ARI on the training settings sits far below the paper's
+# 0.937, and it is the best of the three. Pooling costs more. With as many clusters as
+# settings, K-means and the kNN classifier must tell apart test settings far outside the
+# training range. So the pooled scores sit below both the train-only and the test-only ones.
 #
-# The study measures the two MuJoCo families the same way: a grid of nine of HalfCheetah's 25
-# training settings, all four of Cripple HalfCheetah's, and every test setting of both.
-# Beside each kNN accuracy is what guessing gives, one over the number of settings:
+# The study measures the two MuJoCo families the same way: nine of HalfCheetah's 25 training
+# settings, all four of Cripple HalfCheetah's, and every test setting of both. Beside each kNN
+# accuracy is what guessing gives, one over the number of settings:
 
 # %%
 study_runs = load_results(Path("..") / "results" / "study")
@@ -595,20 +617,20 @@ assert _hc_knn["knn_train"] < _means["knn_train"] - 0.3, (_hc_knn, _means)
 # chance.
 assert _cr_knn["knn_train"] > 0.97, _cr_knn
 assert _cr_knn["knn_test"] <= _cr_chance["chance_test"], (_cr_knn, _cr_chance)
-# The settings analysed: nine of HalfCheetah's 25 training settings, all 4 of Cripple's.
+# The settings analysed: nine of HalfCheetah's 25 training settings, all 4 of Cripple's, and
+# Cripple's two test settings (chance 0.5, Question 4's model answer).
 assert len(get_family("halfcheetah").settings("train")) == 25
 assert len(get_family("cripple_halfcheetah").settings("train")) == 4
 assert round(1 / _hc_chance["chance_train"]) == 9 and round(1 / _cr_chance["chance_train"]) == 4
+assert round(1 / _cr_chance["chance_test"]) == 2
 
 # %% [markdown]
-# The two families part ways. On **Cripple HalfCheetah** `ria`'s contexts name each of the
-# four training settings (which joint is crippled) all but perfectly, and the two test
-# settings (joints never crippled in training) no better than guessing, at or below chance:
-# the context tells apart the dynamics it was trained on, not two new ones. On
-# **HalfCheetah** they name their setting more often than chance on both splits, but far
-# less often than on the pendulum (printed above). Chapter 8 compares the methods on both.
-
-# %% [markdown]
+# The two families part ways. On **Cripple HalfCheetah**, `ria`'s contexts name each of the
+# four training settings (which joint is crippled) all but perfectly. They name the two test
+# settings (joints never crippled in training) no better than guessing. On **HalfCheetah**
+# they name their setting more often than chance on both splits, but far less often than on
+# the pendulum. Chapter 8 compares the methods on both.
+#
 # ## The same analysis on a saved run
 #
 # Everything in this chapter is one call for a run folder written by `ria train` or `ria run`:
@@ -617,47 +639,47 @@ assert round(1 / _hc_chance["chance_train"]) == 9 and round(1 / _cr_chance["chan
 # ria analyse runs/NAME
 # ```
 #
-# writes `analysis.json` (clustering scores on train, test and both, probe R², the ACDE rank
-# correlation, the variance shares and both AUROCs) and the figures `pca.png`, `tsne.png`,
-# `similarity.png` and `pair_scores.png` into the run folder. In Python,
-# `ria_core.experiment.runs.analyse_run(load_run("runs/NAME"))` does the same and returns the
-# report as a dict.
+# It writes `analysis.json` (the scores, probes and AUROCs above) and the figures `pca.png`,
+# `tsne.png`, `similarity.png` and `pair_scores.png` into the run folder. In Python,
+# `ria_core.experiment.runs.analyse_run(load_run("runs/NAME"))` returns the same report as a
+# dict.
 #
 # ## Exercises
 #
-# ### Exercise 1: v-measure from homogeneity and completeness
-#
-# Check the identity $v = 2hc / (h + c)$ on our own scores: compute the v-measure of **our
-# RIA row** from its homogeneity and completeness (from `scores`, keyed by our method names,
-# so `scores["ria"]`) and store it in `answer_1`.
+# **Exercise 1.** Check the identity $v = 2hc / (h + c)$ on our own scores. From the
+# homogeneity and completeness of our RIA row (`scores["ria"]`), compute its v-measure. Store
+# it in `answer_1`, a float.
 
 # %%
 answer_1 = None  # your code here
 
-# %% tags=["hide-cell"]
-# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
+# %% tags=["solution", "hide-input"]
+# Solution (removed from the student edition; collapsed in the book)
 if solutions_enabled():
     h, c_ = scores["ria"]["homogeneity"], scores["ria"]["completeness"]
     answer_1 = 2 * h * c_ / (h + c_)
 
 # %%
-hint_1 = "h and c from our RIA row of scores, in 2hc / (h + c)"
-if check("answer_1", answer_1, scores["ria"]["v_measure"], hint=hint_1):
-    print(f"v = {answer_1:.3f}")
+check_form("answer_1", answer_1, kind=float, low=0, high=1)
+
+# %% tags=["grader", "remove-cell"]
+# Grader's check (removed from the student edition and from the built page; run by make test and
+# by `ria-grade`)
+expected_1 = scores["ria"]["v_measure"]
+check("answer_1", answer_1, expected_1, tol=1e-9, hint="h and c of our RIA row, in 2hc / (h + c)")
 
 # %% [markdown]
-# ### Exercise 2: the environment's share of the variance, by hand
-#
-# For RIA's contexts `contexts["ria"]`, compute the share of the total sum of squares
-# $\sum_i \lVert \hat z_i - \bar z \rVert^2$ that the environment explains,
-# $\sum_e n_e \lVert \bar z_e - \bar z \rVert^2$, where $\bar z_e$ is the mean context of
-# setting $e$ (use `.labels`) and $n_e$ its number of contexts. Store it in `answer_2`.
+# **Exercise 2.** Measure RIA's redundant information by hand. For `contexts["ria"]`, compute
+# the share of the total sum of squares $\sum_i \lVert \hat z_i - \bar z \rVert^2$ that the
+# environment explains, $\sum_e n_e \lVert \bar z_e - \bar z \rVert^2$. Here $\bar z_e$ is the
+# mean context of setting $e$ (use `.labels`) and $n_e$ its number of contexts. Store the share
+# in `answer_2`, a float between 0 and 1.
 
 # %%
 answer_2 = None  # your code here
 
-# %% tags=["hide-cell"]
-# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
+# %% tags=["solution", "hide-input"]
+# Solution (removed from the student edition; collapsed in the book)
 if solutions_enabled():
     Z, labels = contexts["ria"].Z, contexts["ria"].labels
     grand = Z.mean(axis=0)
@@ -668,25 +690,27 @@ if solutions_enabled():
     answer_2 = between / np.sum((Z - grand) ** 2)
 
 # %%
-expected = probes.loc["ria", "env share"]
+check_form("answer_2", answer_2, kind=float, low=0, high=1)
+
+# %% tags=["grader", "remove-cell"]
+# Grader's check (removed from the student edition and from the built page; run by make test and
+# by `ria-grade`)
+expected_2 = probes.loc["ria", "env share"]
 hint_2 = "the between-setting sum of squares divided by the total sum of squares"
-if check("answer_2", answer_2, expected, tol=1e-6, hint=hint_2):
-    print(f"the environment explains {answer_2:.1%} of RIA's z_hat variance")
+check("answer_2", answer_2, expected_2, tol=1e-6, hint=hint_2)
 
 # %% [markdown]
-# ### Exercise 3: AUROC as a probability
-#
-# The AUROC of a score is the probability that a random same-environment pair scores higher
-# than a random different-environment pair (ties count one half). Compute it for RIA's
-# similarities **to the anchor only**: `w = weights["ria"][i_anchor]`, the anchor context used
-# above, comparing contexts of the anchor's setting (other than the anchor itself) with
-# contexts of every other setting. Store it in `answer_3`.
+# **Exercise 3.** The AUROC of a score is the probability that a random same-environment pair
+# scores higher than a random different-environment pair (ties count one half). Compute it for
+# RIA's similarities **to the anchor only**, `w = weights["ria"][i_anchor]`. Compare contexts of
+# the anchor's setting (the anchor itself left out) with contexts of every other setting. Store
+# it in `answer_3`, a float.
 
 # %%
 answer_3 = None  # your code here
 
-# %% tags=["hide-cell"]
-# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
+# %% tags=["solution", "hide-input"]
+# Solution (removed from the student edition; collapsed in the book)
 if solutions_enabled():
     c = contexts["ria"]
     w = weights["ria"][i_anchor]
@@ -695,33 +719,56 @@ if solutions_enabled():
     answer_3 = np.mean((pos[:, None] > neg[None, :]) + 0.5 * (pos[:, None] == neg[None, :]))
 
 # %%
-ria_labels = contexts["ria"].labels
-keep = np.arange(len(ria_labels)) != i_anchor
-expected = roc_auc_score(ria_labels[keep] == anchor, weights["ria"][i_anchor][keep])
-hint_3 = "leave the anchor itself out, and count ties one half"
-if check("answer_3", answer_3, expected, hint=hint_3):
-    print(f"AUROC of w to the anchor = {answer_3:.3f}")
+check_form("answer_3", answer_3, kind=float, low=0, high=1)
+
+# %% tags=["grader", "remove-cell"]
+# Grader's check (removed from the student edition and from the built page; run by make test and
+# by `ria-grade`)
+from sklearn.metrics import roc_auc_score
+
+_keep = np.arange(len(contexts["ria"])) != i_anchor
+expected_3 = roc_auc_score(contexts["ria"].labels[_keep] == anchor, weights["ria"][i_anchor][_keep])
+check("answer_3", answer_3, expected_3, hint="leave the anchor itself out, and count ties one half")
+
+# %% [markdown]
+# **Question 4 (interpretation).** On Cripple HalfCheetah, `ria`'s contexts name each training
+# setting almost perfectly, but the two test settings no better than guessing. What does the
+# context encode, and why does that not carry over to a joint never crippled in training?
+# Would more training seeds change this? Answer in two or three sentences in the cell below.
+
+# %% [markdown]
+# *Your answer here.*
+
+# %% [markdown] tags=["solution"]
+# :::{admonition} Model answer (for instructors)
+# :class: dropdown
+# The kNN accuracy is above 0.97 on the four training settings, and at or below chance (0.5,
+# two test settings) on the test ones. So the context encodes *which of the trained dynamics*
+# the history looks like, a label among four, not a physical quantity that extends to a new
+# joint. A new crippled joint maps onto the trained contexts, so its two test settings look
+# alike. More seeds would narrow the interval but not change this: it needs training settings
+# that vary the quantity the test varies.
+#
+# *Grading:* full credit names the contrast (near 1 on training settings, chance on test) and
+# explains it as interpolation among trained settings rather than a learned physical
+# parameter; half credit for only the contrast.
+# :::
 
 # %% [markdown]
 # ## Summary
 #
-# - The paper judges $\hat z$ by k-means against the true environment ids (homogeneity,
-#   completeness, v-measure, ARI, AMI), by PCA / t-SNE pictures and by box plots of the
-#   similarity $w$ to an anchor from the nominal environment. `cluster_scores`,
-#   `clustering_table`, `plot_embedding_grid` and `plot_similarity_boxes` reproduce each; a
-#   PCA fitted on the training settings keeps one far test setting from squeezing the rest,
-#   and `context_explorer` gives an interactive map with every context's setting and episode.
-# - The paper does not say which settings it analysed; `analysis_settings` makes ours explicit
-#   (five spread training settings, one per test group), and every method is probed on the same
-#   random-action episodes.
+# - The paper judges $\hat z$ by k-means against the true environment ids, by PCA and t-SNE
+#   pictures, and by box plots of the similarity $w$ to an anchor. `cluster_scores`,
+#   `clustering_table`, `plot_embedding_grid` and `plot_similarity_boxes` reproduce each.
+# - The paper does not say which settings it analysed. `analysis_settings` makes ours
+#   explicit, and every method is probed on the same random-action episodes.
 # - The paper's homogeneity column (only 0 or 1) contradicts its own v-measure and
-#   completeness; the other columns are the ones to compare.
-# - With the true parameters we can go further: linear probe R² of mass and length on held-out
-#   episodes, the rank correlation of the ACDE with the parameter distance, and the share of
-#   $\hat z$'s variance that the environment explains; the rest is the redundant information.
+#   completeness; compare the other columns.
+# - With the true parameters we can go further: probe R² of mass and length, the rank
+#   correlation of the ACDE with the parameter distance, and the share of $\hat z$'s variance
+#   that the environment explains. The rest is the redundant information.
 # - Our book-scale models train on a small fraction of the paper's gradient steps, so our
-#   scores are not the paper's; `ria analyse runs/NAME` repeats the analysis on any saved run,
-#   e.g. one trained at the paper scale.
+#   scores are not the paper's. `ria analyse runs/NAME` repeats the analysis on any saved run.
 #
 # ## References
 #
