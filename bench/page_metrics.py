@@ -147,7 +147,9 @@ def table(metrics: dict[str, dict]) -> str:
     width = max([len(p) for p in metrics] + [5])
     head = f"{'page':<{width}} " + " ".join(f"{c:>10}" for c in COLUMNS)
     rows = [head, "-" * len(head)]
-    for name, m in list(metrics.items()) + [("TOTAL", totals(metrics))]:
+    book = {p: m for p, m in metrics.items() if not p.startswith("api/")}
+    summary = [("TOTAL without api/", totals(book)), ("TOTAL", totals(metrics))]
+    for name, m in list(metrics.items()) + summary:
         cells = " ".join(f"{'-' if m[c] is None else m[c]:>10}" for c in COLUMNS)
         rows.append(f"{name:<{width}} {cells}")
     return "\n".join(rows)
@@ -182,6 +184,7 @@ def main(argv: list[str] | None = None) -> int:
         "scale": args.scale,
         "pages": metrics,
         "total": totals(metrics),
+        "total_without_api": totals({p: m for p, m in metrics.items() if not p.startswith("api/")}),
     }
     out.write_text(json.dumps(record, indent=2) + "\n")
     print(f"written: {out}", file=sys.stderr)
