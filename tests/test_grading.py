@@ -230,7 +230,9 @@ def grades(chapter, tmp_path_factory):
     _write(fill(student, {}), subs / "dave" / "02_unknown.ipynb")
     _write(fill(student, {1: RIGHT[1]}), subs / "erin_01_fixture.ipynb")  # renamed by a student
     out = subs / "grades.csv"
-    done = _run("grading", subs, "--source", source, "--out", out, "--timeout", "120")
+    done = _run(
+        "grading", subs, "--source", source, "--out", out, "--timeout", "120", "--jobs", "2"
+    )
     assert done.returncode == 0, done.stderr
     with out.open() as f:
         rows = list(csv.DictReader(f))
@@ -449,6 +451,7 @@ def real_grades(tmp_path_factory):
     out = subs / "grades.csv"
     command = [sys.executable, "-m", "ria_core.teaching.grading", str(subs)]
     command += ["--source", str(path.parent), "--out", str(out), "--timeout", "600"]
+    command += ["--jobs", "2"]  # two kernels: the wall time of make unit on two cores
     done = subprocess.run(command, capture_output=True, text=True, env=env, timeout=900)
     assert done.returncode == 0, done.stderr
     with out.open() as f:

@@ -322,20 +322,31 @@ def grade_folder(
     *,
     timeout: int = DEFAULT_TIMEOUT,
     kernel: str = "python3",
+    jobs: int = 1,
     echo: bool = True,
 ) -> list[Grade]:
-    """Grade every ``*.ipynb`` under ``submissions``; print a summary line per notebook."""
+    """Grade every ``*.ipynb`` under ``submissions``, ``jobs`` kernels at a time; print a summary
+    line per notebook. The grades come in the order of the files' paths, whatever ``jobs``."""
+    from concurrent.futures import ThreadPoolExecutor
+
     submissions = Path(submissions)
     paths = sorted(p for p in submissions.rglob("*.ipynb") if ".ipynb_checkpoints" not in p.parts)
     if not paths:
         raise FileNotFoundError(f"no .ipynb notebooks under {submissions}")
+    labels = [path.relative_to(submissions).as_posix() for path in paths]
+
+    def one(index: int) -> list[Grade]:
+        # Each kernel is its own process; the threads only wait on them.
+        return grade_notebook(
+            paths[index], source, label=labels[index], timeout=timeout, kernel=kernel
+        )
+
     grades = []
-    for path in paths:
-        label = path.relative_to(submissions).as_posix()
-        mine = grade_notebook(path, source, label=label, timeout=timeout, kernel=kernel)
-        grades.extend(mine)
-        if echo:
-            print(summary(label, mine))
+    with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+        for label, mine in zip(labels, pool.map(one, range(len(paths))), strict=True):
+            grades.extend(mine)
+            if echo:
+                print(summary(label, mine), flush=True)
     return grades
 
 
@@ -442,12 +453,19 @@ def main(argv: list[str] | None = None) -> int:
         help="seconds one cell may run (default %(default)s)",
     )
     parser.add_argument("--kernel", default="python3", help="Jupyter kernel to run them in")
+    parser.add_argument(
+        "--jobs", type=int, default=1, help="notebooks run at a time (default %(default)s)"
+    )
     args = parser.parse_args(argv)
     if not args.source.is_dir():
         parser.error(f"--source {args.source} is not a folder")
     try:
         grades = grade_folder(
-            args.submissions, args.source, timeout=args.timeout, kernel=args.kernel
+            args.submissions,
+            args.source,
+            timeout=args.timeout,
+            kernel=args.kernel,
+            jobs=args.jobs,
         )
     except FileNotFoundError as err:
         print(f"ria-grade: {err}", file=sys.stderr)
