@@ -145,7 +145,8 @@ def write_robustness(
 ) -> tuple[pd.DataFrame, Path]:
     """:func:`verdict_robustness`, stored in ``FOLDER/ENV/robustness.json`` with the runs it
     read (``[method, seed]`` pairs) and the rerun folder's name, so that a reader of the file
-    (chapter 8) can tell whether it still describes the folder's runs."""
+    (the research record, ``notebooks/r2_study_results``) can tell whether it still describes
+    the folder's runs."""
     table = verdict_robustness(folder, env, rerun_folder=rerun_folder)
     record = {
         "env": env,
