@@ -24,6 +24,16 @@ parts:
       - file: notebooks/08_findings
       - file: notebooks/09_your_own_family
       - file: notebooks/10_reproduce
+  - caption: Research record
+    chapters:
+      - file: notebooks/r1_study_design
+      - file: notebooks/r2_study_results
+      - file: notebooks/r3_earlier_study
+      - file: notebooks/r4_root_causes
+      - file: notebooks/r5_mujoco
+      - file: notebooks/r6_returns
+      - file: notebooks/r7_ablations
+      - file: notebooks/r9_planning_protocol
   - caption: Reference
     chapters:
       - file: notation
@@ -49,6 +59,3 @@ parts:
           - file: api/results
           - file: api/runs
           - file: api/cli
-  - caption: Research record
-    chapters:
-      - file: notebooks/r9_planning_protocol
