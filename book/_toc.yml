@@ -33,6 +33,7 @@ parts:
       - file: notebooks/r5_mujoco
       - file: notebooks/r6_returns
       - file: notebooks/r7_ablations
+      - file: notebooks/r8_method_engineering
       - file: notebooks/r9_planning_protocol
   - caption: Reference
     chapters:

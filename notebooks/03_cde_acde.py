@@ -15,28 +15,16 @@
 #     name: python3
 # ---
 
+
 # %% [markdown]
 # # The intervention in practice: CDE and ACDE
 #
-# **You will learn**
-#
-# - how the controlled direct effect ({term}`CDE`, eqs. 3-4) and its batch average, the
-#   {term}`ACDE` (eq. 5), are computed from a dynamics model with
-# `ria_core.method.intervention.acde`;
-# - what the ACDE is on toy models where it has a closed form, and why it must average the
-#   *absolute* effect over the observed states;
-# - what the ACDE matrix of a trained RIA model looks like on a mini-batch of pendulum data;
-# - how the $B \times B$ matrix is computed in one vectorised call, why late injection of $z$
-#   makes it cheap, and what it costs as the batch grows;
-# - when one batch can show two trajectories of one setting *farther* apart than trajectories
-#   of different settings, and how often the model of this build does;
-# - how accurate the cheaper estimate from a subset of the states (`n_states`) is;
-# - how distances become the similarities $w$ of eq. 6 (`similarity_weights`).
-#
-# **You need** chapter 2 (the causal graph, eqs. 3-5 and why the do-operators can be dropped),
-# the structure of the model $\hat f(s, a, \hat z)$ (an ensemble of MLPs that predict the next
-# state from the state, the action and a context $\hat z$, {cite:p}`chua2018deep`), and basic
-# PyTorch.
+# RIA compares two contexts $\hat z^i$ and $\hat z^j$ by their *direct effect* on the next
+# state: how much the model's prediction moves when one context is swapped for the other.
+# This chapter computes that effect (the {term}`CDE`, eqs. 3-4) and its batch average (the
+# {term}`ACDE`, eq. 5) with `acde`: first on toy models with a closed form, then on a trained
+# RIA model. It ends with the similarities $w$ of eq. 6, which the relation loss of the next
+# chapter uses.
 
 # %% tags=["hide-input"]
 # %matplotlib inline
@@ -51,25 +39,27 @@ from IPython.display import Markdown, display
 
 from ria_core import (
     Config,
+    LinearToy,
     SegmentSampler,
     TransitionSCM,
     acde,
+    analysis_settings,
     block_means,
     cached_run,
     cde_closed_form,
+    chapter_card,
     check,
+    check_form,
     current_scale,
     distance_rank_correlation,
+    get_family,
     load_losses,
     load_results,
     pair_auroc,
     pair_masks,
-    pairwise_l1,
     plot_acde_blocks,
-    plot_cost_curves,
     plot_distance_to_similarity,
     plot_state_effect,
-    plot_subsample_errors,
     read_config,
     run_dir_for,
     similarity_weights,
@@ -77,20 +67,23 @@ from ria_core import (
 )
 
 SCALE = current_scale()
-# Timing and Monte-Carlo sizes. Smoke only checks that every cell runs.
-if SCALE == "smoke":
-    TIMING_B = (4, 8, 16)  # batch sizes B (= n_acde) whose cost is measured
-    LOOP_B = (4, 8)  # B at which the per-pair Python loop is timed too
-    REPEATS = 2  # timing repetitions (the best is kept)
-    N_DRAWS = 8  # random state subsets per n_states
-else:
-    TIMING_B = (8, 16, 32, 64, 128)
-    LOOP_B = (8, 16)
-    REPEATS = 3
-    N_DRAWS = 12
 rng = np.random.default_rng(0)
 torch.manual_seed(0)
 print("scale:", SCALE)
+
+# %% tags=["remove-input"]
+chapter_card("03_cde_acde")
+
+# %% [markdown]
+# **Core:** the definition of the ACDE, the two toys and the similarity $w$ (about 20
+# minutes). The trained model's ACDE matrix and the stored runs' AUROC can wait for a second
+# reading. How the $B \times B$ matrix is computed fast, what it costs, and how accurate a
+# subset of the states is, are in the research record ({doc}`r8_method_engineering`).
+#
+# **You need** chapter 2 (the causal graph, eqs. 3-5 and why the do-operators can be
+# dropped), the structure of the model $\hat f(s, a, \hat z)$ (an ensemble of MLPs that
+# predict the next state from the state, the action and a context $\hat z$,
+# {cite:p}`chua2018deep`), and basic PyTorch.
 
 # %% [markdown]
 # ## From one direct effect to a distance between contexts
@@ -138,7 +131,13 @@ print("scale:", SCALE)
 # it for any function `mean_fn(obs [R, D_s], act [R, D_a], z [R, D_z]) -> [R, D_s]` that
 # predicts the mean next state of $R$ rows.
 #
-# **The unit of $d$.** A trained model's $\mu$ predicts the *normalised* state change,
+# For a trained model, $d$ is in standard deviations of the one-step state change: $d = 0.1$
+# means that swapping the contexts moves the predicted next state by a tenth of a typical
+# one-step change. The toys below are in the state's own units.
+#
+# :::{admonition} The unit of $d$
+# :class: dropdown
+# A trained model's $\mu$ predicts the *normalised* state change,
 # $(s_{t+1, c} - s_{t, c} - m_c) / \sigma_c$ for each dimension $c$, where $m_c$ and $\sigma_c$
 # are the mean and the standard deviation of that dimension's one-step change over the
 # training data (the model's target normaliser). The state is the same on both sides of a CDE,
@@ -148,33 +147,27 @@ print("scale:", SCALE)
 # change, averaged over states and dimensions. $d = 0.1$ means that swapping the contexts moves
 # the predicted next state by a tenth of a typical one-step change. The toys below, and
 # chapter 2's SCM, predict the next state directly, so there $d$ is in the state's own units.
+# :::
+
 
 # %% [markdown]
 # ## A toy with a closed form: a model linear in $z$
 #
-# Let the mean be linear in everything, $\mu(s, a, z) = A s + B a + C z$. Then the CDE is
-# $C(z^i - z^j)$ at *every* state: the states and actions cancel, and the ACDE is
+# Let the mean be linear in everything, $\mu(s, a, z) = A s + B a + C z$ (`LinearToy`). Then
+# the CDE is $C(z^i - z^j)$ at *every* state: the states and actions cancel. So the ACDE is
 # $\frac{1}{D_s}\sum_c |[C(z^i - z^j)]_c|$, whatever states we average over. We check that
 # `acde` returns exactly this.
 
 # %%
 DS, DA, DZ = 3, 1, 2  # pendulum-sized state and action, a 2-d context
-A_toy = torch.randn(DS, DS, dtype=torch.float64)
-B_toy = torch.randn(DS, DA, dtype=torch.float64)
-C_toy = torch.randn(DS, DZ, dtype=torch.float64)
-
-
-def linear_mean_fn(obs, act, z):
-    """The toy model mu = A s + B a + C z, row by row: [R, D_s], [R, D_a], [R, D_z] -> [R, D_s]."""
-    return obs @ A_toy.T + act @ B_toy.T + z @ C_toy.T
-
-
+toy = LinearToy.random(DS, DA, DZ)
+C_toy = toy.C
+linear_mean_fn = toy.mean_fn
 obs_toy = torch.randn(64, DS, dtype=torch.float64)
 act_toy = torch.randn(64, DA, dtype=torch.float64)
 z_toy = torch.randn(6, DZ, dtype=torch.float64)
 d_toy = acde(linear_mean_fn, obs_toy, act_toy, z_toy)
-diff = z_toy[:, None, :] - z_toy[None, :, :]  # [B, B, D_z] z_i - z_j
-closed = (diff @ C_toy.T).abs().mean(dim=-1)  # [B, B] mean_c |C (z_i - z_j)|_c
+closed = toy.closed_form_acde(z_toy)  # [B, B] mean_c |C (z_i - z_j)|_c
 print(f"largest |acde - closed form|: {(d_toy - closed).abs().max():.2e}")
 other_states = acde(linear_mean_fn, 5 + 3 * obs_toy, act_toy, z_toy)
 print(f"same contexts, very different states: change {(other_states - d_toy).abs().max():.2e}")
@@ -183,17 +176,42 @@ print(f"same contexts, very different states: change {(other_states - d_toy).abs
 assert (d_toy - closed).abs().max() < 1e-12
 assert (other_states - d_toy).abs().max() < 1e-12
 
+
 # %% [markdown]
 # Both differences are at the level of floating-point rounding. For a linear model the
 # averaging over states is idle. It matters as soon as the effect of $z$ depends on the state.
 #
+# **Exercise 1.** For the linear toy, compute the ACDE between the contexts $z^i = (1, 0)$ and
+# $z^j = (0, 1)$ from the matrix `C_toy` alone (no call to `acde`). Store it in `answer_1`,
+# a float.
+
+# %%
+answer_1 = None  # your code here
+
+# %% tags=["solution", "hide-input"]
+# Solution (removed from the student edition; collapsed in the book)
+if solutions_enabled():
+    # The CDE is C (z_i - z_j) at every state; eq. 5 then takes the mean absolute value over dims.
+    answer_1 = float((C_toy[:, 0] - C_toy[:, 1]).abs().mean())
+
+# %%
+check_form("answer_1", answer_1, kind=float, low=0.0)
+
+# %% tags=["grader", "remove-cell"]
+# Grader's check (removed from the student edition and from the built page; run by make test and
+# by `ria-grade`)
+pair = torch.tensor([[1.0, 0.0], [0.0, 1.0]], dtype=torch.float64)
+expected_1 = float(acde(linear_mean_fn, obs_toy, act_toy, pair)[0, 1])
+check("answer_1", answer_1, expected_1, hint="the CDE is C (z_i - z_j): abs, then mean")
+
+# %% [markdown]
 # ## A toy where the state matters
 #
 # The structural causal model of chapter 2, `TransitionSCM`, has the mechanism
-# $\mathbb{E}[S_{t+1} \mid s, a, z] = b_s s + b_a a + b_z z + b_{sz} s z$, so the CDE is
+# $\mathbb{E}[S_{t+1} \mid s, a, z] = b_s s + b_a a + b_z z + b_{sz} s z$. Its CDE is
 # $(b_z + b_{sz} s)(z^i - z^j)$: its size grows with $s$, and it *changes sign* at
 # $s^* = -b_z / b_{sz}$. We lower $b_z$ so that $s^*$ lies inside the data, and hand the true
-# mechanism to `acde` (`scm.as_mean_fn()`) with states sampled from the SCM itself. The exact
+# mechanism to `acde` (`scm.as_mean_fn()`), with states sampled from the SCM itself. The exact
 # ACDE is the average of $|$`cde_closed_form`$|$ over the same states.
 
 # %%
@@ -236,7 +254,7 @@ assert abs(cde_pair.mean()) < 0.6 * float(d_scm[3, 0])
 # (the mini-batch) and not from an arbitrary distribution: the distance is measured where the
 # model will be used and where it was trained.
 
-# %%
+# %% tags=["hide-input"] mystnb={"figure": {"caption": "The SCM toy. Left: the CDE of z = +1 against z = -1 as a function of the state s. Right: the states each of the two environments visits. A dotted line marks s*, where the effect changes sign.", "name": "fig-state-effect"}, "image": {"alt": "Left panel: a straight line of the direct effect against the state, crossing zero at a dotted vertical line s-star. Right panel: two histograms of the states visited by the environments z = -1 and z = +1, with the same dotted line; the states of z = -1 lie nearer s-star."}}
 grid = np.linspace(data["S"].min(), data["S"].max(), 200)
 acde_by_env, states_by_env = {}, {}
 for z in (-1.0, 1.0):
@@ -256,40 +274,18 @@ near_star = {z: abs(np.mean(data["S"][data["Z"] == z]) - s_star) for z in (-1.0,
 assert near_star[-1.0] < near_star[1.0], near_star
 assert acde_by_env[-1.0] < 0.8 * acde_by_env[1.0], acde_by_env
 
-# %% [markdown]
-# ### Exercise 1: the linear toy by hand
-#
-# For the linear toy, compute the ACDE between the contexts $z^i = (1, 0)$ and $z^j = (0, 1)$
-# from the matrix `C_toy` alone (no call to `acde`), and store it as a float in `answer_1`.
-
-# %%
-answer_1 = None  # your code here
-
-# %% tags=["hide-cell"]
-# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
-if solutions_enabled():
-    # The CDE is C (z_i - z_j) at every state; eq. 5 then takes the mean absolute value over dims.
-    answer_1 = float((C_toy[:, 0] - C_toy[:, 1]).abs().mean())
-
-# %%
-pair = torch.tensor([[1.0, 0.0], [0.0, 1.0]], dtype=torch.float64)
-expected_1 = float(acde(linear_mean_fn, obs_toy, act_toy, pair)[0, 1])
-if check("answer_1", answer_1, expected_1, hint="the CDE is C (z_i - z_j): abs, then mean"):
-    print(f"ACDE = {answer_1:.4f}")
 
 # %% [markdown]
-# ### Exercise 2: where two environments act alike
-#
-# For the SCM toy, which single state $s$ makes the environments $z = 0.5$ and $z = -0.5$
-# indistinguishable by their direct effect? Use the fields `scm.next_z` and `scm.next_sz`,
-# and store the state in `answer_2`. Then compute the ACDE between the two contexts on states
-# drawn close to it (e.g. `s_obs` within 0.05 of it): how small is it?
+# **Exercise 2.** For the SCM toy, which single state $s$ makes the environments $z = 0.5$ and
+# $z = -0.5$ indistinguishable by their direct effect? Use the fields `scm.next_z` and
+# `scm.next_sz`, and store the state in `answer_2`, a float. Then compute the ACDE between the
+# two contexts on states close to it (e.g. `s_obs` within 0.05 of it): how small is it?
 
 # %%
 answer_2 = None  # your code here
 
-# %% tags=["hide-cell"]
-# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
+# %% tags=["solution", "hide-input"]
+# Solution (removed from the student edition; collapsed in the book)
 if solutions_enabled():
     # CDE(s) = (next_z + next_sz * s) (z_i - z_j) vanishes at s = -next_z / next_sz, for any pair.
     answer_2 = -scm.next_z / scm.next_sz
@@ -298,13 +294,17 @@ if solutions_enabled():
     print(f"ACDE(+0.5, -0.5) on {int(near.sum())} states near s*: {d_near[2, 1]:.4f}")
 
 # %%
-if check(
+check_form("answer_2", answer_2, kind=float)
+
+# %% tags=["grader", "remove-cell"]
+# Grader's check (removed from the student edition and from the built page; run by make test and
+# by `ria-grade`)
+check(
     "answer_2",
     answer_2,
     predicate=lambda s: abs(cde_closed_form(scm, s, 0.0, 0.5, -0.5)) < 1e-9,
     hint="the CDE at this state is not 0: where does next_z + next_sz * s vanish?",
-):
-    print(f"s* = {answer_2:.4f}")
+)
 
 # %% [markdown]
 # ## The ACDE of a trained RIA model
@@ -356,7 +356,7 @@ n_shared = sum(envs[i] == envs[j] for i in range(len(envs)) for j in range(i + 1
 print(f"pairs of trajectories that share a setting: {n_shared}")
 print("pairs: " + "; ".join(f"{kind}: {mask.sum()}" for kind, mask in masks.items()))
 
-# %%
+# %% tags=["hide-input"] mystnb={"figure": {"caption": "The ACDE matrix of one training batch of the trained RIA model, samples sorted by torque gain and trajectory (left), and the mean ACDE of each pair of trajectories against the distance of their true settings (right; distance 0 is the mean within each trajectory).", "name": "fig-acde-matrix"}, "image": {"alt": "Left: a square heatmap of ACDE distances between the contexts of one batch, with white lines between trajectory blocks. Right: a scatter plot of the mean ACDE of each pair of trajectories against the distance between their true pendulum settings."}}
 fig = plot_acde_blocks(d_np, batch.traj.numpy(), log_params, log=False)
 fig.axes[0].set_xlabel("context $j$ (sorted by torque gain, then trajectory)")
 fig.axes[1].set_xlabel(r"distance of the true settings, $\|\Delta \log(m, l)\|$")
@@ -373,7 +373,7 @@ if shared_pairs.any():
     print(f"mean ACDE between two trajectories of one setting {d_np[shared_pairs].mean():.4f}")
     print(f"mean ACDE between different settings {d_np[diff_env_pairs].mean():.4f}")
 d_auroc = pair_auroc(-d_np, same_traj_pairs)
-print(f"AUROC of -d for same-trajectory pairs: {d_auroc:.3f}")
+print(f"trajectory AUROC of -d (same-trajectory pairs, this batch): {d_auroc:.3f}")
 block_mean, block_traj = block_means(d_np, batch.traj.numpy())
 first_row = [int(np.flatnonzero(batch.traj.numpy() == t)[0]) for t in block_traj]
 rho = distance_rank_correlation(block_mean, log_params[first_row], log=False)
@@ -400,21 +400,17 @@ assert d_auroc > 0.55, d_auroc
 assert len({t.env_id for t in dataset.trajectories}) >= 0.75 * dataset.n_trajectories
 
 # %% [markdown]
-# How to read the figure. If the context encoder and the model had learned what the paper
-# hopes, the matrix would be dark in the diagonal blocks (two windows of one trajectory have
-# the same direct effect, which the {term}`dist loss` asks for) and would get brighter away from the
-# diagonal, since neighbouring blocks have similar torque gains. The printout above says how
-# far that holds for *this* model: the ratio of the mean distance between trajectories to the
-# one within, the distance between two trajectories of one setting (when the batch happens to
-# hold such a pair: the training data draw a setting per episode, so not every batch does;
-# the count of 50 batches below says how many), the
-# AUROC of $-d$ for telling same-trajectory pairs from the others (0.5 is chance, 1 is
-# perfect), and the rank correlation between a trajectory pair's ACDE and the distance between
-# their true settings (right panel). At every scale this book is built at, two windows of one
-# trajectory are closer on average than two windows of different trajectories (the ratio is
-# above 1) and the AUROC is above chance; how far above, and whether the block means follow
-# the physics, changes with the scale, since the model, its training budget and the batch all
-# come from it. The paper reports no ACDE matrix to compare with.
+# How to read the figure. If the encoder and the model had learned what the paper hopes, the
+# matrix would be dark in the diagonal blocks: two windows of one trajectory have the same
+# direct effect, which the {term}`dist loss` asks for. It would get brighter away from the
+# diagonal, since neighbouring blocks have similar torque gains. The printout says how far
+# that holds for *this* model: the ratio of the mean distance between trajectories to the one
+# within; the distance between two trajectories of one setting, when the batch holds such a
+# pair; the *trajectory AUROC* of $-d$, for telling same-trajectory pairs from the others on
+# this batch (0.5 is chance, 1 perfect); and the rank correlation between a trajectory pair's
+# ACDE and the distance between their true settings (right panel). At every scale this book
+# is built at, the ratio is above 1 and the AUROC above chance; how far above changes with
+# the scale. The paper reports no ACDE matrix to compare with.
 
 # %% [markdown]
 # ### Does one batch show the order eq. 6 needs?
@@ -480,9 +476,10 @@ display(Markdown(text))
 
 # %% [markdown]
 # When can the order invert? When the ACDE separates settings only weakly. The analysis of
-# chapter 7 measures that on many contexts: the AUROC of the similarity $w$ for telling
-# same-environment pairs from different-environment pairs (0.5 is chance, 1 a perfect
-# separation). The stored study runs of `ria` under `results/` (chapter 8) give it for
+# chapter 7 measures that on many contexts, with another AUROC: the *setting AUROC* of $w$,
+# for telling same-setting pairs from different-setting pairs (0.5 is chance, 1 a perfect
+# separation). It is not the trajectory AUROC above, which asks about one batch's
+# same-trajectory pairs. The stored study runs of `ria` under `results/` (chapter 8) give it for
 # 3,000 gradient steps, with the paper's future segment ($M = 5$, `results/study`)
 # and without it ($M = 1$, `results/study_m1`, each context predicting only its own
 # next transition).
@@ -526,245 +523,26 @@ assert _m1["gradient steps"] == _m5["gradient steps"] == 3000, w_table
 assert 0.7 < _m1["w AUROC, mean"] < _m5["w AUROC, mean"] < 0.9, w_table  # "0.75 to 0.8", "< 0.9"
 assert _m5["w AUROC, mean"] - _m1["w AUROC, mean"] < 0.1, w_table  # "a little higher"
 
-# %% [markdown]
-# After 3,000 gradient steps the AUROC of $w$ is between 0.7 and 0.9 with or without the
-# future segment, a little higher with it: many same-setting pairs are still
-# farther apart than many different-setting pairs, so a batch with one or two same-setting
-# pairs can show the order inverted (the count above says how often this build's model does).
-# This build's own model, trained at the book preset, is measured the same way in chapter 7.
 
 # %% [markdown]
-# ## How the $B \times B$ matrix is computed
-#
-# The ACDE needs the mean $\mu(s^n, a^n, \hat z^j)$ for every state $n$ and every context $j$:
-# an $n_{\mathrm{acde}} \times B$ grid of predictions. `acde` builds the grid as one batch of
-# $n_{\mathrm{acde}} \cdot B$ rows (row $n B + j$ holds state $n$ and context $j$), calls
-# `mean_fn` **once**, reshapes the result to `[n_acde, B, D_s]` and hands it to `pairwise_l1`,
-# which computes all $B^2$ distances with `torch.cdist(p=1)` per state. There is no Python loop
-# over pairs, and gradients flow to $\hat z$ and to the model (the dist loss needs both).
-#
-# With *late injection* (the released RIA code, `z_injection="late"`) $\hat z$ only enters
-# the last hidden layer, so there is a faster path, `model.pairwise_mean(obs, act, z)`:
-# the first layers run on the $n_{\mathrm{acde}}$ states alone; the last hidden layer's
-# pre-activation splits into a state part and a context part, $W_h h_n + W_z \hat z_j + b$,
-# added by broadcasting; only the output layer runs on all $n_{\mathrm{acde}} \cdot B$ rows. It
-# returns the means of every member, `[E, n_acde, B, D_s]`. Averaging over members *before*
-# `pairwise_l1` gives exactly `acde` with `model.mean_fn`:
-
-# %%
-with torch.no_grad():
-    grid_mu = model.pairwise_mean(batch.obs, batch.act, z)  # [E, n_acde, B, D_s]
-    d_fast = pairwise_l1(grid_mu.mean(dim=0))
-    d_members = pairwise_l1(grid_mu)  # [E, B, B], one ACDE matrix per member
-print(f"pairwise_mean: {tuple(grid_mu.shape)} (members, states, contexts, state dims)")
-print(f"largest |fast path - acde(mean_fn)|: {(d_fast - d).abs().max():.2e}")
-ratio = (d_members.mean(0)[off] / d[off]).mean()
-print(f"per-member ACDE, averaged over members, / ACDE of the ensemble mean: {ratio:.3f}")
+# After 3,000 gradient steps the setting AUROC of $w$ is between 0.7 and 0.9 with or without
+# the future segment, a little higher with it. So many same-setting pairs are still farther
+# apart than many different-setting pairs, and a batch with one or two same-setting pairs can
+# show the order inverted (the count above says how often this build's model does). Chapter 7
+# computes the same statistic for this build's own model (book preset), on other contexts:
+# two random-action episodes in each of five training settings and four test settings, where
+# the study's runs use a grid of nine training settings and all sixteen test settings, five
+# held-out episodes each. The statistic is the same; the models and the contexts differ, so
+# the numbers are not expected to agree.
 
 # %% tags=["remove-cell"]
-assert (d_fast - d).abs().max() < 1e-5 * max(1.0, float(d.max()))
-# Triangle inequality: the member average is never below the ACDE of the ensemble mean.
-assert (d_members.mean(0) - d)[off].min() > -1e-6
-
-# %% [markdown]
-# :::{note}
-# The trainer uses the per-member form: `pairwise_l1(model.pairwise_mean(...))` gives one
-# matrix per ensemble member, and their average is the distance it minimises (dist loss) and
-# turns into $w$. By the triangle inequality the member average is never smaller than the ACDE
-# of the ensemble mean, which `acde(model.mean_fn, ...)` computes; the ratio printed above says
-# by how much the members disagree about the effect of $\hat z$. The paper, with one
-# deterministic mean per member, does not distinguish the two.
-#
-# The two uses need different things: $w$ is a fixed target (no gradient) over all $B^2$
-# pairs, while the dist loss needs gradients, but only at its same-trajectory pairs. So the
-# trainer computes the grid of means once, takes `pairwise_l1` of it without gradient for
-# $w$, and `pairwise_l1_at` (the same distances at chosen pairs only) with gradient for the
-# dist loss. Values and gradients are equal up to rounding (`tests/test_training.py`); the
-# backward pass skips the other pairs.
-# :::
-#
-# ### What it costs as the batch grows
-#
-# In training the contexts come from the mini-batch, so the grid has $B^2$ cells for every one
-# of the $n_{\mathrm{acde}}$ states: uncapped (`acde_states=None`, the smoke preset), the states
-# are the batch's own $B \cdot M$ transitions and the cost grows quadratically in $B$ and more;
-# the book and study presets cap them at 32 states and one ensemble member (the next section,
-# "Cheaper: a subset of the states", measures what that costs in accuracy). Here we take
-# $n_{\mathrm{acde}} = B$ states and time three ways to fill the grid, all without gradients,
-# keeping the best of a few repetitions:
-#
-# - a per-pair Python loop, the straightforward translation of eq. 5 (two model calls on the
-#   $n_{\mathrm{acde}}$ states for each of the $B(B-1)/2$ pairs);
-# - `acde(model.mean_fn, ...)`: one call on $n_{\mathrm{acde}} \cdot B$ rows through the whole
-#   network;
-# - the late-injection fast path, `pairwise_l1(model.pairwise_mean(...).mean(0))`.
-
-
-# %%
-def acde_per_pair_loop(mean_fn, obs, act, z):
-    """Teaching baseline, NOT how ria_core does it: eq. 5 pair by pair, two model calls each.
-
-    ``obs [n_acde, D_s]``, ``act [n_acde, D_a]``, ``z [B, D_z]`` -> ``[B, B]``.
-    """
-    n_ctx = len(z)
-    out = torch.zeros(n_ctx, n_ctx)
-    for i in range(n_ctx):
-        for j in range(i + 1, n_ctx):
-            mu_i = mean_fn(obs, act, z[i].expand(len(obs), -1))
-            mu_j = mean_fn(obs, act, z[j].expand(len(obs), -1))
-            out[i, j] = out[j, i] = (mu_i - mu_j).abs().mean()
-    return out
-
-
-def best_time(fn, repeats=REPEATS):
-    """Smallest wall time of ``repeats`` calls of ``fn()``, in seconds."""
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return min(times)
-
-
-pool = dataset.batch(rng.choice(len(dataset), size=max(TIMING_B + LOOP_B), replace=False))
-with torch.no_grad():
-    z_pool = model.encode(pool.history)
-    d_loop = acde_per_pair_loop(model.mean_fn, pool.obs[:8], pool.act[:8], z_pool[:8])
-    d_ref = acde(model.mean_fn, pool.obs[:8], pool.act[:8], z_pool[:8])
-print(f"loop vs acde, B = 8: largest difference {(d_loop - d_ref).abs().max():.2e}")
-
-# One thread while timing: on a busy machine torch's thread pool can wait for cores far longer
-# than these small computations take, which would measure the machine, not the algorithm.
-threads = torch.get_num_threads()
-torch.set_num_threads(1)
-timings = {"loop": {}, "acde": {}, "fast": {}}
-with torch.no_grad():
-    for n in sorted(set(TIMING_B + LOOP_B)):
-        o, a, zz = pool.obs[:n], pool.act[:n], z_pool[:n]
-        timings["acde"][n] = best_time(lambda o=o, a=a, zz=zz: acde(model.mean_fn, o, a, zz))
-        timings["fast"][n] = best_time(
-            lambda o=o, a=a, zz=zz: pairwise_l1(model.pairwise_mean(o, a, zz).mean(0))
-        )
-        if n in LOOP_B:
-            timings["loop"][n] = best_time(
-                lambda o=o, a=a, zz=zz: acde_per_pair_loop(model.mean_fn, o, a, zz), repeats=1
-            )
-torch.set_num_threads(threads)
-for n in sorted(timings["acde"]):
-    row = f"B = n_acde = {n:4d}:  acde {1e3 * timings['acde'][n]:8.2f} ms"
-    row += f"   fast path {1e3 * timings['fast'][n]:8.2f} ms"
-    if n in timings["loop"]:
-        row += f"   loop {1e3 * timings['loop'][n]:9.1f} ms"
-        row += f"   (loop / acde = {timings['loop'][n] / timings['acde'][n]:.0f}x)"
-    print(row)
-
-# %% tags=["remove-cell"]
-assert (d_loop - d_ref).abs().max() < 1e-5
-# "The loop is slower already at small B": by a wide margin (8x to 85x where this was written).
-assert all(timings["loop"][n] > timings["acde"][n] for n in LOOP_B), timings
-
-# %%
-fig = plot_cost_curves(
-    timings,
-    labels={
-        "loop": "per-pair loop",
-        "acde": "acde (one call)",
-        "fast": "pairwise_mean + pairwise_l1",
-    },
-    guide="acde",
-    title=f"cost of the ACDE matrix ({SCALE} model, no gradients, 1 CPU thread)",
-)
-fig.axes[0].set_xlabel(r"batch size $B$ (= number of states $n_{\mathrm{acde}}$)")
-plt.show()
-big = TIMING_B[-1]
-print(f"at B = {big}: acde / fast path = {timings['acde'][big] / timings['fast'][big]:.1f}x")
-
-# %% [markdown]
-# The loop pays Python and call overhead for every pair, so it is slower by the factor printed
-# above already at small B, and it needs $B(B-1)$ model calls. The single call does work
-# proportional to its $B^2$ rows: for small B a fixed overhead hides that, for large B its
-# curve approaches the $B^2$ guide (or gets steeper once the `[n_acde B, hidden]` activations
-# no longer fit in the CPU's caches). The fast path skips the trunk on the
-# $n_{\mathrm{acde}} \cdot B$ rows, so it gains most for a deep network; the smoke-scale network
-# is tiny and there is little to save, the book-scale one has the paper's size (5 members, 4
-# hidden layers of 200 units); the printout gives the gain at the largest B. Timings are from
-# whatever machine built this page, so apart from the loop's large handicap the shapes of the
-# curves are what to read, not their values.
-#
-# ## Cheaper: a subset of the states
-#
-# The cost is proportional to the number of states $n_{\mathrm{acde}}$.
-# `acde(..., n_states=n)` averages over a random subset of $n$ of the $n_{\mathrm{acde}}$
-# states, drawn without replacement: each state is equally likely to be picked, so the
-# estimate is **unbiased** (its expectation is the full average), and its spread follows the
-# finite-population formula of survey sampling {cite:p}`cochran1977sampling`: the standard
-# deviation of a mean of $n$ out of $n_{\mathrm{acde}}$ values is proportional to
-# $\sqrt{(n_{\mathrm{acde}} - n) / (n (n_{\mathrm{acde}} - 1))}$. Below, the relative error
-# $\|d_n - d\| / \|d\|$ (Frobenius norm) of single draws, and of the average of all draws at
-# each $n$, against the ACDE `d` of the trained model from all $n_{\mathrm{acde}} = B$ states of
-# the batch (for every second context of the batch, to halve the cost).
-
-# %%
-n_total = len(batch.obs)
-N_STATES = [n for n in (2, 4, 8, 16, 32, 64) if n < n_total]
-# Every second context keeps all trajectories and halves the cost; the states stay all B.
-ctx = slice(None, None, 2)
-d_ref = d[ctx, ctx]
-gen = torch.Generator().manual_seed(0)
-errors, mean_errors = {}, {}
-with torch.no_grad():
-    for n in N_STATES:
-        draws = torch.stack(
-            [
-                acde(model.mean_fn, batch.obs, batch.act, z[ctx], n_states=n, generator=gen)
-                for _ in range(N_DRAWS)
-            ]
-        )
-        errors[n] = ((draws - d_ref).norm(dim=(-2, -1)) / d_ref.norm()).numpy()
-        mean_errors[n] = float((draws.mean(0) - d_ref).norm() / d_ref.norm())
-
-fig = plot_subsample_errors(errors, mean_errors, n_total)
-plt.show()
-for n in N_STATES:
-    print(
-        f"n = {n:3d}: relative error of one draw {errors[n].mean():.3f}, "
-        f"of the average of {N_DRAWS} draws {mean_errors[n]:.3f}"
-    )
-
-# %% tags=["remove-cell"]
-single = np.array([errors[n].mean() for n in N_STATES])
-fpc = np.sqrt((n_total - np.array(N_STATES)) / (np.array(N_STATES) * (n_total - 1)))
-# Falls with n, at the finite-population rate or faster (the curve is anchored at the first n).
-assert single[-1] < 0.5 * single[0], single
-assert single[-1] < 1.5 * single[0] * fpc[-1] / fpc[0], (single, fpc)
-# The average of the draws is closer than a typical single draw, at every n.
-assert all(mean_errors[n] < errors[n].mean() for n in N_STATES), (mean_errors, errors)
-
-# %% [markdown]
-# The single-draw error falls as $n$ grows, at about the rate of the finite-population curve
-# or faster, and the average of the draws is closer to the full ACDE than a typical single draw:
-# the errors of different draws cancel, as they do for an unbiased estimate. (They cancel slowly
-# when a few unusual states dominate the spread, which is common for a learned model.) In
-# training a fresh subset is drawn at every step, so the errors also average out over steps.
-#
-# The book scale trains with `acde_states` states and `acde_members` randomly chosen ensemble
-# members per step (the per-member form of the note above, from one member instead of all);
-# the smoke scale uses the whole batch and all members. The printout gives this build's values
-# and the size of the member error on this batch.
-
-# %%
-print(f"this scale trains with acde_states = {cfg.acde_states}, acde_members = {cfg.acde_members}")
-member_err = (d_members - d_members.mean(0)).norm(dim=(-2, -1)) / d_members.mean(0).norm()
-print(
-    "relative error of one member's ACDE vs the member average: "
-    + ", ".join(f"{e:.3f}" for e in member_err.tolist())
-)
-
-# %% tags=["remove-cell"]
-assert Config.for_scale("smoke").acde_states is None
-assert Config.for_scale("smoke").acde_members is None
-assert Config.for_scale("book").acde_states is not None
-assert Config.for_scale("book").acde_members == 1
+# The paragraph above: chapter 7's contexts against the study's measurement.
+_book, _study = Config.for_scale("book"), Config.for_scale("study")
+assert _book.measurement == "legacy" and _study.measurement == "balanced"
+assert _study.analysis_episodes == 5 and _study.analysis_grid == 3  # a 3 x 3 grid: nine
+_chosen = analysis_settings("pendulum")  # the settings chapter 7 analyses
+assert len(_chosen["train"]) == 5 and len(_chosen["test"]) == 4, _chosen
+assert len(get_family("pendulum").settings("test")) == 16
 
 # %% [markdown]
 # ## From distance to similarity
@@ -783,7 +561,7 @@ assert Config.for_scale("book").acde_members == 1
 # unchanged if $d$ is multiplied by any constant. It is detached: $w$ is a target, and no
 # gradient flows through it.
 
-# %%
+# %% tags=["hide-input"] mystnb={"figure": {"caption": "From distance to similarity. Left: w = exp(-x / beta) against the normalised distance x = d / std(d), for several beta, with the batch pairs as points. Right: histograms of the trained model's w per kind of pair.", "name": "fig-similarity"}, "image": {"alt": "Left: decreasing exponential curves of the similarity w against the normalised distance, one per beta, with the batch pairs as points. Right: overlaid histograms of w for pairs of one trajectory, pairs of one setting from other trajectories, and pairs of different settings."}}
 w = similarity_weights(d, beta=cfg.beta)
 print(f"beta = {cfg.beta}; std(d) over the batch = {d.std(correction=0):.4f}")
 w_scaled = similarity_weights(100 * d, beta=cfg.beta)
@@ -798,7 +576,7 @@ mean_w = {kind: float(w_np[mask].mean()) for kind, mask in masks.items() if mask
 for kind, value in mean_w.items():
     print(f"mean w, {kind + ':':32s} {value:.3f}  ({masks[kind].sum()} pairs)")
 w_auroc = pair_auroc(w_np, same_traj_pairs)
-print(f"AUROC of w for same-trajectory pairs: {w_auroc:.3f}")
+print(f"trajectory AUROC of w (same-trajectory pairs, this batch): {w_auroc:.3f}")
 other_traj_pairs = ~same_traj_pairs & off
 w_by_beta = {}
 for beta in (0.2, 0.6, 2.0):
@@ -842,7 +620,7 @@ display(Markdown(text))
 # shows the wrong order); the cluster-analysis chapter measures the separation of settings on
 # many contexts.
 #
-# $w$ is a monotone function of $d$, so its AUROC equals that of $-d$ above: the mapping
+# $w$ is a monotone function of $d$, so its trajectory AUROC equals that of $-d$ above: the mapping
 # changes how *strongly* the relation loss treats a pair as positive, not which pairs look
 # alike. $\beta$ sets that strength: with a small $\beta$ only near-identical contexts count
 # as similar and eq. 6 approaches the plain relation loss of eq. 2 (all other pairs pushed
@@ -851,47 +629,76 @@ display(Markdown(text))
 # $\beta$). Because $d$ is divided by its own spread, $w$ says how close a pair is *relative to
 # the rest of the batch*: even a batch of identical environments gets some pairs with small
 # $w$.
-#
-# ### Exercise 3: similarity by hand
-#
-# Compute $w$ for the batch distance `d` with $\beta = 0.3$ directly from the formula above
-# (population standard deviation over all $B^2$ entries), and store the `[B, B]` tensor in
-# `answer_3`. It is compared with `similarity_weights`.
+
+# %% [markdown]
+# **Exercise 3.** Compute $w$ for the batch distance `d` with $\beta = 0.3$ directly from the
+# formula above (population standard deviation over all $B^2$ entries). Store the `[B, B]`
+# tensor in `answer_3`.
 
 # %%
 answer_3 = None  # your code here
 
-# %% tags=["hide-cell"]
-# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
+# %% tags=["solution", "hide-input"]
+# Solution (removed from the student edition; collapsed in the book)
 if solutions_enabled():
     answer_3 = torch.exp(-d / (0.3 * d.std(correction=0)))
 
 # %%
+check_form("answer_3", answer_3, shape=tuple(d.shape), low=0.0, high=1.0)
+
+# %% tags=["grader", "remove-cell"]
+# Grader's check (removed from the student edition and from the built page; run by make test and
+# by `ria-grade`)
 expected_3 = similarity_weights(d, beta=0.3)
-hint_3 = "the population std (correction=0) over all B^2 entries of d"
-if check("answer_3", answer_3, expected_3, tol=1e-4, hint=hint_3):
-    print(f"w from {float(answer_3.min()):.3f} to {float(answer_3.max()):.3f}")
+check(
+    "answer_3",
+    answer_3,
+    expected_3,
+    tol=1e-4,
+    hint="the population std (correction=0) over all B^2 entries of d",
+)
+
+# %% [markdown]
+# **Question 1 (interpretation).** This chapter printed a trajectory AUROC of $w$ (one batch,
+# same-*trajectory* pairs); the stored study runs report a setting AUROC of $w$
+# (same-*setting* pairs, many contexts). Which task would you expect to be easier, and why?
+# Which of the two does eq. 6 need?
+# Answer in two or three sentences in the cell below.
+
+# %% [markdown]
+# *Your answer here.*
+
+# %% [markdown] tags=["solution"]
+# :::{admonition} Model answer (for instructors)
+# :class: dropdown
+# Two windows of one trajectory share everything that varies within an episode (its start
+# state, its actions, its stretch of the state space), and the dist loss pulls exactly these
+# pairs together, so they are close even when the context carries redundant information.
+# Two trajectories of one setting share only the physics. Eq. 6 needs the second: the
+# relation loss should pull together contexts of the same *setting* from different
+# trajectories, and the stored runs' setting AUROC (between 0.7 and 0.9 after 3,000 steps)
+# shows it is only partly there.
+#
+# *Grading:* full credit says what a trajectory shares beyond the setting (redundant,
+# episode-specific information) and that eq. 6 needs the setting-level order.
+# :::
 
 # %% [markdown]
 # ## Summary
 #
-# - The CDE of eq. 4 is a difference of two model predictions at one state and action; the
+# - The CDE of eq. 4 is a difference of two model predictions at one state and action. The
 #   ACDE of eq. 5 averages its size over the mini-batch's states and, in `ria_core`, over the
-#   (normalised) state dimensions. `acde(mean_fn, obs, act, z)` returns the $B \times B$ matrix.
-# - For a model linear in $z$ the ACDE is $\mathrm{mean}|C(z^i - z^j)|$, independent of the
-#   states. When the effect of $z$ depends on the state it can change sign, so the absolute
-#   value must be taken before averaging, and the states averaged over matter: the paper uses
-#   the data's own states.
-# - The matrix is computed in one call on $n_{\mathrm{acde}} \cdot B$ rows, or, with late
-#   injection, by `model.pairwise_mean` (trunk on the $n_{\mathrm{acde}}$ states, a broadcast
-#   for the context) and `pairwise_l1`; a per-pair loop is much slower. With
-#   $n_{\mathrm{acde}} = B$ the cost grows as $B^2$.
-# - The ACDE separates settings only partly: the stored study runs reach an AUROC of $w$ of
-#   about 0.8 after 3,000 gradient steps, so a batch with few same-setting pairs can put two
-#   trajectories of one setting farther apart than different settings. The chapter counts how
-#   often this build's model inverts the order.
-# - Averaging over a random subset of `n_states` states is unbiased, with a relative error
-#   that shrinks like $\sqrt{(n_{\mathrm{acde}} - n) / (n (n_{\mathrm{acde}} - 1))}$.
+#   (normalised) state dimensions. `acde(mean_fn, obs, act, z)` returns the $B \times B$
+#   matrix.
+# - For a model linear in $z$ the ACDE is $\mathrm{mean}|C(z^i - z^j)|$, whatever the states.
+#   When the effect of $z$ depends on the state it can change sign, so the absolute value is
+#   taken before averaging, and the states averaged over matter: the paper uses the data's
+#   own.
+# - Two AUROCs of $w$ answer two questions. The *trajectory* AUROC (one batch) asks whether
+#   windows of one trajectory look alike; the *setting* AUROC (chapter 7, and the stored study
+#   runs, 0.7 to 0.9 after 3,000 steps) asks whether trajectories of one setting do. The
+#   second is only partly achieved, so a batch can put two trajectories of one setting
+#   farther apart than different settings.
 # - `similarity_weights` turns distances into $w = \exp(-d / (\beta\,\mathrm{std}(d)))$, a
 #   scale-free, detached target for eq. 6; $\beta$ sets how many pairs count as similar.
 #
@@ -901,5 +708,3 @@ if check("answer_3", answer_3, expected_3, tol=1e-4, hint=hint_3):
 # - {cite:t}`pearl2001direct`: the controlled direct effect.
 # - {cite:t}`pearl2016causal`: averaging effects over a population of states.
 # - {cite:t}`chua2018deep`: the ensemble model $\hat f$.
-# - {cite:t}`cochran1977sampling`: sampling without replacement and the finite-population
-#   correction.
