@@ -15,34 +15,19 @@
 #     name: python3
 # ---
 
+
 # %% [markdown]
 # # Training: Algorithm 1 on the pendulum
 #
-# **You will learn**
-#
-# - the paper's training procedure (Algorithm 1 of its appendix), line by line, next to the
-#   library's `ria_core.experiment.training.train`;
-# - which fields of `Config` set the size of a run, how far this book's scale is from the
-#   paper's protocol, and how the study's budget was chosen from measured learning curves;
-# - the future segment of Algorithm 1: one context must predict the next $M$ transitions;
-# - how a mini-batch is built so that every sample has *positives*: several samples per
-#   trajectory;
-# - which loss term sends gradient to which network (encoder, dynamics model, relational head,
-#   backward model) in every method, measured with autograd;
-# - what a relation loss should be compared with: its base rate, the loss of a head that
-#   ignores the contexts;
-# - how RIA, its ablation without the intervention, and the true-label oracle compare after
-#   training: loss curves, one-step prediction errors and open-loop error curves, on the train
-#   settings and on unseen test settings.
-#
-# **You need** the losses of the previous chapters: the prediction loss (eq. 1), the relation
-# loss (eq. 2), the ACDE distance (eq. 5) and the intervention relation loss (eq. 6), and the
-# pendulum family of chapter 1.
+# This chapter trains the method. It prints the paper's training procedure (Algorithm 1 of
+# its appendix) next to the library's `train`, shows how a mini-batch gives every sample
+# *positives* (other samples of its trajectory), measures which loss term trains which
+# network, and compares RIA, its ablation without the intervention and the true-label oracle
+# after training: loss curves, one-step prediction errors and open-loop error curves, on the
+# training settings and on unseen test settings.
 
 # %% tags=["hide-input"]
 # %matplotlib inline
-import dataclasses
-import inspect
 import json
 from pathlib import Path
 
@@ -58,8 +43,12 @@ from ria_core import (
     Config,
     SegmentSampler,
     cached_run,
+    chapter_card,
     check,
+    check_form,
+    collected_transitions,
     compute_losses,
+    config_field,
     current_scale,
     get_family,
     get_method,
@@ -67,10 +56,9 @@ from ria_core import (
     heldout_data,
     load_losses,
     method_colors,
-    open_loop_errors,
+    networks_reached,
     pick_settings,
     plot_gradient_flow,
-    prediction_error,
     relation_base_rates,
     solutions_enabled,
 )
@@ -84,14 +72,26 @@ study_cfg = Config.for_scale("study")  # the stored study of chapter 8
 spec = get_family(cfg.env)
 print("scale:", SCALE, "| env:", cfg.env, "| method:", cfg.method, "| seed:", cfg.seed)
 
+# %% tags=["remove-input"]
+chapter_card("05_training")
+
 # %% [markdown]
+# **Core:** Algorithm 1, how a batch is built, which loss trains which network, the loss
+# curves and the one-step errors (about 25 minutes). The configuration table, the base-rate
+# table and the open-loop curves can wait for a second reading. How the study's budget was
+# chosen, and other engineering measurements, are in the research record,
+# {doc}`r8_method_engineering`.
+#
+# **You need** the losses of the previous chapters: the prediction loss (eq. 1), the relation
+# loss (eq. 2), the ACDE distance (eq. 5) and the intervention relation loss (eq. 6), and the
+# pendulum family of chapter 1.
+#
 # ## Algorithm 1
 #
-# The paper {cite:p}`guo2022relational` trains its three learnable functions, the relational
+# The paper {cite:p}`guo2022relational` trains three learnable functions: the relational
 # encoder $g(\cdot; \phi)$, the dynamics model $\hat f(\cdot; \theta)$ and the
-# {term}`relational head` $h(\cdot; \varphi)$, by
-# alternating data collection and model fitting. Its appendix writes (notation slightly
-# tidied):
+# {term}`relational head` $h(\cdot; \varphi)$. It alternates data collection and model
+# fitting. Its appendix writes (notation tidied):
 #
 # > **Algorithm 1** *The training procedure of the relational intervention approach*
 # >
@@ -107,26 +107,35 @@ print("scale:", SCALE, "| env:", cfg.env, "| method:", cfg.method, "| seed:", cf
 # > \tau^i_{t-k:t-1})\}$ \
 # > $\quad$ **for** each dynamics training iteration **do** $\qquad$ *(update $\phi$,
 # > $\theta$, $\varphi$)* \
-# > $\qquad$ sample a batch of $B$ segments from $\mathcal{B}$ \
-# > $\qquad$ contexts $\hat z = g(\tau; \phi)$ for every segment \
+# > $\qquad$ sample $B$ samples from $\mathcal{B}$, each a history window $\tau_{t-k:t-1}$
+# > and its future segment $\tau_{t:M}$ \
+# > $\qquad$ contexts $\hat z = g(\tau_{t-k:t-1}; \phi)$ for every sample \
 # > $\qquad$ similarities $w$ of every pair of contexts (the intervention, eq. 5) \
-# > $\qquad$ $\mathcal{L}^{tot} = \mathcal{L}^{pred}_{\phi,\theta} +
-# > \mathcal{L}^{i\text{-}relation}_{\phi,\varphi} + \mathcal{L}^{dist}_{\phi,\theta}$ \
+# > $\qquad$ $\mathcal{L}^{tot} = \mathcal{L}^{pred}_{\phi,\theta}(\tau_{t:M}, \hat z) +
+# > \mathcal{L}^{i\text{-}relation}_{\phi,\varphi}(\hat z) +
+# > \mathcal{L}^{dist}_{\phi,\theta}(\tau_{t:M}, \hat z)$ \
 # > $\qquad$ $\theta, \phi, \varphi \gets \theta, \phi, \varphi - \nabla \frac{1}{B}
 # > \mathcal{L}^{tot}$ (Adam)
 #
-# The three loss terms are the ones derived in the previous chapters: the Gaussian negative
-# log-likelihood of the next state {cite:p}`chua2018deep`, averaged over the $B$ samples of a
-# mini-batch (the paper writes $N$ for the batch size in eqs. 1, 2, 5 and 6; this book writes $B$),
+# Two of its names need a definition. **TaskHorizon** is the length of one collected episode:
+# the loop runs one real step per $t$, 200 steps on the pendulum (`spec.episode_length`).
+# **$\tau_{t:M}$**, the {term}`future segment`, is the $M$ transitions
+# $(s_{t+m}, a_{t+m}, s_{t+m+1})$, $m = 0, \dots, M-1$, right after the history window
+# $\tau_{t-k:t-1}$ ($k$ transitions). The one context of the window must predict all $M$ of
+# them; the paper writes the window and the segment with the same $t$.
+#
+# The three loss terms come from the previous chapters. The prediction loss is the Gaussian
+# negative log-likelihood of the next state {cite:p}`chua2018deep`, averaged over the $B$
+# samples of a mini-batch (the paper writes $N$ for the batch size; this book writes $B$):
 #
 # $$
 # \mathcal{L}^{pred}_{\theta,\phi} = -\frac{1}{B} \sum_{i=1}^{B}
-#   \log \hat f\big(s^i_{t+1} \mid s^i_t, a^i_t, g(\tau^i_{t-k:t-1}; \phi); \theta\big),
+#   \log \hat f\big(s^i_{t+1} \mid s^i_t, a^i_t, g(\tau^i_{t-k:t-1}; \phi); \theta\big).
 # \tag{1}
 # $$
 #
-# the intervention relation loss, a binary cross-entropy whose target for a pair from different
-# trajectories is the causal-effect similarity $w^{i,j} = \exp(-d^{i,j} / \beta)$,
+# The intervention relation loss is a binary cross-entropy. For a pair from different
+# trajectories, its target is the causal-effect similarity $w^{i,j} = \exp(-d^{i,j} / \beta)$:
 #
 # \begin{align*}
 # \mathcal{L}^{i\text{-}relation}_{\varphi,\phi}
@@ -135,44 +144,47 @@ print("scale:", SCALE, "| env:", cfg.env, "| method:", cfg.method, "| seed:", cf
 #   &\qquad + (1 - y^{i,j})(1 - w^{i,j}) \log\big(1 - h([\hat z^i, \hat z^j])\big)\Big], \tag{6}
 # \end{align*}
 #
-# with $d^{i,j} = \mathrm{ACDE}_{\hat z^i, \hat z^j}$ of eq. 5, and the dist loss, the mean
-# $\mathrm{ACDE}$ between contexts of the *same* trajectory, which pulls them to the same causal
+# with $d^{i,j} = \mathrm{ACDE}_{\hat z^i, \hat z^j}$ of eq. 5. The dist loss is the mean
+# $\mathrm{ACDE}$ between contexts of the *same* trajectory: it pulls them to the same causal
 # effect.
 #
-# `ria_core.experiment.training.train(config)` is this loop. Each line has its counterpart:
+# :::{admonition} Algorithm 1 in the code, line by line
+# :class: dropdown
+# `train(config)` is this loop. Each line has its counterpart:
 #
 # - *sample environments, collect with the model*: `collect(cfg.env, "train",
-#   cfg.episodes_per_iteration, policy, ...)`, one freshly drawn train setting per episode;
-#   random actions in iteration 0, then the MPC agent `make_agent(model, ...)`, unless
+#   cfg.episodes_per_iteration, policy, ...)`, one freshly drawn training setting per
+#   episode; random actions in iteration 0, then the MPC agent, unless
 #   `cfg.collect == "random"`;
-# - *$\mathcal{B} \gets \mathcal{B} \cup \dots$*: `dataset.add(new)`, then the input, target
+# - *$\mathcal{B} \gets \mathcal{B} \cup \dots$*: `dataset.add(new)`; then the input, target
 #   and history normalisers are refitted on all data so far;
-# - *each dynamics training iteration*: `cfg.epochs_per_iteration` epochs over all data so far,
-#   each at most `cfg.max_steps_per_epoch` gradient steps;
-# - *sample a batch*: `SegmentSampler` draws `cfg.segments_per_trajectory` samples from each of
-#   `cfg.batch_size / cfg.segments_per_trajectory` trajectories (next section);
+# - *each dynamics training iteration*: `cfg.epochs_per_iteration` epochs over all data so
+#   far, each at most `cfg.max_steps_per_epoch` gradient steps;
+# - *sample a batch*: `SegmentSampler` (next sections);
 # - *contexts, $w$, $\mathcal{L}^{tot}$*: `compute_losses(model, batch, method, cfg)`;
 # - *update*: one Adam step on `terms["total"]`, learning rate `cfg.lr`.
+# :::
 #
-# The same trainer runs every method: `ria_core.method.methods` only switches loss terms on and off.
+# The same trainer runs every method: a method only switches loss terms on and off.
 # `no_intervention` replaces eq. 6 by eq. 2 (positives = same trajectory, all other pairs
-# negative) and has no dist loss; `true_label` uses eq. 2 and the dist loss with the *true*
+# negative) and has no dist loss. `true_label` uses eq. 2 and the dist loss with the *true*
 # environment ids as labels: an oracle that the unsupervised methods cannot have.
 
-# %%
-for name in METHODS:
-    m = get_method(name)
-    print(f"{name:16s} relation: {m.relation:12s} dist: {m.dist}")
-    print(f"    {m.description}")
+# %% tags=["remove-cell"]
+# "TaskHorizon ... 200 steps on the pendulum"
+assert spec.episode_length == 200
 
 # %% [markdown]
 # ## The configuration: this book versus the paper
 #
-# `Config.for_scale()` returns the preset of the scale named by `RIA_SCALE`. The fields below
-# decide how much data a run sees and how long it trains; the paper's column is the `paper`
-# preset, built from the paper's appendix and the authors' released code.
+# `Config.for_scale()` returns the preset of the scale named by `RIA_SCALE`. Its fields decide
+# how much data a run sees and how long it trains. The table below sets this build
+# beside the study of chapter 8 and the `paper` preset, built from the paper's appendix and
+# the authors' released code. An epoch is one pass over the data so far ($|\mathcal{B}| / B$
+# steps), so with no cap the steps per epoch grow with every iteration;
+# `Config.gradient_steps(episode_length)` adds them up (printed under the table).
 
-# %%
+# %% tags=["hide-input"]
 FIELDS = [
     ("iterations", "outer iterations"),
     ("episodes_per_iteration", "episodes collected per iteration"),
@@ -197,233 +209,81 @@ FIELDS = [
     ("planner.cem.population", "CEM candidates n_cand"),
     ("planner.cem.iterations", "CEM iterations"),
 ]
-
-
-def field_value(config, dotted):
-    """The value of ``config.a.b`` for ``dotted = "a.b"``."""
-    value = config
-    for part in dotted.split("."):
-        value = getattr(value, part)
-    return value
-
-
 config_table = pd.DataFrame(
     {
         "meaning": [meaning for _, meaning in FIELDS],
-        f"this build ({SCALE})": [str(field_value(cfg, f)) for f, _ in FIELDS],
-        "study": [str(field_value(study_cfg, f)) for f, _ in FIELDS],
-        "paper": [str(field_value(paper_cfg, f)) for f, _ in FIELDS],
+        f"this build ({SCALE})": [str(config_field(cfg, f)) for f, _ in FIELDS],
+        "study": [str(config_field(study_cfg, f)) for f, _ in FIELDS],
+        "paper": [str(config_field(paper_cfg, f)) for f, _ in FIELDS],
     },
     index=[f for f, _ in FIELDS],
 )
-config_table
-
-# %% [markdown]
-# The total amount of data and of optimisation follows from these numbers. An epoch is one
-# pass over the data so far ($|\mathcal{B}| / B$ steps), so with no cap the number of steps
-# per epoch grows with every iteration. `Config.gradient_steps(episode_length)` adds them up
-# (chapter 7 and `bench/paper_run.py` use the same method).
-
-
-# %%
-def transitions(config):
-    """Transitions a run of ``config`` collects, every episode lasting its full length."""
-    return config.iterations * config.episodes_per_iteration * spec.episode_length
-
-
-ours_data, ours_steps = transitions(cfg), cfg.gradient_steps(spec.episode_length)
-paper_data, paper_steps = transitions(paper_cfg), paper_cfg.gradient_steps(spec.episode_length)
+display(config_table)
+ours_data = collected_transitions(cfg, spec.episode_length)
+paper_data = collected_transitions(paper_cfg, spec.episode_length)
+ours_steps = cfg.gradient_steps(spec.episode_length)
+paper_steps = paper_cfg.gradient_steps(spec.episode_length)
 print(f"this build: {ours_data:7d} transitions, {ours_steps:6d} gradient steps")
 print(f"paper:      {paper_data:7d} transitions, {paper_steps:6d} gradient steps")
 print(f"ratio:      {paper_data / ours_data:7.1f} x data, {paper_steps / ours_steps:6.1f} x steps")
 
 # %% [markdown]
 # :::{important}
-# The book's runs are small on purpose: the whole book, all chapters and all trained models,
-# must build in minutes on a laptop. They show that the pipeline works and how the quantities
-# behave, not the paper's numbers. Two differences matter beyond size. At book scale the
-# collection stays random (`collect` above) instead of MPC, so the data never contain the
-# swing-up-and-balance states that a good controller visits; and the ACDE is an unbiased
-# estimate from a subset of states and one ensemble member per step (`acde_states`,
-# `acde_members`), which is cheaper but noisier than the full average.
+# The book's runs are small on purpose: the whole book must build in minutes on a laptop.
+# They show that the pipeline works and how the quantities behave, not the paper's numbers.
+# Two differences matter beyond size. At book scale the collection stays random (`collect`
+# in the table) instead of MPC, so the data never contain the swing-up-and-balance states
+# that a good controller visits. And the ACDE is an unbiased estimate from a subset of states
+# and one ensemble member per step (`acde_states`, `acde_members`): cheaper, but noisier.
 # :::
-
-# %% [markdown]
-# ## How long to train: the learning curves behind the study's budget
 #
-# The book's runs are short, and the paper's take hours. For chapter 8's study we need runs
-# long enough that what they show is no longer changing, and no longer. We measured it: two
-# pilot pendulum runs (`ria` and `ria_symmetric`, the study preset run for twice its budget)
-# recorded a learning curve: the k-means ARI (the adjusted Rand index of a k-means clustering
-# with as many clusters as settings: 1 when the clusters are the settings, about 0 by chance;
-# chapter 7 defines it) of the contexts of the training settings, and the one-step prediction
-# error on the unseen test settings, after every few epochs. Made by
-# `python bench/study_budget.py --methods ria,ria_symmetric --jobs 2` and stored in
-# `bench/results/study_budget.json`:
-
-# %%
-pilot = json.loads((Path("..") / "bench" / "results" / "study_budget.json").read_text())
-budget_steps = STUDY_EPOCHS * study_cfg.steps_per_epoch
-PANELS = {
-    "ari_train": "ARI, training settings",
-    "ari_both": "ARI, training and test settings pooled",
-    "pred_error_test": "test prediction error",
-}
-pilot_curves = {run["method"]: pd.DataFrame(run["curve"]) for run in pilot["runs"]}
-fig, axes = plt.subplots(1, 3, figsize=(13, 3.6), layout="constrained")
-for method, curve in pilot_curves.items():
-    colour = method_colors([method])[method]
-    for ax, column in zip(axes, PANELS, strict=True):
-        ax.plot(curve["steps"], curve[column], marker=".", color=colour, label=method)
-for ax, title in zip(axes, PANELS.values(), strict=True):
-    ax.axvline(budget_steps, color="grey", ls="--", lw=0.8, label="_budget")
-    ax.set(title=title, xlabel="gradient steps")
-axes[2].set_yscale("log")
-axes[0].legend()
-plt.show()
-changes, lines = {}, []
-for method, curve in pilot_curves.items():
-    at = curve[curve["steps"] <= budget_steps + 100].iloc[-1]  # the point at the budget
-    before = curve[curve["steps"] < at["steps"]]
-    later = curve[curve["steps"] > at["steps"]]
-    # The largest fall of the training-settings ARI from one point to the next, before the budget.
-    falls = -before["ari_train"].diff()
-    dip = int(falls.idxmax())
-    changes[method] = {
-        "steps of the point read at the budget (the last within 100 past it)": int(at["steps"]),
-        "last step": int(curve["steps"].iloc[-1]),
-        "ARI at step 0": float(curve["ari_train"].iloc[0]),
-        "ARI at the first point": float(curve["ari_train"].iloc[1]),
-        "largest fall of the ARI before the budget": float(falls.max()),
-        "ARI at the budget": float(at["ari_train"]),
-        "largest later change in ARI": float((later["ari_train"] - at["ari_train"]).abs().max()),
-        "largest later change in pooled ARI": float(
-            (later["ari_both"] - at["ari_both"]).abs().max()
-        ),
-        "largest later change in test error (relative)": float(
-            ((later["pred_error_test"] - at["pred_error_test"]) / at["pred_error_test"]).abs().max()
-        ),
-    }
-    c = changes[method]
-    if c["largest fall of the ARI before the budget"] > 0.1:
-        fall = (
-            f"before the budget it falls once by {falls.max():.2f},"
-            f" to {curve['ari_train'][dip]:.2f} at {int(curve['steps'][dip]):,} steps, and is at"
-            f" {curve['ari_train'][dip + 1]:.2f} again at the next point"
-        )
-    else:
-        fall = "before the budget it never falls by more than 0.1 from one point to the next"
-    peak = before["ari_both"].idxmax()
-    lines.append(
-        f"- `{method}`: the training-settings ARI goes from {c['ARI at step 0']:.2f} at step 0 to "
-        f"{c['ARI at the first point']:.2f} at {int(curve['steps'][1]):,} steps; {fall}. The "
-        f"pooled ARI is highest before the budget at {int(curve['steps'][peak]):,} steps "
-        f"({curve['ari_both'][peak]:.2f}) and is {at['ari_both']:.2f} at the budget. From the "
-        f"budget to {c['last step']:,} steps no ARI moves by more than "
-        f"{max(c['largest later change in ARI'], c['largest later change in pooled ARI']):.2f} "
-        f"and the test error by no more than "
-        f"{c['largest later change in test error (relative)']:.0%}."
-    )
-display(Markdown("\n".join(lines)))
-pd.DataFrame(changes).round(3)
+# **How long the study trains.** Chapter 8's study trains for `STUDY_EPOCHS` ×
+# `steps_per_epoch` = 3,000 gradient steps, about 2% of the paper's, on 40 random-action
+# episodes (8,000 transitions). The budget was read off two pilot learning curves (`ria` and
+# `ria_symmetric`, one seed each, run to twice the budget). What stops changing there is
+# precise: from the budget to twice the budget, neither run's k-means ARI (chapter 7) moves by
+# more than 0.05, and the test prediction error by no more than 15%. What does not stop is
+# learning before the budget: chapter 8's study curves show `ria`'s mean ARI on the training
+# settings still rising, by more than 0.05 over the last 1,200 steps before it. So the budget
+# is where the pilot's curves level off, not where every quantity has stopped moving. The
+# research record ({doc}`r8_method_engineering`) shows the pilot's curves.
 
 # %% tags=["remove-cell"]
-# The paragraph below: 2% of the paper's gradient steps, 40 episodes, 8,000 transitions.
-study_share = budget_steps / paper_steps
-assert 0.015 < study_share < 0.025, study_share
-assert study_cfg.gradient_steps(spec.episode_length) == budget_steps
-assert transitions(study_cfg) == 8000 and study_cfg.episodes_per_iteration == 40
-assert study_cfg.collect == "random"
-for method, c in changes.items():
-    curve = pilot_curves[method]
-    # "Most of the change in the first point after the start": ARI from below 0.1 to above 0.5,
-    # the test error to less than a fifth.
-    assert c["ARI at step 0"] < 0.1 < 0.5 < c["ARI at the first point"], (method, c)
-    assert curve["pred_error_test"].iloc[1] < 0.2 * curve["pred_error_test"].iloc[0], method
-    # "Not flat before the budget": some curve moves by more than 0.05 between points there.
-    # "After the dashed line": within 0.05 (both ARIs) and 15% (test error) up to twice it.
-    assert c["largest later change in ARI"] < 0.05, (method, c)
-    assert c["largest later change in pooled ARI"] < 0.05, (method, c)
-    assert c["largest later change in test error (relative)"] < 0.15, (method, c)
-    assert c["last step"] >= 2 * budget_steps, (method, c)
-_moves_before = [
-    (
-        pilot_curves[m]
-        .loc[
-            pilot_curves[m]["steps"]
-            < c["steps of the point read at the budget (the last within 100 past it)"],
-            col,
-        ]
-        .iloc[1:]
-    )
-    .diff()
-    .abs()
-    .max()
-    for m, c in changes.items()
-    for col in ("ari_train", "ari_both")
-]
-assert max(_moves_before) > 0.05, _moves_before
-# ria's dip: the sentence printed above names it; it is a single point (the ARI is back within
-# 0.05 of its level before the dip at the next point).
-_c = changes["ria"]
-assert _c["largest fall of the ARI before the budget"] > 0.1, _c
-_r = pilot_curves["ria"]
-_dip = int(
-    (
-        -_r.loc[
-            _r["steps"] < _c["steps of the point read at the budget (the last within 100 past it)"],
-            "ari_train",
-        ].diff()
-    ).idxmax()
-)
-assert abs(_r["ari_train"][_dip + 1] - _r["ari_train"][_dip - 1]) < 0.05, _r
-assert all(int(c["steps"].iloc[1]) == 600 for c in pilot_curves.values())
-# "Its pooled ARI settles below its peak": at the budget, 0.05 or more below the peak before it.
-_before = _r[
-    _r["steps"] < _c["steps of the point read at the budget (the last within 100 past it)"]
-]
-assert (
-    _before["ari_both"].max()
-    - _r.loc[
-        _r["steps"] == _c["steps of the point read at the budget (the last within 100 past it)"],
-        "ari_both",
-    ].item()
-    > 0.05
-)
-
-# %% [markdown]
-# So the pilot's curves are not flat before the dashed line: most of the change comes by the
-# first point after the start (600 steps), the training-settings ARI of `ria` drops once and
-# recovers at the next point, and its pooled ARI settles below its peak (the lines above give
-# the numbers). What the budget rests on is the part after the dashed line: from the budget to
-# twice the budget, neither ARI of either run moves by more than 0.05 and the test error by no
-# more than 15%. So the study stops at `STUDY_EPOCHS` x `steps_per_epoch` gradient steps, about
-# 2% of the paper's protocol, where these two runs no longer change. The pilot ran two methods
-# with one seed each; whether every method of the study has levelled off by the budget is for
-# chapter 8's learning curves to show. The study's data are 40 random-action episodes (8,000
-# transitions on the pendulum): random actions reach every setting's dynamics with no planner
-# in the loop, and what the study measures (contexts and one-step predictions) needs data that
-# cover the settings, not a good controller. The study has no planner at all: no returns,
-# which are chapter 6's subject (the table's planner rows for the study are the preset's
-# unused defaults).
+# The paragraph above, from the pilot's stored curves (the research record reads them in full).
+_pilot = json.loads((Path("..") / "bench" / "results" / "study_budget.json").read_text())
+_budget_steps = STUDY_EPOCHS * study_cfg.steps_per_epoch
+assert _budget_steps == 3000 == study_cfg.gradient_steps(spec.episode_length)
+assert 0.015 < _budget_steps / paper_steps < 0.025  # "about 2% of the paper's"
+assert collected_transitions(study_cfg, spec.episode_length) == 8000
+assert study_cfg.episodes_per_iteration == 40 and study_cfg.collect == "random"
+assert {run["method"] for run in _pilot["runs"]} == {"ria", "ria_symmetric"}
+for _run in _pilot["runs"]:
+    _curve = pd.DataFrame(_run["curve"])
+    _at = _curve[_curve["steps"] <= _budget_steps + 100].iloc[-1]
+    _later = _curve[_curve["steps"] > _at["steps"]]
+    assert _curve["steps"].iloc[-1] >= 2 * _budget_steps
+    for _col in ("ari_train", "ari_both"):
+        assert (_later[_col] - _at[_col]).abs().max() < 0.05, (_run["method"], _col)
+    _err = (_later["pred_error_test"] - _at["pred_error_test"]) / _at["pred_error_test"]
+    assert _err.abs().max() < 0.15, _run["method"]
 
 # %% [markdown]
 # ## How a batch is built
 #
 # Eqs. 2 and 6 need *positive* pairs: two contexts from the same trajectory. A batch of $B$
-# samples drawn uniformly from $|\mathcal{B}|$ transitions holds such pairs only by chance: with
-# $n$ trajectories of equal length about one pair in $n$ is positive (one in 40 with 40
-# trajectories, one in 400 with 400), a share that shrinks as the data grow.
-# `SegmentSampler` therefore draws $B / n_{\mathrm{seg}}$ distinct trajectories and
-# $n_{\mathrm{seg}}$ = `segments_per_trajectory` time steps from each, every sample with its
-# own history window $\tau_{t-k:t-1}$. The paper's implementation section says the same:
-# "the trajectory segments are randomly sampled from the same trajectory" (as in TMCL,
+# samples drawn uniformly from $|\mathcal{B}|$ transitions holds such pairs only by chance.
+# With $n$ trajectories of equal length about one pair in $n$ is positive (one in 400 with
+# 400 trajectories), a share that shrinks as the data grow. `SegmentSampler` therefore draws
+# $B / n_{\mathrm{seg}}$ distinct trajectories and $n_{\mathrm{seg}}$ =
+# `segments_per_trajectory` time steps from each, every sample with its own history window
+# $\tau_{t-k:t-1}$. The paper's implementation section says the same: "the trajectory
+# segments are randomly sampled from the same trajectory" (as in TMCL,
 # {cite:p}`seo2020trajectory`).
 #
-# We train the three methods now (or reload them: `cached_run` trains each configuration once
-# per version of the code and shares it with the other chapters), then draw one batch from the
-# RIA run's data. The training times printed are wall-clock seconds on the machine that trained
-# each run, which may have been shared with other jobs.
+# We train the three methods now, or reload them: `cached_run` trains each configuration once
+# per version of the code and shares it with the other chapters. Then we draw one batch from
+# the RIA run's data. The training times are wall-clock seconds on the machine that trained
+# each run.
 
 # %%
 runs = {}
@@ -435,7 +295,7 @@ for name in METHODS:
         f"from {result.dataset.n_trajectories} trajectories"
     )
 
-# %%
+
 ria_result = runs["ria"][0]
 sampler = SegmentSampler(
     ria_result.dataset,
@@ -453,6 +313,7 @@ print("distinct settings in the batch:    ", len(np.unique(batch.env_id.numpy())
 shared = batch.same_environment() & ~batch.same_trajectory()
 print("pairs of different trajectories in one setting:", int(shared.sum()))
 
+# %% tags=["hide-input"] mystnb={"figure": {"caption": "One training batch, sample by sample. Left: pairs from the same trajectory, the positives of eqs. 2 and 6. Right: pairs from the same physical setting, the true-label oracle's positives.", "name": "fig-batch-masks"}, "image": {"alt": "Two square black-and-white matrices, samples by samples. Both show black blocks along the diagonal, one block per trajectory; the right one has a few extra off-diagonal black cells where two trajectories share a setting."}}
 fig, axes = plt.subplots(1, 2, figsize=(9, 4.2))
 for ax, mask, title in [
     (axes[0], batch.same_trajectory(), "same trajectory: y (eqs. 2, 6)"),
@@ -463,39 +324,35 @@ for ax, mask, title in [
 fig.tight_layout()
 plt.show()
 
+
 # %% tags=["remove-cell"]
 # "Two trajectories rarely share a setting, so the two matrices are nearly the same": fewer
 # than 5% of the pairs of different trajectories share a setting.
 different_traj = ~batch.same_trajectory()
 assert int(shared.sum()) <= 0.05 * int(different_traj.sum()), int(shared.sum())
 
+
 # %% [markdown]
-# Each sample carries its **{term}`future segment`**: the $M$ = `future_length` transitions
-# $t, \dots, t+M-1$ right after its history window (Algorithm 1's $\tau_{t:M}$). The one
-# context $\hat z = g(\tau_{t-k:t-1})$ is used for all $M$ of them, each predicted one step
-# from its true state (not an open-loop rollout), and the prediction loss, the backward loss
-# and the ACDE's states average over all $B \cdot M$ transitions. The authors' code does this
-# with $M = 5$. A context that must serve five later steps cannot lean on what is particular
-# to its own window (a momentary velocity, a torque just applied): that is the redundant
-# information the paper wants $\hat z$ to drop. With $M = 1$ (`smoke`, and the book before
-# this version) each context predicts only its own next transition; chapter 8 measures the
-# difference.
+# Each sample carries its **{term}`future segment`** $\tau_{t:M}$ (defined with Algorithm 1):
+# the $M$ = `future_length` transitions right after its history window. The one context
+# $\hat z = g(\tau_{t-k:t-1})$ is used for all $M$ of them, each predicted one step from its
+# true state (not an open-loop rollout). The prediction loss, the backward loss and the
+# ACDE's states average over all $B \cdot M$ transitions; the authors' code uses $M = 5$. A
+# context that must serve five later steps cannot lean on what is particular to its own
+# window (a momentary velocity, a torque just applied): that is the redundant information the
+# paper wants $\hat z$ to drop. With $M = 1$ (`smoke`) each context predicts only its own next
+# transition; chapter 8 measures the difference.
 #
 # The left matrix is block-diagonal: each block is one trajectory's samples, the positives of
-# eq. 2. The right one marks pairs from the same physical setting. With many train settings
-# and few trajectories per batch, few pairs of trajectories share a setting (a batch often
-# holds one or two such pairs; chapter 3 counts how many batches hold any), so the two
-# matrices are nearly the same;
-# that is why, on the pendulum, most pairs that RIA must judge by their causal effect really
-# do come from different settings.
+# eq. 2. The right one marks pairs from the same physical setting. With many training
+# settings and few trajectories per batch, few pairs of trajectories share a setting, so the
+# two matrices are nearly the same. That is why, on the pendulum, most pairs that RIA must
+# judge by their causal effect really do come from different settings.
 #
-# `compute_losses` evaluates all the terms of this batch, the same function that `train` calls
-# at every step. Below it runs with the trained RIA model (no gradient step is taken). Two of
-# its names are not losses of the paper's eqs.: `reg` is PETS' regulariser of $\hat f$
-# (weight decay and soft bounds on the ensemble's log-variance, which every method here keeps
-# from PETS; the baselines page describes PETS), and `acde_all` is the mean ACDE over all
-# pairs of the batch, logged as a diagnostic and never differentiated (section "Why the dist
-# loss can rise" below uses it).
+# `compute_losses` evaluates all the terms of this batch, as `train` does at every step (here
+# with the trained RIA model, and no gradient step). Two of its names are not the paper's:
+# `reg` is PETS' regulariser of $\hat f$, and `acde_all` is the mean ACDE over all pairs of
+# the batch, a diagnostic that is never differentiated.
 
 # %%
 with torch.no_grad():  # only to look at the values: no gradient step here
@@ -506,31 +363,28 @@ print({k: round(float(v), 4) for k, v in terms.items()})
 # ## Which loss trains which network
 #
 # Each term sends gradient only to the networks its computation passes through. The relation
-# loss is computed from the head's output on two contexts; the dist loss from $\hat f$'s
-# predictions under two contexts; eq. 6's weights $w$ come from the ACDE under
-# `torch.no_grad` and are detached, a constant target (chapter 3). Rather than read this off the
-# code, `gradient_flow` measures it: for every method it builds a small untrained model with the
-# library's factory, draws one batch of pendulum data the way the trainer does, computes each
-# term of `compute_losses`, back-propagates that term alone and records which networks get a
-# nonzero gradient. (At a random initialisation a term whose graph reaches a network gives it a
-# nonzero gradient; one whose graph does not gives exactly none. The sizes do not change where
-# gradients go, so it measures at the `smoke` sizes, in about a second.)
+# loss is computed from the head's output on two contexts, the dist loss from $\hat f$'s
+# predictions under two contexts. Eq. 6's weights $w$ come from the ACDE under
+# `torch.no_grad`: they are a constant target (chapter 3). Rather than read this off the code,
+# `gradient_flow` measures it. For every method it builds a small untrained model, draws one
+# batch of pendulum data the way the trainer does, back-propagates each term of
+# `compute_losses` alone, and records which networks get a nonzero gradient. The sizes do not
+# change where gradients go, so it measures at the `smoke` sizes, in about a second.
 
-# %%
+# %% tags=["hide-input"] mystnb={"figure": {"caption": "Which loss term sends gradient to which network, measured with autograd for every method: a filled cell means the term's gradient reaches the network.", "name": "fig-gradient-flow"}, "image": {"alt": "A grid with one panel per method. Rows are loss terms (prediction, regulariser, relation, dist, backward), columns are networks (encoder, dynamics model, relational head, backward model). Filled cells mark where a term's gradient reaches a network."}}
 flow = gradient_flow()
 fig = plot_gradient_flow(flow, title="which loss term sends gradient to which network")
 plt.show()
-
-
-def reached(method, term):
-    """The networks that ``term`` of ``method`` sends a nonzero gradient to."""
-    rows = flow[(flow["method"] == method) & (flow["term"] == term) & flow["reaches"]]
-    return set(rows["network"])
-
+reached = lambda method, term: networks_reached(flow, method, term)  # noqa: E731
 
 # %% tags=["remove-cell"]
 # The list below, one assertion per statement.
-_context = [m for m in flow["method"].unique() if m != "pets"]
+# The methods with an encoder: PETS has no context, known_params is given the true parameters.
+_context = [
+    m
+    for m in flow["method"].unique()
+    if get_method(m).uses_context and not get_method(m).knows_parameters
+]
 for _m in flow["method"].unique():
     assert reached(_m, "nll") == ({"encoder", "dynamics"} if _m in _context else {"dynamics"}), _m
     assert reached(_m, "reg") == {"dynamics"}, _m
@@ -566,14 +420,15 @@ assert _used["cadm"] == {"nll", "reg", "backward"}
 # CaDM's backward prediction, shapes the contexts. Which of these terms the contexts' clustering
 # actually comes from is measured in chapter 8.
 
+
 # %% [markdown]
 # ## Loss curves
 #
 # `result.losses` holds one row per epoch: the mean of each loss term over the epoch's steps.
-# The dashed lines mark the start of each iteration, where new data arrive. The dotted line of
-# each method's colour in the relation panel is its **base rate**, explained below the figure.
+# The dashed lines mark the start of each iteration, where new data arrive. The dotted line
+# of each method's colour in the relation panel is its **base rate**, explained below.
 
-# %%
+# %% tags=["hide-input"] mystnb={"figure": {"caption": "Loss curves of the three methods, one point per epoch: the prediction loss (eq. 1), the relation loss (eq. 2 or 6) with each method's base rate (dotted), and the dist loss. Dashed lines mark the start of each iteration.", "name": "fig-loss-curves"}, "image": {"alt": "Three line plots side by side against the epoch, one line per method in its colour. Left: prediction loss; middle: relation loss, with a dotted step line per method for its base rate; right: dist loss on a log scale. Grey dashed vertical lines mark iteration starts."}}
 # The base-rate loss of each run's relation loss, per iteration (ria_core.analysis.
 # relation_base_rate): H(mean target) of batches drawn as the trainer drew them.
 base_rates = {name: relation_base_rates(runs[name][0]) for name in METHODS}
@@ -610,41 +465,42 @@ handles, labels = axes[1].get_legend_handles_labels()
 fig.legend(handles, labels, loc="outside lower center", ncols=len(METHODS))
 plt.show()
 
+
 # %% [markdown]
 # How to read them:
 #
-# - The prediction loss is the Gaussian NLL of eq. 1 (up to constants, see
-#   `ria_core.method.losses.gaussian_nll`), so it can fall below zero once the predicted variances
-#   are small. It jumps at an iteration boundary when the new data are harder, and the
-#   normalisers have been refitted.
-# - The relation losses are not comparable across methods: `no_intervention` asks the head to
-#   separate *every* pair of different trajectories, `ria` asks it to output the soft target
-#   $w$ for them (eq. 6 is minimised at $h = y + (1 - y) w$, not at 0), and `true_label` uses
-#   other labels. Each is comparable with its own **base rate**, the dotted line: the loss of a
-#   head that ignores the contexts and gives every pair the same probability. The best such
-#   constant is the mean target $\bar t$ of the pairs, and its loss is the binary entropy
-#   $H(\bar t) = -\bar t \log \bar t - (1 - \bar t) \log(1 - \bar t)$
-#   (`relation_base_rates`, from batches drawn the way the trainer drew them). For eq. 2,
-#   $\bar t$ is the share of positive pairs, $(n_{\mathrm{seg}} - 1)/(B - 1)$ when a batch holds
-#   $B / n_{\mathrm{seg}}$ distinct trajectories (Exercise 1 below), and the base rate (the
-#   table below) lies below $\log 2 \approx 0.69$, the loss of a head that says 0.5 to every
-#   pair, which is the base rate only when half the pairs are positive. For eq. 6, $\bar t$
-#   also counts the soft targets $w$ of the other pairs, so `ria`'s base rate is higher, and
-#   even a perfect head would keep a loss above 0 (the mean entropy of the soft targets). Its
-#   $w$ comes from the run's final model (the earlier models are not kept), so `ria`'s line is
-#   exact for the last iteration only.
-# - The dist loss is the mean ACDE between same-trajectory contexts, for `ria` (pairs from one
-#   trajectory) and `true_label` (pairs from one setting), in the unit of every ACDE here: the
-#   standard deviation of the one-step state change, per state dimension (chapter 3). Its raw
-#   value is not a good gauge of progress, and it can *rise* while the contexts get better: the
-#   cells after the next show why.
+# - The prediction loss is the Gaussian NLL of eq. 1 (up to constants), so it can fall below
+#   zero once the predicted variances are small. It jumps at an iteration boundary, when new
+#   data arrive and the normalisers are refitted.
+# - The relation losses are not comparable across methods: `no_intervention` must separate
+#   *every* pair of different trajectories, `ria` must output the soft target $w$ for them,
+#   and `true_label` uses other labels. Each is comparable with its own **base rate**, the
+#   dotted line: the loss of a head that ignores the contexts and gives every pair the same
+#   probability (Exercise 2 computes it).
+# - The dist loss is the mean ACDE between contexts of one trajectory (`ria`) or one setting
+#   (`true_label`), in standard deviations of the one-step state change (chapter 3). It can
+#   *rise* while the contexts get better; "Why the dist loss can rise" shows why.
+#
+# :::{admonition} The base rate in detail
+# :class: dropdown
+# The best constant probability is the mean target $\bar t$ of the pairs, and its loss is the
+# binary entropy $H(\bar t) = -\bar t \log \bar t - (1 - \bar t) \log(1 - \bar t)$
+# (`relation_base_rates`, from batches drawn the way the trainer drew them). For eq. 2,
+# $\bar t$ is the share of positive pairs, $(n_{\mathrm{seg}} - 1)/(B - 1)$ when a batch holds
+# $B / n_{\mathrm{seg}}$ distinct trajectories. That base rate lies below $\log 2 \approx
+# 0.69$, the loss of a head that says 0.5 to every pair; $\log 2$ is the base rate only when
+# half the pairs are positive. For eq. 6, $\bar t$ also counts the soft targets $w$ of the
+# other pairs, so `ria`'s base rate is higher, and even a perfect head keeps a loss above 0
+# (the mean entropy of the soft targets). Its $w$ comes from the run's final model (the
+# earlier models are not kept), so `ria`'s line is exact for the last iteration only.
+# :::
 #
 # ### The relation loss against its base rate
 #
-# The table gives each run's mean target and base rate per iteration, and the lines printed
-# above it compare each relation loss with its base rate.
+# The table (open it below) gives each run's mean target and base rate per iteration; the
+# lines printed above it compare each relation loss with its base rate.
 
-# %%
+# %% tags=["hide-input"]
 slots = cfg.batch_size // cfg.segments_per_trajectory  # distinct trajectories a batch asks for
 base_table = pd.concat(base_rates, names=["method"]).round(3)
 rate_lines = []
@@ -680,6 +536,7 @@ else:
     )
 display(Markdown("\n".join(rate_lines)))
 base_table
+
 
 # %% tags=["remove-cell"]
 # The bullets above: eq. 2's base rate is H of the share of positives, below log 2; eq. 6's
@@ -724,13 +581,11 @@ for _name in ("no_intervention", "true_label") if first_rates["trajectories"] < 
     assert abs(_fall - _drop) < 0.5 * _drop, (_name, _fall, _drop)
 
 # %% [markdown]
-# So the paper's head under eq. 2 (`no_intervention`, and `true_label` with its other labels)
-# never gets meaningfully below its base rate: it scores pairs no better than the constant
-# share of positives, which is chapter 4's finding for an additive head on contexts with as
-# many partners of each kind as each other. Read against $\log 2$, the same curves would
-# suggest a head that had learned something. `ria`'s line says how far its head gets beyond a
-# constant under eq. 6 in the last iteration (the line printed above); a loss above the base
-# rate means the head does worse than that constant.
+# So the paper's head under eq. 2 (`no_intervention`, and `true_label` with its labels) never
+# gets meaningfully below its base rate: it scores pairs no better than a constant, chapter
+# 4's finding for an additive head. Read against $\log 2$, the same curves would suggest a
+# head that had learned something. `ria`'s line says how far its head gets beyond a constant
+# under eq. 6 in the last iteration.
 #
 # ### Why the dist loss can rise
 #
@@ -738,11 +593,10 @@ for _name in ("no_intervention", "true_label") if first_rates["trajectories"] < 
 # At initialisation $\hat f$ barely depends on $\hat z$, so *every* ACDE is close to 0, the
 # dist loss included. As $\hat f$ learns to use the context (the prediction loss asks for
 # it), all ACDEs grow, those between contexts of one trajectory too. The fair gauge is the
-# dist loss *relative to* the ACDE between all pairs of the batch, which `train` logs beside
-# it as `acde_all` (a diagnostic, not a loss term): the dist loss asks for same-trajectory
-# pairs to be close compared with the rest.
+# dist loss *relative to* the mean ACDE between all pairs of the batch, which `train` logs
+# beside it as `acde_all` (a diagnostic, not a loss term).
 
-# %%
+# %% tags=["hide-input"] mystnb={"figure": {"caption": "The ria run's dist loss against the mean ACDE of all pairs (left, log scale), and their ratio (right), per epoch.", "name": "fig-dist-ratio"}, "image": {"alt": "Two line plots against the epoch, both in ria's colour. Left: the dist loss and the mean ACDE of all pairs on a log scale. Right: the dist loss divided by the mean ACDE of all pairs."}}
 log = pd.DataFrame(ria_result.losses)
 # Every line here is ria's, so all take ria's colour; line styles tell the quantities apart
 # (other colours would read as other methods, as in the figure above).
@@ -836,14 +690,28 @@ assert (study_ends["ratio, last epoch"] < study_ends["ratio, first epoch"]).all(
 # In every stored study run of `ria` in the table, the dist loss at the last epoch is *higher* than
 # at the first, and its ratio to the mean ACDE of all pairs is *lower*: the rise is the model
 # learning to use $\hat z$, not the contexts of a trajectory drifting apart.
+#
+# **Question 1 (interpretation).** A student reads the dist-loss curve, sees it rise, and
+# concludes that the contexts of one trajectory drift apart during training. What in the
+# outputs above contradicts this reading, and what does the rise mean instead?
+# Answer in two or three sentences in the cell below.
 
-# %%
-final = {name: runs[name][0].losses[-1] for name in METHODS}
-for name, row in final.items():
-    print(
-        f"{name:16s} last epoch: nll {row['nll']:8.4f}  relation {row['relation']:.4f}"
-        f"  dist {row['dist']:.4f}  ({int(row['steps'])} steps)"
-    )
+# %% [markdown]
+# *Your answer here.*
+
+# %% [markdown] tags=["solution"]
+# :::{admonition} Model answer (for instructors)
+# :class: dropdown
+# The dist loss is an ACDE, and every ACDE starts near zero because the untrained $\hat f$
+# barely uses $\hat z$; as $\hat f$ learns to use the context, all ACDEs grow. The fair gauge
+# is the ratio of the dist loss to the mean ACDE of all pairs: in each of the 10 stored study
+# runs of `ria` the dist loss ends higher than it starts while that ratio ends lower. So
+# contexts of one trajectory get closer *relative to* all contexts; the rise is the model
+# learning to use $\hat z$.
+#
+# *Grading:* full credit names the ratio (or `acde_all`) as the gauge and says that the raw
+# ACDEs grow as $\hat f$ starts to depend on $\hat z$.
+# :::
 
 # %% [markdown]
 # ## One-step prediction error
@@ -856,14 +724,20 @@ for name, row in final.items():
 # model has seen.
 #
 # Which test settings the held-out episodes cover sets the size of this number more than the
-# model does: a squared error is dominated by the settings furthest out, the heavy, short
+# model does. A squared error is dominated by the settings furthest out: the heavy, short
 # pendulums of the last group (mass 1.6 to 1.8, length 0.2 to 0.4, chapter 1). This build's
-# test error averages `cfg.eval_transitions` transitions in the test settings printed next,
-# chosen by `pick_settings` from this scale's `eval_settings`. Chapter 8's earlier study took
-# its test error from one episode in each of the first ten test settings in list order, which
-# leave that group out, and its re-run from every test setting in the model's normalised
-# space; so the three test errors of the book are not on one scale, and a smaller number
-# there does not mean a better model than this one.
+# test error averages `cfg.eval_transitions` transitions: whole random-action episodes, dealt
+# in turn to the test settings that `pick_settings` chooses from `eval_settings`. When the
+# episodes do not divide evenly, the first settings get one more (the printout says how many
+# each got).
+#
+# :::{admonition} Why the book's test errors are not on one scale
+# :class: dropdown
+# Chapter 8's earlier study took its test error from one episode in each of the first ten
+# test settings in list order, which leave the heaviest group out. Its re-run uses every test
+# setting, in the model's normalised space. So the three test errors of the book are not on
+# one scale, and a smaller number there does not mean a better model than this one.
+# :::
 
 # %%
 _test = spec.settings("test")
@@ -879,20 +753,18 @@ print(
     f"the heaviest group (settings {heavy_group[0]}-{heavy_group[-1]}) is in:",
     bool(set(heavy_group) & set(eval_test_ids)),
 )
+# How the evaluation spreads its episodes over these settings: cfg.eval_transitions
+# transitions make whole episodes, dealt to the settings in turn.
+held_out_test = heldout_data(cfg, "test", seed=cfg.seed + 50_000)
+episodes_per_setting = pd.Series([t.env_id for t in held_out_test.trajectories]).value_counts(
+    sort=False
+)
+print(
+    f"{len(held_out_test)} held-out test transitions = {held_out_test.n_trajectories} episodes "
+    f"of {spec.episode_length} steps over {len(eval_test_ids)} settings; episodes per setting: "
+    + ", ".join(f"{i}: {n}" for i, n in episodes_per_setting.items())
+)
 
-# %% tags=["remove-cell"]
-# "the heavy, short pendulums of the last group (mass 1.6 to 1.8, length 0.2 to 0.4)"
-assert {(_test[i]["mass"], _test[i]["length"]) for i in heavy_group} == {
-    (1.6, 0.2),
-    (1.6, 0.4),
-    (1.8, 0.2),
-    (1.8, 0.4),
-}
-assert heavy_group == list(range(len(_test) - 4, len(_test)))  # the last group
-# "the first ten test settings in list order leave that group out"
-assert not set(heavy_group) & set(range(10))
-
-# %%
 rows = []
 for name in METHODS:
     metrics = runs[name][1]
@@ -911,7 +783,25 @@ for name in METHODS:
 table = pd.DataFrame(rows).set_index("method")
 table.style.format("{:.4g}")
 
-# %%
+# %% tags=["remove-cell"]
+# "the heavy, short pendulums of the last group (mass 1.6 to 1.8, length 0.2 to 0.4)"
+assert {(_test[i]["mass"], _test[i]["length"]) for i in heavy_group} == {
+    (1.6, 0.2),
+    (1.6, 0.4),
+    (1.8, 0.2),
+    (1.8, 0.4),
+}
+assert heavy_group == list(range(len(_test) - 4, len(_test)))  # the last group
+# "the first ten test settings in list order leave that group out"
+assert not set(heavy_group) & set(range(10))
+
+# Every episode lies in a setting of the table, and the episodes are dealt in turn: the
+# first settings get one more episode when the count does not divide evenly.
+assert set(episodes_per_setting.index) <= set(eval_test_ids)
+assert episodes_per_setting.sum() == held_out_test.n_trajectories
+assert episodes_per_setting.max() - episodes_per_setting.min() <= 1
+
+# %% tags=["hide-input"] mystnb={"figure": {"caption": "One-step prediction error of the three methods on held-out episodes of the training settings (plain bars) and of the unseen test settings (hatched), log scale.", "name": "fig-one-step-errors"}, "image": {"alt": "Bar chart with two bars per method (ria, no_intervention, true_label) in the method's colour: train settings plain, test settings hatched. The y axis is the one-step mean squared error on a log scale; the test bars are far higher."}}
 # Colour = method (as in every figure); the hatch marks the unseen test settings.
 fig, ax = plt.subplots(figsize=(6.5, 3.6))
 x = np.arange(len(METHODS))
@@ -962,22 +852,16 @@ else:
 assert min(PREDICTION_ERROR["pendulum"], key=PREDICTION_ERROR["pendulum"].get) == "RIA"
 
 # %% [markdown]
-# The "test / train" column (its range printed above) compares each model's error on the unseen
-# settings with its error on the train settings, and the last printed line says which models
-# do worse on the unseen ones. Every test pendulum's mass and length lie outside the train
-# ranges; the heavy, short ones swing faster than anything in the data, and group 3 responds to
-# torque more strongly than any train setting (chapter 1). So predicting them is
-# extrapolation, and a mean squared error is
-# dominated by the few settings furthest out; a model that has learned the train settings well
-# is the one that shows the gap. The printed lines also say which method is
-# best here and by how much; one seed of a short run cannot tell such differences from chance,
-# so read them as a first look, not as a result. The paper reports test prediction errors for
-# the pendulum (printed above, with RIA lowest), but it does not fully define its metric (the
-# space, normalisation and data behind it), so its figures and ours are not on one scale.
-# The paper also observes, in its ablation, that on the pendulum the model *without* the
-# intervention reaches a lower prediction error on the training settings yet lower returns,
-# which it reads as over-fitting to the training environments; a low train error alone is not
-# the goal.
+# The "test / train" column compares each model's error on the unseen settings with its error
+# on the training settings; the last printed line says which models do worse on the unseen
+# ones. Every test pendulum's mass and length lie outside the training ranges, so predicting
+# them is extrapolation, and a squared error is dominated by the settings furthest out. One
+# seed of a short run cannot tell the methods apart from chance: read the order as a first
+# look, not a result. The paper's pendulum test errors (printed, RIA lowest) use a metric it
+# does not fully define, so its figures and ours are not on one scale. Its ablation also
+# finds that, on the pendulum, the model *without* the intervention reaches a lower error on
+# the training settings yet lower returns, which it reads as over-fitting: a low training
+# error alone is not the goal.
 #
 # ## Open-loop error curves
 #
@@ -986,7 +870,7 @@ assert min(PREDICTION_ERROR["pendulum"], key=PREDICTION_ERROR["pendulum"].get) =
 # start, feeds the model its own predictions and the real actions, and records the mean squared
 # error $j$ steps ahead.
 
-# %%
+# %% tags=["hide-input"] mystnb={"figure": {"caption": "Open-loop error curves: the mean squared error j steps ahead when the model feeds on its own predictions, on the training settings (left) and the unseen test settings (right), log scale.", "name": "fig-open-loop"}, "image": {"alt": "Two line plots sharing a log-scale y axis, one line per method: the error against the steps ahead j, for the training settings on the left and the test settings on the right. Every curve rises with j; the test curves start higher."}}
 fig, axes = plt.subplots(1, 2, figsize=(11, 3.8), sharey=True)
 steps_ahead = np.arange(1, cfg.open_loop_horizon + 1)
 for ax, split in zip(axes, ("train", "test"), strict=True):
@@ -998,14 +882,6 @@ axes[0].set_ylabel("MSE (log scale)")
 axes[0].legend()
 fig.tight_layout()
 plt.show()
-
-# %% [markdown]
-# Errors compound: a small one-step error grows many-fold over the horizon (the factors are
-# printed below), and on the unseen settings the curve starts far higher. The first
-# `cfg.planner.horizon` steps are the part of the curve that matters for control (next
-# chapter): that is how far the planner trusts the model.
-
-# %%
 h = min(cfg.planner.horizon, cfg.open_loop_horizon)
 for name in METHODS:
     curve = runs[name][1]["open_loop_error"]
@@ -1025,61 +901,21 @@ for name in METHODS:
     assert curve["test"][0] > curve["train"][0], (name, curve)
 
 # %% [markdown]
-# ### Why the curve's first point is not the one-step error of the table
+# Errors compound: a small one-step error grows many-fold over the horizon (the factors are
+# printed under the figure), and on the unseen settings the curve starts far higher. The
+# first `cfg.planner.horizon` steps matter for control (next chapter): that is how far the
+# planner trusts the model.
 #
-# The first point of an open-loop curve ($j = 1$) is a one-step prediction from a real state,
-# with $\hat z$ from the real history before it: what the one-step table measures. Yet the two
-# numbers need not agree (compare the table's columns with the curves' first points). They
-# average the same squared error over different transitions of the held-out episodes: the
-# table (`prediction_error`) over every held-out transition, `cfg.eval_transitions` per split;
-# the curve (`open_loop_errors`) over a few random start steps of each held-out episode, and only
-# steps with a full history window ($t \ge k$) and $h$ steps left. Below, on fresh held-out
-# test episodes drawn the way the evaluation draws them (`heldout_data`), the `ria` model's
-# one-step error three ways: over every transition, over every step the curve could start
-# from, and over the curve's own start steps.
-
-# %%
-ria_model = runs["ria"][0].model
-fresh_test = heldout_data(cfg, "test", seed=cfg.seed + 50_000)
-one_step = {
-    "every transition (as the table averages)": prediction_error(ria_model, fresh_test),
-    "every step with a full window, t >= k": open_loop_errors(
-        ria_model, fresh_test, 1, starts_per_traj=spec.episode_length
-    )[0],
-    "the curve's start steps (its first point)": open_loop_errors(
-        ria_model, fresh_test, cfg.open_loop_horizon
-    )[0],
-}
-starts_default = inspect.signature(open_loop_errors).parameters["starts_per_traj"].default
-print(
-    f"{len(fresh_test)} transitions in {fresh_test.n_trajectories} episodes; the curve starts "
-    f"from {starts_default} steps of each, {starts_default * fresh_test.n_trajectories} in all"
-)
-for how, value in one_step.items():
-    print(f"one-step test error over {how:44s} {value:.4g}")
-all_rows, full_window, curve_starts = one_step.values()
-print(
-    f"full windows vs every transition: {full_window / all_rows - 1:+.0%}; "
-    f"the curve's starts vs every transition: {curve_starts / all_rows - 1:+.0%}"
-)
-
-# %% tags=["remove-cell"]
-# The paragraph below: the curve samples a few starts per episode, and over every step it could
-# start from the one-step error is close to the table's average (within 30%).
-assert starts_default < spec.episode_length - cfg.model.history_len
-assert abs(full_window / all_rows - 1) < 0.3, one_step
-
-# %% [markdown]
-# Over every step with a full history window the one-step error is close to the average over
-# all transitions (the first and second lines): leaving out each episode's first $k$ steps,
-# whose windows are partly empty, changes little. The curve's own first point averages only the
-# few start steps printed above, a small sample, so it can land away from the average of all of
-# them (by the share printed last). The table is the estimate of the one-step error; the curves
-# are for how fast the error grows with $j$.
-
-# %% [markdown]
-# ## Running the paper's protocol
+# :::{admonition} Why the curve's first point is not the table's one-step error
+# :class: dropdown
+# Both average a one-step squared error over held-out episodes, but over different
+# transitions: the table over every held-out transition, the curve over a few random start
+# steps of each episode that have a full history window and $h$ steps left. The research
+# record ({doc}`r8_method_engineering`) measures the difference on fresh test episodes.
+# :::
 #
+# :::{admonition} Running the paper's protocol
+# :class: dropdown
 # The command-line tool `ria` runs the same code at any scale and writes a run folder
 # (`config.json`, `losses.csv`, `model.pt`, `data.npz`, `metrics.json`):
 #
@@ -1091,115 +927,86 @@ assert abs(full_window / all_rows - 1) < 0.3, one_step
 # ```
 #
 # `ria train` runs Algorithm 1 only; `ria run` trains with MPC collection and then evaluates
-# (returns, prediction errors, open-loop curves); `ria sweep` runs a grid of families, methods
-# and seeds and skips the runs already complete. At paper scale a pendulum run takes hours on a
-# CPU (most of it in MPC collection and evaluation); `--device auto` uses a GPU when there is
-# one. The paper averages its returns over ten runs for RIA and three for the baselines.
+# (returns, prediction errors, open-loop curves); `ria sweep` runs a grid of families,
+# methods and seeds and skips the runs already complete. At paper scale a pendulum run takes
+# hours on a CPU, most of it in MPC collection and evaluation; `--device auto` uses a GPU
+# when there is one. The paper averages its returns over ten runs for RIA and three for the
+# baselines.
+# :::
 #
 # ## Exercises
 #
-# ### Exercise 1: positives in a batch
-#
-# In a batch of $B$ = `cfg.batch_size` samples, $n_{\mathrm{seg}}$ =
-# `cfg.segments_per_trajectory` from each trajectory, what fraction of the ordered pairs
-# $(i, j)$, $i \ne j$, are positives of eq. 2 (same trajectory)? Give a formula in $B$ and
-# $n_{\mathrm{seg}}$, evaluate it for this build's config and
-# store it in `answer_1`.
+# **Exercise 1.** In a batch of $B$ = `cfg.batch_size` samples, $n_{\mathrm{seg}}$ =
+# `cfg.segments_per_trajectory` from each of $B / n_{\mathrm{seg}}$ distinct trajectories,
+# what fraction of the ordered pairs $(i, j)$, $i \ne j$, are positives of eq. 2 (same
+# trajectory)? Work out a formula in $B$ and $n_{\mathrm{seg}}$, evaluate it for this
+# build's config, and store it in `answer_1`, a float.
 
 # %%
 answer_1 = None  # your code here
 
-# %% tags=["hide-cell"]
-# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
+# %% tags=["solution", "hide-input"]
+# Solution (removed from the student edition; collapsed in the book)
 if solutions_enabled():
     # Each sample has n_seg - 1 partners in its trajectory among B - 1 others.
     B, n_seg = cfg.batch_size, cfg.segments_per_trajectory
     answer_1 = (n_seg - 1) / (B - 1)
 
 # %%
+check_form("answer_1", answer_1, kind=float, low=0.0, high=1.0)
+
+# %% tags=["grader", "remove-cell"]
+# Grader's check (removed from the student edition and from the built page; run by make test and
+# by `ria-grade`)
 same = batch.same_trajectory().numpy()
-off_diagonal = ~np.eye(len(same), dtype=bool)
-measured_1 = same[off_diagonal].mean()
-if check("answer_1", answer_1, measured_1, hint="count only the pairs i != j"):
-    print(f"{answer_1:.4f} of the pairs are positives")
+expected_1 = same[~np.eye(len(same), dtype=bool)].mean()
+check("answer_1", answer_1, expected_1, tol=1e-9, hint="count only the pairs i != j")
 
 # %% [markdown]
-# ### Exercise 2: how many gradient steps?
-#
-# From the configuration alone (`cfg.iterations`, `cfg.episodes_per_iteration`,
-# `spec.episode_length`, `cfg.batch_size`, `cfg.epochs_per_iteration`,
-# `cfg.max_steps_per_epoch`), compute how many gradient steps the RIA run took *in its last
-# iteration*, without `Config.gradient_steps`. Store it in `answer_2`; the check compares it
-# with the steps logged in `result.losses`.
+# **Exercise 2.** The base rate of eq. 2 is the loss of a head that ignores the contexts and
+# gives every pair the same probability $p$. Show that the best constant is the share of
+# positives $\bar t$ (your `answer_1`), then compute its loss, the binary entropy
+# $H(\bar t) = -\bar t \log \bar t - (1 - \bar t) \log(1 - \bar t)$ in nats, and store it in
+# `answer_2`, a float. Compare it with the dotted line of `no_intervention` in the loss
+# curves, and with $\log 2$.
 
 # %%
 answer_2 = None  # your code here
 
-# %% tags=["hide-cell"]
-# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
+# %% tags=["solution", "hide-input"]
+# Solution (removed from the student edition; collapsed in the book)
 if solutions_enabled():
-    # The last iteration trains on all data collected so far.
-    n_data = cfg.iterations * cfg.episodes_per_iteration * spec.episode_length
-    per_epoch = max(1, n_data // cfg.batch_size)
-    if cfg.max_steps_per_epoch is not None:
-        per_epoch = min(per_epoch, cfg.max_steps_per_epoch)
-    answer_2 = per_epoch * cfg.epochs_per_iteration
+    # The mean BCE of a constant p is -t log p - (1 - t) log(1 - p), least at p = t.
+    _t = (cfg.segments_per_trajectory - 1) / (cfg.batch_size - 1)
+    answer_2 = float(-_t * np.log(_t) - (1 - _t) * np.log(1 - _t))
+    print(f"H = {answer_2:.3f} nats, against log 2 = {np.log(2):.3f}")
 
 # %%
-logged = pd.DataFrame(ria_result.losses)
-logged_2 = int(logged.loc[logged["iteration"] == cfg.iterations - 1, "steps"].sum())
-hint_2 = "the last iteration trains on all the data so far; did you cap the steps per epoch?"
-if check("answer_2", answer_2, logged_2, hint=hint_2):
-    print(f"{answer_2} gradient steps in the last iteration")
+check_form("answer_2", answer_2, kind=float, low=0.0, high=float(np.log(2)))
 
-# %% [markdown]
-# ### Exercise 3: a config for a longer run
-#
-# Build, with `Config.for_scale(...)` and overrides only, a configuration that keeps this
-# build's preset but trains with the paper's number of epochs per iteration and no cap on the
-# steps per epoch. Store it in `answer_3` (do not train it: `cached_run(answer_3)` would).
-
-# %%
-answer_3 = None  # your code here
-
-# %% tags=["hide-cell"]
-# Solution (runs only with RIA_SOLUTIONS=1, as in CI and the book build)
-if solutions_enabled():
-    answer_3 = Config.for_scale(
-        epochs_per_iteration=paper_cfg.epochs_per_iteration, max_steps_per_epoch=None
-    )
-
-# %%
-# This build's preset with the two changes the exercise asks for, and nothing else.
-expected_3 = dataclasses.replace(
-    cfg, epochs_per_iteration=paper_cfg.epochs_per_iteration, max_steps_per_epoch=None
-)
-hint_3 = "Config.for_scale(...) with two overrides: the epochs of paper_cfg, no step cap"
-if check("answer_3", answer_3, expected_3, hint=hint_3):
-    print(f"{answer_3.gradient_steps(spec.episode_length)} gradient steps instead of {ours_steps}")
+# %% tags=["grader", "remove-cell"]
+# Grader's check (removed from the student edition and from the built page; run by make test and
+# by `ria-grade`)
+# The base rate measured on batches drawn as the trainer drew them, in the last iteration
+# (enough trajectories for distinct ones in every batch).
+expected_2 = float(base_rates["no_intervention"]["base-rate loss"].iloc[-1])
+check("answer_2", answer_2, expected_2, tol=1e-4, hint="H of the share of positives, in nats")
 
 # %% [markdown]
 # ## Summary
 #
-# - Algorithm 1 alternates collecting episodes in freshly drawn train settings with training
-#   the encoder, the dynamics model and the relational head on all data so far; `train(config)`
-#   implements it for every method, which differ only in their loss terms.
-# - A batch holds `segments_per_trajectory` samples from each of several trajectories, so every
-#   sample has positives for the relation loss, and the ACDE compares every pair of contexts.
-# - Each loss term trains only the networks its computation passes through
-#   (`gradient_flow`): the relation loss the head and the encoder, never $\hat f$ (eq. 6's
-#   weights are a detached target); the dist loss the encoder and $\hat f$; the prediction loss
-#   $\hat f$ and the encoder.
-# - `result.losses` logs the prediction, relation and dist losses per epoch;
-#   `cached_run(..., evaluate=True)` adds one-step prediction errors and open-loop error curves
-#   on held-out train and test settings. A relation loss is read against its base rate
-#   (`relation_base_rates`), not against $\log 2$; the base rate changes when the sampler must
-#   repeat trajectories in a batch.
-# - A model that has learned the train settings predicts the unseen test settings far worse
-#   (the printout of the one-step errors says which models do here), and errors compound over
-#   an open-loop horizon. The book-scale runs are far smaller than the paper's protocol (see the
-#   budget above), so their comparisons between methods are indicative only; `ria run` and
-#   `ria sweep` run the paper's scale.
+# - Algorithm 1 alternates collecting episodes in freshly drawn training settings with
+#   training the encoder, the dynamics model and the relational head on all data so far;
+#   `train(config)` runs it for every method, which differ only in their loss terms.
+# - A batch holds several samples from each of several trajectories, so every sample has
+#   positives; each context predicts its future segment of $M$ transitions.
+# - Each loss term trains only the networks its computation passes through: the relation loss
+#   the head and the encoder, never $\hat f$; the dist loss the encoder and $\hat f$.
+# - Read a relation loss against its base rate, and the dist loss against the mean ACDE of
+#   all pairs.
+# - The unseen test settings are predicted far worse than the training ones, and errors
+#   compound over an open-loop horizon. Book-scale comparisons between methods are only a
+#   first look.
 #
 # ## References
 #

@@ -104,7 +104,7 @@ if bench_file.exists() and bench["device"] == "cpu":
 # $(R - R_{\mathrm{paper}}) / |R_{\mathrm{paper}}|$, with the standard error of the paired
 # per-episode differences.
 
-# %%
+# %% mystnb={"figure": {"caption": "True-physics MPC on the pendulum: the return of each planner budget against its cost, on the training and on the test settings, relative to the paper planner.", "name": "fig-planner-budget"}, "image": {"alt": "Scatter plots of the return change against the paper planner for 13 planner budgets, against their cost per real step, for the training settings and the test settings; budgets are labelled by horizon, candidates and iterations."}}
 budget_file = Path("..") / "bench" / "results" / "planner_budget.json"
 budget = json.loads(budget_file.read_text())
 budget_rows = {b["name"]: b for b in budget["budgets"]}
@@ -308,7 +308,7 @@ assert _bf["candidate_returns"]["mean_elite_overlap"] > 0.9
 # `curve_every=1` (a point after every iteration) was the preset's only curve.
 # :::
 
-# %% tags=["hide-input"]
+# %% tags=["hide-input"] mystnb={"figure": {"caption": "The returns pilot: test return after each iteration of Algorithm 1 for ria and pets, seed 0, each point on 4 test settings.", "name": "fig-returns-pilot"}, "image": {"alt": "Line plot of the zero-shot test return against the iteration, one line for ria and one for pets; ria climbs to its best point at the last iteration."}}
 PILOT = Path("..") / "results" / "returns_pilot"
 pilot_curves = load_return_curves(PILOT)
 pilot_curves = pilot_curves[pilot_curves["env"] == "pendulum"]
