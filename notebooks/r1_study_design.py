@@ -261,3 +261,10 @@ assert Config().measurement == "legacy" and Config.for_scale("study").measuremen
 # %% tags=["hide-input"]
 display(method_switches())
 display(Markdown(method_descriptions()))
+
+# %% [markdown]
+# ## References
+#
+# - {cite:t}`guo2022relational`: Table 1; appendix tables of prediction errors and clustering.
+# - {cite:t}`lee2020context` (CaDM).
+# - {cite:t}`seo2020trajectory` (TMCL).
