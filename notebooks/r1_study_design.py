@@ -21,7 +21,8 @@
 # This part of the book is the research record, for readers who want the rigour behind the
 # findings chapter. It holds every table and check of the study, its earlier version, the
 # root causes of the book's first failures, the MuJoCo families, the returns and the
-# ablations. Each page reads stored runs under `results/`, so it runs in a minute.
+# ablations. Each page reads stored runs under `results/`. None trains a model, except the last
+# section of {doc}`r6_returns`, which reloads the cached models of chapters 5-7.
 #
 # This page says how the study is measured and read, fixed before its runs: the
 # **balanced** measurement against the **legacy** one, the estimator, the intervals and
@@ -218,7 +219,8 @@ assert 0.2 < calibration.loc[3, "percentile bootstrap"] < 0.3, calibration  # on
 #   its metrics only at the code that made it, and a run from a tree with uncommitted
 #   changes names no such code. That is one reason the re-run replaces it.
 #
-# Page R6 recomputes the current scale's numbers live from the cached runs of chapters 5-7.
+# {doc}`r6_returns` recomputes the current scale's numbers live from the cached runs of
+# chapters 5-7.
 
 # %% tags=["hide-input"]
 for line in provenance_lines(RESULTS):
