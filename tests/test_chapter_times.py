@@ -83,6 +83,9 @@ def test_reading_counts_skip_removed_solution_and_grader_cells(chapters):
 def test_missing_chapter_names_the_file(tmp_path):
     with pytest.raises(FileNotFoundError, match="99_none.py"):
         ct.reading_counts("99_none", tmp_path)
+    # The card itself does not fail a chapter's first cell.
+    text = ct.card_text("99_none", tmp_path, {"chapters": {}})
+    assert text.startswith("**Reading time:** not estimated here")
 
 
 def test_unmeasured_chapter_says_so(chapters, tmp_path):

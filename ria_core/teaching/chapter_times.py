@@ -219,18 +219,24 @@ def execution_text(stem: str, times: dict | None = None) -> str:
 
 
 def card_text(stem: str, notebooks: Path | None = None, times: dict | None = None) -> str:
-    """The chapter card's Markdown line for chapter ``stem``."""
-    counts = reading_counts(stem, notebooks)
-    extra = (
-        f"; {counts['collapsed_words']:,} more in collapsed boxes"
-        if counts["collapsed_words"]
-        else ""
-    )
-    return (
-        f"**Reading time:** about {reading_minutes(counts)} min "
-        f"({counts['words']:,} words, {counts['code_cells']} code cells{extra}). "
-        f"**Execution time:** {execution_text(stem, times)}."
-    )
+    """The chapter card's Markdown line for chapter ``stem``. Where the chapter's source is
+    not at hand (a notebook copied out of its checkout), the reading time says so instead of
+    failing the chapter's first cell."""
+    try:
+        counts = reading_counts(stem, notebooks)
+    except FileNotFoundError:
+        reading = "not estimated here (the chapter's .py source is not beside this notebook)"
+    else:
+        extra = (
+            f"; {counts['collapsed_words']:,} more in collapsed boxes"
+            if counts["collapsed_words"]
+            else ""
+        )
+        reading = (
+            f"about {reading_minutes(counts)} min "
+            f"({counts['words']:,} words, {counts['code_cells']} code cells{extra})"
+        )
+    return f"**Reading time:** {reading}. **Execution time:** {execution_text(stem, times)}."
 
 
 def chapter_card(stem: str, notebooks: Path | None = None, times: dict | None = None) -> str:
