@@ -85,7 +85,8 @@ chapter_card("05_training")
 # **You need** the losses of the previous chapters: the prediction loss (eq. 1), the relation
 # loss (eq. 2), the ACDE distance (eq. 5) and the intervention relation loss (eq. 6), and the
 # pendulum family of chapter 1.
-#
+
+# %% [markdown]
 # ## Algorithm 1
 #
 # The paper {cite:p}`guo2022relational` trains three learnable functions: the relational
