@@ -44,7 +44,9 @@ install: $(STAMP)
 
 ## make test: lint, unit tests (in parallel), notebook pairs in sync, then the book at smoke
 ## scale, which executes every notebook once (a cell that raises fails it), and the offline check
-## of that book.
+## of that book. The book runs each exercise's solution and its grader cell (RIA_SOLUTIONS=1), so
+## a solution the grader rejects fails it; the unit tests make the student edition of every
+## notebook and grade chapter 1's, filled right, wrong and empty (tests/test_grading.py).
 test: $(STAMP)
 	$(MAKE) --no-print-directory lint
 	$(MAKE) --no-print-directory unit
