@@ -121,8 +121,8 @@ def test_record_keeps_other_entries_and_the_card_reads_them(chapters, tmp_path):
 def test_chapter_card_displays_markdown(chapters, monkeypatch):
     shown = []
     monkeypatch.setattr("IPython.display.display", lambda obj: shown.append(obj))
-    text = ct.chapter_card("00_demo", chapters, {"chapters": {}})
-    assert shown and shown[0].data == text
+    assert ct.chapter_card("00_demo", chapters, {"chapters": {}}) is None
+    assert len(shown) == 1 and shown[0].data == ct.card_text("00_demo", chapters, {"chapters": {}})
 
 
 def _cache_with_times(folder: Path, notebooks: Path, seconds: dict[str, float]) -> None:

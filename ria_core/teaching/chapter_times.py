@@ -239,17 +239,17 @@ def card_text(stem: str, notebooks: Path | None = None, times: dict | None = Non
     return f"**Reading time:** {reading}. **Execution time:** {execution_text(stem, times)}."
 
 
-def chapter_card(stem: str, notebooks: Path | None = None, times: dict | None = None) -> str:
-    """Display the chapter card of chapter ``stem`` (Markdown) and return its text.
+def chapter_card(stem: str, notebooks: Path | None = None, times: dict | None = None) -> None:
+    """Display the chapter card of chapter ``stem`` (Markdown; :func:`card_text` gives it as
+    text). It returns None, so that a cell ending with the call shows the card only, not its
+    text a second time.
 
     ``notebooks`` (default: this checkout's ``notebooks/``) holds the chapter's ``.py``;
     ``times`` (default: ``book/chapter_times.json``) the measured execution times.
     """
     from IPython.display import Markdown, display
 
-    text = card_text(stem, notebooks, times)
-    display(Markdown(text))
-    return text
+    display(Markdown(card_text(stem, notebooks, times)))
 
 
 def book_chapters(toc: Path | None = None) -> list[str]:
