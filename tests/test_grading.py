@@ -328,8 +328,12 @@ def test_cells_a_student_tags_grader_are_dropped_before_grading(chapter):
 
 def test_questions_and_summary():
     nb = nbformat.v4.new_notebook()
-    nb.cells = [_markdown(QUESTION), _markdown("Because."), _markdown("## Next")]
+    nb.cells = [_markdown(QUESTION), _markdown("Because."), _markdown("More of the chapter.")]
     assert questions(nb) == {"question_1": ("to grade by hand", "Because.")}
+    nb.cells[1].source = "*Your answer here.*"  # the chapter's text below is no answer
+    assert questions(nb) == {"question_1": ("empty", "no answer written")}
+    nb.cells = [_markdown(QUESTION), _code("x = 1")]
+    assert questions(nb) == {"question_1": ("empty", "no answer written")}
     line = summary("a.ipynb", [Grade("a.ipynb", "a", "answer_1", "passed", "")])
     assert line == (
         "a.ipynb: 1 passed, 0 wrong, 0 empty, 0 error; 0 question(s) to grade by hand, 0 unanswered"

@@ -210,22 +210,19 @@ def verdicts(
 
 def questions(student: nbformat.NotebookNode) -> dict[str, tuple[str, str]]:
     """Each interpretation question of a submission: ``to grade by hand`` with the student's
-    text (the markdown cells after the question, up to the next code cell or heading), or
-    ``empty``."""
+    text (the markdown cell right below the question, as the convention asks), or ``empty``
+    (that cell still reads "*Your answer here.*", or there is none)."""
     out = {}
     cells = student.cells
     for index, cell in enumerate(cells):
         if cell.cell_type != "markdown":
             continue
         for number in QUESTION_HEADING.findall(cell.source):
-            text = []
-            for later in cells[index + 1 :]:
-                if later.cell_type != "markdown" or later.source.lstrip().startswith("#"):
-                    break
-                if QUESTION_HEADING.search(later.source) or "**Exercise" in later.source:
-                    break
-                text.append(later.source.strip())
-            answer = "\n\n".join(t for t in text if t)
+            below = cells[index + 1] if index + 1 < len(cells) else None
+            answer = ""
+            if below is not None and below.cell_type == "markdown":
+                if not QUESTION_HEADING.search(below.source):
+                    answer = below.source.strip()
             if not answer or answer.lower() == UNANSWERED:
                 out[f"question_{number}"] = (EMPTY, "no answer written")
             else:
