@@ -85,7 +85,8 @@ chapter_card("07_cluster_analysis")
 
 # %% [markdown]
 # **Core:** "The question", the two pictures, "k-means scores" and "Similarity to an anchor".
-# On a first reading, skip "A measure that does not flip", the probes and the collapsed boxes.
+# On a first reading, skip "A measure that does not flip", the relational head, the probes and
+# the collapsed boxes.
 #
 # **You will learn**
 #
@@ -436,21 +437,22 @@ for m in ANALYSED:
 # that wins instead is one whose contexts the model treats like the anchor's. $w$ measures
 # what $f$ does with $\hat z$ (eq. 5), not the distance between the true parameters.
 #
-# ## The relational head on pairs
+# ## The relational head on pairs (collapsed)
 #
 # The {term}`relational head` $h([\hat z^i, \hat z^j])$ is the classifier of eqs. 2 and 6: it
 # scores whether two contexts belong together. It has never seen an environment label (except
 # in the `true_label` oracle). So whether it separates same-environment pairs from
 # different-environment pairs is a real test. The title of each panel of
 # {numref}`fig-ch7-pairs` gives the AUROC: the probability that a random same-environment pair
-# scores higher than a random different-environment pair (0.5 = chance).
+# scores higher than a random different-environment pair (0.5 = chance). The two cells are
+# collapsed: open them to see the figure.
 
-# %%
+# %% tags=["hide-cell"]
 same_env = first.labels[:, None] == first.labels[None, :]
 with_head = [m for m in ANALYSED if results[m].model.head is not None]
 print("no relational head:", ", ".join(m for m in ANALYSED if m not in with_head) or "none")
 
-# %% mystnb={"figure": {"caption": "The relational head's scores of same-environment pairs against different-environment pairs, one panel per method with a head; each title gives the AUROC.", "name": "fig-ch7-pairs"}, "image": {"alt": "Overlaid histograms of the head's score for same-environment and different-environment pairs of contexts, one panel per method."}}
+# %% tags=["hide-cell"] mystnb={"figure": {"caption": "The relational head's scores of same-environment pairs against different-environment pairs, one panel per method with a head; each title gives the AUROC.", "name": "fig-ch7-pairs"}, "image": {"alt": "Overlaid histograms of the head's score for same-environment and different-environment pairs of contexts, one panel per method."}}
 fig, axes = plt.subplots(
     1, len(with_head), figsize=(4.6 * len(with_head), 3.8), layout="constrained", squeeze=False
 )
