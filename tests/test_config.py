@@ -14,7 +14,7 @@ def test_current_scale_reads_env(monkeypatch):
 
 def test_bad_scale_names_allowed(monkeypatch):
     monkeypatch.setenv("RIA_SCALE", "huge")
-    with pytest.raises(ValueError, match="smoke, book, study, returns, paper"):
+    with pytest.raises(ValueError, match="smoke, book, study, returns, shared, paper"):
         current_scale()
     with pytest.raises(ValueError, match="unknown scale 'huge'"):
         Config.for_scale("huge")

@@ -103,3 +103,19 @@ def test_control_text_gives_the_shares_where_the_control_holds():
     )
     text = control_text(df, "pendulum")
     assert "control: HOLDS" in text and "ria" in text
+
+
+def test_pairing_check_passes_on_one_digest_per_seed_and_fails_otherwise():
+    from ria_core.experiment.control import pairing_check, pairing_text
+
+    df = _runs({"pets": [-1.0, -2.0], "known_params": [0.0, 0.0]})
+    df["collect"] = "shared"
+    df["data_digest"] = ["a", "b", "a", "b"]  # pets s0, pets s1, known s0, known s1
+    table = pairing_check(df, "pendulum")
+    assert table["paired"].all() and list(table["methods"]) == [2, 2]
+    assert "PASSED" in pairing_text(df, "pendulum")
+    df.loc[3, "data_digest"] = "c"
+    assert list(pairing_check(df, "pendulum")["paired"]) == [True, False]
+    assert "FAILED on seeds 1" in pairing_text(df, "pendulum")
+    df["collect"] = "mpc"
+    assert pairing_text(df, "pendulum") == ""

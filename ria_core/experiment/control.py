@@ -172,3 +172,41 @@ def control_text(df: pd.DataFrame, env: str) -> str:
     )
     lines.append(shares.to_string(index=False, float_format=lambda x: f"{x:+.2f}"))
     return "\n".join(lines)
+
+
+def pairing_check(df: pd.DataFrame, env: str) -> pd.DataFrame:
+    """Per seed of ``env``'s shared-data runs (``collect == "shared"``): the methods run and the
+    distinct data digests among them (1 where every method trained on the seed's one dataset).
+    Columns: ``seed``, ``methods``, ``digests``, ``paired``; empty without shared-data runs."""
+    columns = ["seed", "methods", "digests", "paired"]
+    if df.empty or "collect" not in df or "data_digest" not in df:
+        return pd.DataFrame(columns=columns)
+    sub = df[(df["env"] == env) & (df["collect"] == "shared")]
+    rows = [
+        {
+            "seed": int(seed),
+            "methods": len(runs),
+            "digests": runs["data_digest"].nunique(dropna=False),
+            "paired": runs["data_digest"].nunique(dropna=False) == 1,
+        }
+        for seed, runs in sub.groupby("seed", sort=True)
+    ]
+    return pd.DataFrame(rows, columns=columns)
+
+
+def pairing_text(df: pd.DataFrame, env: str) -> str:
+    """The pairing check's line of ``ria report`` ("" without shared-data runs)."""
+    table = pairing_check(df, env)
+    if table.empty:
+        return ""
+    bad = table[~table["paired"]]
+    if bad.empty:
+        return (
+            f"Pairing check (shared data): PASSED - on each of {len(table)} seeds every method "
+            f"trained on one dataset ({int(table['methods'].sum())} runs)."
+        )
+    seeds = ", ".join(str(s) for s in bad["seed"])
+    return (
+        f"Pairing check (shared data): FAILED on seeds {seeds}: their methods trained on "
+        "different data, so their differences are not paired."
+    )

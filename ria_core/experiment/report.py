@@ -30,7 +30,7 @@ from matplotlib.ticker import MaxNLocator
 from ria_core import paper
 from ria_core.analysis.clustering import METRIC_TITLES
 from ria_core.analysis.plots import method_colors
-from ria_core.experiment.control import control_text, read_control
+from ria_core.experiment.control import control_text, pairing_text, read_control
 from ria_core.experiment.results import (
     ESTIMATE_POINTS,
     bootstrap_ci,
@@ -425,8 +425,9 @@ def measured_comparisons(
 
 
 def _unpaired(digests: pd.DataFrame | None, env: str, pair: Pair, seeds) -> tuple[int, ...]:
-    """Seeds (of ``seeds``) where both runs of ``pair`` collected with random actions but
-    their data digests differ: a "paired" difference there is not paired."""
+    """Seeds (of ``seeds``) where both runs of ``pair`` collected with random actions (or
+    trained on the shared dataset) but their data digests differ: a "paired" difference there
+    is not paired."""
     if digests is None or digests.empty or "data_digest" not in digests:
         return ()
     sub = digests[digests["env"] == env].set_index(["method", "seed"])
@@ -436,7 +437,9 @@ def _unpaired(digests: pd.DataFrame | None, env: str, pair: Pair, seeds) -> tupl
             a, b = sub.loc[(pair.method, int(seed))], sub.loc[(pair.baseline, int(seed))]
         except KeyError:
             continue
-        random = a["collect"] == "random" and b["collect"] == "random"
+        # Random-action and shared-data runs of one seed train on the same data by design.
+        fixed = ("random", "shared")
+        random = a["collect"] in fixed and b["collect"] in fixed
         known = isinstance(a["data_digest"], str) and isinstance(b["data_digest"], str)
         if random and known and a["data_digest"] != b["data_digest"]:
             bad.append(int(seed))
@@ -1022,6 +1025,9 @@ def _returns_report(folder: str | Path, df: pd.DataFrame, env: str) -> str:
             + settings.to_string(float_format=lambda x: f"{x:.0f}")
         )
     control = read_control(df, env)
+    pairing = pairing_text(df, env)
+    if pairing:
+        parts.append(pairing)
     parts.append(control_text(df, env))
     comparisons = return_comparisons(df, env)
     unread = (

@@ -28,6 +28,7 @@ from tqdm.auto import tqdm
 from ria_core.envs import get_family
 from ria_core.experiment.curve import LearningCurve, curve_epochs
 from ria_core.experiment.run_folder import RunWriter, TrainResult
+from ria_core.experiment.shared_data import shared_trajectories
 from ria_core.method.config import Config
 from ria_core.method.data import SegmentSampler, TransitionDataset
 from ria_core.method.dynamics import ContextualDynamics
@@ -115,18 +116,23 @@ def train(
     for it in bar:
         t0 = time.perf_counter()
         model.eval()
-        if it == 0 or config.collect == "random":
-            policy = RandomPolicy(low, high, seed=config.seed * 1000 + it)
+        if config.collect == "shared":
+            # The shared-data protocol: no collection of the method's own; the seed's one
+            # dataset, the same for every method (config.validate: one iteration).
+            new = shared_trajectories(config)
         else:
-            policy = make_agent(model, config, seed=config.seed * 1000 + it)
-        new = collect(
-            config.env,
-            "train",
-            config.episodes_per_iteration,
-            policy,
-            seed=config.seed * 1000 + it,
-            history_len=config.model.history_len,
-        )
+            if it == 0 or config.collect == "random":
+                policy = RandomPolicy(low, high, seed=config.seed * 1000 + it)
+            else:
+                policy = make_agent(model, config, seed=config.seed * 1000 + it)
+            new = collect(
+                config.env,
+                "train",
+                config.episodes_per_iteration,
+                policy,
+                seed=config.seed * 1000 + it,
+                history_len=config.model.history_len,
+            )
         dataset.add(new)
         t_collect = time.perf_counter() - t0
         model.fit_normalizers(dataset)

@@ -30,7 +30,7 @@ from ria_core.method.methods import METHODS
 from ria_core.planning.cem import CEMConfig
 from ria_core.planning.mpc import PlannerConfig
 
-SCALES = ("smoke", "book", "study", "returns", "paper")
+SCALES = ("smoke", "book", "study", "returns", "shared", "paper")
 """Allowed problem sizes: ``smoke`` for CI (seconds), ``book`` for the built book (minutes),
 ``study`` for the model-learning study (the paper's networks and losses, many gradient steps,
 random-action data, no planner; minutes per run), ``returns`` for Algorithm 1 with MPC
@@ -104,9 +104,13 @@ class Config:
     """Outer iterations of Algorithm 1 (paper: 20)."""
     episodes_per_iteration: int = 10
     """Episodes collected per iteration, each in a freshly drawn training setting (paper: 10)."""
-    collect: Literal["mpc", "random"] = "mpc"
+    collect: Literal["mpc", "random", "shared"] = "mpc"
     """Collection policy after iteration 0: ``mpc`` (plan with the model, Algorithm 1) or
-    ``random`` (uniform actions every iteration; cheaper, for model-only studies)."""
+    ``random`` (uniform actions every iteration; cheaper, for model-only studies). ``shared``:
+    no collection by the method at all; every method of a seed trains on one fixed dataset
+    (``ria_core.experiment.shared_data``: ``shared_random_episodes`` random-action episodes and
+    ``shared_expert_episodes`` of the true-physics planner with action noise), for one
+    iteration of ``epochs_per_iteration`` epochs (the shared-data returns protocol)."""
     epochs_per_iteration: int = 50
     """Training epochs over all data so far, after each collection (reference code: 50)."""
     max_steps_per_epoch: int | None = None
@@ -208,6 +212,17 @@ class Config:
     heldout_test_episodes: int = 10
     """``balanced`` measurement: held-out episodes per test setting for prediction errors (the
     paper evaluates 10 per setting)."""
+    shared_random_episodes: int = 20
+    """``collect="shared"``: random-action episodes of the shared dataset, each in a training
+    setting drawn at random."""
+    shared_expert_episodes: int = 20
+    """``collect="shared"``: episodes of the true-physics MPC planner (``planner``'s budget,
+    told each episode's setting) with action noise, each in a training setting drawn at random
+    (pendulum only: the true physics is the pendulum's)."""
+    shared_noise: float = 0.3
+    """``collect="shared"``: std of the Gaussian noise added to the expert's actions, as a
+    fraction of the action range's half-width (then clipped to the range), so that the data
+    cover states near good trajectories, not only on them."""
     device: Literal["cpu", "cuda", "auto"] = "cpu"
     """``cpu``, ``cuda`` or ``auto`` (a GPU when present)."""
     threads: int | None = None
@@ -310,6 +325,27 @@ class Config:
                 f"curve_every={self.curve_every} needs return_curve=True (it spaces the return "
                 "curve's points)"
             )
+        if self.collect == "shared":
+            if self.iterations != 1:
+                raise ValueError(
+                    f"collect='shared' trains once on the fixed dataset: iterations must be 1, "
+                    f"got {self.iterations} (set the budget with epochs_per_iteration)"
+                )
+            if self.shared_expert_episodes > 0 and self.env != "pendulum":
+                raise ValueError(
+                    f"collect='shared' with shared_expert_episodes > 0 needs the true-physics "
+                    f"planner, which only the pendulum has; got env={self.env!r} (set "
+                    "shared_expert_episodes=0 for random-action data only)"
+                )
+        for name in ("shared_random_episodes", "shared_expert_episodes"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        if self.shared_random_episodes + self.shared_expert_episodes < 1 and (
+            self.collect == "shared"
+        ):
+            raise ValueError("collect='shared' needs at least one shared episode")
+        if self.shared_noise < 0:
+            raise ValueError(f"shared_noise must be >= 0, got {self.shared_noise}")
         if self.beta <= 0:
             raise ValueError(f"beta must be > 0, got {self.beta}")
         for name in ("history_len", "z_dim", "ensemble_size", "hidden_dim", "n_hidden"):
@@ -345,7 +381,12 @@ class Config:
         """
         if episode_length < 1:
             raise ValueError(f"episode_length must be a positive integer, got {episode_length!r}")
-        per_iteration = self.episodes_per_iteration * episode_length
+        episodes = (
+            self.shared_random_episodes + self.shared_expert_episodes
+            if self.collect == "shared"
+            else self.episodes_per_iteration
+        )
+        per_iteration = episodes * episode_length
         total = 0
         for i in range(1, self.iterations + 1):
             per_epoch = max(1, i * per_iteration // self.batch_size)
@@ -522,6 +563,12 @@ only budget within 3% on both, at five times this one's cost, which a CPU run ca
 below the paper planner's, the same planner for every method."""
 
 
+SHARED_EPOCHS = 50
+"""Training epochs over the shared dataset in the ``shared`` preset. A placeholder until the
+pilot (results/control_rule.md, rule 6) picks the budget; runs at another budget pass
+``--epochs-per-iteration``."""
+
+
 def _returns() -> Config:
     # Algorithm 1 as the paper runs it, at a budget these CPUs afford: the study's networks,
     # losses, beta, M = 5 and measurement, but iteration 0 collects with random actions and every
@@ -548,6 +595,21 @@ def _returns() -> Config:
         curve_settings=4,
         curve_every=2,
         curve_points=0,
+    )
+
+
+def _shared() -> Config:
+    # The shared-data returns protocol (issue 39; results/control_rule.md fixes how it is read):
+    # the returns preset's networks, losses and planner, but no online collection: every
+    # method of a seed trains once on that seed's fixed dataset (ria_core.experiment.shared_data)
+    # for SHARED_EPOCHS epochs, then plans zero-shot on all 16 test settings, one episode each.
+    return _returns().replace(
+        collect="shared",
+        iterations=1,
+        epochs_per_iteration=SHARED_EPOCHS,
+        return_curve=False,
+        curve_settings=None,
+        curve_every=1,
     )
 
 
@@ -579,5 +641,6 @@ _PRESETS = {
     "book": _book,
     "study": _study,
     "returns": _returns,
+    "shared": _shared,
     "paper": _paper,
 }
