@@ -91,7 +91,9 @@ def test_train_help_shows_every_knob_with_its_docstring(capsys):
     text = " ".join(capsys.readouterr().out.split())  # argparse wraps lines
     assert "--model.z-dim N Dimension of the context vector z_hat (paper: 10). [default 10]" in text
     assert "--planner.cem.population N Candidates drawn per problem and iteration." in text
-    assert "[presets: smoke 2, book 4, study 1, returns 5, shared 1, paper 20]" in text  # --iterations
+    assert (
+        "[presets: smoke 2, book 4, study 1, returns 5, shared 1, paper 20]" in text
+    )  # --iterations
     for cls, prefix in ((Config, ""), (ModelConfig, "model."), (CEMConfig, "planner.cem.")):
         docs = _field_docs(cls)
         assert docs, cls
