@@ -94,12 +94,13 @@ assert findings["verdict"].to_dict() == {
     "clustering_cadm": "not shown",
     "clustering_tmcl": "supported",
     "prediction_error": "contradicted",
+    "control_pendulum": "cannot compare",
     "returns_pendulum": "not shown",
     "returns_halfcheetah": "cannot compare",
 }, findings["verdict"]
 _counts = findings_verdict_counts(findings)
 assert (_counts["supported"], _counts["contradicted"], _counts["not shown"]) == (2, 1, 2)
-assert _counts["cannot compare"] == 1 and _counts["mixed"] == 0
+assert _counts["cannot compare"] == 2 and _counts["mixed"] == 0
 # Every study row rests on 10 shared seeds; the pendulum's returns pairs on 5.
 assert (findings.loc[findings["family"].str.startswith("study"), "n_seeds"] == 10).all()
 assert findings.loc["returns_pendulum", "n_seeds"] == 5

@@ -46,6 +46,7 @@ def test_one_row_per_claim_in_order(table):
         "clustering_cadm",
         "clustering_tmcl",
         "prediction_error",
+        "control_pendulum",
         "returns_pendulum",
         "returns_halfcheetah",
     ]
@@ -59,6 +60,7 @@ def test_verdicts_of_the_stored_runs(table):
         "clustering_cadm": "not shown",
         "clustering_tmcl": "supported",
         "prediction_error": "contradicted",
+        "control_pendulum": CANNOT_COMPARE,
         "returns_pendulum": "not shown",
         "returns_halfcheetah": CANNOT_COMPARE,
     }
@@ -67,7 +69,7 @@ def test_verdicts_of_the_stored_runs(table):
         "contradicted": 1,
         "mixed": 0,
         "not shown": 2,
-        CANNOT_COMPARE: 1,
+        CANNOT_COMPARE: 2,
     }
 
 

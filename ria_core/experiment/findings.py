@@ -38,6 +38,7 @@ from pathlib import Path
 import pandas as pd
 
 from ria_core import paper
+from ria_core.experiment.control import CONTROL_LEVEL, KNOWN, read_control
 from ria_core.experiment.report import (
     PAIRS,
     measured_comparisons,
@@ -91,6 +92,7 @@ NAMES: dict[str, str] = {
     "tmcl_no_adapt": "TMCL (no adaptation)",
     "pets": "PETS",
     "true_label": "the true-label oracle",
+    "known_params": "the known parameters",
 }
 """How the table names our methods."""
 
@@ -387,7 +389,9 @@ def returns_row(env: str) -> RowBuilder:
     lowest of the paper's returns of the methods run."""
 
     def build(ev: FindingsEvidence) -> Finding:
+        control = read_control(ev.returns(env), env)
         runs = ev.returns(env)
+        runs = runs[runs["method"] != KNOWN] if not runs.empty else runs
         cmp = ev.return_comparisons(env)
         ranked = cmp[cmp["paper_ranks"]] if not cmp.empty else cmp
         means = runs.groupby("method")["test_return"].mean()
@@ -418,6 +422,14 @@ def returns_row(env: str) -> RowBuilder:
                     if len(decided)
                     else "."
                 )
+            )
+        elif control.stored and not control.holds:
+            # results/control_rule.md: where the control fails, no order is read.
+            verdict = CANNOT_COMPARE
+            why = (
+                "The known-parameters control does not hold: even the true parameters do not "
+                f"beat PETS after {iterations} iterations, so no context can show in these "
+                "returns, and the pairs are not read."
             )
         else:
             verdict = combined_verdict(ranked["verdict"])
@@ -477,11 +489,65 @@ def returns_row(env: str) -> RowBuilder:
     return build
 
 
+def control_row(env: str) -> RowBuilder:
+    """The builder of the known-parameters control of ``env``'s returns
+    (:mod:`ria_core.experiment.control`), read before any returns row: does the best context
+    there is, the true parameters, earn more than no context (PETS) at this budget? The paper
+    has no such control; the verdict is ``"supported"`` where it holds, ``"not shown"`` where
+    its interval contains 0, and ``"cannot compare"`` where it was not run."""
+
+    def build(ev: FindingsEvidence) -> Finding:
+        c = read_control(ev.returns(env), env)
+        level = f"{100 * CONTROL_LEVEL:.1f}%"
+        if not c.stored:
+            return Finding(
+                key=f"control_{env}",
+                claim=f"A known context helps the planner on {_env_name(env)} (the control)",
+                paper="— (no such control)",
+                ours="not run",
+                verdict=CANNOT_COMPARE,
+                why=f"No known-parameters run on {_env_name(env)}: its returns rows are read "
+                "without a control.",
+                family=f"returns, {env}",
+            )
+        verdict = "supported" if c.holds else "not shown"
+        why = (
+            "The true parameters beat no context: a context can show in these returns."
+            if c.holds
+            else "Even the true parameters do not beat no context at this budget: the "
+            "returns cannot show a context effect, so no order of the context methods is read."
+        )
+        return Finding(
+            key=f"control_{env}",
+            claim=f"A known context helps the planner on {_env_name(env)} (the control)",
+            paper="— (no such control)",
+            ours=(
+                f"known parameters − PETS {signed(c.mean_diff)}, {level} interval "
+                + interval_text(c.ci_low, c.ci_high, "test_return")
+                + f", {len(c.seeds)} seeds"
+            ),
+            verdict=verdict,
+            why=why,
+            family=f"returns, {env}",
+            n_comparisons=1,
+            n_decided=int(c.ci_low > 0 or c.ci_high < 0),
+            n_seeds=len(c.seeds),
+            mean_diff=c.mean_diff,
+            holm_low=c.ci_low,
+            holm_high=c.ci_high,
+            extra={"holds": c.holds, "status": c.status, "differences": list(c.differences)},
+        )
+
+    build.__name__ = f"control_row_{env}"
+    return build
+
+
 ROWS: list[RowBuilder] = [
     clustering_row("no_intervention"),
     clustering_row("cadm"),
     clustering_row("tmcl"),
     prediction_row,
+    control_row("pendulum"),
     returns_row("pendulum"),
     returns_row("halfcheetah"),
 ]
