@@ -105,17 +105,28 @@ def _git(*args: str) -> str:
     ).stdout.strip()
 
 
-def provenance(result: TrainResult) -> dict[str, Any]:
-    """Where a run comes from: the git ``commit`` of the code, whether the tree was ``clean``
-    (no change to the library, the benchmarks or ``pyproject.toml``; None outside git), and
-    ``data_digest``, the hash of every transition it trained on
-    (:meth:`ria_core.method.data.TransitionDataset.digest`): two runs of one seed that trained on
-    the same data have the same digest, so a paired comparison can be checked to be paired."""
+def _code_state() -> tuple[str, bool | None]:
     try:
         commit = _git("rev-parse", "HEAD")
         clean = not _git("status", "--porcelain", "--", "ria_core", "bench", "pyproject.toml")
     except (OSError, subprocess.CalledProcessError):
-        commit, clean = "unknown", None
+        return "unknown", None
+    return commit, clean
+
+
+# The code a process runs is the code it imported: a run that lasts an hour records the tree as
+# it was when this module was imported, not after later commits or edits to the checkout.
+_CODE_AT_IMPORT = _code_state()
+
+
+def provenance(result: TrainResult) -> dict[str, Any]:
+    """Where a run comes from: the git ``commit`` of the code, whether the tree was ``clean``
+    (no change to the library, the benchmarks or ``pyproject.toml``; None outside git), both
+    read when this process imported ``ria_core.experiment.runs`` (the code it runs), and
+    ``data_digest``, the hash of every transition it trained on
+    (:meth:`ria_core.method.data.TransitionDataset.digest`): two runs of one seed that trained on
+    the same data have the same digest, so a paired comparison can be checked to be paired."""
+    commit, clean = _CODE_AT_IMPORT
     return {"commit": commit, "clean": clean, "data_digest": result.dataset.digest()}
 
 
