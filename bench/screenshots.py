@@ -8,7 +8,7 @@ equation MathJax could not typeset, and saves a screenshot of ``--height`` CSS p
 ``--top`` down (the top of the page by default) as OUT_DIR/PAGE.png.
 
     python bench/screenshots.py BUILD/_build/html OUT_DIR [--width 1280] [--height 2400]
-        [--top 0] [--pages notebooks/08_results.html ...] [--chromium chromium]
+        [--top 0] [--pages notebooks/08_findings.html ...] [--chromium chromium]
 
 Prints one line per page (its height, the width of its text column and how many elements it
 lists) and one per element (where: code, output or text; scrolls, sticks out or math error; by

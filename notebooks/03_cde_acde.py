@@ -479,7 +479,7 @@ display(Markdown(text))
 # chapter 7 measures that on many contexts, with another AUROC: the *setting AUROC* of $w$,
 # for telling same-setting pairs from different-setting pairs (0.5 is chance, 1 a perfect
 # separation). It is not the trajectory AUROC above, which asks about one batch's
-# same-trajectory pairs. The stored study runs of `ria` under `results/` (chapter 8) give it for
+# same-trajectory pairs. The stored study runs of `ria` under `results/` (the research record) give it for
 # 3,000 gradient steps, with the paper's future segment ($M = 5$, `results/study`)
 # and without it ($M = 1$, `results/study_m1`, each context predicting only its own
 # next transition).

@@ -534,7 +534,7 @@ for method, row in live_heads.iterrows():
 #
 # ### The same heads in the stored study runs
 #
-# Would more training help the paper's head? The stored `study` runs of chapter 8 were trained
+# Would more training help the paper's head? The stored `study` runs of the research record were trained
 # for more gradient steps (the printout compares them with the live models). Each run's
 # `analysis.json` holds the head's pair AUROC for same-environment pairs (`head_auroc`). Below are
 # the mean and standard deviation over the stored seeds, for each method with the paper's head
@@ -584,7 +584,7 @@ assert stored_heads.loc["ria_symmetric", "mean"] > stored_heads.loc["ria", "mean
 # %% [markdown]
 # The study's budget does not rescue the paper's head. In the study runs the head of `ria` stays
 # much closer to chance than the head of `ria_symmetric`, which learned to score most
-# same-environment pairs above the others. Chapter 8 measures what this does to the contexts
+# same-environment pairs above the others. The research record measures what this does to the contexts
 # themselves.
 #
 # ## Exercises

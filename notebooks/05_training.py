@@ -68,7 +68,7 @@ METHODS = ("ria", "no_intervention", "true_label")
 COLOURS = method_colors(METHODS)  # the book's one colour per method, in every figure
 cfg = Config.for_scale()  # this build's preset: RIA on the pendulum, seed 0
 paper_cfg = Config.for_scale("paper")  # the paper's protocol, for comparison only
-study_cfg = Config.for_scale("study")  # the stored study of chapter 8
+study_cfg = Config.for_scale("study")  # the stored study of the research record
 spec = get_family(cfg.env)
 print("scale:", SCALE, "| env:", cfg.env, "| method:", cfg.method, "| seed:", cfg.seed)
 
@@ -180,7 +180,7 @@ assert spec.episode_length == 200
 #
 # `Config.for_scale()` returns the preset of the scale named by `RIA_SCALE`. Its fields decide
 # how much data a run sees and how long it trains. The table below sets this build
-# beside the study of chapter 8 and the `paper` preset, built from the paper's appendix and
+# beside the study of the research record and the `paper` preset, built from the paper's appendix and
 # the authors' released code. An epoch is one pass over the data so far ($|\mathcal{B}| / B$
 # steps), so with no cap the steps per epoch grow with every iteration;
 # `Config.gradient_steps(episode_length)` adds them up (printed under the table).
@@ -238,13 +238,13 @@ print(f"ratio:      {paper_data / ours_data:7.1f} x data, {paper_steps / ours_st
 # and one ensemble member per step (`acde_states`, `acde_members`): cheaper, but noisier.
 # :::
 #
-# **How long the study trains.** Chapter 8's study trains for `STUDY_EPOCHS` ×
+# **How long the study trains.** The research record's study trains for `STUDY_EPOCHS` ×
 # `steps_per_epoch` = 3,000 gradient steps, about 2% of the paper's, on 40 random-action
 # episodes (8,000 transitions). The budget was read off two pilot learning curves (`ria` and
 # `ria_symmetric`, one seed each, run to twice the budget). What stops changing there is
 # precise: from the budget to twice the budget, neither run's k-means ARI (chapter 7) moves by
 # more than 0.05, and the test prediction error by no more than 15%. What does not stop is
-# learning before the budget: chapter 8's study curves show `ria`'s mean ARI on the training
+# learning before the budget: the research record's study curves show `ria`'s mean ARI on the training
 # settings still rising, by more than 0.05 over the last 1,200 steps before it. So the budget
 # is where the pilot's curves level off, not where every quantity has stopped moving. The
 # research record ({doc}`r8_method_engineering`) shows the pilot's curves.
@@ -342,7 +342,7 @@ assert int(shared.sum()) <= 0.05 * int(different_traj.sum()), int(shared.sum())
 # context that must serve five later steps cannot lean on what is particular to its own
 # window (a momentary velocity, a torque just applied): that is the redundant information the
 # paper wants $\hat z$ to drop. With $M = 1$ (`smoke`) each context predicts only its own next
-# transition; chapter 8 measures the difference.
+# transition; the research record measures the difference.
 #
 # The left matrix is block-diagonal: each block is one trajectory's samples, the positives of
 # eq. 2. The right one marks pairs from the same physical setting. With many training
@@ -419,7 +419,7 @@ assert _used["cadm"] == {"nll", "reg", "backward"}
 # relation loss alone, and $\hat f$ from the prediction loss, the regulariser and the dist loss.
 # In the methods without a relation loss (`pets`, `cadm`, `tmcl`) nothing but prediction, and
 # CaDM's backward prediction, shapes the contexts. Which of these terms the contexts' clustering
-# actually comes from is measured in chapter 8.
+# actually comes from is measured in the research record.
 
 
 # %% [markdown]
@@ -652,7 +652,7 @@ if SCALE != "smoke":  # a smoke run takes a few dozen steps: too short to learn 
 # The printed line gives this build's numbers. In a run long enough to learn (book scale and
 # above), the ratio falls while the raw dist loss need not: contexts of one trajectory end up
 # far closer, *relative to the spread of all contexts*, than they started, even when the raw
-# number grows with the model's use of $\hat z$. The stored study runs (chapter 8's re-run,
+# number grows with the model's use of $\hat z$. The stored study runs (the research record's re-run,
 # `results/study`) show it over 3,000 steps (the line above the table names the
 # seeds that log `acde_all`; every run of the re-run does):
 
@@ -734,7 +734,7 @@ assert (study_ends["ratio, last epoch"] < study_ends["ratio, first epoch"]).all(
 #
 # :::{admonition} Why the book's test errors are not on one scale
 # :class: dropdown
-# Chapter 8's earlier study took its test error from one episode in each of the first ten
+# The research record's earlier study took its test error from one episode in each of the first ten
 # test settings in list order, which leave the heaviest group out. Its re-run uses every test
 # setting, in the model's normalised space. So the three test errors of the book are not on
 # one scale, and a smaller number there does not mean a better model than this one.

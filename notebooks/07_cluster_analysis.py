@@ -332,7 +332,7 @@ display(pd.DataFrame(by_split).T.round(3))
 #
 # The **leave-one-trajectory-out k-nearest-neighbour accuracy** (`knn_accuracy`) has no such
 # choice. Each context is classified by the settings of its 5 nearest contexts *from other
-# episodes*. Chance is one over the number of settings. Chapter 8's re-run of the study uses it
+# episodes*. Chance is one over the number of settings. The research record's re-run of the study uses it
 # as its primary measure, with the paper's K-means scores beside it.
 #
 # :::{admonition} Why the training ARI below can differ from the table above
@@ -485,7 +485,7 @@ plt.show()
 # :class: dropdown
 # The book reports three AUROCs of $w$, on three questions, so they differ. Chapter 3 scores
 # same-*trajectory* pairs in one training batch. This table scores same-*setting* pairs of this
-# chapter's contexts (this build's models, fresh episodes). Chapter 8 scores same-setting pairs
+# chapter's contexts (this build's models, fresh episodes). The research record scores same-setting pairs
 # of the stored study's models.
 # :::
 
@@ -557,7 +557,7 @@ assert table.loc[ria_name, ("ari", "ours")] < table.loc[ria_name, ("ari", "paper
 # before k-means (`cluster_scores(..., standardize=True)` tries the alternative).
 # :::
 #
-# Chapter 8 answers the question with the stored **study**: the same analysis on models
+# The research record answers the question with the stored **study**: the same analysis on models
 # trained for 3,000 gradient steps, 10 seeds for each core pendulum method. Its measurement was
 # fixed before its runs (kNN accuracy first, K-means with 50 restarts, nine training settings
 # and every test setting). Its scores for `ria`, beside the paper's ARI:

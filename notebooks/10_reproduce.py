@@ -67,7 +67,7 @@ chapter_card("10_reproduce")
 # "On another machine" can wait.
 #
 # **You need** a clone of this repository with `make install` (see Getting started), and
-# chapter 8 for what the measures mean.
+# the research record (R1) for what the measures mean.
 #
 # ## The commands
 #
@@ -83,7 +83,7 @@ chapter_card("10_reproduce")
 #
 # `--scale study` is the study's preset: the paper's networks, losses, $\beta$, batch and
 # future segment, random-action data, and no planner. It also fixes the measurement that
-# chapter 8 set before its runs: held-out episodes, kNN accuracy, K-means with 50 restarts,
+# the research record (R1) set before its runs: held-out episodes, kNN accuracy, K-means with 50 restarts,
 # balanced prediction errors. The preset, from the library:
 
 # %% tags=["hide-input"]
@@ -177,9 +177,9 @@ assert (estimates["knn_test"] > 4 * chance["chance_test"]).all()
 # `ria` minus `no_intervention`. The table gives its mean and the raw 95% Student-t interval.
 # It also gives the interval widened by Holm's correction over the five measures of this cell.
 #
-# :::{admonition} Chapter 8's family of comparisons
+# :::{admonition} The study's family of comparisons
 # :class: dropdown
-# Chapter 8 fixes a family of fifteen comparisons: these five measures for each of three
+# The research record (R1) fixes a family of fifteen comparisons: these five measures for each of three
 # pairs, against `no_intervention`, CaDM and TMCL. Its Holm intervals are therefore wider than
 # this cell's.
 # :::
@@ -211,7 +211,7 @@ display(
 )
 
 # %% [markdown]
-# A verdict is only as good as its reading. Chapter 8 reads each one again: at the final step,
+# A verdict is only as good as its reading. The research record (R2) reads each one again: at the final step,
 # at a neighbouring step, with the K-means refitted, and after a rerun with other float
 # rounding (`ria report results/study --robustness`). A verdict that changes under one of them
 # is called **fragile**. Of this cell's verdicts:

@@ -318,7 +318,7 @@ assert Config.for_scale("book").acde_members == 1
 # This section shows the measurement.
 
 # %%
-study_cfg = Config.for_scale("study")  # the stored study of chapter 8
+study_cfg = Config.for_scale("study")  # the stored study of the research record
 paper_cfg = Config.for_scale("paper")
 paper_steps = paper_cfg.gradient_steps(spec.episode_length)
 transitions = lambda config: collected_transitions(config, spec.episode_length)  # noqa: E731
@@ -326,7 +326,7 @@ transitions = lambda config: collected_transitions(config, spec.episode_length) 
 # %% [markdown]
 # ### The pilot's learning curves
 #
-# The book's runs are short, and the paper's take hours. For chapter 8's study we need runs
+# The book's runs are short, and the paper's take hours. For the research record's study we need runs
 # long enough that what they show has levelled off, and no longer. We measured it: two
 # pilot pendulum runs (`ria` and `ria_symmetric`, the study preset run for twice its budget)
 # recorded a learning curve: the k-means ARI (the adjusted Rand index of a k-means clustering
@@ -475,7 +475,7 @@ assert (
 # more than 15%. So the study stops at `STUDY_EPOCHS` x `steps_per_epoch` gradient steps, about
 # 2% of the paper's protocol, where these two runs level off: changes within 0.05 of ARI and
 # 15% of test error, not no change. The pilot ran two methods with one seed each; whether
-# every method of the study has levelled off by the budget is for chapter 8's learning
+# every method of the study has levelled off by the budget is for the research record's learning
 # curves to show (they find `ria`'s mean training-settings ARI still rising by more than 0.05
 # over the last 1,200 steps before the budget). The study's data are 40 random-action episodes (8,000
 # transitions on the pendulum): random actions reach every setting's dynamics with no planner

@@ -390,7 +390,7 @@ assert 0 < _gap_here < 0.7 * _gap_paper, (_gap_here, _gap_paper)
 #   setting. Against the paper (the printed line): `ria` ends about a tenth below the paper's
 #   RIA, while `pets` ends *above* the paper's PETS, so the gap between the two is smaller
 #   than the paper's. That is one seed of each: not a verdict, which needs the stored
-#   table's seeds and the paired intervals of chapter 8.
+#   table's seeds and the paired intervals of R6.
 # - **The cost decides the protocol.** A pilot run took over 40 minutes of one core (the last
 #   table, in minutes; the runs shared the machine with other jobs, so these are upper
 #   bounds), and planning, the MPC collection and the curve points, took most of it, not the
@@ -508,10 +508,10 @@ assert pilot_table["ria"].iloc[-1] > pilot_at_chosen["ria"]  # ria still climbs 
 # above no-intervention, CaDM, TMCL with and without its adaptation, and PETS), the paired
 # difference of the mean test return, RIA minus the other method, over the seeds both ran
 # (the same data seed and evaluation episodes per seed); a 95% Student-t interval, corrected
-# with Holm's method over those five comparisons, the machinery of chapter 8. The verdict:
+# with Holm's method over those five comparisons, the machinery of R6. The verdict:
 # **agrees** with the paper when the corrected interval lies above zero, **contradicts** it
 # when below, **undecided** otherwise; RIA against the true-label oracle is shown and not
 # ranked, as the paper calls them comparable. Seeds: 10 for `ria`, 5 for every other method
-# (`results/returns.sh`); while fewer are stored, chapter 8 says how many each verdict rests
-# on. The spread of returns over settings and episodes that chapter 8 prints says what the
+# (`results/returns.sh`); while fewer are stored, R6 says how many each verdict rests
+# on. The spread of returns over settings and episodes that R6 prints says what the
 # reference code's 10 episodes per test setting would add.

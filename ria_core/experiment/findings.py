@@ -155,8 +155,8 @@ class FindingsEvidence:
     @cached_property
     def study(self) -> pd.DataFrame:
         """The 15 comparisons of the pairs the paper ranks (:data:`PAIRS`) on the measures of
-        :data:`ria_core.experiment.report.MEASURED`, Holm-corrected over the 15, as chapter 8
-        and ``ria report`` read them."""
+        :data:`ria_core.experiment.report.MEASURED`, Holm-corrected over the 15, as the research
+        record and ``ria report`` read them."""
         ranked = tuple(p for p in PAIRS if p.paper_ranks)
         return measured_comparisons(self.study_estimates, self.study_runs, STUDY_ENV, pairs=ranked)
 

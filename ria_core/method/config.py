@@ -528,7 +528,7 @@ def _study() -> Config:
         open_loop_horizon=20,
         curve_points=10,
         # Measured on held-out episodes of every test setting and a grid of training ones, 5
-        # episodes per analysed setting (chapter 8 says why).
+        # episodes per analysed setting (the research record, R1, says why).
         measurement="balanced",
         analysis_episodes=5,
         analysis_contexts=10,
