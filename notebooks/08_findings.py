@@ -33,6 +33,7 @@ import pandas as pd
 from IPython.display import HTML, Markdown, display
 
 from ria_core import (
+    control_sentences,
     ESTIMATE_POINTS,
     MEASURED_NAMES,
     Config,
@@ -253,6 +254,20 @@ assert max(_pend["means"].values()) < _p["RIA"]  # every method below the paper'
 assert _pend["seeds"]["ria"] == 10 and min(_pend["seeds"].values()) == 5
 
 # %% [markdown]
+# ### The control: can a context show at all?
+
+# %% tags=["remove-input"]
+display(Markdown(control_sentences(findings.loc["control_pendulum"])))
+
+# %% tags=["remove-cell"]
+_ctrl = findings.loc["control_pendulum"]
+assert _ctrl["verdict"] == "cannot compare" and _ctrl["ours"] == "not run"
+assert "has not been run on the pendulum" in control_sentences(_ctrl)
+
+# %% [markdown]
+# The rule that reads the control, and the shared-data protocol that will give every method
+# the same data, were fixed in `results/control_rule.md` before any of their runs.
+#
 # On HalfCheetah, the method means run from −134 to +118. The paper's returns for the same
 # methods run from 1,721 (PETS) to 10,859 (RIA); ours stay below a tenth of the lowest. A
 # HalfCheetah that earns about zero has not learned to run in 5 iterations. CaDM's lead over

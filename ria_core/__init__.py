@@ -178,6 +178,7 @@ PUBLIC: dict[str, tuple[str, str]] = {
     "findings_table": ("ria_core.experiment.findings", "findings_table"),
     "findings_markdown": ("ria_core.experiment.findings", "findings_markdown"),
     "findings_html": ("ria_core.experiment.findings", "findings_html"),
+    "control_sentences": ("ria_core.experiment.findings", "control_sentences"),
     "findings_verdict_counts": ("ria_core.experiment.findings", "findings_verdict_counts"),
     "sweep_minutes": ("ria_core.experiment.findings", "sweep_minutes"),
     "collect": ("ria_core.method.rollout", "collect"),

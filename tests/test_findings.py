@@ -225,3 +225,19 @@ def test_one_more_row_builder():
 
 def test_table_is_a_frame(table):
     assert isinstance(table, pd.DataFrame) and table.index.name == "key"
+
+
+def test_control_sentences_follow_the_control_row(table):
+    import pandas as pd
+
+    from ria_core.experiment.findings import control_sentences
+
+    row = table.loc["control_pendulum"]
+    text = control_sentences(row)
+    if row["ours"] == "not run":
+        assert "has not been run on the pendulum" in text
+    fake = pd.Series({"family": "returns, pendulum", "ours": "X", "extra": {"status": "holds"}})
+    assert "it holds: X" in control_sentences(fake)
+    fake["extra"] = {"status": "fails"}
+    assert "does not hold: X" in control_sentences(fake)
+    assert "no order of the context methods is read" in control_sentences(fake)

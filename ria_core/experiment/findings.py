@@ -542,6 +542,34 @@ def control_row(env: str) -> RowBuilder:
     return build
 
 
+def control_sentences(row: pd.Series) -> str:
+    """What the results chapter says of a control row of :func:`findings_table`
+    (:func:`control_row`), generated from it so that text and table cannot disagree."""
+    env = row["family"].split(", ")[-1]
+    status = row["extra"].get("status", "not run") if isinstance(row["extra"], dict) else "not run"
+    head = (
+        "The paper compares learned contexts without asking whether any context could help "
+        "the planner at this budget. A control answers that first: the same model and planner "
+        "given the true parameters of each setting instead of a learned context "
+        "(`known_params`), against PETS, which has no context."
+    )
+    if status == "not run":
+        return head + (
+            f" It has not been run on {_env_name(env)}, so the {_env_name(env)} returns row "
+            "is read without it."
+        )
+    if status == "holds":
+        return head + (
+            f" On {_env_name(env)} it holds: {row['ours']}. A context can show in these "
+            "returns, so the returns row is read."
+        )
+    return head + (
+        f" On {_env_name(env)} it does not hold: {row['ours']}. Even the true parameters do "
+        "not beat no context after this budget, so these returns cannot show a context "
+        "effect, and no order of the context methods is read from them."
+    )
+
+
 ROWS: list[RowBuilder] = [
     clustering_row("no_intervention"),
     clustering_row("cadm"),
