@@ -119,3 +119,24 @@ def test_pairing_check_passes_on_one_digest_per_seed_and_fails_otherwise():
     assert "FAILED on seeds 1" in pairing_text(df, "pendulum")
     df["collect"] = "mpc"
     assert pairing_text(df, "pendulum") == ""
+
+
+def test_plot_gap_shares_draws_one_row_per_method():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from ria_core.experiment.control import plot_gap_shares
+
+    df = _runs(
+        {
+            "pets": [-800.0, -810.0, -790.0],
+            "known_params": [-300.0, -305.0, -298.0],
+            "ria": [-550.0, -560.0, -540.0],
+            "cadm": [-600.0, -500.0, -700.0],
+        }
+    )
+    fig = plot_gap_shares(gap_shares(df, "pendulum"), "test")
+    ax = fig.axes[0]
+    # Methods in the methods table's order, RIA on top (tick labels run bottom to top).
+    assert [t.get_text() for t in ax.get_yticklabels()] == ["cadm", "ria"]
+    assert len(ax.lines) >= 4  # an interval and a dot per method

@@ -19,10 +19,14 @@ from __future__ import annotations
 import textwrap
 from dataclasses import dataclass
 
+import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+from matplotlib.figure import Figure
 
+from ria_core.analysis.plots import method_colors
 from ria_core.experiment.results import paired_difference, t_interval
+from ria_core.method.methods import METHODS
 
 KNOWN = "known_params"
 """The control method: z is the setting's true parameters."""
@@ -114,7 +118,9 @@ def gap_shares(df: pd.DataFrame, env: str, column: str = "test_return") -> pd.Da
     if KNOWN not in wide or BASELINE not in wide:
         return pd.DataFrame(columns=columns)
     rows = []
-    for method in [m for m in wide.columns if m not in (KNOWN, BASELINE)]:
+    # The methods table's order (RIA first), so every table and figure lists them alike.
+    order = [m for m in METHODS if m in wide.columns] + sorted(set(wide.columns) - set(METHODS))
+    for method in [m for m in order if m not in (KNOWN, BASELINE)]:
         runs = wide[[method, BASELINE, KNOWN]].dropna()
         if runs.empty:
             continue
@@ -210,3 +216,23 @@ def pairing_text(df: pd.DataFrame, env: str) -> str:
         f"Pairing check (shared data): FAILED on seeds {seeds}: their methods trained on "
         "different data, so their differences are not paired."
     )
+
+
+def plot_gap_shares(shares: pd.DataFrame, title: str = "") -> Figure:
+    """A figure of :func:`gap_shares`: one row per method, its share of the known-parameters
+    lead over PETS with the bootstrap interval, between the lines at 0 (PETS) and 1 (the
+    known parameters)."""
+    fig, ax = plt.subplots(figsize=(6.4, 0.5 + 0.45 * max(1, len(shares))))
+    colors = method_colors(list(shares["method"]))
+    for y, (_, r) in enumerate(shares.iloc[::-1].iterrows()):
+        ax.plot([r["ci_low"], r["ci_high"]], [y, y], color=colors[r["method"]], lw=2)
+        ax.plot([r["share"]], [y], "o", color=colors[r["method"]])
+    ax.set_yticks(range(len(shares)), list(shares["method"].iloc[::-1]))
+    for x, label in ((0, "PETS"), (1, "known parameters")):
+        ax.axvline(x, color="grey", ls="--", lw=1)
+        ax.annotate(label, (x, 1), xycoords=("data", "axes fraction"), ha="center", va="bottom")
+    ax.set_xlabel("share of the known-parameters lead over PETS")
+    if title:
+        ax.set_title(title, pad=18)
+    fig.tight_layout()
+    return fig
