@@ -164,6 +164,24 @@ _NOT_IN_DIGEST = {
     "teaching/exercises.py",
     "teaching/causal.py",
     "teaching/mi.py",
+    # The course's pages and grading, and the reading room's findings, control and research
+    # record: nothing that trains or evaluates imports them (tests/test_runs.py checks).
+    "teaching/lessons.py",
+    "teaching/pipeline.py",
+    "teaching/book_path.py",
+    "teaching/chapter_times.py",
+    "teaching/student_edition.py",
+    "teaching/grading.py",
+    "experiment/control.py",
+    "experiment/findings.py",
+    "experiment/record_ablations.py",
+    "experiment/record_design.py",
+    "experiment/record_earlier.py",
+    "experiment/record_hc_returns.py",
+    "experiment/record_mujoco.py",
+    "experiment/record_rerun.py",
+    "experiment/record_returns.py",
+    "experiment/record_text.py",
 }
 
 
