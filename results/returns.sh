@@ -36,3 +36,8 @@ returns --methods ria --seeds 5,6,7,8,9
 returns_hc() { $RIA sweep --scale returns --envs halfcheetah --jobs 2 --out "$OUT" "$@"; }
 returns_hc --methods ria,cadm,pets --seeds 0,1
 returns_hc --methods ria,cadm,pets --seeds 2
+# The known-parameters control (issue 39; how it is read: results/control_rule.md, committed
+# before its first run): known_params at seeds 0-4 beside the stored runs. Run from a clean
+# checkout whose ria_core is the one imported (a worktree: PYTHONPATH=<worktree> with this
+# venv), since a run records the commit and cleanliness of the code it imported.
+returns --methods known_params --seeds 0,1,2,3,4
