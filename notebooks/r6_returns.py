@@ -89,11 +89,16 @@ from ria_core.experiment.record_returns import (
     ranked_reading,
     return_order,
 )
+from ria_core.experiment.control import control_text
 from ria_core.experiment.record_text import say
 
 RESULTS = Path("..") / "results"
 RETURNS, PILOT = RESULTS / "returns", RESULTS / "returns_pilot"
 _returns_all = load_results(RETURNS)  # both families; each section reads its own
+# The known-parameters control (issue 39) has runs of its own, made later at another commit;
+# it is read in its own section, and every table of the methods the paper ranks leaves it out.
+control_runs = _returns_all[_returns_all["method"] == "known_params"]
+_returns_all = _returns_all[_returns_all["method"] != "known_params"]
 returns_runs = _returns_all[_returns_all["env"] == "pendulum"]
 hc_runs = _returns_all[_returns_all["env"] == "halfcheetah"]
 study = load_results(RESULTS / "earlier" / "study")
@@ -204,6 +209,23 @@ for _p in _excluded:
 
 # %% tags=["hide-input"]
 say(family_line(_ranked))
+
+# %% [markdown]
+# (record-control)=
+# ## The known-parameters control
+#
+# Could any context help the planner at this budget? `known_params` plans with the true
+# parameters of each setting in place of a learned context. The rule that reads it was fixed
+# in `results/control_rule.md` before its first run: `ria report` prints it.
+
+# %% tags=["hide-input"]
+say(control_text(pd.concat([returns_runs, control_runs]), "pendulum"))
+
+# %% tags=["remove-cell"]
+# Each control run at one commit from a clean tree, like the runs it is read beside.
+if not control_runs.empty:
+    assert control_runs["commit"].nunique() == 1 and control_runs["clean"].all()
+    assert (control_runs["scale"] == "returns").all()
 
 # %% [markdown]
 # (record-error-return)=
