@@ -60,6 +60,7 @@ from ria_core import (
     solutions_enabled,
     t_interval,
 )
+from ria_core.experiment.control import control_text
 from ria_core.experiment.record_hc_returns import (
     HC_PLANNED,
     hc_models,
@@ -89,7 +90,6 @@ from ria_core.experiment.record_returns import (
     ranked_reading,
     return_order,
 )
-from ria_core.experiment.control import control_text
 from ria_core.experiment.record_text import say
 
 RESULTS = Path("..") / "results"
