@@ -149,7 +149,7 @@ SWEEP_OPTION_CASES = [
     (["--planner.precision", "fp8"], "planner.precision must be one of 'float32', 'bfloat16'"),
     (["--model.encoder-hidden", "64,x"], "model.encoder_hidden must be a list of whole numbers"),
     (["--device", "tpu"], "'tpu'"),
-    (["--collect", "greedy"], "collect must be one of 'mpc', 'random', got 'greedy'"),
+    (["--collect", "greedy"], "collect must be one of 'mpc', 'random', 'shared', got 'greedy'"),
     (["--model.z-dim", "0"], "model.z_dim must be >= 1, got 0"),
     (["--model.encoder-hidden", "[]"], "model.encoder_hidden must be one or more widths"),
     (["--batch-size", "100"], "batch_size=100 must be a multiple of segments_per_trajectory=8"),
@@ -275,7 +275,7 @@ def test_a_cluster_without_the_extra_names_the_extra(tmp_path, capsys, monkeypat
             ["--model.history-features", "raw"],
             "model.history_features must be one of 'obs_act_delta', 'delta_act', got 'raw'",
         ),
-        (["--collect", "greedy"], "collect must be one of 'mpc', 'random', got 'greedy'"),
+        (["--collect", "greedy"], "collect must be one of 'mpc', 'random', 'shared', got 'greedy'"),
     ],
 )
 def test_a_config_option_of_the_wrong_kind_is_named(tmp_path, capsys, args, message):

@@ -59,8 +59,9 @@ def test_the_dist_loss_reaches_the_encoder_and_the_dynamics_not_the_head(flow, m
 
 @pytest.mark.parametrize("method", BASE_METHODS)
 def test_the_prediction_loss_and_the_regulariser(flow, method):
-    context = method != "pets"
-    assert reached(flow, method, "nll") == ({"encoder", "dynamics"} if context else {"dynamics"})
+    # PETS has no context; the known-parameters control's context is given, not encoded.
+    encoded = method not in ("pets", "known_params")
+    assert reached(flow, method, "nll") == ({"encoder", "dynamics"} if encoded else {"dynamics"})
     assert reached(flow, method, "reg") == {"dynamics"}
 
 

@@ -605,6 +605,8 @@ _METHOD_PALETTE: dict[str, str] = {
     "ria_symmetric": "#aec7e8",
     "no_intervention_symmetric": "#ffbb78",
     "true_label_symmetric": "#98df8a",
+    # The known-parameters control: black, the ceiling every other method is read against.
+    "known_params": "#000000",
 }
 """The book's one method -> colour mapping (matplotlib's tab10/tab20 colours)."""
 
