@@ -33,7 +33,6 @@ import pandas as pd
 from IPython.display import HTML, Markdown, display
 
 from ria_core import (
-    control_sentences,
     ESTIMATE_POINTS,
     MEASURED_NAMES,
     Config,
@@ -41,6 +40,7 @@ from ria_core import (
     chapter_card,
     check,
     check_form,
+    control_sentences,
     findings_html,
     findings_table,
     findings_verdict_counts,
