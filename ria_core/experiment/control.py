@@ -165,8 +165,9 @@ def control_text(df: pd.DataFrame, env: str) -> str:
     if not c.holds:
         lines.append(
             textwrap.fill(
-                "The runs cannot show a context effect at this budget: the ordering of the "
-                "context methods below is printed, not read, and no share of the gap is given.",
+                "The runs cannot show a context effect (at this budget and these seeds): the "
+                "ordering of the context methods below is printed, not read, and no share of "
+                "the gap is given.",
                 width=100,
             )
         )

@@ -427,9 +427,9 @@ def returns_row(env: str) -> RowBuilder:
             # results/control_rule.md: where the control fails, no order is read.
             verdict = CANNOT_COMPARE
             why = (
-                "The known-parameters control does not hold: even the true parameters do not "
-                f"beat PETS after {iterations} iterations, so no context can show in these "
-                "returns, and the pairs are not read."
+                "The known-parameters control does not hold: its interval contains 0, so these "
+                f"runs ({iterations} iterations, {len(control.seeds)} control seeds) do not "
+                "show that even the true parameters beat PETS, and the pairs are not read."
             )
         else:
             verdict = combined_verdict(ranked["verdict"])
@@ -514,8 +514,8 @@ def control_row(env: str) -> RowBuilder:
         why = (
             "The true parameters beat no context: a context can show in these returns."
             if c.holds
-            else "Even the true parameters do not beat no context at this budget: the "
-            "returns cannot show a context effect, so no order of the context methods is read."
+            else "Its interval contains 0: these runs do not show that even the true "
+            "parameters beat no context, so no order of the context methods is read."
         )
         return Finding(
             key=f"control_{env}",
@@ -564,9 +564,10 @@ def control_sentences(row: pd.Series) -> str:
             "returns, so the returns row is read."
         )
     return head + (
-        f" On {_env_name(env)} it does not hold: {row['ours']}. Even the true parameters do "
-        "not beat no context after this budget, so these returns cannot show a context "
-        "effect, and no order of the context methods is read from them."
+        f" On {_env_name(env)} it does not hold: {row['ours']}. The interval contains 0, so "
+        "these runs do not show that even the true parameters beat no context; they cannot "
+        "show a context effect, and no order of the context methods is read from them. "
+        "Whether that is the budget or too few seeds, more seeds of the control say."
     )
 
 
