@@ -39,6 +39,10 @@ def _outcome(run_dir: Path) -> tuple[dict, str]:
     metrics = json.loads((run_dir / "metrics.json").read_text())
     metrics.pop("wall_time")
     metrics.pop("code_version")
+    # The commit and cleanliness each process read when it imported ria_core: equal only when
+    # nothing was committed or edited while the test ran. The data digest must agree.
+    metrics["provenance"].pop("commit")
+    metrics["provenance"].pop("clean")
     return metrics, (run_dir / "losses.csv").read_text()
 
 
