@@ -356,7 +356,7 @@ n_shared = sum(envs[i] == envs[j] for i in range(len(envs)) for j in range(i + 1
 print(f"pairs of trajectories that share a setting: {n_shared}")
 print("pairs: " + "; ".join(f"{kind}: {mask.sum()}" for kind, mask in masks.items()))
 
-# %% tags=["hide-input"] mystnb={"figure": {"caption": "The ACDE matrix of one training batch of the trained RIA model, samples sorted by torque gain and trajectory (left), and the mean ACDE of each pair of trajectories against the distance of their true settings (right; distance 0 is the mean within each trajectory).", "name": "fig-acde-matrix"}, "image": {"alt": "Left: a square heatmap of ACDE distances between the contexts of one batch, with white lines between trajectory blocks. Right: a scatter plot of the mean ACDE of each pair of trajectories against the distance between their true pendulum settings."}}
+# %% tags=["hide-input"] mystnb={"figure": {"caption": "The ACDE matrix of one training batch of the trained RIA model, samples sorted by torque gain and trajectory (left), and the mean ACDE of each pair of trajectories against the distance of their true settings (right; distance 0 is the mean within each trajectory).", "name": "fig-acde-batch-matrix"}, "image": {"alt": "Left: a square heatmap of ACDE distances between the contexts of one batch, with white lines between trajectory blocks. Right: a scatter plot of the mean ACDE of each pair of trajectories against the distance between their true pendulum settings."}}
 fig = plot_acde_blocks(d_np, batch.traj.numpy(), log_params, log=False)
 fig.axes[0].set_xlabel("context $j$ (sorted by torque gain, then trajectory)")
 fig.axes[1].set_xlabel(r"distance of the true settings, $\|\Delta \log(m, l)\|$")

@@ -309,6 +309,8 @@ for head, marker in zip(HEADS, "os^", strict=False):
 ax.set(xlabel=r"correlation $\rho$", ylabel="MI (nats)", title="MI estimate vs truth, D = 1")
 ax.legend()
 plt.show()
+
+# %% tags=["hide-input"]
 mi_table.round(3)
 
 # %% tags=["remove-cell"]
@@ -393,6 +395,8 @@ axes[1].axhline(1.0, color="k", lw=0.8)
 axes[1].set(xlabel="dimension $D$", ylabel="ratio_mean", title="calibration (1 is ideal)")
 fig.tight_layout()
 plt.show()
+
+# %% tags=["hide-input"]
 dim_table = pd.DataFrame(
     {
         "truth": [gaussian_mi(0.9, dim) for dim in DIMS],

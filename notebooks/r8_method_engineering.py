@@ -356,6 +356,8 @@ for ax, title in zip(axes, PANELS.values(), strict=True):
 axes[2].set_yscale("log")
 axes[0].legend()
 plt.show()
+
+# %%
 changes, lines = {}, []
 for method, curve in pilot_curves.items():
     at = curve[curve["steps"] <= budget_steps + 100].iloc[-1]  # the point at the budget

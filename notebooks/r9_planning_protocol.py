@@ -104,7 +104,7 @@ if bench_file.exists() and bench["device"] == "cpu":
 # $(R - R_{\mathrm{paper}}) / |R_{\mathrm{paper}}|$, with the standard error of the paired
 # per-episode differences.
 
-# %% mystnb={"figure": {"caption": "True-physics MPC on the pendulum: the return of each planner budget against its cost, on the training and on the test settings, relative to the paper planner.", "name": "fig-planner-budget"}, "image": {"alt": "Scatter plots of the return change against the paper planner for 13 planner budgets, against their cost per real step, for the training settings and the test settings; budgets are labelled by horizon, candidates and iterations."}}
+# %%
 budget_file = Path("..") / "bench" / "results" / "planner_budget.json"
 budget = json.loads(budget_file.read_text())
 budget_rows = {b["name"]: b for b in budget["budgets"]}
@@ -130,8 +130,12 @@ display(
         for b in budget["budgets"]
     ).set_index("H/cand/iter")
 )
+
+# %% mystnb={"figure": {"caption": "True-physics MPC on the pendulum: the return of each planner budget against its cost, on the training and on the test settings, relative to the paper planner.", "name": "fig-planner-budget"}, "image": {"alt": "Scatter plots of the return change against the paper planner for 13 planner budgets, against their cost per real step, for the training settings and the test settings; budgets are labelled by horizon, candidates and iterations."}}
 fig = plot_planner_budget(budget, title="true-physics MPC on pendulum: return against cost")
 plt.show()
+
+# %%
 print("the rule:", budget["rule"], f"(tolerance {budget['tolerance']:.0%})")
 print("cheapest within tolerance:", budget["cheapest_within_tolerance"])
 
@@ -314,6 +318,8 @@ pilot_curves = load_return_curves(PILOT)
 pilot_curves = pilot_curves[pilot_curves["env"] == "pendulum"]
 display(plot_return_curves(PILOT, "pendulum"))
 plt.close("all")
+
+# %% tags=["hide-input"]
 pilot_table = pilot_curves.pivot_table(index="iteration", columns="method", values="test_return")
 display(pilot_table.round(0))
 plateau = {m: iterations_to_plateau(pilot_table[m].to_numpy()) for m in pilot_table}

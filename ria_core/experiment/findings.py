@@ -241,7 +241,7 @@ def _fmt(value: float, metric: str) -> str:
 
 
 def interval_text(low: float, high: float, metric: str) -> str:
-    """``"[+1.6, +7.4]"`` (:func:`_fmt`'s units); ``"n/a"`` where there is no interval."""
+    """``"[+1.6, +7.4]"`` (``_fmt``'s units); ``"n/a"`` where there is no interval."""
     if pd.isna(low) or pd.isna(high):
         return "n/a"
     return f"[{_fmt(low, metric)}, {_fmt(high, metric)}]"
