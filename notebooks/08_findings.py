@@ -95,8 +95,8 @@ assert findings["verdict"].to_dict() == {
     "clustering_cadm": "not shown",
     "clustering_tmcl": "supported",
     "prediction_error": "contradicted",
-    "control_pendulum": "cannot compare",
-    "returns_pendulum": "not shown",
+    "control_pendulum": "not shown",
+    "returns_pendulum": "cannot compare",
     "returns_halfcheetah": "cannot compare",
 }, findings["verdict"]
 _counts = findings_verdict_counts(findings)
@@ -107,8 +107,8 @@ assert (findings.loc[findings["family"].str.startswith("study"), "n_seeds"] == 1
 assert findings.loc["returns_pendulum", "n_seeds"] == 5
 
 # %% [markdown]
-# Two claims are supported, one is contradicted, two are not shown and one cannot be
-# compared. The clustering claims are read on the pendulum, where the four methods compared
+# Two claims are supported, one is contradicted, and two rows are not shown (the clustering
+# against CaDM, and the control); the two returns claims cannot be compared. The clustering claims are read on the pendulum, where the four methods compared
 # have 10 seeds each. The research record part of the book reads the study's MuJoCo families
 # as well.
 #
@@ -261,20 +261,26 @@ display(Markdown(control_sentences(findings.loc["control_pendulum"])))
 
 # %% tags=["remove-cell"]
 _ctrl = findings.loc["control_pendulum"]
-assert _ctrl["verdict"] == "cannot compare" and _ctrl["ours"] == "not run"
-assert "has not been run on the pendulum" in control_sentences(_ctrl)
+assert _ctrl["verdict"] == "not shown" and _ctrl["extra"]["status"] == "not shown"
+assert _ctrl["n_seeds"] == 2 and _ctrl["holm_low"] < 0 < _ctrl["holm_high"]
+assert [round(d) for d in _ctrl["extra"]["differences"]] == [280, 365]
+assert "does not hold" in control_sentences(_ctrl)
+assert findings.loc["returns_pendulum", "verdict"] == "cannot compare"
 
 # %% [markdown]
-# The rule that reads the control, and the shared-data protocol that will give every method
-# the same data, were fixed in `results/control_rule.md` before any of their runs.
+# Both control seeds so far favour the known parameters, by 280 and 365. At two seeds the
+# rule's interval is far too wide to read, so the pendulum's returns row is not read either:
+# its pairs are printed in the research record, not ranked here. Seeds 2 to 4 of the control
+# decide it. The rule that reads the control, and the shared-data protocol that will give every
+# method the same data, were fixed in `results/control_rule.md` before any of their runs.
 #
 # On HalfCheetah, the method means run from −134 to +118. The paper's returns for the same
 # methods run from 1,721 (PETS) to 10,859 (RIA); ours stay below a tenth of the lowest. A
 # HalfCheetah that earns about zero has not learned to run in 5 iterations. CaDM's lead over
 # RIA there (its Holm interval excludes 0) says which method fails least. It does not test
 # the paper's claim, which is about running well. On the pendulum our returns lie inside
-# the paper's range, but below its RIA: there the comparison stands, and shows nothing at 5
-# seeds.
+# the paper's range, but below its RIA; whether an order can be read there waits for the
+# control.
 #
 # ## What a student should conclude
 
@@ -299,9 +305,10 @@ display(
                 "3. **CaDM predicts the unseen settings better than RIA**, against the paper: "
                 f"its mean normalised error is lower by {_err['mean_diff']:.2f}. The verdict "
                 "is fragile (not decided at the final step alone).",
-                "4. **On the pendulum's returns nothing is shown after 5 iterations**, and "
-                "the intervals exclude the paper's leads over CaDM and PETS. Whatever RIA's "
-                "lead is at this protocol, it is smaller than the paper reports.",
+                "4. **On the pendulum's returns nothing can be read yet.** The control, the "
+                "true parameters against no context, is not shown at its two seeds, so the "
+                "order of the context methods is not read. (None of the ranked pairs is "
+                "decided either.)",
                 "5. **HalfCheetah's returns cannot test the paper**: no method learns to run.",
                 '6. **"Not shown" is not "equal".** More seeds narrow an interval; a verdict '
                 "at 10 seeds can change at 30.",

@@ -20,7 +20,7 @@
 #
 # The study trains on random-action data and runs no planner, so it measures no returns.
 # The returns runs do: Algorithm 1 at the `returns` preset, whose protocol and reading
-# chapter 6 fixed before they ran ("The protocol of the returns table"). That is 5
+# R9 fixed before they ran ("The protocol of the returns table"). That is 5
 # iterations: iteration 0 collects 5 random-action episodes, iterations 1-4 collect 5 MPC
 # episodes each in freshly drawn training settings. The networks, losses, $\beta$ and
 # $M = 5$ are the study's. The final evaluation covers all 16 test settings, one episode
@@ -135,7 +135,7 @@ assert (returns_runs["scale"] == "returns").all()
 assert returns_runs["test_return"].notna().all() and study["test_return"].isna().all()
 
 # %% [markdown]
-# The comparisons the paper ranks, read as chapter 6 fixed: RIA minus the other method per
+# The comparisons the paper ranks, read as R9 fixed: RIA minus the other method per
 # shared seed. Only the seeds both methods ran count, so a difference can take the other
 # sign from the table's means over all of each method's seeds. Each has its 95% Student-t
 # interval and the Holm-corrected one over the ranked pairs present, a family of its own
@@ -192,7 +192,7 @@ for _p in _excluded:
     assert _row["ci_high_corrected"] < paper_gaps.loc[_p, "paper gap"], _p
 
 # %% [markdown]
-# The pilot's one seed (chapter 6: RIA ahead of PETS by 290 after 8 iterations, in every
+# The pilot's one seed (R9: RIA ahead of PETS by 290 after 8 iterations, in every
 # test setting) would fit a gap that opens with more data; this table, stopped at 5
 # iterations, cannot test that. The pair that asks whether the intervention helps planning
 # is RIA against `no_intervention` (the same model and losses without eq. 6's weights and
@@ -201,8 +201,8 @@ for _p in _excluded:
 # What these verdicts can say: which method plans best on unseen dynamics after 5
 # iterations of Algorithm 1 (5 random-action and 20 MPC episodes), one episode per test
 # setting. Not which method ends highest after the paper's 20 iterations of 10 episodes,
-# where the pilot's `ria` curve had not yet stopped climbing (chapter 6). Each pair is read
-# on the seeds both of its methods ran. Chapter 6's reading corrects over all five ranked
+# where the pilot's `ria` curve had not yet stopped climbing (R9). Each pair is read
+# on the seeds both of its methods ran. R9's reading corrects over all five ranked
 # pairs, at 10 seeds for `ria` and 5 for the others. `ria`'s five extra seeds enter its mean
 # in the table, not the paired differences. The Holm family and the seeds each pair rests
 # on:
@@ -332,7 +332,7 @@ assert (err_by_group[group_names[_heavy]] > 10 * _others).all()
 # (record-episode-luck)=
 # ## How much of a return is the luck of its episodes?
 #
-# One model, planned twice, tells. The pilot's seed-0 `ria` run (chapter 6) and this table's
+# One model, planned twice, tells. The pilot's seed-0 `ria` run (R9) and this table's
 # seed-0 `ria` run trained alike, bit for bit, up to iteration 4: their loss logs agree to
 # the last digit, and the curve points do not touch the training. So after iteration 4 they
 # are one model. The pilot planned it in the 4 curve settings with its curve's episodes,
@@ -472,7 +472,7 @@ for _b, _d in hc_thin(hc_runs, _hc_decided).items():
 # %% [markdown]
 # ## In one block
 #
-# Returns (the paper's Table 1) are measured at the `returns` protocol of chapter 6, 5
+# Returns (the paper's Table 1) are measured at the `returns` protocol of R9, 5
 # iterations of Algorithm 1 rather than the paper's 20, and read by the rule fixed there. The
 # runs of `results/returns.sh` and their verdicts:
 

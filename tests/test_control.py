@@ -36,14 +36,14 @@ def test_read_control_holds_when_the_interval_is_above_zero():
     half = stats.t.ppf((1 + CONTROL_LEVEL) / 2, 2) * 10 / np.sqrt(3)
     assert (c.ci_low, c.ci_high) == pytest.approx((20 - half, 20 + half))
     assert c.holds == (20 - half > 0)
-    assert c.status == ("holds" if c.holds else "fails")
+    assert c.status == ("holds" if c.holds else "not shown")
 
 
 def test_read_control_fails_when_the_interval_covers_zero():
     df = _runs({"known_params": [-300, -400, -350], "pets": [-320, -380, -350]})
     c = read_control(df, "pendulum")
     assert c.mean_diff == pytest.approx(0.0)
-    assert not c.holds and c.status == "fails"
+    assert not c.holds and c.status == "not shown"
     assert "cannot show a context effect" in control_text(df, "pendulum")
 
 

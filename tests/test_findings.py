@@ -60,8 +60,8 @@ def test_verdicts_of_the_stored_runs(table):
         "clustering_cadm": "not shown",
         "clustering_tmcl": "supported",
         "prediction_error": "contradicted",
-        "control_pendulum": CANNOT_COMPARE,
-        "returns_pendulum": "not shown",
+        "control_pendulum": "not shown",
+        "returns_pendulum": CANNOT_COMPARE,
         "returns_halfcheetah": CANNOT_COMPARE,
     }
     assert findings_verdict_counts(table) == {
@@ -132,7 +132,12 @@ def test_pendulum_returns_exclude_the_papers_gaps(table):
     p = paper.TEST_RETURNS["pendulum"]
     for baseline, other in (("cadm", "CaDM"), ("pets", "PETS")):
         assert cmp.loc[baseline, "ci_high_corrected"] < p["RIA"] - p[other], baseline
-        assert f"{other} ({signed(p['RIA'] - p[other])})" in row["why"]
+        # The row names the gaps only where the control lets it read the pairs; with the
+        # control stored and not holding (2 seeds), it says why it reads none.
+        if row["verdict"] == CANNOT_COMPARE:
+            assert "known-parameters control does not hold" in row["why"]
+        else:
+            assert f"{other} ({signed(p['RIA'] - p[other])})" in row["why"]
     # TMCL's gap lies inside its interval, so the why line does not name it.
     assert (
         cmp.loc["tmcl", "ci_low_corrected"]
@@ -238,6 +243,6 @@ def test_control_sentences_follow_the_control_row(table):
         assert "has not been run on the pendulum" in text
     fake = pd.Series({"family": "returns, pendulum", "ours": "X", "extra": {"status": "holds"}})
     assert "it holds: X" in control_sentences(fake)
-    fake["extra"] = {"status": "fails"}
+    fake["extra"] = {"status": "not shown"}
     assert "does not hold: X" in control_sentences(fake)
     assert "no order of the context methods is read" in control_sentences(fake)

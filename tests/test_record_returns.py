@@ -33,6 +33,8 @@ def readings():
 @pytest.fixture(scope="module")
 def returns_runs():
     runs = load_results(RETURNS)
+    # As R6 reads them: the known-parameters control's runs are read in a section of their own.
+    runs = runs[runs["method"] != "known_params"]
     return runs[runs["env"] == "pendulum"], runs[runs["env"] == "halfcheetah"]
 
 

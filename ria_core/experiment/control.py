@@ -71,12 +71,13 @@ class ControlReading:
 
     @property
     def status(self) -> str:
-        """``holds``, ``fails`` or ``not run`` (``too few seeds`` at one shared seed)."""
+        """``holds``, ``not shown`` (the interval contains 0) or ``not run`` (``too few seeds``
+        at one shared seed)."""
         if not self.stored:
             return "not run"
         if len(self.seeds) < 2:
             return "too few seeds"
-        return "holds" if self.holds else "fails"
+        return "holds" if self.holds else "not shown"
 
 
 def read_control(df: pd.DataFrame, env: str, column: str = "test_return") -> ControlReading:

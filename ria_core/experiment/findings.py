@@ -546,7 +546,8 @@ def control_sentences(row: pd.Series) -> str:
     """What the results chapter says of a control row of :func:`findings_table`
     (:func:`control_row`), generated from it so that text and table cannot disagree."""
     env = row["family"].split(", ")[-1]
-    status = row["extra"].get("status", "not run") if isinstance(row["extra"], dict) else "not run"
+    extra = row["extra"] if isinstance(row["extra"], dict) else {}
+    status = extra.get("status", "not run")
     head = (
         "The paper compares learned contexts without asking whether any context could help "
         "the planner at this budget. A control answers that first: the same model and planner "
@@ -555,9 +556,11 @@ def control_sentences(row: pd.Series) -> str:
     )
     if status == "not run":
         return head + (
-            f" It has not been run on {_env_name(env)}, so the {_env_name(env)} returns row "
+            f" It has not been run on {_env_name(env)}, so {_env_name(env)}'s returns row "
             "is read without it."
         )
+    if status == "too few seeds":
+        return head + f" On {_env_name(env)} it has one seed so far ({row['ours']}): no interval."
     if status == "holds":
         return head + (
             f" On {_env_name(env)} it holds: {row['ours']}. A context can show in these "
