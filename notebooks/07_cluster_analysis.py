@@ -631,7 +631,7 @@ assert round(1 / _cr_chance["chance_test"]) == 2
 # four training settings (which joint is crippled) all but perfectly. They name the two test
 # settings (joints never crippled in training) no better than guessing. On **HalfCheetah**
 # they name their setting more often than chance on both splits, but far less often than on
-# the pendulum. Chapter 8 compares the methods on both.
+# the pendulum. The research record (R5) compares the methods on both.
 #
 # ## The same analysis on a saved run
 #

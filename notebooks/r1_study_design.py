@@ -21,8 +21,10 @@
 # This part of the book is the research record, for readers who want the rigour behind the
 # findings chapter. It holds every table and check of the study, its earlier version, the
 # root causes of the book's first failures, the MuJoCo families, the returns and the
-# ablations. Each page reads stored runs under `results/`. None trains a model, except the last
-# section of {doc}`r6_returns`, which reloads the cached models of chapters 5-7.
+# ablations. Pages R1 to R7 read stored runs under `results/`; none trains a model, and only the
+# last section of {doc}`r6_returns` reloads the cached models of chapters 5-7. R8 and R9, the
+# engineering of the method and of the planning protocol, reload the book's cached models and
+# time them live.
 #
 # This page says how the study is measured and read, fixed before its runs: the
 # **balanced** measurement against the **legacy** one, the estimator, the intervals and
