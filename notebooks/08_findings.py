@@ -230,7 +230,10 @@ assert (_tmcl["verdict"] == "agrees").all()
 #
 # ## Returns: where the runs cannot compare
 #
-# The returns of every method, mean ± std over its seeds, with the paper's figure beside:
+# The returns of every method, mean ± std over its seeds, with the paper's figure beside. The
+# means use all of a method's seeds (RIA has 10, the others 5), so the difference of two means
+# here need not equal the findings table's paired difference, which uses only the seeds both
+# methods ran:
 
 # %% tags=["hide-input"]
 _returns = pd.concat(
