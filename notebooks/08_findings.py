@@ -231,9 +231,9 @@ assert (_tmcl["verdict"] == "agrees").all()
 # ## Returns: where the runs cannot compare
 #
 # The returns of every method, mean ± std over its seeds, with the paper's figure beside. The
-# means use all of a method's seeds (RIA has 10, the others 5), so the difference of two means
-# here need not equal the findings table's paired difference, which uses only the seeds both
-# methods ran:
+# means use all of a method's seeds (RIA has 10, the methods it is ranked against 5, the
+# known-parameters control 2 so far), so the difference of two means here need not equal the
+# findings table's paired difference, which uses only the seeds both methods ran:
 
 # %% tags=["hide-input"]
 _returns = pd.concat(
@@ -255,6 +255,7 @@ _p = paper.TEST_RETURNS["pendulum"]
 assert min(_pend["means"].values()) > _p["PETS"]  # inside the paper's range: comparable
 assert max(_pend["means"].values()) < _p["RIA"]  # every method below the paper's RIA
 assert _pend["seeds"]["ria"] == 10 and min(_pend["seeds"].values()) == 5
+assert _returns.loc[("pendulum", "known_params"), "seeds"] == 2
 
 # %% [markdown]
 # ### The control: can a context show at all?
