@@ -269,6 +269,7 @@ assert _ctrl["verdict"] == "not shown" and _ctrl["extra"]["status"] == "not show
 assert _ctrl["n_seeds"] == 2 and _ctrl["holm_low"] < 0 < _ctrl["holm_high"]
 assert [round(d) for d in _ctrl["extra"]["differences"]] == [280, 365]
 assert "does not hold" in control_sentences(_ctrl)
+assert all(d > 0 for d in _ctrl["extra"]["differences"])  # "favour the known parameters"
 assert findings.loc["returns_pendulum", "verdict"] == "cannot compare"
 
 # %% [markdown]
