@@ -44,6 +44,7 @@ from ria_core import (
     findings_html,
     findings_table,
     findings_verdict_counts,
+    gap_shares,
     get_family,
     load_curves,
     load_results,
@@ -95,20 +96,21 @@ assert findings["verdict"].to_dict() == {
     "clustering_cadm": "not shown",
     "clustering_tmcl": "supported",
     "prediction_error": "contradicted",
-    "control_pendulum": "not shown",
-    "returns_pendulum": "cannot compare",
+    "control_pendulum": "supported",
+    "returns_pendulum": "not shown",
     "returns_halfcheetah": "cannot compare",
 }, findings["verdict"]
 _counts = findings_verdict_counts(findings)
-assert (_counts["supported"], _counts["contradicted"], _counts["not shown"]) == (2, 1, 2)
-assert _counts["cannot compare"] == 2 and _counts["mixed"] == 0
+assert (_counts["supported"], _counts["contradicted"], _counts["not shown"]) == (3, 1, 2)
+assert _counts["cannot compare"] == 1 and _counts["mixed"] == 0
 # Every study row rests on 10 shared seeds; the pendulum's returns pairs on 5.
 assert (findings.loc[findings["family"].str.startswith("study"), "n_seeds"] == 10).all()
 assert findings.loc["returns_pendulum", "n_seeds"] == 5
 
 # %% [markdown]
-# Two claims are supported, one is contradicted, and two rows are not shown (the clustering
-# against CaDM, and the control); the two returns claims cannot be compared. The clustering claims are read on the pendulum, where the four methods compared
+# Three rows are supported (two clustering claims and the control), one is contradicted, two
+# are not shown (the clustering against CaDM, and the pendulum's returns), and HalfCheetah's
+# returns cannot be compared. The clustering claims are read on the pendulum, where the four methods compared
 # have 10 seeds each. The research record part of the book reads the study's MuJoCo families
 # as well.
 #
@@ -232,7 +234,7 @@ assert (_tmcl["verdict"] == "agrees").all()
 #
 # The returns of every method, mean ± std over its seeds, with the paper's figure beside. The
 # means use all of a method's seeds (RIA has 10, the methods it is ranked against 5, the
-# known-parameters control 2 so far), so the difference of two means here need not equal the
+# known-parameters control 4 so far), so the difference of two means here need not equal the
 # findings table's paired difference, which uses only the seeds both methods ran:
 
 # %% tags=["hide-input"]
@@ -255,7 +257,9 @@ _p = paper.TEST_RETURNS["pendulum"]
 assert min(_pend["means"].values()) > _p["PETS"]  # inside the paper's range: comparable
 assert max(_pend["means"].values()) < _p["RIA"]  # every method below the paper's RIA
 assert _pend["seeds"]["ria"] == 10 and min(_pend["seeds"].values()) == 5
-assert _returns.loc[("pendulum", "known_params"), "seeds"] == 2
+assert _returns.loc[("pendulum", "known_params"), "seeds"] == 4
+_shares = gap_shares(evidence.returns("pendulum"), "pendulum").set_index("method")
+assert (_shares["share"] < 0.25).all()  # "none closes more than about a quarter"
 
 # %% [markdown]
 # ### The control: can a context show at all?
@@ -265,18 +269,18 @@ display(Markdown(control_sentences(findings.loc["control_pendulum"])))
 
 # %% tags=["remove-cell"]
 _ctrl = findings.loc["control_pendulum"]
-assert _ctrl["verdict"] == "not shown" and _ctrl["extra"]["status"] == "not shown"
-assert _ctrl["n_seeds"] == 2 and _ctrl["holm_low"] < 0 < _ctrl["holm_high"]
-assert [round(d) for d in _ctrl["extra"]["differences"]] == [280, 365]
-assert "does not hold" in control_sentences(_ctrl)
+assert _ctrl["verdict"] == "supported" and _ctrl["extra"]["status"] == "holds"
+assert _ctrl["n_seeds"] == 4 and _ctrl["holm_low"] > 0
+assert [round(d) for d in _ctrl["extra"]["differences"]] == [280, 365, 330, 373]
+assert "it holds" in control_sentences(_ctrl)
 assert all(d > 0 for d in _ctrl["extra"]["differences"])  # "favour the known parameters"
-assert findings.loc["returns_pendulum", "verdict"] == "cannot compare"
+assert findings.loc["returns_pendulum", "verdict"] == "not shown"
 
 # %% [markdown]
-# Both control seeds so far favour the known parameters, by 280 and 365. At two seeds the
-# rule's interval is far too wide to read, so the pendulum's returns row is not read either:
-# its pairs are printed in the research record, not ranked here. Seeds 2 to 4 of the control
-# decide it. The rule that reads the control, and the shared-data protocol that will give every
+# All four control seeds so far favour the known parameters, by 280, 365, 330 and 373, and the
+# rule's interval lies above 0: at this budget a context can help the planner, so the
+# pendulum's returns row is read. None of its pairs is decided. R6 gives each method's share of
+# the known parameters' lead over PETS; none closes more than about a quarter of it. The rule that reads the control, and the shared-data protocol that will give every
 # method the same data, were fixed in `results/control_rule.md` before any of their runs.
 #
 # On HalfCheetah, the method means run from −134 to +118. The paper's returns for the same
@@ -284,8 +288,8 @@ assert findings.loc["returns_pendulum", "verdict"] == "cannot compare"
 # HalfCheetah that earns about zero has not learned to run in 5 iterations. CaDM's lead over
 # RIA there (its Holm interval excludes 0) says which method fails least. It does not test
 # the paper's claim, which is about running well. On the pendulum our returns lie inside
-# the paper's range, but below its RIA; whether an order can be read there waits for the
-# control.
+# the paper's range, but below its RIA; the control holds there, and no ranked pair is
+# decided.
 #
 # ## What a student should conclude
 
@@ -310,10 +314,9 @@ display(
                 "3. **CaDM predicts the unseen settings better than RIA**, against the paper: "
                 f"its mean normalised error is lower by {_err['mean_diff']:.2f}. The verdict "
                 "is fragile (not decided at the final step alone).",
-                "4. **On the pendulum's returns nothing can be read yet.** The control, the "
-                "true parameters against no context, is not shown at its two seeds, so the "
-                "order of the context methods is not read. (None of the ranked pairs is "
-                "decided either.)",
+                "4. **On the pendulum a context can help the planner, but the learned ones "
+                "barely do.** The true parameters beat no context; none of the ranked pairs "
+                "of learned contexts is decided.",
                 "5. **HalfCheetah's returns cannot test the paper**: no method learns to run.",
                 '6. **"Not shown" is not "equal".** More seeds narrow an interval; a verdict '
                 "at 10 seeds can change at 30.",

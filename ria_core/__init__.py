@@ -179,6 +179,7 @@ PUBLIC: dict[str, tuple[str, str]] = {
     "findings_markdown": ("ria_core.experiment.findings", "findings_markdown"),
     "findings_html": ("ria_core.experiment.findings", "findings_html"),
     "control_sentences": ("ria_core.experiment.findings", "control_sentences"),
+    "gap_shares": ("ria_core.experiment.control", "gap_shares"),
     "findings_verdict_counts": ("ria_core.experiment.findings", "findings_verdict_counts"),
     "sweep_minutes": ("ria_core.experiment.findings", "sweep_minutes"),
     "collect": ("ria_core.method.rollout", "collect"),

@@ -60,16 +60,16 @@ def test_verdicts_of_the_stored_runs(table):
         "clustering_cadm": "not shown",
         "clustering_tmcl": "supported",
         "prediction_error": "contradicted",
-        "control_pendulum": "not shown",
-        "returns_pendulum": CANNOT_COMPARE,
+        "control_pendulum": "supported",
+        "returns_pendulum": "not shown",
         "returns_halfcheetah": CANNOT_COMPARE,
     }
     assert findings_verdict_counts(table) == {
-        "supported": 2,
+        "supported": 3,
         "contradicted": 1,
         "mixed": 0,
         "not shown": 2,
-        CANNOT_COMPARE: 2,
+        CANNOT_COMPARE: 1,
     }
 
 

@@ -70,11 +70,11 @@ def test_the_prediction_line_matches_the_findings_table(findings):
 def test_the_returns_line_matches_the_findings_table(findings):
     line = _finding_lines()["Returns"]
     # "no ranking ... can be read yet: the control ... has not yet shown that any context helps"
-    assert findings.loc["returns_pendulum", "verdict"] == "cannot compare"
-    assert findings.loc["control_pendulum", "verdict"] == "not shown"
+    assert findings.loc["control_pendulum", "verdict"] == "supported"
+    assert findings.loc["returns_pendulum", "verdict"] == "not shown"
     assert findings.loc["returns_pendulum", "n_decided"] == 0
-    assert "on the pendulum no ranking of the methods' returns can be read yet" in line
-    assert "has not yet shown that any context helps" in line
+    assert "the true parameters beat no context" in line
+    assert "no ranking of the learned contexts' returns is shown" in line
     cheetah = findings.loc["returns_halfcheetah"]
     assert cheetah["verdict"] == "cannot compare"
     # "no method learns to run in our budget": every mean return is below the lowest of the
